@@ -1,0 +1,160 @@
+"""The library's front door: :func:`compute` evaluates one EOS on arrays of particles."""
+from __future__ import annotations
+
+from typing import Iterable, Mapping
+
+import numpy as np
+
+from .errors import MissingInputError, StrictModeError, UnsupportedEOSError
+from .eos.registry import EOSModel, EOSState, get_model
+from .params import Params, resolve
+from .units import Units
+
+#: what compute() can return, and the physical dimension of each (for units in outputs)
+QUANTITY_DIMENSIONS = {
+    "pressure": "pressure",
+    "sound_speed": "velocity",
+    "temperature": "temperature",
+    "gamma": "dimensionless",
+    "mu": "dimensionless",
+}
+
+
+class EOSResult(dict):
+    """dict of output arrays (code units, T in K) with the run's bookkeeping as attributes.
+
+    ``params``: the resolved :class:`~phantomeos_cli.params.Params`; ``flags``: {reason: count} of
+    particles that got NaN where Phantom stops or has no value; ``iterations``/``converged``:
+    per-particle solver diagnostics for iterative EOS (None otherwise); ``extra``: additional
+    model outputs (e.g. opacities) not among the standard quantities.
+    """
+
+    params: Params
+    flags: dict
+    iterations: np.ndarray | None
+    converged: np.ndarray | None
+    extra: dict
+    model: EOSModel
+
+    @property
+    def n_flagged(self) -> int:
+        return int(sum(self.flags.values()))
+
+
+def default_quantities(model: EOSModel) -> tuple:
+    return tuple(q for q in QUANTITY_DIMENSIONS if q in model.yields)
+
+
+def normalise_quantities(model: EOSModel, quantities: Iterable[str] | None) -> tuple:
+    if quantities is None:
+        return default_quantities(model)
+    qs = []
+    for q in quantities:
+        q = {"P": "pressure", "cs": "sound_speed", "T": "temperature", "spsound": "sound_speed"}.get(q, q)
+        if q not in QUANTITY_DIMENSIONS:
+            raise UnsupportedEOSError(f"unknown quantity {q!r}; choose from {', '.join(QUANTITY_DIMENSIONS)}")
+        if q not in model.yields:
+            raise UnsupportedEOSError(
+                f"ieos={model.ieos} ({model.name}) does not yield {q}; it yields {', '.join(sorted(model.yields))}")
+        if q not in qs:
+            qs.append(q)
+    return tuple(qs)
+
+
+def compute(ieos: int, rho, *, u=None, xyz=None, sinks=None, params: Mapping | None = None,
+            units=None, quantities: Iterable[str] | None = None, temperature=None,
+            header: Mapping | None = None, infile: Mapping | None = None, tables=None,
+            composition: Mapping | None = None, strict: bool = False,
+            resolved: Params | None = None) -> EOSResult:
+    """Evaluate Phantom's ``ieos`` on N particles.
+
+    rho, u: (N,) code units (rho is the *gas* density); xyz: (N, 3) code units; sinks: (nsink, 4)
+    x, y, z, m code units; params: Phantom parameter names -> values (scalars, or (N,) arrays for
+    per-particle mu/gamma/X/Z); units: {udist, umass, utime} cgs (default: code units = cgs);
+    temperature: (N,) initial guess for iterative EOS or state temperature (ieos 16, 21), K.
+    Returns an :class:`EOSResult` with the requested ``quantities`` (default: all the model yields):
+    pressure, sound_speed in code units, temperature in K, gamma, mu.
+    """
+    model = get_model(ieos)
+    units = Units.from_mapping(units)
+    qs = normalise_quantities(model, quantities)
+    rho = np.ascontiguousarray(rho, dtype=np.float64)
+    if rho.ndim == 0:
+        rho = rho.reshape(1)
+    n = rho.shape[0]
+    p = resolved if resolved is not None else resolve(model, header=header, infile=infile, overrides=params,
+                                                      override_source="argument")
+    state = EOSState(rho=rho, units=units, quantities=frozenset(qs))
+    state.u = _optional_array(u, n, "u")
+    if xyz is not None:
+        xyz = np.ascontiguousarray(xyz, dtype=np.float64)
+        if xyz.shape != (n, 3):
+            raise MissingInputError(f"xyz must have shape (N, 3) = ({n}, 3), got {xyz.shape}")
+    state.xyz = xyz
+    if sinks is not None:
+        sinks = np.atleast_2d(np.asarray(sinks, dtype=np.float64))
+        if sinks.size == 0:
+            sinks = np.zeros((0, 4))
+        if sinks.shape[1] < 4:
+            raise MissingInputError(f"sinks must have shape (nsink, 4): x, y, z, m; got {sinks.shape}")
+    state.sinks = sinks
+    state.temperature = _optional_array(temperature, n, "temperature")
+    if tables is not None:
+        state.extra["tables"] = tables
+    if composition:
+        state.extra["composition"] = dict(composition)
+    _check_needs(model, state)
+
+    raw = model.func(state, p)
+
+    out = EOSResult()
+    ponrho = raw.get("ponrho")
+    if "pressure" in qs:
+        with np.errstate(over="ignore", invalid="ignore"):
+            out["pressure"] = raw["pressure"] if "pressure" in raw else ponrho * rho
+    for q in qs:
+        if q == "pressure":
+            continue
+        if q not in raw:
+            raise UnsupportedEOSError(f"ieos={model.ieos} ({model.name}) did not produce {q}")
+        out[q] = np.broadcast_to(np.asarray(raw[q], dtype=np.float64), (n,)).copy()
+    out.params = p
+    out.model = model
+    out.iterations = raw.get("iterations")
+    out.converged = raw.get("converged")
+    out.extra = {k: v for k, v in raw.items()
+                 if k not in QUANTITY_DIMENSIONS and k not in ("ponrho", "flags", "iterations", "converged")}
+    flags = {k: int(np.count_nonzero(v)) for k, v in (raw.get("flags") or {}).items()}
+    bad_in = ~np.isfinite(rho)
+    if state.u is not None and "u" in (model.needs | model.optional):
+        bad_in |= ~np.isfinite(state.u)
+    if np.any(bad_in):
+        flags["non-finite input (rho or u)"] = int(np.count_nonzero(bad_in))
+    out.flags = {k: v for k, v in flags.items() if v}
+    if strict and out.flags:
+        detail = "; ".join(f"{v} particle(s): {k}" for k, v in out.flags.items())
+        raise StrictModeError(f"ieos={model.ieos}: {detail} (drop --strict to get NaN for these particles)")
+    return out
+
+
+def _optional_array(x, n: int, name: str):
+    if x is None:
+        return None
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise MissingInputError(f"{name} must have shape ({n},), got {arr.shape}")
+    return arr
+
+
+def _check_needs(model: EOSModel, state: EOSState) -> None:
+    missing = []
+    if "u" in model.needs and state.u is None:
+        missing.append("u (specific internal energy; the dump has none: an isothermal build?)")
+    if "xyz" in model.needs and state.xyz is None:
+        missing.append("xyz (particle positions)")
+    if "sinks" in model.needs and state.sinks is None:
+        missing.append("sinks (sink particle positions and masses)")
+    if missing:
+        raise MissingInputError(f"ieos={model.ieos} ({model.name}) needs {', '.join(missing)}")

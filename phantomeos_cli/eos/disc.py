@@ -1,0 +1,114 @@
+"""Locally isothermal discs: ieos 3 (about the origin), 6 (about sink ``isink``), 13 (Farris et al.
+2014 generalised to all sinks) and 14 (Farris et al. 2014, first two sinks).
+
+All floor P/rho at cs_min^2 with gfortran's ``max`` (``max(nan, c) = c``).  A particle exactly on
+the centre or a sink gets P/rho = inf, as in Phantom (the floor does not remove it); these are
+counted in the result's flags.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import MissingInputError, ParameterError
+from ._common import CS_MIN, ISINK, MU, POLYK, QFACDISC, fortran_max, temperature_from_ponrho
+from .registry import EOSState, register
+
+FLAG_ON_CENTRE = "particle at r = 0 from the temperature centre (Phantom gives P/rho = inf)"
+FLAG_ON_SINK = "particle exactly on a sink (Phantom gives P/rho = inf)"
+FLAG_NO_SINKS = "no sinks: 0/0 in Phantom, floored to cs_min^2 by gfortran's max"
+
+_YIELDS = ("pressure", "sound_speed", "temperature")
+_PARAMS = (POLYK, QFACDISC, CS_MIN, MU)
+
+
+def _finish(ponrho: np.ndarray, state: EOSState, p, flags: dict) -> dict:
+    """Apply the cs_min floor and derive cs and T (the common tail of cases 3, 6, 7, 13, 14)."""
+    ponrho = fortran_max(ponrho, p.cs_min * p.cs_min)
+    out = {"ponrho": ponrho, "sound_speed": np.sqrt(ponrho), "flags": flags}
+    if "temperature" in state.quantities:
+        out["temperature"] = temperature_from_ponrho(ponrho, p.mu, state.units)
+    return out
+
+
+def _r2_from(xyz: np.ndarray, cx: float = 0.0, cy: float = 0.0, cz: float = 0.0) -> np.ndarray:
+    """(x-cx)^2 + (y-cy)^2 + (z-cz)^2 summed in Phantom's order."""
+    dx = xyz[:, 0] - cx
+    dy = xyz[:, 1] - cy
+    dz = xyz[:, 2] - cz
+    return dx * dx + dy * dy + dz * dz
+
+
+@register(3, "locally isothermal disc (about the origin)", needs=("xyz",), yields=_YIELDS, parameters=_PARAMS)
+def locally_isothermal(state: EOSState, p) -> dict:
+    """P/rho = max(polyk (x^2+y^2+z^2)^(-qfacdisc), cs_min^2); r is spherical, from the origin."""
+    r2 = _r2_from(state.xyz)
+    with np.errstate(divide="ignore", over="ignore"):
+        ponrho = p.polyk * np.power(r2, -p.qfacdisc)
+    flags = {FLAG_ON_CENTRE: (r2 == 0.0) & (p.qfacdisc > 0)}
+    return _finish(ponrho, state, p, flags)
+
+
+def effective_isink(isink: int, nsink: int) -> int:
+    """Phantom's init_eos turns isink = 0 into 1; anything outside 1..nsink is an error here."""
+    i = 1 if int(isink) == 0 else int(isink)
+    if not 1 <= i <= nsink:
+        raise ParameterError(f"ieos=6: isink={isink} but there are {nsink} sink(s); "
+                             f"set --set isink=N with 1 <= N <= {nsink}")
+    return i
+
+
+@register(6, "locally isothermal disc (about sink isink)", needs=("xyz", "sinks"), yields=_YIELDS,
+          parameters=_PARAMS + (ISINK,))
+def locally_isothermal_sink(state: EOSState, p) -> dict:
+    """As ieos 3 but r measured from sink ``isink`` (1-based; 0 means 1, as init_eos sets it)."""
+    sinks = state.sinks
+    if sinks.shape[0] == 0:
+        raise MissingInputError("ieos=6 needs at least one sink particle; the input has none")
+    i = effective_isink(p.isink, sinks.shape[0])
+    r2 = _r2_from(state.xyz, *sinks[i - 1, :3])
+    with np.errstate(divide="ignore", over="ignore"):
+        ponrho = p.polyk * np.power(r2, -p.qfacdisc)
+    flags = {FLAG_ON_SINK: (r2 == 0.0) & (p.qfacdisc > 0)}
+    return _finish(ponrho, state, p, flags)
+
+
+def _farris(state: EOSState, p, sinks: np.ndarray) -> dict:
+    """P/rho = polyk (sum m_i/r_i)^(2q) / (sum m_i)^(2q), summed over ``sinks`` in order."""
+    n = state.rho.shape[0]
+    mass_r = np.zeros(n)
+    mass = 0.0
+    on_sink = np.zeros(n, dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for x, y, z, m in sinks[:, :4]:  # a loop over sinks, not particles
+            r = np.sqrt(_r2_from(state.xyz, x, y, z))
+            on_sink |= r == 0.0
+            mass_r = mass_r + m / r
+            mass = mass + m
+        q2 = 2 * p.qfacdisc
+        ponrho = p.polyk * np.power(mass_r, q2) / np.power(mass, q2)
+    flags = {FLAG_ON_SINK: on_sink}
+    if sinks.shape[0] == 0:
+        flags[FLAG_NO_SINKS] = np.ones(n, dtype=bool)
+    return _finish(ponrho, state, p, flags)
+
+
+@register(13, "locally isothermal, Farris et al. (2014) generalised to N sinks", needs=("xyz", "sinks"),
+          yields=_YIELDS, parameters=_PARAMS)
+def farris_nsinks(state: EOSState, p) -> dict:
+    """Case 13: the Farris prescription summed over every sink."""
+    return _farris(state, p, state.sinks)
+
+
+@register(14, "locally isothermal, Farris et al. (2014) binary", needs=("xyz", "sinks"), yields=_YIELDS,
+          parameters=_PARAMS)
+def farris_binary(state: EOSState, p) -> dict:
+    """Case 14: the Farris prescription with sinks 1 and 2 only, whatever nptmass is.
+
+    With a single sink Phantom reads a zeroed second row (m2 = 0 at the origin); we do the same."""
+    sinks = state.sinks
+    if sinks.shape[0] == 0:
+        raise MissingInputError("ieos=14 needs two sink particles (a binary); the input has none")
+    two = np.zeros((2, 4))
+    k = min(2, sinks.shape[0])
+    two[:k] = sinks[:k, :4]
+    return _farris(state, p, two)

@@ -1,0 +1,153 @@
+"""The EOS registry: one entry per Phantom ``ieos``.
+
+A family module registers a model with the :func:`register` decorator, declaring what the model
+needs (``rho`` always; ``u``, ``xyz``, ``sinks``, ``temperature``, ``tables``...), what it yields
+(``pressure``, ``sound_speed``, ``temperature``, ``gamma``, ``mu``, ...), and the parameters it
+reads, with Phantom's defaults.  Adding an EOS means adding one module under ``phantomeos_cli/eos``:
+modules are discovered automatically (see :func:`load_all`).
+
+A model function has the signature ``func(state: EOSState, p: Params) -> dict`` and returns a
+dict with, in code units (T in K):
+
+* ``ponrho`` -- P/rho, as Phantom's ``equationofstate`` returns it (pressure is ponrho*rho);
+* ``sound_speed``;
+* ``temperature`` (K), where the model yields it;
+* optionally ``gamma``, ``mu``, extra outputs, and solver diagnostics ``iterations`` (int array)
+  and ``converged`` (bool array);
+* optionally ``flags``: ``{reason: bool mask}`` for particles where Phantom would stop (fatal)
+  or has no answer; those particles must already be NaN in the outputs.  The caller counts them.
+
+A model may skip outputs that are not in ``state.quantities``.
+"""
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from ..errors import UnsupportedEOSError
+from ..units import Units
+
+
+#: every input name a model may declare
+INPUT_NAMES = ("rho", "u", "xyz", "sinks", "temperature", "tables", "composition")
+#: every output name a model may declare
+OUTPUT_NAMES = ("pressure", "sound_speed", "temperature", "gamma", "mu")
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """A parameter of a model: Phantom's name, default, meaning, and where it can come from.
+
+    ``infile_key`` is the name in the .in file (None: not an .in option); ``header_key`` the name
+    in the dump header (None: not in the header).  ``default`` is Phantom's module default
+    (None: no default; the parameter must then be given).
+    """
+
+    name: str
+    default: Any
+    doc: str
+    infile_key: str | None = None
+    header_key: str | None = None
+    kind: type = float
+    #: applied to the header value, e.g. polyk = 2/3 RK2
+    header_transform: Callable[[float], Any] | None = None
+    #: allowed range (inclusive) for values given by the user, or None
+    minimum: float | None = None
+    maximum: float | None = None
+
+
+@dataclass
+class EOSState:
+    """Inputs handed to a model function.  Arrays are float64, shape (N,) or (N, 3) for xyz."""
+
+    rho: np.ndarray
+    units: Units
+    quantities: frozenset
+    u: np.ndarray | None = None
+    xyz: np.ndarray | None = None
+    sinks: np.ndarray | None = None  # (nsink, 4): x, y, z, m in code units
+    temperature: np.ndarray | None = None  # initial guess / state temperature [K]; None: own guess
+    extra: dict = field(default_factory=dict)  # e.g. tables directory, per-particle composition
+
+
+@dataclass(frozen=True)
+class EOSModel:
+    ieos: int
+    name: str
+    func: Callable[[EOSState, Any], dict]
+    needs: frozenset
+    optional: frozenset
+    yields: frozenset
+    parameters: tuple  # of ParamSpec
+    description: str = ""
+    iterative: bool = False
+    #: relative accuracy promised against Phantom's own numbers (round-off for closed forms,
+    #: the solver tolerance for iterative ones); the validation tests hold the model to it
+    tolerance: float = 1e-13
+
+    def param_names(self) -> list[str]:
+        return [p.name for p in self.parameters]
+
+
+_REGISTRY: dict[int, EOSModel] = {}
+_LOADED = False
+
+
+def register(ieos: int, name: str, *, needs=("rho",), optional=(), yields=("pressure", "sound_speed"),
+             parameters=(), description: str = "", iterative: bool = False, tolerance: float = 1e-13):
+    """Decorator adding a model function to the registry under ``ieos``."""
+    for n in tuple(needs) + tuple(optional):
+        if n not in INPUT_NAMES:
+            raise ValueError(f"unknown input name {n!r} for ieos {ieos}")
+    for n in yields:
+        if n not in OUTPUT_NAMES:
+            raise ValueError(f"unknown output name {n!r} for ieos {ieos}")
+
+    def deco(func):
+        if ieos in _REGISTRY and _REGISTRY[ieos].func is not func:
+            raise ValueError(f"ieos {ieos} registered twice ({_REGISTRY[ieos].func.__module__}, {func.__module__})")
+        _REGISTRY[ieos] = EOSModel(ieos, name, func, frozenset(needs) | {"rho"}, frozenset(optional),
+                                   frozenset(yields), tuple(parameters), description or (func.__doc__ or "").strip(),
+                                   iterative, tolerance)
+        return func
+
+    return deco
+
+
+def load_all() -> None:
+    """Import every module of ``phantomeos_cli.eos`` so that each registers its models."""
+    global _LOADED
+    if _LOADED:
+        return
+    from .. import eos as pkg
+
+    for info in pkgutil.iter_modules(pkg.__path__):
+        if info.name.startswith("_") or info.name == "registry":
+            continue
+        importlib.import_module(f"{pkg.__name__}.{info.name}")
+    _LOADED = True
+
+
+def supported() -> list[int]:
+    load_all()
+    return sorted(_REGISTRY)
+
+
+def get_model(ieos: int) -> EOSModel:
+    """The model for ``ieos``; a clear error listing the supported ones otherwise."""
+    load_all()
+    try:
+        return _REGISTRY[int(ieos)]
+    except (KeyError, ValueError, TypeError):
+        names = ", ".join(f"{k} ({m.name})" for k, m in sorted(_REGISTRY.items()))
+        raise UnsupportedEOSError(
+            f"ieos={ieos} is not a supported equation of state; supported: {names}") from None
+
+
+def all_models() -> Mapping[int, EOSModel]:
+    load_all()
+    return dict(sorted(_REGISTRY.items()))

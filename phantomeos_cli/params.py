@@ -1,0 +1,172 @@
+"""Parameter resolution: every parameter a model reads is resolved once, with its source.
+
+Priority: ``--set`` (or the ``params`` argument of :func:`phantomeos_cli.compute`) > the run's
+``.in`` file > the dump header > Phantom's default.  ``ieos`` itself follows the same rule, so the
+``.in`` file wins over the header: that is what Phantom's own analysis tools do
+(``extract_eos_from_hdr`` is false by default); a disagreement is reported as a warning.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import ParameterError
+from .eos.registry import EOSModel, ParamSpec
+
+SOURCE_SET = "--set"
+SOURCE_INFILE = ".in"
+SOURCE_HEADER = "header"
+SOURCE_DEFAULT = "default"
+
+
+@dataclass
+class Params:
+    """Resolved parameter values (attribute or item access) and where each came from."""
+
+    values: dict = field(default_factory=dict)
+    sources: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self.__dict__["values"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def __getitem__(self, name: str) -> Any:
+        return self.values[name]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.values
+
+    def get(self, name: str, default: Any = None) -> Any:
+        return self.values.get(name, default)
+
+    def as_records(self) -> dict:
+        """{name: {"value": ..., "source": ...}} with arrays summarised, JSON-ready."""
+        out = {}
+        for k, v in self.values.items():
+            out[k] = {"value": _jsonable(v), "source": self.sources.get(k, SOURCE_DEFAULT)}
+        return out
+
+    def to_json(self) -> str:
+        return json.dumps(self.as_records(), sort_keys=True)
+
+
+def _jsonable(v):
+    if isinstance(v, np.ndarray):
+        if v.ndim == 0:
+            return _jsonable(v.item())
+        return {"per_particle": True, "min": float(np.nanmin(v)) if v.size else None,
+                "max": float(np.nanmax(v)) if v.size else None}
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (np.floating,)):
+        v = float(v)
+    if isinstance(v, float) and not math.isfinite(v):
+        return str(v)
+    return v
+
+
+def convert_value(spec: ParamSpec, raw: Any, where: str) -> Any:
+    """Convert a raw value (text from --set/.in, number, or array) to the spec's kind."""
+    if isinstance(raw, np.ndarray) and raw.ndim > 0:
+        return raw.astype(np.int64 if spec.kind is int else np.float64)
+    try:
+        if spec.kind is int:
+            if isinstance(raw, str):
+                val = int(float(raw.replace("d", "e").replace("D", "e")))
+            else:
+                val = int(raw)
+        elif spec.kind is bool:
+            val = raw if isinstance(raw, bool) else str(raw).strip().upper() in ("T", "TRUE", ".TRUE.", "1", "YES")
+        elif spec.kind is str:
+            val = str(raw)
+        else:
+            val = float(raw.replace("d", "e").replace("D", "e")) if isinstance(raw, str) else float(raw)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{where}: parameter {spec.name}={raw!r} is not a valid {spec.kind.__name__}; "
+                             f"give e.g. {spec.name}={spec.default if spec.default is not None else 1}") from None
+    return val
+
+
+def _check_range(spec: ParamSpec, val: Any, where: str) -> None:
+    if isinstance(val, (int, float)) and not isinstance(val, bool):
+        if spec.minimum is not None and val < spec.minimum:
+            raise ParameterError(f"{where}: {spec.name}={val} is below its minimum {spec.minimum}")
+        if spec.maximum is not None and val > spec.maximum:
+            raise ParameterError(f"{where}: {spec.name}={val} is above its maximum {spec.maximum}")
+
+
+def resolve(model: EOSModel, *, header: Mapping | None = None, infile: Mapping | None = None,
+            overrides: Mapping | None = None, infile_name: str = ".in file",
+            override_source: str = SOURCE_SET) -> Params:
+    """Resolve each of ``model.parameters``: overrides > .in > header > default.
+
+    ``infile`` is the parsed .in file ({key: text}); ``header`` the dump header dict.  Raises
+    :class:`ParameterError` for unknown override names and for required parameters (default None)
+    that no source gives.
+    """
+    header = header or {}
+    infile = infile or {}
+    overrides = dict(overrides or {})
+    specs = {s.name: s for s in model.parameters}
+    unknown = [k for k in overrides if k not in specs and k != "ieos"]
+    if unknown:
+        known = ", ".join(specs) or "(none)"
+        raise ParameterError(f"parameter(s) {', '.join(unknown)} not used by ieos={model.ieos} ({model.name}); "
+                             f"its parameters are: {known}")
+    p = Params()
+    for name, spec in specs.items():
+        if name in overrides:
+            val, src = convert_value(spec, overrides[name], override_source), override_source
+            _check_range(spec, val, override_source)
+        elif spec.infile_key and _infile_has(infile, spec.infile_key):
+            val, src = convert_value(spec, _infile_get(infile, spec.infile_key), infile_name), SOURCE_INFILE
+        elif spec.header_key and spec.header_key in header:
+            raw = header[spec.header_key]
+            if spec.header_transform is not None:
+                raw = spec.header_transform(raw)
+            val, src = convert_value(spec, raw, "dump header"), SOURCE_HEADER
+        elif spec.default is not None:
+            val, src = spec.default, SOURCE_DEFAULT
+        else:
+            places = [s for s in ((f"header key {spec.header_key!r}" if spec.header_key else None),
+                                  (f".in option {spec.infile_key!r}" if spec.infile_key else None)) if s]
+            raise ParameterError(
+                f"ieos={model.ieos} needs parameter {name} ({spec.doc}) and "
+                f"{' or '.join(places) or 'no source'} gives it; pass --set {name}=VALUE")
+        p.values[name] = val
+        p.sources[name] = src
+    return p
+
+
+def _infile_has(infile: Mapping, key: str) -> bool:
+    return key in infile or key.lower() in {k.lower() for k in infile}
+
+
+def _infile_get(infile: Mapping, key: str):
+    if key in infile:
+        return infile[key]
+    for k, v in infile.items():
+        if k.lower() == key.lower():
+            return v
+    raise KeyError(key)
+
+
+def parse_set_options(items) -> dict:
+    """``["gamma=1.4", "mu=0.6"]`` -> {"gamma": "1.4", "mu": "0.6"} (text; converted at resolution)."""
+    out = {}
+    for item in items or ():
+        if "=" not in item:
+            raise ParameterError(f"--set {item!r}: expected NAME=VALUE, e.g. --set mu=0.6")
+        k, v = item.split("=", 1)
+        k, v = k.strip(), v.strip()
+        if not k or not v:
+            raise ParameterError(f"--set {item!r}: expected NAME=VALUE, e.g. --set mu=0.6")
+        out[k] = v
+    return out
