@@ -1,0 +1,166 @@
+"""Barotropic EOS for star formation: ieos 8 (Phantom's ``eos_barotropic``, Bate, Bonnell & Bromm 2003).
+
+P/rho is a prescribed function of density alone, piecewise in code-unit density:
+
+    rho < rhocritT             polyk2                                   (warm medium, gamma 1)
+    rhocritT <= rho < rhocrit0 10^(log10 polyk2 + slope (log10 rhocritT - log10 rho))   (transition, gamma 1)
+    rhocrit0 <= rho < rhocrit1 polyk                                    (gamma 1)
+    rhocrit1 <= rho < rhocrit2 polyk (rho/rhocrit1)^(gamma1-1)
+    rhocrit2 <= rho < rhocrit3 fac2  (rho/rhocrit2)^(gamma2-1)
+    rhocrit3 <= rho < rhocrit4 fac3  (rho/rhocrit3)^(gamma3-1)
+    rhocrit4 <= rho            fac4  (rho/rhocrit4)^(gamma4-1)
+
+cs = sqrt(gamma P/rho) with the local gamma of the branch, T = temperature_coef mu P/rho.
+
+What Phantom's ``init_eos_barotropic`` does once, reproduced by :func:`barotropic_setup`:
+
+* thresholds are converted to code units once, ``rhocritNcgs/unit_density``, and compared with strict ``<``
+  (a density exactly at a threshold takes the upper branch);
+* fac2 = polyk (rhocrit2/rhocrit1)^(gamma1-1), fac3 = fac2 (rhocrit3/rhocrit2)^(gamma2-1),
+  fac4 = fac3 (rhocrit4/rhocrit3)^(gamma3-1) (gamma3, which makes P continuous at rhocrit4; a comment in
+  Phantom's get_eos_barotropic says gamma2, the code uses gamma3);
+* rhocritT = rhocrit0 (1 - drhocrit0) and slope = (log10 polyk - log10 polyk2)/(log10 rhocritT - log10 rhocrit0);
+* if polyk or polyk2 < tiny, drhocrit0 := 0; with drhocrit0 = 0 the transition band is removed by moving
+  rhocritT to rhocrit0 and setting rhocrit0 = 0, so P/rho jumps from polyk2 to polyk at the original rhocrit0
+  (a designed discontinuity);
+* if rhocrit0cgs > 0 but polyk2 < tiny (the default polyk2 = 0) Phantom warns and resets rhocritT = rhocrit0 = 0:
+  no warm medium at all;
+* thresholds out of order (rhocrit_i > rhocrit_{i+1}, checked in code units before the resets) make init_eos
+  fail in Phantom; here they raise :class:`ParameterError`.
+
+Outputs: pressure, sound speed, temperature as Phantom returns them.  ``gamma`` is phantom-eos's own
+addition: Phantom's equationofstate computes the branch gamma internally but does not return it (the
+reference ``gamma_out`` merely echoes gamma_local); ours is the value Phantom's ``gamma_barotropic(rho)`` gives.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from ._common import MU, POLYK, POLYK2, temperature_from_ponrho
+from .registry import EOSState, ParamSpec, register
+
+_TINY = np.finfo(np.float64).tiny
+
+# Phantom's eos_barotropic module defaults; .in option names as write_options_eos_barotropic writes them
+DRHOCRIT0 = ParamSpec("drhocrit0", 0.50, "width of the warm-to-cold transition below rhocrit0, as a fraction of "
+                      "rhocrit0 (.in 'drhocrit')", infile_key="drhocrit", minimum=0.0, maximum=1.0)
+RHOCRIT0 = ParamSpec("rhocrit0cgs", 1.e-18, "critical density 0 [g/cm^3] (.in 'rhocrit0')", infile_key="rhocrit0",
+                     minimum=0.0)
+RHOCRIT1 = ParamSpec("rhocrit1cgs", 1.e-14, "critical density 1 [g/cm^3] (.in 'rhocrit1')", infile_key="rhocrit1",
+                     minimum=0.0)
+RHOCRIT2 = ParamSpec("rhocrit2cgs", 1.e-10, "critical density 2 [g/cm^3] (.in 'rhocrit2')", infile_key="rhocrit2",
+                     minimum=0.0)
+RHOCRIT3 = ParamSpec("rhocrit3cgs", 1.e-3, "critical density 3 [g/cm^3] (.in 'rhocrit3')", infile_key="rhocrit3",
+                     minimum=0.0)
+RHOCRIT4 = ParamSpec("rhocrit4cgs", 1.e-1, "critical density 4 [g/cm^3] (.in 'rhocrit4')", infile_key="rhocrit4",
+                     minimum=0.0)
+GAMMA1 = ParamSpec("gamma1", 1.4, "adiabatic index between rhocrit1 and rhocrit2", infile_key="gamma1", minimum=1.0)
+GAMMA2 = ParamSpec("gamma2", 1.1, "adiabatic index between rhocrit2 and rhocrit3", infile_key="gamma2", minimum=1.0)
+GAMMA3 = ParamSpec("gamma3", 5.0 / 3.0, "adiabatic index between rhocrit3 and rhocrit4", infile_key="gamma3",
+                   minimum=1.0)
+GAMMA4 = ParamSpec("gamma4", 1.1, "adiabatic index above rhocrit4", infile_key="gamma4", minimum=1.0)
+
+WARN_NO_WARM = ("warm medium defined by rhocrit0 but polyk2 = 0: Phantom's init_eos resets rhocrit0 = 0 "
+                "(no warm phase)")
+FLAG_TRANSITION_NAN = "drhocrit0 = 1: Phantom's transition formula gives 0*inf = NaN (rhocritT = 0)"
+
+
+@dataclass(frozen=True)
+class BarotropicSetup:
+    """What init_eos_barotropic leaves in the module, code units."""
+
+    rhocritT: float
+    rhocrit: tuple  # rhocrit0 (possibly reset to 0), rhocrit1..4
+    drhocrit0: float
+    fac: tuple  # fac2, fac3, fac4
+    log10polyk2: float
+    log10rhocritT: float
+    slope: float
+    warm_medium_reset: bool
+
+    def thresholds(self) -> np.ndarray:
+        """The seven-branch thresholds in test order: rhocritT, rhocrit0..rhocrit4."""
+        return np.array((self.rhocritT,) + tuple(self.rhocrit), dtype=float)
+
+
+def barotropic_setup(p, unit_density: float) -> BarotropicSetup:
+    """Phantom's init_eos_barotropic (module state after init), with its resets and order checks."""
+    if not unit_density > 0.0:
+        raise ParameterError(f"ieos=8: unit_density = {unit_density} must be > 0 (Phantom's init_eos ierr=3)")
+    polyk, polyk2 = float(p.polyk), float(p.polyk2)
+    rc = [float(c) / unit_density for c in (p.rhocrit0cgs, p.rhocrit1cgs, p.rhocrit2cgs, p.rhocrit3cgs,
+                                            p.rhocrit4cgs)]
+    g1, g2, g3 = float(p.gamma1), float(p.gamma2), float(p.gamma3)
+    with np.errstate(all="ignore"):
+        fac2 = polyk * float(np.power(rc[2] / rc[1], g1 - 1.0))
+        fac3 = fac2 * float(np.power(rc[3] / rc[2], g2 - 1.0))
+        fac4 = fac3 * float(np.power(rc[4] / rc[3], g3 - 1.0))
+    bad = [i for i in range(4) if rc[i] > rc[i + 1]]
+    if bad:
+        pairs = ", ".join(f"rhocrit{i}cgs > rhocrit{i + 1}cgs" for i in bad)
+        raise ParameterError(f"ieos=8: incorrect ordering of rhocrit ({pairs}); Phantom's init_eos fails")
+    drho = float(p.drhocrit0)
+    if polyk < _TINY or polyk2 < _TINY:
+        drho = 0.0
+    with np.errstate(all="ignore"):
+        if drho > 0.0:
+            rhocritT = rc[0] * (1.0 - drho)
+            log10polyk2 = float(np.log10(polyk2))
+            log10rhocritT = float(np.log10(rhocritT))
+            slope = (float(np.log10(polyk)) - log10polyk2) / (log10rhocritT - float(np.log10(rc[0])))
+        else:
+            rhocritT = rc[0]
+            rc[0] = 0.0
+            log10polyk2 = log10rhocritT = slope = 0.0
+    reset = float(p.rhocrit0cgs) > 0.0 and polyk2 < _TINY
+    if reset:  # Phantom prints a warning and removes the warm medium
+        drho = 0.0
+        rhocritT = 0.0
+        rc[0] = 0.0
+    return BarotropicSetup(rhocritT, tuple(rc), drho, (fac2, fac3, fac4), log10polyk2, log10rhocritT, slope, reset)
+
+
+def branch_index(rho: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
+    """Index of the first threshold t_i with rho < t_i (len(thresholds) if none), as a chain of strict
+    ``if (rho < t_i) ... elseif`` tests gives it.
+
+    The running maximum of the thresholds has the same "first i" and is sorted, so one searchsorted does
+    it even when a reset left a threshold out of order (e.g. rhocrit0 = 0 after rhocritT > 0).  NaN rho
+    sorts last and falls through every test, as in Fortran."""
+    return np.searchsorted(np.maximum.accumulate(thresholds), rho, side="right")
+
+
+@register(8, "barotropic (star formation)", yields=("pressure", "sound_speed", "temperature", "gamma"),
+          parameters=(POLYK, POLYK2, DRHOCRIT0, RHOCRIT0, RHOCRIT1, RHOCRIT2, RHOCRIT3, RHOCRIT4,
+                      GAMMA1, GAMMA2, GAMMA3, GAMMA4, MU))
+def barotropic(state: EOSState, p) -> dict:
+    """eos.f90 case(8): get_eos_barotropic after init_eos_barotropic."""
+    s = barotropic_setup(p, state.units.unit_density)
+    if s.warm_medium_reset and WARN_NO_WARM not in p.warnings:  # Phantom: a warning from init_eos
+        p.warnings.append(WARN_NO_WARM)
+    rho = state.rho
+    b = branch_index(rho, s.thresholds())
+    polyk, polyk2 = float(p.polyk), float(p.polyk2)
+    fac2, fac3, fac4 = s.fac
+    rc = s.rhocrit
+    # per branch: coefficient, reference density, gamma.  Branches 0 and 2 are the constants polyk2 and
+    # polyk (exponent 0: x**0 = 1 exactly, also for inf/0); branch 1 (transition) is evaluated apart.
+    coef = np.array((polyk2, 0.0, polyk, polyk, fac2, fac3, fac4))
+    ref = np.array((1.0, 1.0, 1.0, rc[1], rc[2], rc[3], rc[4]))
+    gam = np.array((1.0, 1.0, 1.0, float(p.gamma1), float(p.gamma2), float(p.gamma3), float(p.gamma4)))
+    g = gam[b]
+    with np.errstate(all="ignore"):
+        ponrho = coef[b] * np.power(rho / ref[b], g - 1.0)
+        trans = b == 1
+        flags = {}
+        if np.any(trans):
+            ponrho[trans] = np.power(10.0, s.log10polyk2 + s.slope * (s.log10rhocritT - np.log10(rho[trans])))
+            flags[FLAG_TRANSITION_NAN] = trans & np.isnan(ponrho)
+        cs = np.sqrt(g * ponrho)
+    out = {"ponrho": ponrho, "sound_speed": cs, "gamma": g, "flags": flags}
+    if "temperature" in state.quantities:
+        out["temperature"] = temperature_from_ponrho(ponrho, p.mu, state.units)
+    return out

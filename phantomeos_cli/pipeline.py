@@ -1,0 +1,176 @@
+"""From a :class:`~phantomeos_cli.reader.Dump` to EOS values for its gas particles.
+
+Steps: find and parse the run's .in file; decide ieos (``--set ieos`` > .in > header, as Phantom's
+analysis tools take it from the .in file); resolve the model's parameters (``--set`` > .in >
+header > default); select the particles Phantom's EOS handles (gas, itype 1, and boundary,
+itype 3, which Phantom's get_partinfo treats as gas; h > 0); compute rho from h as Phantom's
+``rhoh`` does, using the gas density in one-fluid dust dumps; call :func:`phantomeos_cli.compute`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Mapping
+
+import numpy as np
+
+from .api import EOSResult, compute, normalise_quantities
+from .errors import DumpReadError, MissingInputError, ParameterError
+from .eos.registry import EOSModel, get_model
+from .infile import infile_for_dump, read_infile
+from .params import Params, resolve
+from .reader import IBOUNDARY, IGAS, Dump, read_dump
+
+
+@dataclass
+class DumpResult:
+    """EOS values for a dump's gas particles, with everything needed to write and explain them."""
+
+    dump: Dump
+    ieos: int
+    model: EOSModel
+    result: EOSResult
+    density: np.ndarray  # gas density used by the EOS, code units
+    index: np.ndarray  # 1-based position in the dump of each row
+    infile_path: Path | None
+    warnings: list = field(default_factory=list)
+
+    @property
+    def params(self) -> Params:
+        return self.result.params
+
+
+def gas_mask(dump: Dump) -> np.ndarray:
+    """Particles Phantom's EOS handles: itype 1 or 3 (isgas in get_partinfo) with h > 0."""
+    itype = dump.itype()
+    h = np.asarray(dump.column("h"))
+    return ((itype == IGAS) | (itype == IBOUNDARY)) & (h > 0)
+
+
+def density_from_h(dump: Dump, mask: np.ndarray) -> np.ndarray:
+    """rho = massoftype(itype) (hfact/|h|)^3 (part.F90: rhoh), from the stored float32 h in float64.
+
+    The cube is x*x*x as gfortran evaluates ``**3``.  In one-fluid dust dumps the gas density
+    rho (1 - sum dustfrac) is returned (cons2prim's gasfrac)."""
+    if "hfact" not in dump.header:
+        raise DumpReadError(f"{dump.path}: header has no 'hfact'; cannot compute density from h "
+                            f"(is this a complete Phantom dump?)")
+    hfact = float(dump.header["hfact"])
+    mot = dump.massoftype()
+    itype = dump.itype()[mask]
+    if mot.size == 0 or itype.max(initial=1) > mot.size:
+        raise DumpReadError(f"{dump.path}: header massoftype does not cover particle types {sorted(set(itype))}")
+    pmass = mot[itype - 1]
+    h = np.abs(np.asarray(dump.column("h"))[mask].astype(np.float64))
+    x = hfact / h
+    rho = pmass * (x * x * x)
+    if dump.is_one_fluid_dust():
+        cols = dump.dustfrac_columns()
+        if cols:
+            total = np.zeros_like(rho)
+            for c in cols:
+                total = total + np.asarray(dump.column(c), dtype=np.float64)[mask]
+            rho = rho * (1.0 - total)
+    return rho
+
+
+def decide_ieos(dump: Dump, infile: Mapping, overrides: Mapping, warnings: list, infile_path=None) -> int:
+    """``--set ieos`` > .in > header; warn when the header and the .in disagree."""
+    hdr = dump.header.get("ieos")
+    inf = infile.get("ieos")
+    try:
+        inf = int(float(inf)) if inf is not None else None
+    except ValueError:
+        raise ParameterError(f"{infile_path}: ieos = {infile.get('ieos')!r} is not an integer") from None
+    if "ieos" in overrides:
+        try:
+            return int(float(overrides["ieos"]))
+        except ValueError:
+            raise ParameterError(f"--set ieos={overrides['ieos']!r}: not an integer") from None
+    if inf is not None:
+        if hdr is not None and int(hdr) != inf:
+            warnings.append(f"ieos differs: header {int(hdr)}, {infile_path} {inf}; using the .in value "
+                            f"(Phantom's analysis tools do the same); override with --set ieos=N")
+        return inf
+    if hdr is None:
+        raise DumpReadError(f"{dump.path}: header has no 'ieos' and no .in file was found; "
+                            f"give --infile RUN.in or --set ieos=N")
+    return int(hdr)
+
+
+def _header_vs_infile(model: EOSModel, dump: Dump, infile: Mapping, params: Params, warnings: list) -> None:
+    """Warn where a parameter is in both header and .in with different values."""
+    for spec in model.parameters:
+        if spec.header_key and spec.infile_key and spec.header_key in dump.header and spec.infile_key in infile:
+            try:
+                a = float(dump.header[spec.header_key])
+                b = float(str(infile[spec.infile_key]).replace("d", "e").replace("D", "e"))
+            except ValueError:
+                continue
+            if not np.isclose(a, b, rtol=1e-6, atol=0):
+                warnings.append(f"{spec.name}: header {a!r} vs .in {b!r}; using {params.sources[spec.name]} value")
+
+
+def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
+                   tables=None, strict: bool = False) -> DumpResult:
+    """EOS values for the gas particles of ``dump`` (a :class:`Dump` or a path).
+
+    ``infile``: path of the run's .in file, a parsed dict, False to ignore any, or None to find it by
+    Phantom's naming beside the dump.  ``overrides``: {name: value} (``--set``), including ``ieos``.
+    """
+    if not isinstance(dump, Dump):
+        dump = read_dump(dump)
+    overrides = dict(overrides or {})
+    warns: list[str] = []
+    infile_path = None
+    if infile is None:
+        infile_path = infile_for_dump(dump.path)
+        infile_dict = read_infile(infile_path) if infile_path else {}
+        if infile_path is None:
+            warns.append(f"no .in file found beside {dump.path.name}; parameters only in the .in file "
+                         f"(mu, X, Z, ...) take Phantom's defaults; give --infile RUN.in")
+    elif infile is False:
+        infile_dict = {}
+    elif isinstance(infile, Mapping):
+        infile_dict = dict(infile)
+    else:
+        infile_path = Path(infile)
+        infile_dict = read_infile(infile_path)
+
+    ieos = decide_ieos(dump, infile_dict, overrides, warns, infile_path)
+    model = get_model(ieos)
+    quantities = normalise_quantities(model, quantities)
+    ieos_source = "--set" if "ieos" in overrides else (".in" if "ieos" in infile_dict else "header")
+    overrides.pop("ieos", None)
+    params = resolve(model, header=dump.header, infile=infile_dict, overrides=overrides,
+                     infile_name=str(infile_path or ".in"))
+    params.values["ieos"], params.sources["ieos"] = ieos, ieos_source
+    _header_vs_infile(model, dump, infile_dict, params, warns)
+
+    mask = gas_mask(dump)
+    if not mask.any():
+        raise DumpReadError(f"{dump.path}: no gas particles (itype 1 or 3 with h > 0) to compute an EOS for")
+    rho = density_from_h(dump, mask)
+    inputs = model.needs | model.optional
+    kw = {}
+    if "u" in inputs and dump.has("u"):
+        kw["u"] = np.asarray(dump.column("u"), dtype=np.float64)[mask]
+    if "xyz" in inputs:
+        kw["xyz"] = dump.xyz()[mask]
+    if "sinks" in inputs:
+        if dump.nsink == 0 and "sinks" in model.needs:
+            raise MissingInputError(f"{dump.path}: ieos={ieos} ({model.name}) needs sink particles but the dump "
+                                    f"has none; check ieos (--set ieos=3 centres on the origin)")
+        kw["sinks"] = dump.sink_array()
+        if ieos == 14 and dump.nsink == 1:
+            warns.append("ieos=14 with one sink: Phantom uses a zero-mass second sink at the origin; so do we")
+    if "temperature" in inputs and dump.has("temperature"):
+        kw["temperature"] = np.asarray(dump.column("temperature"), dtype=np.float64)[mask]
+    if "u" in model.needs and "u" not in kw:
+        raise MissingInputError(f"{dump.path}: ieos={ieos} ({model.name}) needs u but the dump stores none "
+                                f"(an isothermal build?); check ieos with --set ieos=N")
+    res = compute(ieos, rho, units=dump.units, quantities=quantities, tables=tables, strict=strict,
+                  resolved=params, **kw)
+    warns.extend(params.warnings)
+    return DumpResult(dump=dump, ieos=ieos, model=model, result=res, density=rho,
+                      index=dump.index[mask], infile_path=infile_path, warnings=warns)

@@ -1,0 +1,192 @@
+"""Reading Phantom dumps into one plain container, :class:`Dump`.
+
+The reader knows nothing of equations of state: it yields arrays, the header, sinks, units and
+the path.  Native (Fortran binary) dumps are read with sarracen; HDF5 dumps (``phantom2hdf5``)
+with h5py (:mod:`phantomeos_cli.reader_hdf5`).  The format is detected from the file's content.
+
+Particles with h <= 0 (accreted or dead) are not returned (sarracen drops them too); ``index``
+holds each returned particle's 1-based position in the dump, so rows can be matched to the file.
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Mapping
+
+import numpy as np
+
+from .errors import DumpReadError
+from .units import Units
+
+HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
+
+IGAS = 1
+IBOUNDARY = 3
+IDUST = 7
+
+
+class LazyColumns(Mapping):
+    """name -> array, loaded on first access from a loader (so unneeded columns are never read)."""
+
+    def __init__(self, loaders: Mapping[str, Callable[[], np.ndarray]]):
+        self._loaders = dict(loaders)
+        self._arrays: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._arrays:
+            if name not in self._loaders:
+                raise KeyError(name)
+            self._arrays[name] = self._loaders[name]()
+        return self._arrays[name]
+
+    def __iter__(self):
+        return iter(self._loaders)
+
+    def __len__(self) -> int:
+        return len(self._loaders)
+
+    def loaded(self) -> list[str]:
+        return list(self._arrays)
+
+
+@dataclass
+class Dump:
+    """A Phantom dump: per-particle ``columns`` (code units), ``header``, ``sinks``, ``units``.
+
+    ``columns`` maps names (x, y, z, h, u, itype, dustfrac, pressure, temperature, ...) to (N,)
+    arrays; ``sinks`` maps sink column names (x, y, z, m, h, ...) to (nsink,) arrays.
+    ``header['massoftype']`` is an array over types; ``index`` the 1-based file positions.
+    """
+
+    path: Path
+    format: str
+    header: dict
+    units: Units
+    columns: Mapping
+    index: np.ndarray
+    sinks: dict = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return int(self.index.shape[0])
+
+    @property
+    def nsink(self) -> int:
+        return int(len(self.sinks.get("x", ())))
+
+    def has(self, name: str) -> bool:
+        return name in self.columns
+
+    def column(self, name: str) -> np.ndarray:
+        try:
+            return self.columns[name]
+        except KeyError:
+            raise DumpReadError(f"{self.path}: the dump has no '{name}' column") from None
+
+    def itype(self) -> np.ndarray:
+        """Particle types (1 = gas) ; a single-type dump has no itype array: all gas."""
+        if "itype" in self.columns:
+            return np.asarray(self.columns["itype"], dtype=np.int64)
+        return np.full(self.n, IGAS, dtype=np.int64)
+
+    def xyz(self) -> np.ndarray:
+        return np.column_stack([np.asarray(self.column(c), dtype=np.float64) for c in ("x", "y", "z")])
+
+    def sink_array(self) -> np.ndarray:
+        """(nsink, 4): x, y, z, m in code units."""
+        if not self.nsink:
+            return np.zeros((0, 4))
+        return np.column_stack([np.asarray(self.sinks[c], dtype=np.float64) for c in ("x", "y", "z", "m")])
+
+    @property
+    def file_identifier(self) -> str:
+        return str(self.header.get("file_identifier", ""))
+
+    def is_one_fluid_dust(self) -> bool:
+        """Phantom writes '(hydro+1dust)' in one-fluid dust dumps; only then does the gas EOS use
+        rho_gas = rho (1 - sum dustfrac).  Two-fluid dumps also carry dustfrac, which is not used."""
+        return "1dust" in self.file_identifier
+
+    def dustfrac_columns(self) -> list[str]:
+        return sorted(c for c in self.columns if c.startswith("dustfrac"))
+
+    def massoftype(self) -> np.ndarray:
+        return np.asarray(self.header.get("massoftype", []), dtype=np.float64)
+
+
+def detect_format(path: Path) -> str:
+    """'hdf5' or 'phantom' from the file's first bytes; a one-line error otherwise."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(8)
+    except FileNotFoundError:
+        raise DumpReadError(f"{path}: no such file; check the path (a dump such as disc_00100)") from None
+    except IsADirectoryError:
+        raise DumpReadError(f"{path}: is a directory, not a dump file") from None
+    except OSError as exc:
+        raise DumpReadError(f"{path}: cannot open ({exc.strerror})") from None
+    if head.startswith(HDF5_MAGIC):
+        return "hdf5"
+    if len(head) < 8:
+        raise DumpReadError(f"{path}: file is empty or truncated ({len(head)} bytes); not a Phantom dump")
+    marker = int.from_bytes(head[:4], "little")
+    if not 8 <= marker <= 64:
+        raise DumpReadError(f"{path}: not a Phantom dump (no Fortran record marker at the start); "
+                            f"give a native Phantom dump or its phantom2hdf5 .h5 twin")
+    return "phantom"
+
+
+def read_dump(path, *, columns=None) -> Dump:
+    """Read a native or HDF5 Phantom dump.  ``columns``: names to load where the format allows
+    reading selectively (HDF5); None loads lazily on demand."""
+    path = Path(path)
+    fmt = detect_format(path)
+    if fmt == "hdf5":
+        from .reader_hdf5 import read_hdf5_dump
+
+        return read_hdf5_dump(path, columns=columns)
+    return _read_native(path)
+
+
+def canonical_header(params: Mapping) -> dict:
+    """sarracen's params -> a plain header dict; massoftype/npartoftype gathered into arrays."""
+    header = {}
+    for k, v in params.items():
+        if k in ("def_int_dtype", "def_real_dtype"):
+            continue
+        header[k] = v.item() if isinstance(v, np.generic) else v
+    ntypes = int(header.get("ntypes", 8))
+    header["massoftype"] = np.array(
+        [float(header.get("massoftype" if i == 1 else f"massoftype_{i}", 0.0)) for i in range(1, ntypes + 1)])
+    header["npartoftype"] = np.array(
+        [int(header.get("npartoftype" if i == 1 else f"npartoftype_{i}", 0)) for i in range(1, ntypes + 1)])
+    return header
+
+
+def _read_native(path: Path) -> Dump:
+    import sarracen  # heavy import: only when reading
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = sarracen.read_phantom(str(path), separate_types="sinks", ignore_inactive=True)
+    except AssertionError:
+        raise DumpReadError(f"{path}: not a Phantom dump (sarracen could not determine the precision); "
+                            f"give a native Phantom dump or its phantom2hdf5 .h5 twin") from None
+    except Exception as exc:  # truncated or corrupt files raise many kinds of error
+        raise DumpReadError(f"{path}: cannot read as a Phantom dump, the file may be truncated or corrupt "
+                            f"({type(exc).__name__}: {exc})") from None
+    if isinstance(res, list):
+        sdf = res[0]
+        sinks_df = res[1] if len(res) > 1 else None
+    else:
+        sdf, sinks_df = res, None
+    header = canonical_header(sdf.params)
+    columns = {c: sdf[c].to_numpy() for c in sdf.columns}
+    index = np.asarray(sdf.index, dtype=np.int64) + 1
+    sinks = {}
+    if sinks_df is not None and len(sinks_df):
+        sinks = {c: sinks_df[c].to_numpy() for c in sinks_df.columns}
+    return Dump(path=path, format="phantom", header=header, units=Units.from_header(header),
+                columns=columns, index=index, sinks=sinks)
