@@ -1,0 +1,143 @@
+"""HII-region two-temperature "equations of state": ieos 21 (isothermal build) and 22 (adiabatic).
+
+Phantom's ``eos_HIIR`` module flips a particle between a neutral state and a photoionised state at
+``Tion = 1e4 K`` with ``muion = 0.5``.  The ionisation itself is done elsewhere (``H2regions``): it
+marks a particle ionised by setting its stored temperature to exactly ``Tion`` (ieos 21) or its u to
+exactly ``uIon`` (ieos 22).  The EOS only *recognises* that mark.
+
+Constants set by ``init_eos_HIIR`` (see :func:`hiir_constants`), with ``kb_on_mh`` (not Rg):
+
+* ``polykion = (kb_on_mh*Tion/muion) / unit_velocity^2``, ``csion = sqrt(polykion)``
+* ``uIon = (kb_on_mh*Tion) / (muion*(gamma-1)) / unit_velocity^2`` if gamma > 1, else ``1.5*polykion``
+  -- from the *module* gamma at init, not a particle's gamma_local;
+* ``Tcold = polyk*gmw*temperature_coef`` (reported only; the EOS itself never uses it).
+
+**ieos 21** -- input ``temperature`` (needed).  Ionised iff ``|T_in - 1e4| < epsilon(1.0) = 2.22e-16``
+(an absolute tolerance, far below the 1.8e-12 ulp of 1e4: effectively ``T_in == 10000.0``):
+P/rho = polykion, T = 1e4.  Otherwise (including NaN or -1): P/rho = polyk, T = temperature_coef*mu*polyk.
+cs = sqrt(P/rho).  u is not used.  In a dump, Phantom stores the temperature for ieos 21 and 22
+(``eos_outputs_temp``: a ``temperature`` column, eos_vars(itemp)); H2regions writes exactly 1e4 K into
+it for ionised particles (exact in float32 small dumps too).  The pipeline passes that column.
+*Without a temperature we raise MissingInputError* rather than silently treating every particle as
+neutral: the ionisation state lives only in that column, and an all-neutral answer would erase the HII
+region (P/rho off by polykion/polyk) without a word.  To get Phantom's analysis-wrapper behaviour
+(``get_temperature`` etc. pass tempi = -1, hence all neutral) pass ``temperature=-1`` explicitly.
+
+**ieos 22** -- input ``u`` (needed).  gamma < tiny is fatal (checked first, even for ionised particles).
+Ionised iff ``|u - uIon| < 2.22e-16`` *absolute*, in code units (so a few ulp of uIon for uIon ~ 0.3):
+P/rho = polykion, cs = sqrt(polykion), T = 1e4 exactly.  Otherwise as ieos 2: u < 0 fatal (-0.0
+passes), P/rho = (gamma-1) u, or 2/3 u when gamma <= 1.0001; cs = sqrt(gamma P/rho);
+T = temperature_coef*mu*P/rho.  On the neutral side next to uIon, P/rho is continuous but cs and T
+jump (T from 1e4 to ~4.7e4 K for gmw = 2.381, cs from sqrt(polykion) to sqrt(gamma polykion)): Phantom's
+discontinuity, reproduced.  Phantom with no u (ISOTHERMAL build, its mode 2) dereferences the absent
+argument and segfaults; we raise MissingInputError.  Inside a run Phantom passes a per-particle mu
+(eos_vars(imu): muion, gmw, or a blend at the Stromgren edge) that dumps do not store, so from a dump the
+neutral-branch T uses the run's ``mu`` (gmw) -- pass a per-particle ``mu`` array to do otherwise.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import constants
+from ..errors import MissingInputError
+from ..units import Units
+from ._common import GAMMA, MU, POLYK, sqrt_nowarn
+from .registry import EOSState, ParamSpec, register
+
+#: Phantom's eos_HIIR parameters
+TION = 10000.0
+MUION = 0.5
+#: gfortran's epsilon(1.0) for real(8)
+EPSILON = float(np.finfo(np.float64).eps)
+_TINY = float(np.finfo(np.float64).tiny)
+
+FLAG_U_NEGATIVE = "u < 0 on the neutral branch (Phantom stops: 'utherm < 0'); set to NaN"
+FLAG_GAMMA_UNSET = "gamma < tiny (Phantom stops: 'gamma not set for adiabatic eos'); set to NaN"
+FLAG_POLYK_NEGATIVE = "polyk < 0: cs = sqrt(negative) is NaN in Phantom too"
+
+#: uIon as a parameter: Phantom's module variable, normally derived by init from the module gamma
+UION = ParamSpec("uIon", -1.0, "u marking an ionised particle, code units; default (any value < 0): "
+                 "derived as init_eos_HIIR does from gamma and the units (set it only to pin uIon when "
+                 "per-particle gamma_local differs from the run's gamma)")
+
+
+def polykion_from(units: Units) -> float:
+    """polykion = (kb_on_mh*Tion/muion)/unit_velocity^2; the numerator is a compile-time constant."""
+    v = units.unit_velocity
+    return ((constants.kb_on_mh * TION) / MUION) / (v * v)
+
+
+def uion_from(gamma, units: Units):
+    """init_eos_HIIR's uIon for module gamma (scalar or array): kb_on_mh*Tion/(muion(gamma-1))/v^2
+    for gamma > 1, else 1.5*polykion."""
+    v = units.unit_velocity
+    g = np.asarray(gamma, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        adiabatic = ((constants.kb_on_mh * TION) / (MUION * (g - 1.0))) / (v * v)
+    out = np.where(g > 1.0, adiabatic, 1.5 * polykion_from(units))
+    return float(out) if out.ndim == 0 else out
+
+
+def hiir_constants(gamma: float, polyk: float, gmw: float, units: Units) -> dict:
+    """The module constants init_eos_HIIR sets: uIon, polykion, csion, Tcold (code units, K)."""
+    polykion = polykion_from(units)
+    return {"uIon": uion_from(gamma, units), "polykion": polykion, "csion": float(np.sqrt(polykion)),
+            "Tcold": (polyk * gmw) * units.temperature_coef, "Tion": TION, "muion": MUION}
+
+
+@register(21, "HII region two-temperature, isothermal (ionised iff stored T == 1e4 K)",
+          needs=("temperature",), yields=("pressure", "sound_speed", "temperature"), parameters=(POLYK, MU))
+def hiir_isothermal(state: EOSState, p) -> dict:
+    """eos.f90 case(21): get_eos_HIIR_iso."""
+    if state.temperature is None:
+        raise MissingInputError(
+            "ieos=21 (HII region) needs each particle's stored temperature: Phantom marks ionised particles "
+            "with T = 1e4 K exactly (the dump's 'temperature' column); none was given. Pass temperature=-1 "
+            "to treat every particle as neutral, as Phantom's get_temperature/get_pressure wrappers do")
+    n = state.rho.shape[0]
+    t_in = state.temperature
+    ionised = np.abs(t_in - TION) < EPSILON  # NaN compares False: neutral, as in Phantom
+    polykion = polykion_from(state.units)
+    polyk = float(p.polyk)
+    ponrho = np.where(ionised, polykion, polyk)
+    mu = np.broadcast_to(np.asarray(p.mu, dtype=float), (n,))
+    out = {"ponrho": ponrho, "sound_speed": sqrt_nowarn(ponrho)}
+    if "temperature" in state.quantities:
+        # neutral: (temperature_coef*mu)*polyk, evaluated in Phantom's order; ionised: Tion exactly
+        out["temperature"] = np.where(ionised, TION, (state.units.temperature_coef * mu) * ponrho)
+    out["flags"] = {FLAG_POLYK_NEGATIVE: ~ionised & (polyk < 0.0)}
+    return out
+
+
+@register(22, "HII region two-temperature, adiabatic (ionised iff u == uIon)", needs=("u",),
+          yields=("pressure", "sound_speed", "temperature"), parameters=(GAMMA, MU, UION))
+def hiir_adiabatic(state: EOSState, p) -> dict:
+    """eos.f90 case(22): get_eos_HIIR_adiab (with u; Phantom segfaults without)."""
+    if state.u is None:  # compute() already checks needs; kept for direct calls
+        raise MissingInputError("ieos=22 (HII region, adiabatic) needs u; Phantom itself crashes without it")
+    rho, u = state.rho, state.u
+    n = rho.shape[0]
+    gamma = np.broadcast_to(np.asarray(p.gamma, dtype=float), (n,))
+    mu = np.broadcast_to(np.asarray(p.mu, dtype=float), (n,))
+    uion = float(p.uIon) if np.ndim(p.uIon) == 0 and float(p.uIon) >= 0.0 else None
+    if uion is None:
+        # Phantom derives uIon once from the module gamma; with per-particle gamma we can only use each
+        # particle's own (identical to Phantom whenever gamma_local equals the run's gamma)
+        uion = uion_from(gamma if np.ndim(p.gamma) else float(p.gamma), state.units)
+    polykion = polykion_from(state.units)
+    bad_gamma = gamma < _TINY
+    with np.errstate(invalid="ignore", over="ignore"):
+        ionised = np.abs(u - uion) < EPSILON
+        bad_u = ~ionised & (u < 0.0)
+        neutral = np.where(gamma > 1.0001, (gamma - 1.0) * u, (2.0 / 3.0) * u)
+        ponrho = np.where(ionised, polykion, neutral)
+        cs = np.where(ionised, np.sqrt(polykion), sqrt_nowarn(gamma * ponrho))
+        bad = bad_gamma | bad_u
+        ponrho = np.where(bad, np.nan, ponrho)
+        cs = np.where(bad, np.nan, cs)
+        out = {"ponrho": ponrho, "sound_speed": cs}
+        if "temperature" in state.quantities:
+            temp = np.where(ionised, TION, (state.units.temperature_coef * mu) * ponrho)
+            out["temperature"] = np.where(bad, np.nan, temp)
+    out["flags"] = {FLAG_GAMMA_UNSET: bad_gamma, FLAG_U_NEGATIVE: bad_u & ~bad_gamma}
+    return out
