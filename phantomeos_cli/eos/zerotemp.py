@@ -1,0 +1,176 @@
+"""Zero-temperature degenerate electron gas: ieos 25 (Phantom's ``eos_zerotemp``, e.g. white dwarfs).
+
+Chandrasekhar's fully degenerate electron pressure (Kippenhahn & Weigert section 15.2), in cgs:
+
+* ``mu_e = 1 / sum_i X_i Z_i / A_i`` over H, He, C, O, Ne, Mg (``xh, xhe, xc, xo, xne, xmg``; Phantom's
+  default is C/O 50/50, mu_e = 2).  The fractions must sum to 1 within 1e-6, else Phantom's init fails:
+  we raise ParameterError.
+* ``n_e = rho/(mu_e m_u)``, ``x = (3 n_e h^3 / (8 pi m_e^3 c^3))^(1/3)`` (p_F/(m_e c)),
+* ``P = pi m_e^4 c^5/(3 h^3) f(x)``, ``f(x) = x(2x^2-3) sqrt(1+x^2) + 3 ln(x + sqrt(1+x^2))``,
+* ``cs = sqrt(m_e c^2 x^2 / (3 m_u mu_e sqrt(1+x^2)))`` (0 for rho <= 0),
+
+then ``P/rho = (P_cgs/unit_pressure)/rho`` and ``cs/unit_velocity`` in code units.  Ion pressure is not
+included.  Phantom sets the temperature to 0 (tempi = 0.): we yield T = 0 K for every particle.
+u is not used.  Constants are Phantom's physcon values, including its truncated pi = 3.1415926536;
+constant sub-expressions are folded as gfortran folds them (integer powers correctly rounded).
+
+Quirks reproduced on purpose:
+
+* **Cancellation at low density.** For x << 1 (rho_cgs below ~1e2 g/cm^3) f(x) ~ 8/5 x^5 is the tiny
+  difference of two O(x) terms, so Phantom's P is dominated by round-off and can even be negative
+  (e.g. P/rho < 0 near 3e-4 g/cm^3).  We reproduce Phantom's numbers bit for bit there, which needs the
+  same libm ``pow``/``log`` as gfortran: the compiled kernel (numba, calling the C library) does that.
+  numpy's own vectorised ``power``/``log`` differ from libm in the last bit now and then; the numpy
+  version (kept as the readable reference and as the fallback without numba) agrees to round-off where
+  the formula is well conditioned, but gives different round-off noise in that regime.
+* **rho = 0**: P = 0, so P/rho = 0/0 = NaN; cs = 0 (Phantom's rho <= 0 guard).  Flagged.
+* **rho < 0**: x = (negative)^(1/3) = NaN, so P/rho = NaN; cs = 0.  Flagged.
+* **huge rho** (x^2 overflows, e.g. rho = 1e300 code): P/rho = inf and cs = inf/inf = NaN.  Flagged.
+"""
+from __future__ import annotations
+
+import math
+import os
+from fractions import Fraction
+
+import numpy as np
+
+from .. import constants as k
+from ..errors import ParameterError
+from .registry import EOSState, ParamSpec, register
+
+
+def _fold_pow(x: float, n: int) -> float:
+    """x**n as gfortran folds it for a parameter: the correctly rounded exact power."""
+    return float(Fraction(x) ** n)
+
+
+# gfortran folds these all-constant sub-expressions at compile time, one rounding per operation
+_H3 = _fold_pow(k.planckh, 3)
+_X_DENOM = 8.0 * k.pi * _fold_pow(k.mass_electron_cgs, 3) * _fold_pow(k.c, 3)
+_P_PREF = k.pi * _fold_pow(k.mass_electron_cgs, 4) * _fold_pow(k.c, 5) / (3.0 * _H3)
+_MEC2 = k.mass_electron_cgs * _fold_pow(k.c, 2)
+_THREE_AMU = 3.0 * k.atomic_mass_unit
+_AMU = k.atomic_mass_unit
+_THIRD = 1.0 / 3.0
+
+#: species in Phantom's order: (parameter name, A, Z, default mass fraction, description)
+SPECIES = (("xh", 1.0, 1.0, 0.0, "Hydrogen"), ("xhe", 4.0, 2.0, 0.0, "Helium"),
+           ("xc", 12.0, 6.0, 0.5, "Carbon"), ("xo", 16.0, 8.0, 0.5, "Oxygen"),
+           ("xne", 20.0, 10.0, 0.0, "Neon"), ("xmg", 24.0, 12.0, 0.0, "Magnesium"))
+PARAMS = tuple(ParamSpec(name, default, f"{what} mass fraction (eos_zerotemp; .in option '{name}')",
+                         infile_key=name, minimum=0.0, maximum=1.0)
+               for name, _a, _z, default, what in SPECIES)
+
+FLAG_RHO_ZERO = "rho = 0: P/rho = 0/0 is NaN in Phantom too (cs = 0)"
+FLAG_RHO_NEGATIVE = "rho < 0: (negative)^(1/3) is NaN in Phantom too (cs = 0)"
+FLAG_OVERFLOW = "rho so large that x^2 overflows: P/rho = inf, cs = inf/inf = NaN, as in Phantom"
+
+#: "numba" (bit-exact with Phantom's libm calls), "numpy", or "auto" (numba when importable)
+BACKEND = os.environ.get("PHANTOM_EOS_ZEROTEMP_BACKEND", "auto")
+
+
+def mu_e_from(fractions) -> float:
+    """eos_zerotemp_init + calc_mu_e: check sum(X) = 1 within 1e-6, then 1/sum(X Z/A) summed in order."""
+    fractions = [float(f) for f in fractions]
+    total = 0.0
+    for f in fractions:
+        total = total + f
+    if abs(total - 1.0) > 1e-6:
+        names = ", ".join(f"{s[0]}={f:g}" for s, f in zip(SPECIES, fractions))
+        raise ParameterError(f"ieos=25: mass fractions {names} sum to {total:.9g}, not 1 (Phantom's "
+                             f"eos_zerotemp_init fails); fix xh, xhe, xc, xo, xne, xmg in the .in file or --set")
+    s = 0.0
+    for (_n, a, z, _d, _w), f in zip(SPECIES, fractions):
+        s = s + f * z / a
+    return 1.0 / s
+
+
+def zerotemp_cgs_numpy(rho_cgs: np.ndarray, mu_e: float):
+    """(P [dyn/cm^2], cs [cm/s]) with numpy; Phantom's operation order."""
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        ne = rho_cgs / (mu_e * _AMU)
+        x = np.power((3.0 * ne * _H3) / _X_DENOM, _THIRD)
+        x2 = x * x
+        sq = np.sqrt(1.0 + x2)
+        f = x * (2.0 * x2 - 3.0) * sq + 3.0 * np.log(x + sq)
+        pres = _P_PREF * f
+        cs = np.where(rho_cgs <= 0.0, 0.0, np.sqrt((_MEC2 * x2) / (_THREE_AMU * mu_e * sq)))
+    return pres, cs
+
+
+_NUMBA_KERNEL = None
+
+
+def _numba_kernel():
+    """Compile (once) a loop calling the C library's pow/log/sqrt, as gfortran's code does."""
+    global _NUMBA_KERNEL
+    if _NUMBA_KERNEL is None:
+        import numba
+
+        h3, xden, pref, mec2, three_amu, amu, third = _H3, _X_DENOM, _P_PREF, _MEC2, _THREE_AMU, _AMU, _THIRD
+
+        @numba.njit(cache=True, nogil=True)
+        def kernel(rho_cgs, mu_e, pres, cs):
+            nan = math.nan
+            for i in range(rho_cgs.shape[0]):
+                r = rho_cgs[i]
+                ne = r / (mu_e * amu)
+                y = (3.0 * ne * h3) / xden
+                x = y ** third if y >= 0.0 else nan  # Fortran/libm: pow(negative, 1/3) = NaN
+                x2 = x * x
+                sq = math.sqrt(1.0 + x2)
+                arg = x + sq
+                lg = math.log(arg) if arg > 0.0 else (-math.inf if arg == 0.0 else nan)
+                pres[i] = pref * (x * (2.0 * x2 - 3.0) * sq + 3.0 * lg)
+                if r <= 0.0:
+                    cs[i] = 0.0
+                else:
+                    q = (mec2 * x2) / (three_amu * mu_e * sq)
+                    cs[i] = math.sqrt(q) if q >= 0.0 else nan
+
+        _NUMBA_KERNEL = kernel
+    return _NUMBA_KERNEL
+
+
+def zerotemp_cgs_numba(rho_cgs: np.ndarray, mu_e: float):
+    """(P, cs) in cgs from the compiled kernel: bit-identical to Phantom's gfortran build."""
+    rho_cgs = np.ascontiguousarray(rho_cgs, dtype=np.float64)
+    pres = np.empty_like(rho_cgs)
+    cs = np.empty_like(rho_cgs)
+    _numba_kernel()(rho_cgs, float(mu_e), pres, cs)
+    return pres, cs
+
+
+def _have_numba() -> bool:
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def zerotemp_cgs(rho_cgs: np.ndarray, mu_e: float, backend: str | None = None):
+    backend = backend or BACKEND
+    if backend == "numba" or (backend == "auto" and _have_numba()):
+        return zerotemp_cgs_numba(rho_cgs, mu_e)
+    return zerotemp_cgs_numpy(rho_cgs, mu_e)
+
+
+@register(25, "zero-temperature degenerate electron gas (white dwarfs)",
+          yields=("pressure", "sound_speed", "temperature"), parameters=PARAMS)
+def zerotemp(state: EOSState, p) -> dict:
+    """eos.f90 case(25): get_zerotemp_pressure and get_zerotemp_spsoundi in cgs, back to code units."""
+    units = state.units
+    rho = state.rho
+    mu_e = mu_e_from([p[s[0]] for s in SPECIES])
+    pres_cgs, cs_cgs = zerotemp_cgs(rho * units.unit_density, mu_e)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        ponrho = (pres_cgs / units.unit_pressure) / rho
+        out = {"ponrho": ponrho, "sound_speed": cs_cgs / units.unit_velocity}
+    if "temperature" in state.quantities:
+        out["temperature"] = np.zeros(rho.shape[0])  # Phantom: tempi = 0.
+    out["flags"] = {FLAG_RHO_ZERO: rho == 0.0, FLAG_RHO_NEGATIVE: rho < 0.0,
+                    FLAG_OVERFLOW: np.isinf(pres_cgs) & (rho > 0.0)}
+    out["mu_e"] = mu_e
+    return out
