@@ -34,6 +34,7 @@ reference ``gamma_out`` merely echoes gamma_local); ours is the value Phantom's 
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,6 +87,24 @@ class BarotropicSetup:
         return np.array((self.rhocritT,) + tuple(self.rhocrit), dtype=float)
 
 
+def cpow(a: float, b: float) -> float:
+    """Scalar ``a**b`` with the C library's pow, as gfortran calls it (numpy's vectorised power may use a
+    different implementation, an ulp away); IEEE results (inf, nan) instead of Python's exceptions."""
+    try:
+        return math.pow(a, b)
+    except (ValueError, OverflowError):
+        with np.errstate(all="ignore"):
+            return float(np.power(np.float64(a), np.float64(b)))
+
+
+def clog10(a: float) -> float:
+    """Scalar log10 from the C library; -inf for 0 and nan for negatives, as in Fortran."""
+    try:
+        return math.log10(a)
+    except ValueError:
+        return -math.inf if a == 0.0 else math.nan
+
+
 def barotropic_setup(p, unit_density: float) -> BarotropicSetup:
     """Phantom's init_eos_barotropic (module state after init), with its resets and order checks."""
     if not unit_density > 0.0:
@@ -95,9 +114,9 @@ def barotropic_setup(p, unit_density: float) -> BarotropicSetup:
                                             p.rhocrit4cgs)]
     g1, g2, g3 = float(p.gamma1), float(p.gamma2), float(p.gamma3)
     with np.errstate(all="ignore"):
-        fac2 = polyk * float(np.power(rc[2] / rc[1], g1 - 1.0))
-        fac3 = fac2 * float(np.power(rc[3] / rc[2], g2 - 1.0))
-        fac4 = fac3 * float(np.power(rc[4] / rc[3], g3 - 1.0))
+        fac2 = polyk * cpow(_div(rc[2], rc[1]), g1 - 1.0)
+        fac3 = fac2 * cpow(_div(rc[3], rc[2]), g2 - 1.0)
+        fac4 = fac3 * cpow(_div(rc[4], rc[3]), g3 - 1.0)
     bad = [i for i in range(4) if rc[i] > rc[i + 1]]
     if bad:
         pairs = ", ".join(f"rhocrit{i}cgs > rhocrit{i + 1}cgs" for i in bad)
@@ -108,9 +127,9 @@ def barotropic_setup(p, unit_density: float) -> BarotropicSetup:
     with np.errstate(all="ignore"):
         if drho > 0.0:
             rhocritT = rc[0] * (1.0 - drho)
-            log10polyk2 = float(np.log10(polyk2))
-            log10rhocritT = float(np.log10(rhocritT))
-            slope = (float(np.log10(polyk)) - log10polyk2) / (log10rhocritT - float(np.log10(rc[0])))
+            log10polyk2 = clog10(polyk2)
+            log10rhocritT = clog10(rhocritT)
+            slope = _div(clog10(polyk) - log10polyk2, log10rhocritT - clog10(rc[0]))
         else:
             rhocritT = rc[0]
             rc[0] = 0.0
@@ -121,6 +140,12 @@ def barotropic_setup(p, unit_density: float) -> BarotropicSetup:
         rhocritT = 0.0
         rc[0] = 0.0
     return BarotropicSetup(rhocritT, tuple(rc), drho, (fac2, fac3, fac4), log10polyk2, log10rhocritT, slope, reset)
+
+
+def _div(a: float, b: float) -> float:
+    """a/b with IEEE results for b = 0 (Python raises ZeroDivisionError)."""
+    with np.errstate(all="ignore"):
+        return float(np.float64(a) / np.float64(b))
 
 
 def branch_index(rho: np.ndarray, thresholds: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ._common import MU, temperature_from_ponrho
-from .barotropic import branch_index
+from .barotropic import branch_index, cpow
 from .registry import EOSState, ParamSpec, register
 
 # module defaults of eos_piecewise; .in option names as write_options_eos_piecewise writes them
@@ -96,15 +96,18 @@ def piecewise_setup(p, units) -> PiecewiseSetup:
     rc1 = float(p.rhocrit1pwpcgs) / units.unit_density
     rc2 = float(p.rhocrit2pwpcgs) / units.unit_density
     p1 = v["p1pwpcgs"] / units.unit_pressure
+    def pw(a, b):  # C pow, as gfortran's real**real; numpy scalars so that x/0 gives inf, not an exception
+        return np.float64(cpow(a, b))
+
     with np.errstate(all="ignore"):
-        pw = lambda a, b: float(np.power(a, b))  # noqa: E731  (C pow, as gfortran's real**real)
         k1 = p1 / pw(rc1, g1)
         k2 = p1 / pw(rc1, g2)
         p2 = k2 * pw(rc2, g2)
         k3 = p2 / pw(rc2, g3)
         k0 = k1 / pw(rc0, g0 - g1)
         p0 = k0 * pw(rc0, g0)
-    return PiecewiseSetup((rc0, rc1, rc2), (k0, k1, k2, k3), (g0, g1, g2, g3), p0, p1, p2)
+    return PiecewiseSetup((rc0, rc1, rc2), tuple(float(k) for k in (k0, k1, k2, k3)), (g0, g1, g2, g3),
+                          float(p0), float(p1), float(p2))
 
 
 @register(9, "piecewise polytrope (neutron stars)", yields=("pressure", "sound_speed", "temperature", "gamma"),
