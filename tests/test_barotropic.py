@@ -106,7 +106,8 @@ def test_default_polyk2_zero_removes_warm_medium():
     assert s.warm_medium_reset and s.rhocritT == 0.0 and s.rhocrit[0] == 0.0 and s.drhocrit0 == 0.0
     rho = np.array([1e-30, 0.5 * CGS[0], 2 * CGS[0]]) / UD
     res = run(rho)
-    assert np.all(res["pressure"] / rho == POLYK) and np.all(res["gamma"] == 1.0)
+    assert np.all(res["sound_speed"] == math.sqrt(POLYK)) and np.all(res["gamma"] == 1.0)
+    np.testing.assert_allclose(res["pressure"], rho * POLYK, rtol=1e-15)
     assert WARN_NO_WARM in res.params.warnings
 
 
