@@ -1,0 +1,117 @@
+"""Speed against error, per EOS: particles per second, solver iterations and worst error side by side.
+
+    python benchmarks/bench_eos.py                      # N = 1e5 and 1e6, every case
+    python benchmarks/bench_eos.py --n 100000 --ieos 12 20
+
+Cases come from ``benchmarks/cases_*.py`` (each defines ``cases(n, rng) -> list[dict]``, see
+docs/DEVELOPING.md).  Timing: best of ``--repeat`` calls of :func:`phantomeos_cli.compute` on one
+core (set OMP/BLAS threads to 1).  "err" is the worst relative error of any returned quantity
+against the case's reference answer (an independent formula, or a high-precision solve);
+"Phantom ns" is Phantom's own gfortran -O3 loop from ../shared/reference/throughput.csv.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+import phantomeos_cli as pe  # noqa: E402
+
+
+def load_case_modules(only=None):
+    mods = []
+    for path in sorted(HERE.glob("cases_*.py")):
+        spec = importlib.util.spec_from_file_location(path.stem, path)
+        mod = importlib.util.module_from_spec(spec)
+        try:
+            spec.loader.exec_module(mod)
+        except Exception as exc:  # a broken case file should not stop the others
+            print(f"# skipping {path.name}: {type(exc).__name__}: {exc}", file=sys.stderr)
+            continue
+        mods.append(mod)
+    return mods
+
+
+def worst_error(res, reference) -> float:
+    if not reference:
+        return float("nan")
+    worst = 0.0
+    for q, ref in reference.items():
+        ours = res[q] if q in res else res.extra.get(q)
+        if ours is None:
+            continue
+        ref = np.asarray(ref, dtype=float)
+        ok = np.isfinite(ref) & (ref != 0)
+        if not ok.any():
+            continue
+        with np.errstate(invalid="ignore", divide="ignore"):
+            e = np.abs(np.asarray(ours)[ok] / ref[ok] - 1.0)
+        worst = max(worst, float(np.nanmax(np.where(np.isnan(e), np.inf, e))))
+    return worst
+
+
+def time_case(case, repeat: int):
+    kw = dict(case["kwargs"])
+    ieos = case["ieos"]
+    res = pe.compute(ieos, **kw)  # warm-up (numba compilation, table loading, caches)
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        res = pe.compute(ieos, **kw)
+        best = min(best, time.perf_counter() - t0)
+    return best, res
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, nargs="+", default=[100_000, 1_000_000])
+    ap.add_argument("--ieos", type=int, nargs="*", default=None)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    rng = np.random.default_rng(12345)
+    mods = load_case_modules()
+    hdr = f"{'case':<44} {'ieos':>4} {'N':>8} {'Mpart/s':>8} {'ns/part':>8} {'iter mean/max':>13} {'worst err':>10} {'Phantom ns':>10} {'speedup':>7}"
+    print(hdr)
+    print("-" * len(hdr))
+    for n in args.n:
+        for mod in mods:
+            try:
+                cases = mod.cases(n, rng)
+            except Exception as exc:
+                print(f"# {mod.__name__}: cases() failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+                continue
+            for case in cases:
+                if args.ieos and case["ieos"] not in args.ieos:
+                    continue
+                try:
+                    dt, res = time_case(case, args.repeat)
+                except Exception as exc:
+                    print(f"# {case['label']}: {type(exc).__name__}: {exc}", file=sys.stderr)
+                    continue
+                npart = len(np.atleast_1d(case["kwargs"]["rho"]))
+                ns = dt / npart * 1e9
+                its = "-"
+                if res.iterations is not None:
+                    it = np.asarray(res.iterations)
+                    its = f"{it.mean():.2f}/{it.max()}"
+                err = worst_error(res, case.get("reference"))
+                ph = case.get("phantom_ns")
+                speed = f"{ph / ns:.1f}x" if ph else "-"
+                print(f"{case['label'][:44]:<44} {case['ieos']:>4} {npart:>8} {npart / dt / 1e6:>8.2f} {ns:>8.1f} "
+                      f"{its:>13} {err:>10.2e} {ph if ph else '-':>10} {speed:>7}")
+                sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
