@@ -22,7 +22,10 @@ Quirks reproduced on purpose:
   same libm ``pow``/``log`` as gfortran: the compiled kernel (numba, calling the C library) does that.
   numpy's own vectorised ``power``/``log`` differ from libm in the last bit now and then; the numpy
   version (kept as the readable reference and as the fallback without numba) agrees to round-off where
-  the formula is well conditioned, but gives different round-off noise in that regime.
+  the formula is well conditioned, but gives different round-off noise in that regime.  Measured on
+  1e6 particles: numpy ~35 ns/particle but up to 4e-12 relative from Phantom at 1e4-1e6 g/cm^3 (and
+  arbitrarily far below); numba ~50 ns/particle and bit-identical.  Exactness wins, so "auto" picks
+  numba; set PHANTOM_EOS_ZEROTEMP_BACKEND=numpy for speed.
 * **rho = 0**: P = 0, so P/rho = 0/0 = NaN; cs = 0 (Phantom's rho <= 0 guard).  Flagged.
 * **rho < 0**: x = (negative)^(1/3) = NaN, so P/rho = NaN; cs = 0.  Flagged.
 * **huge rho** (x^2 overflows, e.g. rho = 1e300 code): P/rho = inf and cs = inf/inf = NaN.  Flagged.
