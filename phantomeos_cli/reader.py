@@ -105,8 +105,15 @@ class Dump:
 
     def is_one_fluid_dust(self) -> bool:
         """Phantom writes '(hydro+1dust)' in one-fluid dust dumps; only then does the gas EOS use
-        rho_gas = rho (1 - sum dustfrac).  Two-fluid dumps also carry dustfrac, which is not used."""
-        return "1dust" in self.file_identifier
+        rho_gas = rho (1 - sum dustfrac).  Two-fluid dumps also carry dustfrac, which is not used.
+        Files without an identifier (phantom2hdf5's current layout) are one-fluid when the header's
+        ``ndustsmall`` > 0: Phantom writes '+1dust' exactly when small (one-fluid) grains are used."""
+        if self.file_identifier.strip():
+            return "1dust" in self.file_identifier
+        try:
+            return int(self.header.get("ndustsmall", 0)) > 0
+        except (TypeError, ValueError):
+            return False
 
     def dustfrac_columns(self) -> list[str]:
         return sorted(c for c in self.columns if c.startswith("dustfrac"))
