@@ -9,6 +9,7 @@ dataset has attrs ``units`` (text) and ``unit_cgs`` (factor to cgs).  Root attrs
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
@@ -136,3 +137,36 @@ def write_h5(dr, out_path, *, system: str = "code") -> Path:
             pass
         raise
     return out_path
+
+
+@contextlib.contextmanager
+def atomic_output(out_path, inputs=(), *, option: str = "-o"):
+    """Context manager for writing ``out_path`` atomically; yields the temporary path to write.
+
+    Same rules as :func:`write_h5`: never over one of ``inputs`` (paths), the folder must exist
+    and have write bits; the temporary file sits in the same folder and is renamed onto
+    ``out_path`` on success, removed on any error.
+    """
+    out_path = Path(out_path)
+    for src in inputs:
+        if src is not None and (_same_file(out_path, Path(src)) or out_path.resolve() == Path(src).resolve()):
+            raise PhantomEOSError(f"{out_path}: refusing to overwrite an input ({Path(src).name}); choose another {option}")
+    parent = out_path.parent if str(out_path.parent) else Path(".")
+    if not parent.is_dir():
+        raise PhantomEOSError(f"{out_path}: output folder {parent} does not exist; create it or choose another {option}")
+    if parent.stat().st_mode & 0o222 == 0:
+        raise PhantomEOSError(f"{out_path}: folder {parent} is read-only; write elsewhere with {option}")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix="." + out_path.name + ".", suffix=".tmp", dir=parent)
+    except OSError as exc:
+        raise PhantomEOSError(f"{out_path}: cannot write in {parent} ({exc.strerror}); choose another {option}") from None
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, out_path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
