@@ -180,3 +180,26 @@ def write_synthetic_tables(directory, logE=None, logV=None, *, mu_of=mu_ionised,
             write_table(directory / mesa_filename(z, x), logE, logV, model_on_grid(logE, logV, mu_of(x, z)),
                         endian=endian)
     return directory
+
+
+def write_uniform_tables(directory, logE=None, logV=None, mu: float = 0.6, endian: str = "<") -> Path:
+    """Every file Phantom opens, all with one composition (mu): one file written, the others
+    symbolic links to it (copies where links are not possible).  Composition interpolation then
+    changes nothing, so only the (logE, logV) interpolation is left to test."""
+    import shutil
+
+    if logE is None or logV is None:
+        logE, logV = default_grid()
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    names = phantom_filenames()
+    first = write_table(directory / names[0], logE, logV, model_on_grid(logE, logV, mu), endian=endian)
+    for name in names[1:]:
+        target = directory / name
+        if target.exists() or target.is_symlink():
+            target.unlink()
+        try:
+            target.symlink_to(first.name)
+        except OSError:
+            shutil.copyfile(first, target)
+    return directory
