@@ -104,6 +104,7 @@ def recompute(dumps, output, quantities, units_system, infile, set_, tables, str
     from .output import output_path_for, write_h5
     from .params import parse_set_options
     from .pipeline import recompute_dump
+    from .stored import summary_line as stored_summary_line
 
     overrides = parse_set_options(set_)
     qs = [q.strip() for q in quantities.split(",") if q.strip()] if quantities else None
@@ -121,6 +122,9 @@ def recompute(dumps, output, quantities, units_system, infile, set_, tables, str
         for reason, count in dr.result.flags.items():
             click.echo(f"warning: {f.name}: {count} particle(s): {reason}", err=True)
         click.echo(_summary_line(dr, out))
+        line = stored_summary_line(dr.stored)
+        if line:
+            click.echo(f"{f.name}: {line}")
 
 
 def _summary_line(dr, out) -> str:

@@ -34,6 +34,10 @@ class DumpResult:
     index: np.ndarray  # 1-based position in the dump of each row
     infile_path: Path | None
     warnings: list = field(default_factory=list)
+    #: stored-vs-recomputed report ({quantity: {max_rel_diff, n_over, ...}}; see stored.py)
+    stored: dict = field(default_factory=dict)
+    #: extra root attributes for the HDF5 output (output.write_h5 writes each one)
+    attrs: dict = field(default_factory=dict)
 
     @property
     def params(self) -> Params:
@@ -112,11 +116,13 @@ def _header_vs_infile(model: EOSModel, dump: Dump, infile: Mapping, params: Para
 
 
 def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
-                   tables=None, strict: bool = False) -> DumpResult:
+                   tables=None, strict: bool = False, compare_stored: bool = True) -> DumpResult:
     """EOS values for the gas particles of ``dump`` (a :class:`Dump` or a path).
 
     ``infile``: path of the run's .in file, a parsed dict, False to ignore any, or None to find it by
     Phantom's naming beside the dump.  ``overrides``: {name: value} (``--set``), including ``ieos``.
+    ``compare_stored``: compare with the pressure/temperature the dump stores, if any (stored.py).
+    Only the columns the EOS needs are read (h, itype, and u, positions, dustfrac when used).
     """
     if not isinstance(dump, Dump):
         dump = read_dump(dump)
@@ -172,5 +178,12 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
     res = compute(ieos, rho, units=dump.units, quantities=quantities, tables=tables, strict=strict,
                   resolved=params, **kw)
     warns.extend(params.warnings)
-    return DumpResult(dump=dump, ieos=ieos, model=model, result=res, density=rho,
-                      index=dump.index[mask], infile_path=infile_path, warnings=warns)
+    dr = DumpResult(dump=dump, ieos=ieos, model=model, result=res, density=rho,
+                    index=dump.index[mask], infile_path=infile_path, warnings=warns)
+    if compare_stored:
+        from . import stored
+
+        dr.stored = stored.compare_stored(dump, dr.index, res)
+        if dr.stored:
+            dr.attrs["stored_comparison"] = stored.to_json(dr.stored)
+    return dr
