@@ -161,6 +161,9 @@ def atomic_output(out_path, inputs=(), *, option: str = "-o"):
     except OSError as exc:
         raise PhantomEOSError(f"{out_path}: cannot write in {parent} ({exc.strerror}); choose another {option}") from None
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the mode open() would
     try:
         yield Path(tmp)
         os.replace(tmp, out_path)
