@@ -32,7 +32,7 @@ _FREC = ion.FREC
 _TROT, _TVIB, _SR, _SV = ion.TROT, ion.TVIB, ion.SIGROT, ion.SIGVIB
 _LN10 = ion.LN10
 _DLOG = ion.DLOG
-_jit = nb.njit(cache=True, fastmath=False, nogil=True)
+_jit = nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")  # x/0 -> inf/nan, as Fortran
 
 
 @_jit
