@@ -29,6 +29,9 @@ Hard cases (NaN plus a flag; Phantom has no usable answer there):
   sound speed below the table at low T): Phantom prints "Invalid density" and then *reads stdin*
   (``read(5,*)``), which blocks or, with stdin at EOF, stops the run;
 * a point no table cell brackets (non-finite inputs): values unset in Phantom.
+Consequence worth knowing: below the table (n_B <= 1e-8) only the edge extrapolation with
+T >= ~1.04 MeV gets a sound speed; Phantom's ideal-gas continuations (T < 0.226 MeV, or rho above
+the turning point) always reach the invalid-density stdin read in the classical sound speed.
 
 Deviation on purpose: Phantom only reads 328 x 109 x 53 tables.  A file with fewer records (a small
 synthetic test table) is accepted here with its dimensions inferred from the axis values; the
@@ -70,6 +73,49 @@ LOG_EDGE1_CGS = None  # set below (log10(1.000001e-8*(amu/fm^3)))
 KB_SHEN = 1.38 * 1.0e-16  # ideal_eos's own kb and mh
 MH_SHEN = 1.67 * 1.0e-24
 C_LIGHT = 3.0e10
+
+
+# -- log10 and 10**x as gfortran computes them (glibc libm) ------------------------------------------
+# numpy's SIMD log10 differs from libm in the last bit for ~2% of inputs.  That would not matter,
+# except that Phantom's low-density extension differentiates the table over dn/n = 1e-6, which turns
+# one ulp into ~1e-9 relative in P.  numba's math.log10 / ** call libm, so they are used when numba
+# is importable (numpy otherwise: the same function to within one ulp).
+_LIBM = None
+
+
+def _libm():
+    global _LIBM
+    if _LIBM is None:
+        try:
+            import math
+
+            import numba
+
+            @numba.vectorize(["float64(float64)"], nopython=True)
+            def _l10(x):
+                return math.log10(x)
+
+            @numba.vectorize(["float64(float64)"], nopython=True)
+            def _p10(x):
+                return 10.0 ** x
+
+            _LIBM = (_l10, _p10)
+        except Exception:  # pragma: no cover - numba absent
+            _LIBM = (np.log10, lambda x: np.power(10.0, x))
+    return _LIBM
+
+
+def log10(x):
+    """libm log10 (gfortran's log10) for arrays."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _libm()[0](np.asarray(x, dtype=float))
+
+
+def pow10(x):
+    """libm pow(10, x) (gfortran's 10**x with a real exponent) for arrays."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _libm()[1](np.asarray(x, dtype=float))
+
 
 _REC = np.dtype([("m1", "<i4"), ("v", "<f8", (6,)), ("m2", "<i4")])
 _COLS = ("t", "y", "d", "f", "p", "s")
@@ -183,8 +229,8 @@ def load_shen(path) -> ShenTable:
     ybnd = j0 == 0 or j0 == ny - 2
     with np.errstate(divide="ignore", invalid="ignore"):
         T = np.ascontiguousarray(slabs[..., 0])
-        T2 = np.log10(T)
-        D2 = np.log10(slabs[..., 2])
+        T2 = log10(T)
+        D2 = log10(slabs[..., 2])
         gye = (YP - slabs[1, :, :, 1]) / (slabs[2, :, :, 1] - slabs[1, :, :, 1])
     F, P, S = (np.ascontiguousarray(slabs[..., c]) for c in (3, 4, 5))
     used = [1, 2] if ybnd else [0, 1, 2, 3]
@@ -272,11 +318,11 @@ def lookup(tab: ShenTable, tin, rin, fields=("p",), force_general=False):
     c0 = (1 * nt + i0) * nr + k0  # cell (kff, iff, jff)
     D2 = tab.D2.reshape(-1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        grho = (np.log10(r) - D2[c0]) / (D2[c0 + 1] - D2[c0])
+        grho = (log10(r) - D2[c0]) / (D2[c0 + 1] - D2[c0])
         Tf, T2 = tab.T.reshape(-1), tab.T2.reshape(-1)
         first = i0 == 0
         gtem = np.where(first, (t - Tf[c0]) / (Tf[c0 + nr] - Tf[c0]),
-                        (np.log10(t) - T2[c0]) / (T2[c0 + nr] - T2[c0]))
+                        (log10(t) - T2[c0]) / (T2[c0 + nr] - T2[c0]))
     gye = tab.gye.reshape(-1)[i0 * nr + k0]
     need = set(fields)
     vals = {}
@@ -360,8 +406,8 @@ def eos_shen_nl3(tab: ShenTable, rho_cgs, temp_K, force_general=False):
         if np.any(low):
             il = np.flatnonzero(low)
             rl, tl = rin[il], tin[il]
-            logr = np.log10(rl * AMU_FM3)
-            tp = (np.log10(tl) + 2.373) / 0.331 + 2
+            logr = log10(rl * AMU_FM3)
+            tp = (log10(tl) + 2.373) / 0.331 + 2
             c1 = (logr < tp) & (LOG_EDGE1_CGS < tp)
             c2 = ~c1 & (logr < tp)
             c3 = ~c1 & ~c2
@@ -374,7 +420,7 @@ def eos_shen_nl3(tab: ShenTable, rho_cgs, temp_K, force_general=False):
                 codes.add(il[c1], np.maximum(ca, cb))
             if np.any(c2):
                 t2, tp2 = tl[c2], tp[c2]
-                x = np.power(10.0, tp2)
+                x = pow10(tp2)
                 pa, ca = _ideal_eos(tab, x * FM3_AMU, t2, force_general)
                 pb, _ = _ideal_eos(tab, (x * FM3_AMU) * 1.000001, t2, force_general)  # same lookup
                 dp = (pb - pa) / ((x * 1.000001) - x) * 0.9
@@ -386,9 +432,9 @@ def eos_shen_nl3(tab: ShenTable, rho_cgs, temp_K, force_general=False):
                 codes.add(il[c3], cc)
         # sound_speed_comb (its turning point has no +2)
         cs = np.full(n, np.nan)
-        tp0 = (np.log10(tin) + 2.373) / 0.331
+        tp0 = (log10(tin) + 2.373) / 0.331
         rel = rin > 1.0e-1
-        clas = ~rel & (np.log10(rin * AMU_FM3) > tp0)
+        clas = ~rel & (log10(rin * AMU_FM3) > tp0)
         clas_tp = ~rel & ~clas
         if np.any(rel):
             cs[rel], c = _sound_speed_rel(tab, rin[rel], tin[rel], force_general)
@@ -397,7 +443,7 @@ def eos_shen_nl3(tab: ShenTable, rho_cgs, temp_K, force_general=False):
             cs[clas], c = _sound_speed_clas(tab, rin[clas], tin[clas], force_general)
             codes.add(clas, c)
         if np.any(clas_tp):
-            r_tp = np.power(10.0, tp0[clas_tp]) * FM3_AMU
+            r_tp = pow10(tp0[clas_tp]) * FM3_AMU
             cs[clas_tp], c = _sound_speed_clas(tab, r_tp, tin[clas_tp], force_general)
             codes.add(clas_tp, c)
         p_cgs = (p * MEVTOERG) / FM3
@@ -407,8 +453,7 @@ def eos_shen_nl3(tab: ShenTable, rho_cgs, temp_K, force_general=False):
     return p_cgs, cs, codes.code
 
 
-with np.errstate(all="ignore"):
-    LOG_EDGE1_CGS = float(np.log10(R_EDGE1 * AMU_FM3))
+LOG_EDGE1_CGS = __import__("math").log10(R_EDGE1 * AMU_FM3)  # libm, as gfortran
 
 
 def get_table(tables_dir=None) -> ShenTable:
