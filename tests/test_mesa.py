@@ -285,6 +285,28 @@ def test_off_table_is_linear_extrapolation_and_flagged(uniform_dirs):
         _eval(d, le2, lv2, strict=True)
 
 
+def test_numba_kernel_equals_numpy_reference(uniform_dirs, composition_dir):
+    if M._numba_kernel() is None:
+        pytest.skip("numba not installed: only the numpy path exists")
+    rng = np.random.default_rng(8)
+    le = rng.uniform(11.0, 17.0, 20000)
+    lv = rng.uniform(-2.0, 16.0, 20000)
+    rho, u = mt.rho_from_logs(lv, le), 10.0 ** le
+    rho[:4] = [0.0, -1.0, np.nan, 1.0]
+    u[4:8] = [0.0, -1.0, np.nan, np.inf]
+    for d, X, Z in ((uniform_dirs[1][0], 0.7, 0.02), (composition_dir, 0.1, 0.03)):
+        tab = M.build_table(d, X, Z)
+        a = M.lookup(tab, rho, u, use_numba=True)
+        b = M.lookup(tab, rho, u, use_numba=False)
+        for k in ("interior", "beyond"):
+            assert np.array_equal(a[k][8:], b[k][8:]), k
+        for k in ("P", "Pgas", "T", "Gamma1"):
+            ok = np.isfinite(b[k])
+            assert np.array_equal(ok, np.isfinite(a[k])), k
+            # same operations in the same order; only libm pow/log10 vs numpy's may differ by an ulp
+            assert np.allclose(a[k][ok], b[k][ok], rtol=4e-16, atol=0), k
+
+
 def test_invalid_inputs_are_nan_and_flagged(uniform_dirs):
     d = uniform_dirs[1][0]
     rho = np.array([1e-3, 1e-3, 0.0, -1.0, 1e-3, np.nan])
@@ -292,7 +314,8 @@ def test_invalid_inputs_are_nan_and_flagged(uniform_dirs):
     r = compute(10, rho, u=u, tables=d)
     for q in ("pressure", "sound_speed", "temperature", "gamma", "mu"):
         assert np.isfinite(r[q][0]) and np.all(np.isnan(r[q][1:])), q
-    assert r.flags[M.FLAG_BAD_INPUT] == 5
+    assert r.flags[M.FLAG_BAD_INPUT] == 4
+    assert r.flags["non-finite input (rho or u)"] == 1
     assert M.FLAG_BEYOND not in r.flags and M.FLAG_EDGE not in r.flags
 
 
@@ -446,7 +469,7 @@ end program driver
 MIRROR = Path(os.environ.get("PHANTOM_MIRROR", "/work/.mirror/danieljprice+phantom/repo"))
 
 
-def test_against_phantom_compiled_with_gfortran(composition_dir, tmp_path):
+def test_against_phantom_compiled_with_gfortran(composition_dir, tmp_path, monkeypatch):
     """Phantom's eos_mesa*.f90, extracted from the mirror and built with Phantom's gfortran flags
     (stub datafiles/dim/physcon and a driver of ours), evaluated on the synthetic tables."""
     if shutil.which("gfortran") is None or shutil.which("git") is None or not MIRROR.exists():
@@ -475,9 +498,11 @@ def test_against_phantom_compiled_with_gfortran(composition_dir, tmp_path):
                              env=dict(os.environ, ORACLE_DIR=str(composition_dir)))
         assert run.returncode == 0, run.stderr[-1000:]
         ref = np.array([[float(v) for v in line.split()] for line in run.stdout.splitlines()])
-        r = compute(10, rho, u=u, tables=composition_dir, params={"X": X, "Z": Z})
-        for k, q in enumerate(("pressure", "temperature", "gamma", "mu")):
-            err = np.abs(r[q] - ref[:, k]) / np.abs(ref[:, k])
-            print(f"X={X} Z={Z} {q}: worst rel err vs compiled Phantom {err.max():.2e}")
-            assert err.max() <= tol, (X, Z, q)
-        assert np.array_equal(r.extra["mesa_ierr"], ref[:, 4].astype(int))
+        for use_numba in (True, False):
+            monkeypatch.setattr(M, "USE_NUMBA", use_numba)
+            r = compute(10, rho, u=u, tables=composition_dir, params={"X": X, "Z": Z})
+            for k, q in enumerate(("pressure", "temperature", "gamma", "mu")):
+                err = np.abs(r[q] - ref[:, k]) / np.abs(ref[:, k])
+                print(f"X={X} Z={Z} numba={use_numba} {q}: worst rel err vs compiled Phantom {err.max():.2e}")
+                assert err.max() <= tol, (X, Z, q, use_numba)
+            assert np.array_equal(r.extra["mesa_ierr"], ref[:, 4].astype(int))

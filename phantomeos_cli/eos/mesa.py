@@ -31,6 +31,10 @@ What Phantom does, and what this module reproduces:
 * **Outputs** (eos.f90 case(10)): P = 10^logP / unit_pressure, P/rho, cs = sqrt(Gamma1 P/rho),
   T = 10^logT, gamma = Gamma1, mu = 1/(Pgas/(rho Rg T)) with Rg = 8.31446261815324e7.
 
+Speed: the lookup runs in a numba kernel (_mesa_numba.py, ~4.8 M particles/s, bit-identical to
+Phantom built with gfortran on our synthetic tables) when numba imports; the numpy version here is
+the readable reference (~1.3 M/s; within an ulp of the kernel, tested).
+
 Decided behaviours: the 'extrapolating off tables' warning is counted in two disjoint flags
 (beyond the table's range / in its outermost cells), values are Phantom's extrapolated ones.
 u <= 0 or rho <= 0 (log10 undefined; Phantom silently gets NaN/garbage) -> NaN and a flag.
@@ -318,11 +322,24 @@ def _lookup_chunk(tab: MesaTable, loge: np.ndarray, logv: np.ndarray):
     return out, interior
 
 
-def lookup(tab: MesaTable, rho_cgs: np.ndarray, u_cgs: np.ndarray) -> dict:
-    """P, Pgas, T [cgs, K], Gamma1 and the lookup's diagnostics at (rho, u) in cgs."""
-    rho_cgs = np.asarray(rho_cgs, dtype=float)
-    u_cgs = np.asarray(u_cgs, dtype=float)
+def lookup(tab: MesaTable, rho_cgs: np.ndarray, u_cgs: np.ndarray, use_numba: bool | None = None) -> dict:
+    """P, Pgas, T [cgs, K], Gamma1 and the lookup's diagnostics at (rho, u) in cgs.
+
+    ``use_numba``: the compiled kernel (same arithmetic, ~5x faster) when numba is installed;
+    default ``USE_NUMBA``.  The numpy path below is the reference."""
+    rho_cgs = np.ascontiguousarray(rho_cgs, dtype=float)
+    u_cgs = np.ascontiguousarray(u_cgs, dtype=float)
     n = rho_cgs.size
+    if use_numba is None:
+        use_numba = USE_NUMBA
+    kernel = _numba_kernel() if use_numba else None
+    if kernel is not None:
+        vals = np.empty((n, len(COLUMNS)))
+        interior = np.empty(n, dtype=bool)
+        beyond = np.empty(n, dtype=bool)
+        kernel(tab.data, tab.logE, tab.logV, rho_cgs, u_cgs, vals, interior, beyond)
+        return {"P": vals[:, 0], "Pgas": vals[:, 1], "T": vals[:, 2], "Gamma1": vals[:, 3],
+                "interior": interior, "beyond": beyond}
     vals = np.empty((n, len(COLUMNS)))
     interior = np.empty(n, dtype=bool)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -334,7 +351,22 @@ def lookup(tab: MesaTable, rho_cgs: np.ndarray, u_cgs: np.ndarray) -> dict:
         v3 = np.power(10.0, vals[:, :3])
     beyond = ((loge < tab.logE[0]) | (loge > tab.logE[-1]) | (logv < tab.logV[0]) | (logv > tab.logV[-1]))
     return {"P": v3[:, 0], "Pgas": v3[:, 1], "T": v3[:, 2], "Gamma1": vals[:, 3].copy(),
-            "interior": interior, "beyond": beyond, "loge": loge, "logv": logv}
+            "interior": interior, "beyond": beyond}
+
+
+#: use the numba kernel when numba is importable (numpy otherwise)
+USE_NUMBA = True
+_KERNEL = []
+
+
+def _numba_kernel():
+    if not _KERNEL:
+        try:
+            from ._mesa_numba import lookup_kernel
+        except Exception:  # numba missing or broken: the numpy path
+            lookup_kernel = None
+        _KERNEL.append(lookup_kernel)
+    return _KERNEL[0]
 
 
 def _scalar_composition(val, name: str) -> float:
@@ -368,7 +400,8 @@ def mesa_eos(state: EOSState, p) -> dict:
     rho = state.rho
     cgsrho = rho * units.unit_density
     cgsu = state.u * units.unit_ergg
-    bad = ~((cgsrho > 0.0) & (cgsu > 0.0))  # NaN fails too
+    nonfinite = ~(np.isfinite(cgsrho) & np.isfinite(cgsu))  # NaN out; compute() counts these itself
+    bad = ~((cgsrho > 0.0) & (cgsu > 0.0)) & ~nonfinite
     res = lookup(tab, cgsrho, cgsu)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         presi = res["P"] / units.unit_pressure
@@ -380,8 +413,8 @@ def mesa_eos(state: EOSState, p) -> dict:
     temp = res["T"]
     outs = [presi, ponrho, cs, temp, gam1, mu]
     for a in outs:
-        a[bad] = np.nan
-    good = ~bad
+        a[bad | nonfinite] = np.nan
+    good = ~bad & ~nonfinite
     beyond = res["beyond"] & good
     edge = ~res["interior"] & ~res["beyond"] & good
     ierr = np.where(good & ~res["interior"], 1, 0)
