@@ -1,0 +1,99 @@
+"""ieos 16 and 24: interpolation error against the analytic model as the synthetic grid is refined,
+and throughput at the finest grid.  Prints a table and saves a log-log plot to benchmarks/results/.
+
+    python benchmarks/bench_tabulated_small.py [--n 100000]
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from phantomeos_cli import compute, tables
+from phantomeos_cli.eos import shen
+from phantomeos_cli.eos import stamatellos as st
+from phantomeos_cli.testing.lombardi_tables import PowerLawGas, write_lombardi_table
+from phantomeos_cli.testing.shen_tables import PolytropePlusIdeal, write_shen_table
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def shen_levels(tmp, rng, n):
+    m = PolytropePlusIdeal()
+    nb = 10 ** rng.uniform(-4.0, 0.0, n)
+    T = 10 ** rng.uniform(0.0, 1.7, n)
+    rows = []
+    for nr, nt in ((34, 28), (67, 55), (133, 109), (265, 217)):
+        d = Path(tmp) / f"shen{nr}"
+        write_shen_table(d, nr=nr, nt=nt, ny=6)
+        tables.clear_cache()
+        compute(16, nb[:10] * shen.AMU_FM3, u=T[:10] * shen.MEVTOK, tables=str(d))  # load
+        t0 = time.perf_counter()
+        r = compute(16, nb * shen.AMU_FM3, u=T * shen.MEVTOK, tables=str(d))
+        dt = time.perf_counter() - t0
+        err = np.abs(r["pressure"] / (m.pressure(nb, T) * shen.MEV_FM3) - 1)
+        rows.append((f"{nr}x{nt}x6", 8.175 / (nr - 1), float(np.median(err)), float(err.max()), n / dt))
+    return rows
+
+
+def lombardi_levels(tmp, rng, n):
+    m = PowerLawGas()
+    rho = 10 ** rng.uniform(-22.0, -2.0, n)
+    T = 10 ** rng.uniform(1.0, 3.5, n)
+    u = m.energy(rho, T)
+    rows = []
+    for nx, ny in ((25, 31), (49, 61), (97, 121), (193, 241)):
+        d = Path(tmp) / f"lom{nx}"
+        write_lombardi_table(d, nx=nx, ny=ny)
+        tables.clear_cache()
+        compute(24, rho[:10], u=u[:10], tables=str(d))
+        t0 = time.perf_counter()
+        r = compute(24, rho, u=u, tables=str(d))
+        dt = time.perf_counter() - t0
+        err = np.abs(r["temperature"] / T - 1)
+        rows.append((f"{nx}x{ny}", 24.0 / (nx - 1), float(np.median(err)), float(err.max()), n / dt))
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n", type=int, default=100000)
+    a = ap.parse_args()
+    rng = np.random.default_rng(42)
+    with tempfile.TemporaryDirectory() as tmp:
+        res = {"ieos16 P (Shen, cubic)": shen_levels(tmp, rng, a.n),
+               "ieos24 T (Lombardi, linear)": lombardi_levels(tmp, rng, a.n)}
+    for name, rows in res.items():
+        print(f"\n{name}: relative error vs analytic model, n = {a.n}")
+        print(f"{'grid':>14} {'dlog10 rho':>11} {'median':>10} {'max':>10} {'order':>6} {'particles/s':>12}")
+        prev = None
+        for g, h, med, mx, ps in rows:
+            order = "" if prev is None else f"{np.log(prev[1] / mx) / np.log(prev[0] / h):.2f}"
+            print(f"{g:>14} {h:11.4f} {med:10.3e} {mx:10.3e} {order:>6} {ps:12.3e}")
+            prev = (h, mx)
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(5, 4))
+        for name, rows in res.items():
+            h = [r[1] for r in rows]
+            ax.loglog(h, [r[3] for r in rows], "o-", label=name + " max")
+            ax.loglog(h, [r[2] for r in rows], "s--", label=name + " median")
+        ax.set_xlabel("table spacing in log10 rho [dex]")
+        ax.set_ylabel("relative error vs analytic model")
+        ax.legend(fontsize=7)
+        RESULTS.mkdir(parents=True, exist_ok=True)
+        out = RESULTS / "tabulated_small_refinement.png"
+        fig.tight_layout()
+        fig.savefig(out, dpi=120)
+        print(f"\nplot: {out}")
+    except ImportError:
+        print("matplotlib not available: no plot")
+
+
+if __name__ == "__main__":
+    main()
