@@ -91,17 +91,22 @@ def _expand_dumps(paths) -> list[Path]:
               help="Comma-separated subset of: " + ", ".join(QUANTITY_CHOICES) + " (default: all the EOS yields).")
 @click.option("--units", "units_system", type=click.Choice(["code", "cgs"]), default="code", show_default=True,
               help="Units of the written columns (temperature is always K).")
+@click.option("--format", "fmt", type=click.Choice(["h5", "phantom"]), default="h5", show_default=True,
+              help="h5: DUMP.eos.h5 with the EOS columns only. phantom: DUMP.eos, a copy of the native dump "
+                   "with pressure, cs, temperature (...) added as particle arrays, for splash or sarracen "
+                   "(code units).")
 @parameter_options
 @_library_errors
-def recompute(dumps, output, quantities, units_system, infile, set_, tables, strict):
-    """Recompute the EOS for each DUMP (files, or folders of dumps) and write DUMP.eos.h5.
+def recompute(dumps, output, quantities, units_system, fmt, infile, set_, tables, strict):
+    """Recompute the EOS for each DUMP (files, or folders of dumps) and write DUMP.eos.h5 (or DUMP.eos).
 
     Each output holds density, pressure, sound_speed, temperature (and gamma, mu where the EOS
     yields them), one row per gas or boundary particle in dump order, with 'index' (1-based
     position in the dump) and every parameter used, with its source. Input dumps are never
     modified; outputs are written atomically.
     """
-    from .output import output_path_for, write_h5
+    from .output import SUFFIXES, output_path_for, write_h5
+    from .output_phantom import write_phantom_dump
     from .params import parse_set_options
     from .pipeline import recompute_dump
     from .stored import summary_line as stored_summary_line
@@ -116,7 +121,15 @@ def recompute(dumps, output, quantities, units_system, infile, set_, tables, str
         Path(output).mkdir(parents=True, exist_ok=True)
     for f in files:
         dr = recompute_dump(f, infile=infile, overrides=overrides, quantities=qs, tables=tables, strict=strict)
-        out = write_h5(dr, output_path_for(f, Path(output) if output else None, many), system=units_system)
+        target = output_path_for(f, Path(output) if output else None, many, SUFFIXES[fmt])
+        if fmt == "phantom":
+            out, tags = write_phantom_dump(dr, target, system=units_system)
+            renamed = {q: t for q, t in tags.items() if t.endswith("_eos")}
+            if renamed:
+                click.echo(f"note: {f.name}: the dump already stores {', '.join(t[:-4] for t in renamed.values())}; "
+                           f"recomputed values written as {', '.join(renamed.values())}", err=True)
+        else:
+            out = write_h5(dr, target, system=units_system)
         for w in dr.warnings:
             click.echo(f"warning: {f.name}: {w}", err=True)
         for reason, count in dr.result.flags.items():

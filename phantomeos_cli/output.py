@@ -35,9 +35,13 @@ CODE_UNIT_TEXT = {
 EXTRA_DIMENSIONS = {"kappa_bar": "opacity", "kappa_part": "opacity"}
 
 
-def output_path_for(dump_path: Path, out: Path | None, many: bool) -> Path:
-    """DUMP.eos.h5 beside the dump; or OUT (a file for one dump, a directory for several)."""
-    name = dump_path.name + ".eos.h5"
+#: file name suffix of the output per format (``--format``)
+SUFFIXES = {"h5": ".eos.h5", "phantom": ".eos"}
+
+
+def output_path_for(dump_path: Path, out: Path | None, many: bool, suffix: str = ".eos.h5") -> Path:
+    """DUMP.eos.h5 (or DUMP + suffix) beside the dump; or OUT (a file for one dump, a directory for several)."""
+    name = dump_path.name + suffix
     if out is None:
         return dump_path.with_name(name)
     out = Path(out)
@@ -81,12 +85,11 @@ def _same_file(a: Path, b: Path) -> bool:
         return False
 
 
-def write_h5(dr, out_path, *, system: str = "code") -> Path:
-    """Write a DumpResult to ``out_path`` atomically (temporary file in the same folder, then rename)."""
-    import h5py
-
+def temporary_beside(out_path: Path, input_path: Path) -> str:
+    """A new temporary file in ``out_path``'s folder (renamed over ``out_path`` once complete), after
+    refusing to overwrite the input and to write into missing or read-only folders."""
     out_path = Path(out_path)
-    if _same_file(out_path, dr.dump.path) or out_path.resolve() == dr.dump.path.resolve():
+    if _same_file(out_path, input_path) or out_path.resolve() == Path(input_path).resolve():
         raise PhantomEOSError(f"{out_path}: refusing to overwrite the input dump; choose another -o")
     parent = out_path.parent if str(out_path.parent) else Path(".")
     if not parent.is_dir():
@@ -99,6 +102,15 @@ def write_h5(dr, out_path, *, system: str = "code") -> Path:
     except OSError as exc:
         raise PhantomEOSError(f"{out_path}: cannot write in {parent} ({exc.strerror}); choose another folder with -o") from None
     os.close(fd)
+    return tmp
+
+
+def write_h5(dr, out_path, *, system: str = "code") -> Path:
+    """Write a DumpResult to ``out_path`` atomically (temporary file in the same folder, then rename)."""
+    import h5py
+
+    out_path = Path(out_path)
+    tmp = temporary_beside(out_path, dr.dump.path)
     units = dr.dump.units
     try:
         with h5py.File(tmp, "w") as f:
@@ -111,9 +123,13 @@ def write_h5(dr, out_path, *, system: str = "code") -> Path:
             ds.attrs["units"] = "1-based position of the particle in the dump"
             ds.attrs["unit_cgs"] = 1.0
             if dr.result.iterations is not None:
-                f.create_dataset("iterations", data=np.asarray(dr.result.iterations, dtype=np.int32))
+                ds = f.create_dataset("iterations", data=np.asarray(dr.result.iterations, dtype=np.int32))
+                ds.attrs["units"] = "solver iterations (count)"
+                ds.attrs["unit_cgs"] = 1.0
             if dr.result.converged is not None:
-                f.create_dataset("converged", data=np.asarray(dr.result.converged, dtype=bool))
+                ds = f.create_dataset("converged", data=np.asarray(dr.result.converged, dtype=bool))
+                ds.attrs["units"] = "dimensionless (true where the solver converged)"
+                ds.attrs["unit_cgs"] = 1.0
             a = f.attrs
             a["ieos"] = int(dr.ieos)
             a["eos_name"] = dr.model.name

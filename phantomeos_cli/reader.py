@@ -1,8 +1,9 @@
 """Reading Phantom dumps into one plain container, :class:`Dump`.
 
 The reader knows nothing of equations of state: it yields arrays, the header, sinks, units and
-the path.  Native (Fortran binary) dumps are read with sarracen; HDF5 dumps (``phantom2hdf5``)
-with h5py (:mod:`phantomeos_cli.reader_hdf5`).  The format is detected from the file's content.
+the path.  Native (Fortran binary) dumps are read array by array, on demand
+(:mod:`phantomeos_cli.phantom_native`, equal to sarracen's reading), or with sarracen; HDF5 dumps
+(``phantom2hdf5``) with h5py (:mod:`phantomeos_cli.reader_hdf5`).  The format is detected from the file's content.
 
 Particles with h <= 0 (accreted or dead) are not returned (sarracen drops them too); ``index``
 holds each returned particle's 1-based position in the dump, so rows can be matched to the file.
@@ -144,15 +145,27 @@ def detect_format(path: Path) -> str:
     return "phantom"
 
 
-def read_dump(path, *, columns=None) -> Dump:
-    """Read a native or HDF5 Phantom dump.  ``columns``: names to load where the format allows
-    reading selectively (HDF5); None loads lazily on demand."""
+def read_dump(path, *, columns=None, engine: str = "auto") -> Dump:
+    """Read a native or HDF5 Phantom dump.  Columns are read lazily, on first use (``columns``:
+    names to read at once).  Native dumps: ``engine='auto'`` reads only the arrays used
+    (:mod:`phantomeos_cli.phantom_native`; the same result as sarracen, tested) and falls back to
+    sarracen for layouts it leaves alone (several MPI blocks); ``'sarracen'`` always uses sarracen,
+    which reads every array."""
     path = Path(path)
     fmt = detect_format(path)
     if fmt == "hdf5":
         from .reader_hdf5 import read_hdf5_dump
 
         return read_hdf5_dump(path, columns=columns)
+    if engine not in ("auto", "sarracen"):
+        raise ValueError(f"engine must be 'auto' or 'sarracen', not {engine!r}")
+    if engine == "auto":
+        from .phantom_native import NotHandled, read_native
+
+        try:
+            return read_native(path, columns=columns)
+        except NotHandled:
+            pass
     return _read_native(path)
 
 
