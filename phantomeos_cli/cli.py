@@ -216,6 +216,9 @@ def list_eos():
                    f"parameters {', '.join(m.param_names()) or '-'}")
 
 
+from .cli_extra import register_extra; register_extra(cli)  # noqa: E402,E702  plot, check
+
+
 def main():  # console-script entry point
     cli(prog_name="phantom-eos")
 
