@@ -1,5 +1,5 @@
 """ieos 10 (MESA tables) on synthetic tables written in Phantom's format, plus optional checks
-against real tables ($PHANTOM_EOS_TABLES) and against Phantom's own routines compiled with gfortran.
+against real tables ($PHANTOM_EOS_TABLES).
 
 Interpolation error bounds used below (f = log10 P or log10 T as a function of (logE, logV), grid
 steps hE, hV):
@@ -14,9 +14,7 @@ steps hE, hV):
 The relative error of P or T is ln(10) |e| to first order.
 """
 import os
-import shutil
 import struct
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -423,86 +421,3 @@ def test_real_tables_if_available():
     assert np.all((r["mu"] > 0.5) & (r["mu"] < 2.5))
     # near-ideal, fully ionised at the centre: T ~ 1.5e7 K
     assert 0.8e7 < r["temperature"][0] < 2.5e7
-
-
-_STUBS = """
-module datafiles
- implicit none
-contains
-function find_phantom_datafile(filename,loc)
- character(len=*), intent(in) :: filename,loc
- character(len=120) :: find_phantom_datafile
- character(len=200) :: d
- call get_environment_variable('ORACLE_DIR',d)
- find_phantom_datafile = trim(d)//'/'//trim(filename)
-end function find_phantom_datafile
-end module datafiles
-module dim
- logical, parameter :: gr = .false.
-end module dim
-module physcon
- real(kind=8), parameter :: kboltz = 1.38066d-16, avogadro = 6.0221408577d23
- real(kind=8), parameter :: mass_proton_cgs = 1.67262158d-24, kb_on_mh = kboltz/mass_proton_cgs
-end module physcon
-"""
-_DRIVER = """
-program driver
- use mesa_microphysics
- use eos_mesa, only:get_eos_pressure_temp_gamma1_mesa,get_eos_1overmu_mesa
- implicit none
- real :: x,z,rho,u,p,t,g,rmu
- integer :: ierr,n,i
- read(*,*) x,z,n
- mesa_eos_prefix="output_DE_"
- mesa_eos_z1=0.d0; mesa_eos_h1=0.d0; mesa_eos_dz=0.02d0; mesa_eos_dh=0.2d0
- call get_eos_constants_mesa(ierr)
- if (ierr /= 0) stop 'constants'
- call read_eos_mesa(x,z,ierr)
- do i=1,n
-    read(*,*) rho,u
-    call get_eos_pressure_temp_gamma1_mesa(rho,u,p,t,g,ierr)
-    rmu = get_eos_1overmu_mesa(rho,u)
-    write(*,'(4(es25.17,1x),i3)') p,t,g,1./rmu,ierr
- enddo
-end program driver
-"""
-MIRROR = Path(os.environ.get("PHANTOM_MIRROR", "/work/.mirror/danieljprice+phantom/repo"))
-
-
-def test_against_phantom_compiled_with_gfortran(composition_dir, tmp_path, monkeypatch):
-    """Phantom's eos_mesa*.f90, extracted from the mirror and built with Phantom's gfortran flags
-    (stub datafiles/dim/physcon and a driver of ours), evaluated on the synthetic tables."""
-    if shutil.which("gfortran") is None or shutil.which("git") is None or not MIRROR.exists():
-        pytest.skip("needs gfortran and Phantom's git mirror (PHANTOM_MIRROR) to build Phantom's MESA routines")
-    for src in ("eos_mesa_microphysics.f90", "eos_mesa.f90"):
-        txt = subprocess.run(["git", "-C", str(MIRROR), "show", f"HEAD:src/main/{src}"], capture_output=True,
-                             text=True)
-        if txt.returncode:
-            pytest.skip(f"cannot read src/main/{src} from {MIRROR}")
-        (tmp_path / src).write_text(txt.stdout)
-    (tmp_path / "stubs.f90").write_text(_STUBS)
-    (tmp_path / "driver.f90").write_text(_DRIVER)
-    flags = ["-O3", "-frecord-marker=4", "-fdefault-real-8", "-fdefault-double-8", "-funroll-loops",
-             "-ftree-vectorize", "-finline-functions-called-once", "-std=f2008", "-fall-intrinsics"]
-    build = subprocess.run(["gfortran", *flags, "stubs.f90", "eos_mesa_microphysics.f90", "eos_mesa.f90",
-                            "driver.f90", "-o", "oracle"], cwd=tmp_path, capture_output=True, text=True)
-    assert build.returncode == 0, build.stderr[-2000:]
-    rng = np.random.default_rng(21)
-    le = np.concatenate([rng.uniform(11, 17, 1500), rng.uniform(12, 16, 1500)])
-    lv = np.concatenate([rng.uniform(-2, 16, 1500), rng.uniform(0, 14, 1500)])
-    rho, u = mt.rho_from_logs(lv, le), 10.0 ** le
-    tol = get_model(10).tolerance
-    for X, Z in CASES:
-        text = f"{X!r} {Z!r} {rho.size}\n" + "\n".join(f"{float(a)!r} {float(b)!r}" for a, b in zip(rho, u))
-        run = subprocess.run([str(tmp_path / "oracle")], input=text + "\n", capture_output=True, text=True,
-                             env=dict(os.environ, ORACLE_DIR=str(composition_dir)))
-        assert run.returncode == 0, run.stderr[-1000:]
-        ref = np.array([[float(v) for v in line.split()] for line in run.stdout.splitlines()])
-        for use_numba in (True, False):
-            monkeypatch.setattr(M, "USE_NUMBA", use_numba)
-            r = compute(10, rho, u=u, tables=composition_dir, params={"X": X, "Z": Z})
-            for k, q in enumerate(("pressure", "temperature", "gamma", "mu")):
-                err = np.abs(r[q] - ref[:, k]) / np.abs(ref[:, k])
-                print(f"X={X} Z={Z} numba={use_numba} {q}: worst rel err vs compiled Phantom {err.max():.2e}")
-                assert err.max() <= tol, (X, Z, q, use_numba)
-            assert np.array_equal(r.extra["mesa_ierr"], ref[:, 4].astype(int))

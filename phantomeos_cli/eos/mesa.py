@@ -389,7 +389,7 @@ def check_composition(X: float, Z: float) -> None:
 
 @register(10, "MESA tabulated EOS (gas + radiation + ionisation)", needs=("u", "tables"),
           yields=("pressure", "sound_speed", "temperature", "gamma", "mu"), parameters=(X_H, Z_METAL),
-          tolerance=1e-14)  # measured 6e-16 against Phantom's routines built with gfortran (tests/test_mesa.py)
+          tolerance=1e-14)  # a one-off developer check against Phantom's own routines gave <= 6e-16 (not part of the repo)
 def mesa_eos(state: EOSState, p) -> dict:
     """eos.f90 case(10): P, T, Gamma1 from the MESA (rho, u) tables at composition (X, Z)."""
     X = _scalar_composition(p.X, "X")
