@@ -181,7 +181,7 @@ def info(dump, infile, set_, tables, strict):
         click.echo(f"  sink {i}: x={row[0]:.6g} y={row[1]:.6g} z={row[2]:.6g} m={row[3]:.6g}")
     click.echo(f"units:     udist={u.udist:.6g} cm  umass={u.umass:.6g} g  utime={u.utime:.6g} s")
     click.echo(f"           density {u.unit_density:.6g} g/cm^3, pressure {u.unit_pressure:.6g} dyn/cm^2, "
-               f"velocity {u.unit_velocity:.6g} cm/s")
+               f"velocity {u.unit_velocity:.6g} cm/s, specific energy {u.unit_ergg:.6g} erg/g")
     click.echo(f"columns:   {', '.join(d.columns)}")
     click.echo(f"infile:    {inpath or 'none found (give --infile)'}")
     model = get_model(ieos)
