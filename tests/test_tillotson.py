@@ -222,3 +222,52 @@ def test_nan_input_propagates():
     p, cs, res = ours_cgs(np.array([np.nan, 2.7]), np.array([1e10, np.nan]))
     assert np.isnan(p).all() and np.isnan(cs).all()
     assert res.flags.get("non-finite input (rho or u)") == 2
+
+
+# ---------------------------------------------------------------------- numba == numpy --
+
+from phantomeos_cli.eos import tillotson as till  # noqa: E402
+from phantomeos_cli.eos.registry import EOSState  # noqa: E402
+
+
+def _both_backends(rho, u, units, params=None):
+    p = resolve(get_model(23), overrides=params or {})
+    st = EOSState(rho=np.asarray(rho, float), u=np.asarray(u, float), units=units, quantities=frozenset())
+    return till.tillotson(st, p, backend="numpy"), till.tillotson(st, p, backend="numba")
+
+
+@pytest.mark.skipif(not till.numba_available(), reason="numba not importable")
+def test_numba_kernel_matches_numpy_reference():
+    rng = np.random.default_rng(23)
+    n = 20000
+    rho_cgs = np.concatenate([10 ** rng.uniform(-7, 4.5, n) * 2.7, [0.0, 2.7, np.nextafter(2.7, 0), np.nan, 1.0]])
+    u_cgs = np.concatenate([10 ** rng.uniform(6, 15, n) * rng.choice([1.0, -1.0], n, p=[0.9, 0.1]),
+                            [1e10, 1e12, 1e12, 1e10, np.nan]])
+    rho, u = rho_cgs / IMPACT.unit_density, u_cgs / IMPACT.unit_ergg
+    a, b = _both_backends(rho, u, IMPACT)
+    np.testing.assert_array_equal(np.isnan(a["ponrho"]), np.isnan(b["ponrho"]))
+    np.testing.assert_array_equal(np.isnan(a["sound_speed"]), np.isnan(b["sound_speed"]))
+    ok = np.isfinite(a["ponrho"])
+    # exp() may differ in the last bit between numpy and LLVM; P can cancel towards 0, so the absolute
+    # part is round-off of the largest term (A|mu| + B mu^2 + rho u) in code units
+    eta = rho_cgs / 2.7
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = (2.67e11 * (np.abs(eta - 1) + (eta - 1) ** 2) + np.abs(rho_cgs * u_cgs)) / (IMPACT.unit_pressure * rho)
+    assert np.all(np.abs(a["ponrho"][ok] - b["ponrho"][ok]) <= 4e-16 * np.abs(a["ponrho"][ok]) + 1e-15 * scale[ok])
+    np.testing.assert_allclose(b["sound_speed"][ok], a["sound_speed"][ok], rtol=1e-14)
+    assert (a["ponrho"] == b["ponrho"]).mean() > 0.95  # bit-identical nearly everywhere
+
+
+@pytest.mark.skipif(not (till.numba_available() and have_reference(23)), reason="numba or ../shared absent")
+def test_numba_kernel_matches_phantom_reference():
+    from phantom_reference import config_units, load, relative_error
+    rows, meta = load(23)
+    status = np.array(rows["status"]).astype(str)
+    cfg = np.array(rows["config"])
+    worst = 0.0
+    for config in dict.fromkeys(rows["config"]):
+        sel = np.flatnonzero((cfg == config) & (rows["mode"] == 1) & (status == "ok"))
+        _, b = _both_backends(rows["rho"][sel], rows["u"][sel], config_units(meta, config), _materials(meta, config))
+        worst = max(worst, relative_error(b["ponrho"] * rows["rho"][sel], rows["pressure"][sel]).max(),
+                    relative_error(b["sound_speed"], rows["spsound"][sel]).max())
+    assert worst <= get_model(23).tolerance, worst

@@ -27,6 +27,13 @@ Parameters: rho_0, aparam, bparam, A, B, alpha_t, beta_t, u_0 are Phantom's .in 
 defaults, all with ``min=0`` in read_options).  u_iv and u_cv are hard-coded basalt values in Phantom
 and *cannot* be set at run time there; we accept them through ``--set`` only (never from a .in file,
 where Phantom would not read them), so other materials (granite, ice, iron) can be evaluated.
+
+Implementation: :func:`tillotson_cgs` (numpy, masked per branch) is the readable reference; from
+NUMBA_MIN_N particles a numba loop with the same operations is used when numba is importable
+(~20-30 ns/particle against ~200 for numpy and Phantom's ~55-78; benchmarks/cases_tillotson.py).
+Both reproduce Phantom's reference table bit-for-bit in P/rho; they agree with each other to round-off
+(exp may differ in the last bit).  Near P = 0 (cold expanded states, A mu cancelling (a + b/omega) rho u)
+relative errors against any reference are large by nature; Phantom's float64 formula has the same.
 """
 from __future__ import annotations
 
@@ -136,17 +143,113 @@ def tillotson_cgs(rho, u, *, rho_0=2.7, aparam=0.5, bparam=1.5, A=2.67e11, B=2.6
     return pres, cs
 
 
-@register(23, "Tillotson (1962) EOS for solids (basalt defaults)", needs=("u",),
-          yields=("pressure", "sound_speed"), parameters=PARAMETERS)
-def tillotson(state: EOSState, p) -> dict:
-    """eos.f90 case(23): Tillotson in cgs, back to code units as Phantom does."""
-    units = state.units
-    rho = state.rho
+# ------------------------------------------------------------------------------ numba kernel --------------
+#: below this many particles the numpy version is used (call overhead / JIT not worth it)
+NUMBA_MIN_N = 2000
+_KERNEL = None
+_NUMBA_ERROR: str | None = None
+
+
+def _build_kernel():
+    """One compiled loop doing what tillotson_cgs does, per particle, with the same operations in the
+    same order (np.exp may differ from numpy's in the last bit, so results agree to round-off, not
+    bit-for-bit; tests hold them to that).  ~5x faster than the masked numpy version."""
+    import numba
+
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def kernel(rho_c, u_c, udens, uergg, upres, uvel, rho_0, a, b, A, B, alpha, beta, u_0, u_iv, u_cv,
+               ponrho, cs):
+        cs2_min = A / rho_0
+        denom = 1.0 / (u_cv - u_iv)
+        for i in range(rho_c.shape[0]):
+            r = rho_c[i]
+            rho = r * udens
+            u = u_c[i] * uergg
+            eta = rho / rho_0
+            mu = eta - 1.0
+            nu = 1.0 / eta - 1.0
+            omega = u / (u_0 * (eta * eta)) + 1.0
+            compressed = (rho >= rho_0) or (u < u_iv)
+            hybrid = (not compressed) and (rho < rho_0) and (u < u_cv)
+            pc = 0.0
+            cc2 = 0.0
+            pe = 0.0
+            ce2 = 0.0
+            if compressed or hybrid:
+                pc = (a + b / omega) * rho * u + A * mu + B * (mu * mu)
+                pr_rho = pc / rho
+                cc2 = (pr_rho * (1.0 + a + b / omega)
+                       + b * (omega - 1.0) / (omega * omega) * (2.0 * u - pr_rho)
+                       + 1.0 / rho * (A + B * (eta * eta - 1.0)))
+            if not compressed:
+                exp_alpha = np.exp(-alpha * (nu * nu))
+                exp_beta = np.exp(-beta * nu)
+                pe = a * rho * u + (b * rho * u / omega + A * mu * exp_beta) * exp_alpha
+                pr_rho = pe / rho
+                eta2 = eta * eta
+                ce2 = (pr_rho * (1.0 + a + b / omega * exp_alpha)
+                       + (b * rho * u / ((omega * omega) * eta2)
+                          * (1.0 / (u_0 * rho) * (2.0 * u - pr_rho) + 2.0 * alpha * nu * omega / rho_0)
+                          + A / rho_0 * (1.0 + mu / eta2 * (beta + 2.0 * alpha * nu - eta)) * exp_beta) * exp_alpha)
+            if compressed:
+                pres = pc
+                c2 = cc2
+            elif hybrid:
+                wu = u - u_iv
+                wc = u_cv - u
+                pres = (wu * pe + wc * pc) * denom
+                c2 = (wu * ce2 + wc * cc2) * denom
+            else:
+                pres = pe
+                c2 = ce2
+            c = np.sqrt(cs2_min if c2 < cs2_min else c2)
+            ponrho[i] = pres / (upres * r)
+            cs[i] = c / uvel
+
+    return kernel
+
+
+def numba_available() -> bool:
+    global _KERNEL, _NUMBA_ERROR
+    if _KERNEL is None and _NUMBA_ERROR is None:
+        try:
+            _KERNEL = _build_kernel()
+        except Exception as exc:  # pragma: no cover - numba is optional
+            _NUMBA_ERROR = f"numba unavailable: {exc}"
+    return _KERNEL is not None
+
+
+def tillotson_code_numba(rho, u, units, p):
+    """(ponrho, cs) in code units from code rho, u via the numba kernel."""
+    if not numba_available():
+        raise RuntimeError(_NUMBA_ERROR or "numba unavailable")
+    rho = np.ascontiguousarray(rho, dtype=np.float64)
+    u = np.ascontiguousarray(u, dtype=np.float64)
+    ponrho = np.empty(rho.shape[0])
+    cs = np.empty(rho.shape[0])
+    _KERNEL(rho, u, units.unit_density, units.unit_ergg, units.unit_pressure, units.unit_velocity,
+            float(p.rho_0), float(p.aparam), float(p.bparam), float(p.A), float(p.B), float(p.alpha_t),
+            float(p.beta_t), float(p.u_0), float(p.u_iv), float(p.u_cv), ponrho, cs)
+    return ponrho, cs
+
+
+def tillotson_code_numpy(rho, u, units, p):
+    """(ponrho, cs) in code units from code rho, u: the numpy reference."""
     cgsrho = rho * units.unit_density
-    cgsu = state.u * units.unit_ergg
+    cgsu = u * units.unit_ergg
     pres_cgs, cs_cgs = tillotson_cgs(cgsrho, cgsu, rho_0=p.rho_0, aparam=p.aparam, bparam=p.bparam, A=p.A, B=p.B,
                                      alpha_t=p.alpha_t, beta_t=p.beta_t, u_0=p.u_0, u_iv=p.u_iv, u_cv=p.u_cv)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        ponrho = pres_cgs / (units.unit_pressure * rho)
-        cs = cs_cgs / units.unit_velocity
+        return pres_cgs / (units.unit_pressure * rho), cs_cgs / units.unit_velocity
+
+
+@register(23, "Tillotson (1962) EOS for solids (basalt defaults)", needs=("u",),
+          yields=("pressure", "sound_speed"), parameters=PARAMETERS)
+def tillotson(state: EOSState, p, backend: str = "auto") -> dict:
+    """eos.f90 case(23): Tillotson in cgs, back to code units as Phantom does
+    (numba kernel from NUMBA_MIN_N particles when available, else the numpy reference)."""
+    rho = state.rho
+    use_numba = backend == "numba" or (backend == "auto" and rho.shape[0] >= NUMBA_MIN_N and numba_available())
+    impl = tillotson_code_numba if use_numba else tillotson_code_numpy
+    ponrho, cs = impl(rho, state.u, state.units, p)
     return {"ponrho": ponrho, "sound_speed": cs, "flags": {FLAG_RHO_ZERO: rho == 0.0}}
