@@ -4,7 +4,11 @@ Phantom: 55.4 ns/particle (quietest set; 67 and 78 in the others).  A second cas
 expanded states widely (eta = 10^U(-6, 0), u = 10^U(8, 14) erg/g).
 
 The reference is the same closed form written out here in 80-bit long double for the same cgs inputs
-(branch tests on the float64 cgs values, as in the model)."""
+(branch tests on the float64 cgs values, as in the model).  P changes sign in these states (tension
+in cold expanded matter): near P = 0 the float64 formula itself cancels (A mu against (a + b/omega)
+rho u, or P_c against P_e in the intermediate interpolation), so the worst relative error reported
+(~1e-12 here, ~1e-6 in the expanded case) is that cancellation, shared by Phantom's float64 code
+(which we match bit-for-bit in P/rho on its reference table), not a solver error."""
 from __future__ import annotations
 
 import numpy as np

@@ -297,3 +297,29 @@ def test_guess_polynomials_accurate():
     x, z = ipr._exact_x(t), ipr._exact_z(t)
     np.testing.assert_allclose(x + t ** 4 * x ** 4, 1.0, atol=1e-15)
     np.testing.assert_allclose(t * z + z ** 4, 1.0, atol=1e-15)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_masked_iteration_with_a_poor_first_guess(monkeypatch, backend):
+    """With the first guess replaced by x0 = 1 (error up to 38%), particles need different numbers of
+    Newton steps: the mask must keep iterating the unconverged ones, converge all, and agree with the
+    high-precision root; with maxiter too small they are NaN and flagged unconverged."""
+    if backend == "numba" and not ipr.numba_available():
+        pytest.skip("numba not importable")
+    flat_gas = np.zeros_like(ipr.GAS_GUESS)
+    flat_gas[-1] = 1.0
+    flat_rad = np.zeros_like(ipr.RAD_GUESS)
+    flat_rad[-1] = 1.0
+    monkeypatch.setattr(ipr, "GAS_GUESS", flat_gas)
+    monkeypatch.setattr(ipr, "RAD_GUESS", flat_rad)
+    evaluate = ipr.evaluate_numpy if backend == "numpy" else ipr.evaluate_numba
+    rho, T = _regime_grid()
+    u = u_of(rho, T, 0.6)
+    out = evaluate(rho, u, 0.6, Units())
+    assert (out["status"] == ipr.ST_OK).all()
+    assert out["iterations"].max() > out["iterations"].min() >= 2
+    np.testing.assert_allclose(out["temperature"], T, rtol=2e-15)
+    short = evaluate(rho, u, 0.6, Units(), maxiter=2)
+    unconv = short["status"] == ipr.ST_UNCONVERGED
+    assert unconv.any() and np.isnan(short["temperature"][unconv]).all()
+    assert np.isfinite(short["temperature"][~unconv]).all()
