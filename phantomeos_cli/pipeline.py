@@ -175,8 +175,11 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
     if "u" in model.needs and "u" not in kw:
         raise MissingInputError(f"{dump.path}: ieos={ieos} ({model.name}) needs u but the dump stores none "
                                 f"(an isothermal build?); check ieos with --set ieos=N")
-    res = compute(ieos, rho, units=dump.units, quantities=quantities, tables=tables, strict=strict,
-                  resolved=params, **kw)
+    from .tables import run_directories
+
+    with run_directories([dump.path.parent]):
+        res = compute(ieos, rho, units=dump.units, quantities=quantities, tables=tables, strict=strict,
+                      resolved=params, **kw)
     warns.extend(params.warnings)
     dr = DumpResult(dump=dump, ieos=ieos, model=model, result=res, density=rho,
                     index=dump.index[mask], infile_path=infile_path, warnings=warns)

@@ -1,12 +1,16 @@
 """Finding and caching Phantom's EOS table files (ieos 10, 15, 16, 24).
 
 Search order: the directory given explicitly (``--tables DIR`` or ``compute(..., tables=DIR)``),
-then ``$PHANTOM_EOS_TABLES``, then any directory named in the run's parameters.  Each base may
+then ``$PHANTOM_EOS_TABLES``, then folders a model names from the run's parameters, then the run's
+own folder (the dump's; Phantom looks in the folder it runs in first), then ``$PHANTOM_DIR``
+(the Phantom checkout Phantom itself searches, ``$PHANTOM_DIR/data/eos/<sub>``).  Each base may
 be a Phantom checkout's root (``data/eos/<sub>`` below it), its ``data/eos`` folder
 (``<sub>`` below it), or the folder holding the files itself.
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import os
 import threading
 from pathlib import Path
@@ -18,6 +22,17 @@ ENV_VAR = "PHANTOM_EOS_TABLES"
 
 _cache: dict = {}
 _lock = threading.Lock()
+_run_dirs: contextvars.ContextVar = contextvars.ContextVar("phantom_eos_run_dirs", default=())
+
+
+@contextlib.contextmanager
+def run_directories(dirs: Iterable):
+    """Within this block, also search ``dirs`` (e.g. the dump's folder) after the explicit places."""
+    token = _run_dirs.set(tuple(Path(d) for d in dirs if d))
+    try:
+        yield
+    finally:
+        _run_dirs.reset(token)
 
 
 def candidate_dirs(subdir: str, tables_dir=None, extra_dirs: Iterable = ()) -> list[Path]:
@@ -28,6 +43,9 @@ def candidate_dirs(subdir: str, tables_dir=None, extra_dirs: Iterable = ()) -> l
     if os.environ.get(ENV_VAR):
         bases.append(Path(os.environ[ENV_VAR]).expanduser())
     bases.extend(Path(d).expanduser() for d in extra_dirs if d)
+    bases.extend(_run_dirs.get())
+    if os.environ.get("PHANTOM_DIR"):
+        bases.append(Path(os.environ["PHANTOM_DIR"]).expanduser())
     out = []
     for b in bases:
         for d in (b, b / subdir, b / "data" / "eos" / subdir, b / "eos" / subdir):
