@@ -85,34 +85,13 @@ def _same_file(a: Path, b: Path) -> bool:
         return False
 
 
-def temporary_beside(out_path: Path, input_path: Path) -> str:
-    """A new temporary file in ``out_path``'s folder (renamed over ``out_path`` once complete), after
-    refusing to overwrite the input and to write into missing or read-only folders."""
-    out_path = Path(out_path)
-    if _same_file(out_path, input_path) or out_path.resolve() == Path(input_path).resolve():
-        raise PhantomEOSError(f"{out_path}: refusing to overwrite the input dump; choose another -o")
-    parent = out_path.parent if str(out_path.parent) else Path(".")
-    if not parent.is_dir():
-        raise PhantomEOSError(f"{out_path}: output folder {parent} does not exist; create it or choose another -o")
-    if parent.stat().st_mode & 0o222 == 0:
-        # a folder with no write bits is read-only by intent (e.g. shared reference data), even for root
-        raise PhantomEOSError(f"{out_path}: folder {parent} is read-only; write elsewhere with -o DIR")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix="." + out_path.name + ".", suffix=".tmp", dir=parent)
-    except OSError as exc:
-        raise PhantomEOSError(f"{out_path}: cannot write in {parent} ({exc.strerror}); choose another folder with -o") from None
-    os.close(fd)
-    return tmp
-
-
 def write_h5(dr, out_path, *, system: str = "code") -> Path:
     """Write a DumpResult to ``out_path`` atomically (temporary file in the same folder, then rename)."""
     import h5py
 
     out_path = Path(out_path)
-    tmp = temporary_beside(out_path, dr.dump.path)
     units = dr.dump.units
-    try:
+    with atomic_output(out_path, [dr.dump.path]) as tmp:
         with h5py.File(tmp, "w") as f:
             for name, (arr, dim) in columns_for_output(dr, system).items():
                 ds = f.create_dataset(name, data=arr)
@@ -145,13 +124,6 @@ def write_h5(dr, out_path, *, system: str = "code") -> Path:
             a["warnings"] = json.dumps(dr.warnings)
             for k, v in getattr(dr, "attrs", {}).items():
                 a[k] = v
-        os.replace(tmp, out_path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
     return out_path
 
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import PhantomEOSError
-from .output import temporary_beside
+from .output import atomic_output
 from .phantom_native import NotHandled, scan
 
 #: result quantity -> array tag in the output dump
@@ -95,8 +95,7 @@ def write_phantom_dump(dr, out_path, *, system: str = "code") -> tuple[Path, dic
     f8 = np.dtype(layout.endian + "f8")
 
     out_path = Path(out_path)
-    tmp = temporary_beside(out_path, src_path)
-    try:
+    with atomic_output(out_path, [src_path]) as tmp:
         with open(src_path, "rb") as src, open(tmp, "wb") as dst:
             _copy_range(src, dst, 0, block.header_offset)
             nums = block.nums.astype(np.int64).copy()
@@ -111,13 +110,6 @@ def write_phantom_dump(dr, out_path, *, system: str = "code") -> tuple[Path, dic
                 _record(dst, tag.ljust(16).encode("ascii"), layout.endian)
                 _record(dst, col.astype(f8).tobytes(), layout.endian)
             _copy_range(src, dst, block.end, layout.size)
-        os.replace(tmp, out_path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
     try:
         shutil.copymode(src_path, out_path)
         os.chmod(out_path, os.stat(out_path).st_mode | 0o200)  # a read-only input gives a writable copy
