@@ -14,7 +14,6 @@ import numpy as np
 
 from phantomeos_cli import compute, tables
 from phantomeos_cli.eos import shen
-from phantomeos_cli.eos import stamatellos as st
 from phantomeos_cli.testing.lombardi_tables import PowerLawGas, write_lombardi_table
 from phantomeos_cli.testing.shen_tables import PolytropePlusIdeal, write_shen_table
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 
 from phantomeos_cli.testing import mesa_tables as mt
 

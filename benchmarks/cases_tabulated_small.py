@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 
 from phantomeos_cli.constants import kb_on_mh
 from phantomeos_cli.eos import shen

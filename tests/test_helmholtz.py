@@ -6,9 +6,7 @@ free energy (phantomeos_cli.testing.helmholtz_tables); one test reads a real tab
 $PHANTOM_EOS_TABLES holds one.  Phantom's reference data (../shared) has no ieos 15 rows: the
 tables are not in Phantom's repository and were not downloaded when the reference was made.
 """
-import math
 import os
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,7 +18,7 @@ from phantomeos_cli.errors import MissingInputError, ParameterError, StrictModeE
 from phantomeos_cli.eos import _helmholtz_interp as hi
 from phantomeos_cli.eos import helmholtz as helm
 from phantomeos_cli.eos._helmholtz_physics import abar_zbar, pres_sound
-from phantomeos_cli.eos._helmholtz_table import make_grid, read_helm_table
+from phantomeos_cli.eos._helmholtz_table import read_helm_table
 from phantomeos_cli.testing.helmholtz_tables import AnalyticElectronGas, write_helm_table
 from phantomeos_cli.units import Units
 

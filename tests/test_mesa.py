@@ -15,14 +15,12 @@ The relative error of P or T is ln(10) |e| to first order.
 """
 import os
 import struct
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from phantomeos_cli import compute
 from phantomeos_cli.errors import MissingInputError, ParameterError, TableNotFoundError
-from phantomeos_cli.eos import get_model
 from phantomeos_cli.eos import mesa as M
 from phantomeos_cli.testing import mesa_tables as mt
 from phantomeos_cli.units import Units
