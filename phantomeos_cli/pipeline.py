@@ -8,6 +8,7 @@ itype 3, which Phantom's get_partinfo treats as gas; h > 0); compute rho from h 
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Mapping
@@ -55,7 +56,7 @@ def density_from_h(dump: Dump, mask: np.ndarray) -> np.ndarray:
     """rho = massoftype(itype) (hfact/|h|)^3 (part.F90: rhoh), from the stored float32 h in float64.
 
     The cube is x*x*x as gfortran evaluates ``**3``.  In one-fluid dust dumps the gas density
-    rho (1 - sum dustfrac) is returned (cons2prim's gasfrac)."""
+    rho (1 - sum dustfrac) is returned (cons2prim's gasfrac, small grains only, in species order)."""
     if "hfact" not in dump.header:
         raise DumpReadError(f"{dump.path}: header has no 'hfact'; cannot compute density from h "
                             f"(is this a complete Phantom dump?)")
@@ -69,13 +70,34 @@ def density_from_h(dump: Dump, mask: np.ndarray) -> np.ndarray:
     x = hfact / h
     rho = pmass * (x * x * x)
     if dump.is_one_fluid_dust():
-        cols = dump.dustfrac_columns()
+        cols = small_grain_dustfrac_columns(dump)
         if cols:
             total = np.zeros_like(rho)
             for c in cols:
                 total = total + np.asarray(dump.column(c), dtype=np.float64)[mask]
             rho = rho * (1.0 - total)
     return rho
+
+
+_DUSTFRAC_NAME = re.compile(r"^dustfrac(?:_?(\d+))?$")
+
+
+def small_grain_dustfrac_columns(dump: Dump) -> list[str]:
+    """The dustfrac columns cons2prim sums, in species order: ``sum(dustfrac(1:ndustsmall))``.
+
+    Phantom writes one 'dustfrac' array per dust species (small grains first, then large ones);
+    the readers name them dustfrac, dustfrac_2, ... (native) or dustfrac1, dustfrac2, ... (HDF5).
+    Only the first ``ndustsmall`` (header) enter the gas fraction; without that key all are used."""
+    found = []
+    for c in dump.dustfrac_columns():
+        m = _DUSTFRAC_NAME.match(c)
+        if m:
+            found.append((int(m.group(1)) if m.group(1) else 1, c))
+    cols = [c for _, c in sorted(found)]
+    nsmall = dump.header.get("ndustsmall")
+    if nsmall is not None:
+        cols = cols[: max(int(nsmall), 0)]
+    return cols
 
 
 def decide_ieos(dump: Dump, infile: Mapping, overrides: Mapping, warnings: list, infile_path=None) -> int:
