@@ -146,16 +146,12 @@ def resolve(model: EOSModel, *, header: Mapping | None = None, infile: Mapping |
 
 
 def _infile_has(infile: Mapping, key: str) -> bool:
-    return key in infile or key.lower() in {k.lower() for k in infile}
+    """Phantom's match_inopt_in_db compares option names exactly (case-sensitive): 'MU' is not 'mu'."""
+    return key in infile
 
 
 def _infile_get(infile: Mapping, key: str):
-    if key in infile:
-        return infile[key]
-    for k, v in infile.items():
-        if k.lower() == key.lower():
-            return v
-    raise KeyError(key)
+    return infile[key]
 
 
 def parse_set_options(items) -> dict:
