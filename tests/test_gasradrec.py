@@ -253,7 +253,10 @@ def test_irecomb_zeroes_energies():
     """irecomb=3: no recombination energy, so u = a T^4/rho + Rg cveff T exactly at the solution."""
     rho, u = 1e-6, 1.2e12
     T = {k: _run(rho, u, irecomb=k)["temperature"][0] for k in range(4)}
-    assert T[3] > T[2] > T[1] > T[0]  # less energy locked in recombination -> hotter
+    # less energy locked in recombination -> hotter; at 1.1e4 K helium is still neutral, so dropping its
+    # energies (irecomb 2 -> 3) only removes the fit's ~1e-15 residual fractions: equal to round-off
+    assert T[3] >= T[2] * (1 - 1e-15) and T[2] > T[1] > T[0]
+    assert T[2] / T[1] > 1.01 and T[1] / T[0] > 1.01
     for k in range(4):
         assert abs(energy(rho, T[k], 0.7, 0.02, k) - u) / u < 1e-13
     with pytest.raises(Exception):

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..constants import Rg, radconst
 from . import _ionization as ion
+from ._ionization import LN10
 from ._common import MU, X_H, Z_METAL, sqrt_nowarn
 from .registry import EOSState, ParamSpec, register
 
@@ -174,13 +175,15 @@ def gasradrec(state: EOSState, p) -> dict:
         d = rho * un.unit_density
         ucgs = state.u * un.unit_ergg
         eint = ucgs * d
+    nb = _backend(str(p.eos_solver))
+    if nb is not None:
+        return _gasradrec_numba(nb, state, p, X, Y, mu, eion)
     finite_in = np.isfinite(rho) & np.isfinite(state.u)
     bad_rho = finite_in & (rho <= 0.0)
     bad_u = finite_in & ~bad_rho & (state.u <= 0.0)
     overflow = finite_in & ~bad_rho & ~bad_u & ~(np.isfinite(eint) & (eint > 0.0) & np.isfinite(d) & (d > 0.0))
     ok = finite_in & ~bad_rho & ~bad_u & ~overflow
     idx = np.flatnonzero(ok)
-    nb = _backend(str(p.eos_solver))
 
     T = np.full(n, np.nan)
     its = np.zeros(n, dtype=np.int64)
@@ -189,7 +192,9 @@ def gasradrec(state: EOSState, p) -> dict:
     noconv = np.zeros(n, dtype=bool)
     if idx.size:
         tin = None if state.temperature is None else state.temperature[idx]
-        T0 = initial_guess(d[idx], ucgs[idx], mu[idx], tin)
+        T0 = table_guess(d[idx], ucgs[idx], mu[idx], guess_table(X, Y, eion))
+        if tin is not None:
+            T0 = np.where(tin > 0.0, tin, T0)
         if nb is None:
             Ts, it, st = solve_temperature_numpy(d[idx], eint[idx], T0, X[idx], Y[idx], eion, float(p.eos_rtol))
         else:
@@ -222,3 +227,85 @@ def gasradrec(state: EOSState, p) -> dict:
             "iterations": its, "converged": conv & ~negx,
             "flags": {FLAG_U: bad_u, FLAG_RHO: bad_rho, FLAG_NOSOL: nosol | overflow, FLAG_NOCONV: noconv,
                       FLAG_NEGX: negx}}
+
+
+def _gasradrec_numba(nb, state: EOSState, p, X, Y, mu, eion) -> dict:
+    """The same as :func:`gasradrec` in one compiled pass (validity checks, guess, solve, outputs)."""
+    table = None
+    if state.temperature is None or not np.all(state.temperature > 0.0):
+        table = guess_table(X, Y, eion, nb)
+    ponrho, cs, T, gam, mu_out, its, st = nb.run(state.rho, state.u, state.temperature, X, Y, mu, eion,
+                                                 state.units, float(p.eos_rtol), MAXITER, table)
+    return {"ponrho": ponrho, "sound_speed": cs, "temperature": T, "gamma": gam, "mu": mu_out,
+            "iterations": its, "converged": st == nb.ST_OK,
+            "flags": {FLAG_U: st == nb.ST_BADU, FLAG_RHO: st == nb.ST_BADRHO,
+                      FLAG_NOSOL: (st == nb.ST_NOSOL) | (st == nb.ST_OVERFLOW), FLAG_NOCONV: st == nb.ST_NOCONV,
+                      FLAG_NEGX: st == nb.ST_NEGX}}
+
+
+#: the cold-start guess table: rows log10 rho [g/cm^3], columns log10 u [erg/g], entries ln T [K]
+TABLE_LGD = (-20.0, 0.25, 105)  # start, step, count: -20 .. 6
+TABLE_LGU = (6.0, 0.025, 641)  # 6 .. 22
+TABLE_LGT = (0.0, 0.01, 951)  # forward grid in log10 T: 1 K .. 3.2e9 K
+_TABLES: dict = {}
+
+
+def guess_table(X, Y, eion, backend=None):
+    """(table, log10 rho0, dlog10 rho, log10 u0, dlog10 u) for a uniform composition, built once per
+    process and composition; None where X or Y vary between particles (Phantom's guess is used then).
+
+    Built from the forward fit alone: u(T) on a log T grid per density row, made monotonic, then
+    inverted onto the log u columns by linear interpolation (NaN where u is outside the row's range).
+    The guess only shortens the iteration; the root, and the result to round-off, do not depend on it."""
+    X = np.asarray(X, dtype=float)
+    Y = np.asarray(Y, dtype=float)
+    x0, y0 = float(X.flat[0]), float(Y.flat[0])
+    if (X.size > 1 and np.any(X != x0)) or (Y.size > 1 and np.any(Y != y0)) or not (np.isfinite(x0) and np.isfinite(y0)):
+        return None
+    key = (x0, y0, tuple(float(e) for e in eion), backend is None)
+    if key not in _TABLES:
+        lgd = TABLE_LGD[0] + TABLE_LGD[1] * np.arange(TABLE_LGD[2])
+        lgu = TABLE_LGU[0] + TABLE_LGU[1] * np.arange(TABLE_LGU[2])
+        lgT = TABLE_LGT[0] + TABLE_LGT[1] * np.arange(TABLE_LGT[2])
+        d, T = 10.0 ** lgd, 10.0 ** lgT
+        if backend is None:
+            dd, TT = np.meshgrid(d, T, indexing="ij")
+            e = ion.internal_energy(dd.ravel(), TT.ravel(), np.full(dd.size, x0), np.full(dd.size, y0),
+                                    eion).reshape(dd.shape)
+        else:
+            e = backend.energy_grid(d, T, x0, y0, eion)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            lu = np.log10(e / d[:, None])
+        table = np.full((lgd.size, lgu.size), np.nan)
+        for i in range(lgd.size):  # a loop over table rows
+            row = lu[i]
+            good = np.isfinite(row)
+            if good.sum() < 2:
+                continue
+            mono = np.maximum.accumulate(row[good])
+            table[i] = np.interp(lgu, mono, lgT[good] * LN10, left=np.nan, right=np.nan)
+        _TABLES[key] = (table, TABLE_LGD[0], TABLE_LGD[1], TABLE_LGU[0], TABLE_LGU[1])
+    return _TABLES[key]
+
+
+def table_guess(d, ucgs, mu, table):
+    """The cold-start guess (numpy reference of the compiled one): bilinear interpolation of ln T in
+    ``table`` at (log10 d, log10 u); Phantom's min(0.67 u mu/Rg, (u d/a)^0.25) outside it."""
+    own = initial_guess(d, ucgs, mu, None)
+    if table is None:
+        return own
+    tab, lgd0, dlgd, lgu0, dlgu = table
+    nr, nc = tab.shape
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fr = (np.log10(d) - lgd0) / dlgd
+        fc = (np.log10(ucgs) - lgu0) / dlgu
+    inside = (fr >= 0.0) & (fc >= 0.0) & (fr < nr - 1) & (fc < nc - 1)
+    i = np.where(inside, fr, 0.0).astype(np.int64)
+    j = np.where(inside, fc, 0.0).astype(np.int64)
+    wr = fr - i
+    wc = fc - j
+    lt = (1.0 - wr) * ((1.0 - wc) * tab[i, j] + wc * tab[i, j + 1]) + wr * ((1.0 - wc) * tab[i + 1, j]
+                                                                           + wc * tab[i + 1, j + 1])
+    use = inside & np.isfinite(lt)
+    with np.errstate(over="ignore"):
+        return np.where(use, np.exp(np.where(use, lt, 0.0)), own)
