@@ -186,7 +186,9 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
     if "xyz" in inputs:
         kw["xyz"] = dump.xyz()[mask]
     if "sinks" in inputs:
-        if dump.nsink == 0 and "sinks" in model.needs:
+        # ieos 13 sums over nptmass sinks: with none Phantom gives 0/0 floored to cs_min^2 (the
+        # model flags it); the others need a sink row that a sink-less dump does not have
+        if dump.nsink == 0 and "sinks" in model.needs and ieos != 13:
             raise MissingInputError(f"{dump.path}: ieos={ieos} ({model.name}) needs sink particles but the dump "
                                     f"has none; check ieos (--set ieos=3 centres on the origin)")
         kw["sinks"] = dump.sink_array()

@@ -217,3 +217,18 @@ def test_ieos22_uion_from_header_gamma_other_units():
     np.testing.assert_allclose(r["pressure"][1:], neutral, rtol=1e-15)
     np.testing.assert_allclose(r["temperature"][1:], _tcoef(units) * 1.3 * neutral, rtol=1e-15)
     np.testing.assert_allclose(r["sound_speed"][1:], np.sqrt(gamma * neutral), rtol=1e-15)
+
+
+def test_pipeline_ieos13_without_sinks_gives_phantoms_floor():
+    # Phantom's case(13) with nptmass = 0: polyk*0**(2q)/0**(2q) = 0/0 = NaN, then gfortran's
+    # max(NaN, cs_min**2) returns cs_min**2 (eos13 rows with nptmass = 0)
+    from phantomeos_cli.pipeline import recompute_dump
+
+    n = 3
+    cols = {"h": np.full(n, 0.2, dtype=np.float32), "x": np.array([1.0, 2.0, 3.0]), "y": np.zeros(n),
+            "z": np.zeros(n)}
+    hdr = {"hfact": 1.2, "massoftype": np.array([1e-6] + [0.0] * 7), "ieos": np.int32(13),
+           "RK2": 1.5e-2, "qfacdisc": 0.5, "cs_min": 0.03}
+    res = recompute_dump(_dump(cols, hdr), infile=False, compare_stored=False)
+    assert np.all(res.result["sound_speed"] == np.sqrt(0.03 * 0.03))
+    assert res.result.flags  # counted, not silent
