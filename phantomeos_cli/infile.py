@@ -5,12 +5,10 @@ Phantom's naming: ``disc_00100`` (or ``disc_00100.h5``) -> ``disc.in``.
 """
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 from .errors import ParameterError
 
-_DUMP_NUMBER = re.compile(r"^(?P<prefix>.+?)_\d+$")
 
 
 def parse_infile_text(text: str, name: str = ".in file") -> dict:
@@ -65,10 +63,10 @@ def infile_for_dump(dump_path) -> Path | None:
     for suffix in (".h5", ".hdf5"):
         if stem.endswith(suffix):
             stem = stem[: -len(suffix)]
-    m = _DUMP_NUMBER.match(stem)
     candidates = []
-    if m:
-        candidates.append(p.with_name(m.group("prefix") + ".in"))
+    if "_" in stem:
+        # Phantom takes the text before the last '_' of the dump name, digits or not
+        candidates.append(p.with_name(stem.rsplit("_", 1)[0] + ".in"))
     candidates.append(p.with_name(stem + ".in"))
     for c in candidates:
         if c.is_file():

@@ -34,7 +34,7 @@ def test_parse_infile_bad_line_names_file_and_line():
 
 def test_infile_for_dump(tmp_path):
     (tmp_path / "disc.in").write_text("ieos = 3\n")
-    for name in ("disc_00100", "disc_00100.h5", "disc_12"):
+    for name in ("disc_00100", "disc_00100.h5", "disc_12", "disc_final"):
         assert infile_for_dump(tmp_path / name) == tmp_path / "disc.in"
     assert infile_for_dump(tmp_path / "star_00001") is None
 
