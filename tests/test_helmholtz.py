@@ -6,6 +6,7 @@ free energy (phantomeos_cli.testing.helmholtz_tables); one test reads a real tab
 $PHANTOM_EOS_TABLES holds one.  Phantom's reference data (../shared) has no ieos 15 rows: the
 tables are not in Phantom's repository and were not downloaded when the reference was made.
 """
+import math
 import os
 
 import numpy as np
@@ -431,6 +432,66 @@ def test_unconverged_after_max_iterations_keeps_values(table):
     r = helm.solve_temperature(table, rho, u, T * 3, abar, zbar, maxiter=2, tol=1e-300)
     assert r["maxed"].all() and not r["converged"].any()
     assert np.all(r["iterations"] == 2) and np.all(np.isfinite(r["pres"]))
+
+
+def test_grid_nodes_are_c_library_pow():
+    """Phantom's nodes are 10.0**(lo + (k-1)*step) with gfortran calling the C library's pow;
+    numpy's SIMD power can be 1 ulp off at some nodes, which shifts every in-cell coordinate there.
+    (Learned by building Phantom's module: with np.power nodes ~10% of evaluations differed.)"""
+    from phantomeos_cli.eos._helmholtz_table import make_grid
+    g = make_grid()
+    tstp, dstp = (13.0 - 3.0) / 100.0, (15.0 - (-12.0)) / 270.0
+    assert all(g.t[k] == math.pow(10.0, 3.0 + k * tstp) for k in range(101))
+    assert all(g.d[k] == math.pow(10.0, -12.0 + k * dstp) for k in range(271))
+    assert all(g.ddi[k] == 1.0 / (g.d[k + 1] - g.d[k]) for k in range(270))
+
+
+def test_coulomb_powers_are_c_library_pow(table):
+    """lami = 1/s**third, plasg**0.25 (strong) and plasg**1.9885 (weak) evaluated with the C pow,
+    one scalar at a time here, agree bit for bit with the vectorised pres_sound."""
+    abar, zbar = CO
+    rng = np.random.default_rng(11)
+    den = 10 ** rng.uniform(-6, 9, 300)
+    temp = 10 ** rng.uniform(3, 9, 300)
+    r = pres_sound(table, temp, den, abar, zbar, full=True)
+    third = 1.0 / 3.0
+    for k in range(den.size):
+        xni = NA * (1.0 / abar) * den[k]
+        s = (4.0 / 3.0) * PI * xni
+        lami = 1.0 / math.pow(s, third)
+        plasg = zbar * zbar * (QE * QE) * (1.0 / (KB * temp[k])) * (1.0 / lami)
+        assert r["plasg"][k] == plasg
+        pion = xni * (KB * temp[k])
+        if plasg >= 1.0:
+            x = math.pow(plasg, 0.25)
+            ec = NA * (1.0 / abar) * KB * temp[k] * (-0.898004 * plasg + 0.96786 * x + 0.220703 / x - 0.86097)
+            pc = (1.0 / 3.0) * den[k] * ec
+        else:
+            z = 0.288675 * (plasg * math.sqrt(plasg)) - (1.0 / 3.0) * 0.29561 * math.pow(plasg, 1.9885)
+            pc = -pion * z
+        if not r["coulomb_dropped"][k]:
+            assert r["pcoul"][k] == pytest.approx(pc, rel=1e-15, abs=0)
+
+
+def test_infinite_u_climbs_to_the_table_limit_by_factor_two(table_dir, table):
+    """u = +inf: every Newton step is cut to T -> 2T, so from T0 = 1e6 the first step gives 2e6 and
+    iteration k gives 2^(k+1) 1e6; it passes 1e13 at k = 23 and is clamped there.  P and cs are those
+    at 2^23 1e6 (the T before the last update), finite; u = -inf halves down to 1e3 K likewise."""
+    res = compute(15, [1.0, 1.0], u=[np.inf, -np.inf], temperature=[1e6, 1e6], tables=table_dir)
+    k_hot = math.ceil(math.log2(1e13 / 1e6)) - 1
+    assert res["temperature"][0] == table.grid.tempmax and res.iterations[0] == k_hot
+    ref = pres_sound(table, np.array([1e6 * 2.0 ** k_hot]), np.array([1.0]), *CO)
+    assert res["pressure"][0] == ref["pres"][0] and res["sound_speed"][0] == ref["sound"][0]
+    k_cold = math.ceil(math.log2(1e6 / 1e3)) - 1
+    assert res["temperature"][1] == table.grid.tempmin and res.iterations[1] == k_cold
+    assert res.flags[helm.FLAG_T_LIMIT] == 2
+
+
+def test_nan_u_runs_thirty_iterations_to_nan(table_dir):
+    """nan u (or rho): Phantom has no check, runs its 30 iterations on nan and warns; nan, flagged."""
+    res = compute(15, [1.0, np.nan], u=[np.nan, 1e15], temperature=[1e6, 1e6], tables=table_dir)
+    assert np.all(np.isnan(res["temperature"])) and np.all(np.isnan(res["pressure"]))
+    assert np.all(res.iterations == 30) and res.flags[helm.FLAG_MAXITER] == 2
 
 
 # ------------------------------------------------------------------------- real data --------

@@ -11,6 +11,8 @@ except H); only H, He, C, O, Ne and Mg can be set (.in options xh, xhe, xc, xo, 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .. import constants as K
@@ -56,6 +58,31 @@ def abar_zbar(xmass):
     abar = 1.0 / s1
     zbar = abar * s2
     return abar, zbar
+
+
+def _pow_scalar(x: float, y: float) -> float:
+    try:
+        return math.pow(x, y)
+    except ValueError:  # negative base: C pow gives nan
+        return math.nan
+    except OverflowError:
+        return math.inf
+
+
+_POW = np.frompyfunc(_pow_scalar, 2, 1)
+
+
+def libm_pow(a, y: float) -> np.ndarray:
+    """a**y (real exponent) through the C library's pow, which is what gfortran calls.
+
+    numpy's own SIMD pow (AVX-512 builds) is off by 1 ulp for ~5% of arguments; in the Coulomb
+    terms that is amplified by cancellation in dP/dT and de/dT (up to 1e-11 relative) and, through
+    the Newton iteration where de/dT is small, by far more in T.  Phantom's 3 non-integer powers
+    (s**third, plasg**0.25, plasg**b2) are therefore taken here, one particle at a time (~0.1 us)."""
+    a = np.asarray(a, dtype=np.float64)
+    if a.size == 0:
+        return np.empty(a.shape)
+    return _POW(a, y).astype(np.float64)
 
 
 def _fmax(a, b):
@@ -117,7 +144,7 @@ def pres_sound(table: HelmTable, temp, den, abar: float, zbar: float, full: bool
         z = FORTH * K.pi
         s = z * xni
         dsdd = z * dxnidd
-        lami = 1.0 / s ** THIRD
+        lami = 1.0 / libm_pow(s, THIRD)
         inv_lami = 1.0 / lami
         z = -THIRD * lami
         lamidd = z * dsdd / s
@@ -126,9 +153,14 @@ def pres_sound(table: HelmTable, temp, den, abar: float, zbar: float, full: bool
         plasgdd = z * lamidd
         plasgdt = -plasg * ktinv * K.kboltz
 
-        strong = plasg >= 1.0  # Yakovlev & Shalybkov eqs 82, 85-87; else 102-104
+        strong = plasg >= 1.0  # Yakovlev & Shalybkov eqs 82, 85-87; else 102-104 (nan: weak, as Fortran)
+        weak = ~strong
+        # each branch's power only where that branch is taken (the other side's values are discarded)
+        xs = np.full(plasg.shape, np.nan)
+        xs[strong] = libm_pow(plasg[strong], 0.25)
+        yw = np.full(plasg.shape, np.nan)
+        yw[weak] = libm_pow(plasg[weak], B2)
         # strong coupling branch
-        xs = plasg ** 0.25
         ys = K.avogadro * ytot1 * K.kboltz
         ecoul_s = ys * temp * (A1 * plasg + B1 * xs + C1 / xs + D1)
         pcoul_s = THIRD * den * ecoul_s
@@ -139,7 +171,6 @@ def pres_sound(table: HelmTable, temp, den, abar: float, zbar: float, full: bool
         dpcouldt_s = ys * decouldt_s
         # weak coupling branch
         xw = plasg * np.sqrt(plasg)
-        yw = plasg ** B2
         zw = C2 * xw - THIRD * A2 * yw
         pcoul_w = -pion * zw
         ecoul_w = 3.0 * pcoul_w / den

@@ -18,6 +18,7 @@ A file whose first token is ``version`` is a git-lfs pointer, which Phantom refu
 """
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -86,8 +87,11 @@ def make_grid(imax: int = IMAX, jmax: int = JMAX) -> Grid:
         raise ValueError("the Helmholtz grid needs at least 2 points per axis")
     tstp = (THI - TLO) / float(jmax - 1)
     dstp = (DHI - DLO) / float(imax - 1)
-    t = np.power(10.0, TLO + np.arange(jmax, dtype=float) * tstp)
-    d = np.power(10.0, DLO + np.arange(imax, dtype=float) * dstp)
+    # node k: 10.0**(lo + (k-1)*step) through the C library's pow, as gfortran calls it; numpy's
+    # SIMD np.power differs from it by 1 ulp at some nodes (13 of the 271 density nodes here),
+    # which moves the in-cell coordinates of every particle in those cells off Phantom's
+    t = np.array([math.pow(10.0, TLO + float(k) * tstp) for k in range(jmax)])
+    d = np.array([math.pow(10.0, DLO + float(k) * dstp) for k in range(imax)])
     dt = t[1:] - t[:-1]
     dd = d[1:] - d[:-1]
     dt2 = dt * dt

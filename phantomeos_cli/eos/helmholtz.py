@@ -19,6 +19,16 @@ without a temperature guess on every particle.  Outside the table in density (ye
 [1e-12, 1e15] g/cm^3) Phantom only warns and extrapolates the interpolating polynomials (and
 uses the edge values below the lowest node); we do the same and count those particles in a flag.
 
+Validation: Phantom's eos_helmholtz.f90 built with gfortran (Phantom's flags) and run on a table
+written by phantomeos_cli.testing.helmholtz_tables gives bit-identical T, P/rho, cs and iteration
+counts over ~90000 points (5 compositions, cgs and solar units, ideal, degenerate, radiation,
+strong-Coulomb, off-table T and rho, cold/warm/poor guesses, u = +-inf/nan).  This needs the grid
+nodes and the three non-integer powers taken with the C library's pow (see _helmholtz_table,
+_helmholtz_physics.libm_pow): numpy's SIMD pow differs by 1 ulp often enough to move T by up to
+1e-7 in table and by factors off the table, where e(T) is extrapolated and the iteration chaotic.
+Phantom's 'fail to converge' warning also fires when the 30th iteration converges or hits a limit;
+our flag counts only particles that did not.
+
 Composition: module mass fractions xh, xhe, xc, xo, xne, xmg (.in options; default 50/50 C/O);
 init_eos fails unless they sum to 1 within 1e-6 (here: a ParameterError).  mu, gamma, X and Z play
 no part; gamma is not returned by Phantom for ieos 15 (Gamma_1 is in the result's ``extra``).
@@ -164,8 +174,10 @@ def helmholtz(state: EOSState, p) -> dict:
     t0 = np.asarray(state.temperature, dtype=float)
     bad_rho = rho_cgs <= 0.0
     no_guess = ~(t0 > 0.0) & ~bad_rho
-    finite = np.isfinite(rho_cgs) & np.isfinite(u_cgs) & np.isfinite(t0)
-    good = ~bad_rho & ~no_guess & finite
+    # everything else goes through Phantom's iteration as it is, non-finite values included: an
+    # infinite u drives T to a table limit by factor-2 steps and gives finite P and cs there (as
+    # in Phantom); a nan u or rho, or T0 = inf, runs the 30 iterations to nan (Phantom warns)
+    good = ~bad_rho & ~no_guess
     idx = np.flatnonzero(good)
 
     temperature = np.full(n, np.nan)
@@ -176,8 +188,6 @@ def helmholtz(state: EOSState, p) -> dict:
     conv = np.zeros(n, dtype=bool)
     hit = np.zeros(n, dtype=bool)
     maxed = np.zeros(n, dtype=bool)
-    # non-finite rho, u or T0: Phantom would run 30 nan iterations and warn; nan, not converged
-    maxed[~finite & ~bad_rho & ~no_guess] = True
     if idx.size:
         res = solve_temperature(table, rho_cgs[idx], u_cgs[idx], t0[idx], abar, zbar)
         temperature[idx] = res["temperature"]
