@@ -96,7 +96,17 @@ def small_grain_dustfrac_columns(dump: Dump) -> list[str]:
     cols = [c for _, c in sorted(found)]
     nsmall = dump.header.get("ndustsmall")
     if nsmall is not None:
-        cols = cols[: max(int(nsmall), 0)]
+        nsmall = max(int(nsmall), 0)
+        if len(cols) < nsmall:
+            # phantom2hdf5 writes each particle array under its tag; the ndustsmall arrays all have
+            # the tag 'dustfrac', so the HDF5 twin keeps only the first of them (the others fail
+            # with 'name already exists').  The gas fraction cannot be formed: refuse, do not guess.
+            hint = (" (phantom2hdf5 keeps only the first of the repeated 'dustfrac' arrays); "
+                    "recompute from the native dump instead" if dump.format == "hdf5" else "")
+            raise MissingInputError(
+                f"{dump.path}: one-fluid dust with ndustsmall = {nsmall} needs {nsmall} dustfrac arrays "
+                f"but the file has {len(cols)}{hint}")
+        cols = cols[:nsmall]
     return cols
 
 
