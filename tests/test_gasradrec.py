@@ -245,8 +245,12 @@ def test_per_particle_composition_equals_scalar_runs():
     r = _run(rho, u, X=X, Z=Z, mu=mu)
     for i in range(3):
         s = _run(rho[i], u[i], X=X[i], Z=Z[i], mu=mu[i])
-        for q in ("pressure", "temperature", "mu", "gamma", "sound_speed"):
-            assert abs(r[q][i] / s[q][0] - 1) < 1e-14
+        # the scalar runs start from the guess table, the mixed run from Phantom's guess (no table for
+        # varying X, Z): T agrees to round-off, and cs^2 holds Phantom's dlog = 1e-4 forward differences,
+        # which turn an ulp of T into ~1e-12
+        for q, tol in (("pressure", 1e-14), ("temperature", 1e-14), ("mu", 1e-14), ("gamma", 1e-11),
+                       ("sound_speed", 1e-11)):
+            assert abs(r[q][i] / s[q][0] - 1) < tol, q
 
 
 def test_irecomb_zeroes_energies():

@@ -1,25 +1,41 @@
-"""Compiled (numba) version of the ieos 20 temperature solve and outputs, fused into one pass.
+"""Compiled (numba) version of ieos 20: checks, guess, temperature solve and outputs in one pass.
 
-Same algorithm and the same expressions, in the same order, as the numpy reference
-(:func:`.gasradrec.solve_temperature_numpy`, :mod:`._ionization`); the tests hold the two equal.
-numpy evaluates every array expression for all four species and both branches, with a temporary
-per operation; this per-particle loop does only what each particle needs.  Where it saves time:
+The same algorithm as the numpy reference (:func:`.gasradrec.solve_temperature_numpy`,
+:mod:`._ionization`, :func:`.gasradrec.table_guess`), with the same expressions in the same
+order except where noted below; the tests hold the two equal (T, P, mu to 1e-13; cs and gamma,
+which hold Phantom's dlog = 1e-4 forward differences, to 1e-10).  numpy evaluates every array
+expression for all four species and both branches, with a temporary per operation; this
+per-particle loop does only what each particle needs.  Where the time goes and what was done
+(1e5 particles, one core, cold start; see benchmarks/bench_gasradrec.py):
 
-* the four species are unrolled into scalars (no scratch arrays); the per-particle constants
-  (species energies, the fit's transition-temperature offsets) are computed once per particle;
+* an evaluation of e(T) and its slope costs ~65 ns, ~95 ns with the outputs; the rest of an
+  iteration (log e, exp, bracket) ~15 ns; setup (log10 rho, log eint, bound, guess) ~30 ns;
+* the four species are unrolled into scalars (no scratch arrays); per-particle constants (species
+  energies, the fit's transition-temperature offsets) are computed once per particle;
+* the saturated/unsaturated branches of the rational tanh and sigmoid are selects between values
+  computed unconditionally: particles come in random order and mispredicted branches cost more
+  than the arithmetic (this alone took an evaluation from ~145 ns to ~65 ns);
 * one evaluation at T gives the energy, its exact ln-slope *and*, when asked, everything the
   outputs need (Phantom's dxion, the forward differences in ln T and log10 rho, P, cs^2, 1/mu),
-  sharing log10 T, logQ, the widths and the rational tanh of each species;
+  sharing log T, logQ, the widths and the rational tanh of each species;
 * the outputs are asked for together with the energy whenever the iteration is expected to stop
   there (warm start, or the last Newton step was below ``PREDICT``).  If the final Newton step
   |dy| is then at most ``DY_REUSE`` (1e-14), the outputs of that evaluation are used: T is
   returned as T exp(dy), as in the reference, P and 1/mu are moved to it by their exact first
   derivative (error O(dy^2)), cs^2 and gamma are left at the evaluated T (relative error at most
-  |d ln cs^2/d ln T| * 1e-14, a few 1e-13 in the ionisation zones, against the 1e-11 of Phantom's
-  own dlog = 1e-4 forward differences).  Otherwise the outputs are evaluated afresh at the final T,
-  exactly as the reference does;
-* the cold-start guess can come from a coarse table T(log10 rho, log10 u) (see
-  :func:`.gasradrec.guess_table`), which cuts the Newton iterations roughly in half.
+  |d ln cs^2/d ln T| * 1e-14, a few 1e-13 in the ionisation zones, against the ~1e-11 of Phantom's
+  own forward differences).  Otherwise the outputs are evaluated afresh at the final T, as the
+  reference does (~27% of cold starts, none of the warm ones);
+* log10 T is taken as log(T)/ln 10 and ln T as log(T) (the reference, like Phantom, calls log10 and
+  log): one libm call less per evaluation, an ulp of difference;
+* the cold-start guess comes from the table T(log10 rho, log10 u) of :func:`.gasradrec.guess_table`
+  (median error ~3e-4 in ln T against ~0.4 for Phantom's guess): 3.2 iterations instead of 5.9;
+* helpers take scalars and tuples only: numba increfs/decrefs every array passed to a call.
+
+Tried and dropped (slower, measured): one reciprocal per rational function instead of two
+divisions (longer dependency chains), computing cvmol unconditionally, advancing two or 32
+particles in lockstep to overlap their dependency chains (bookkeeping cost more than the overlap
+gained).  fastmath is not used.
 
 Compiled once and cached on disk.
 """
@@ -149,8 +165,8 @@ def _evaluate(T, d, X, Y, lq, lqs, e0, e1, e2, e3, b0, bb0, bs0, bbs0, b1, b2, b
     formulas) and the exact dP/dlnT, d(1/mu)/dlnT.  lq = max(-14, log10 d), lqs the same at
     log10 d + dlog; b0/bb0 (bs0/bbs0 at log10 d + dlog) the H2 offset arec*logeion and brec, b1..b3
     the other species' (1 - frec Y) arec logeion."""
-    logT = math.log10(T)
-    lnT = logT * _LN10  # within an ulp of log(T); only cvmol uses it
+    lnT = math.log(T)
+    logT = lnT * (1.0 / _LN10)
     logQ = lq - 2.0 * logT + 12.0
     x1, dx1, dp1 = _species(T, logT, logQ, b0, bb0, _C0, _D0, want)
     x2, dx2, dp2 = _species(T, logT, logQ, b1, _BR, _C1, _D1, want)
@@ -199,9 +215,8 @@ def _evaluate(T, d, X, Y, lq, lqs, e0, e1, e2, e3, b0, bb0, bs0, bbs0, b1, b2, b
 
 
 @_jit
-def _particle(d, eint, T0, X, Y, eion, rtol, maxiter, tmin, dmax, cvmin, warm):
-    """Solve one particle; returns (T, iterations, status, P, cs^2, 1/mu, min fraction)."""
-    logd = math.log10(d)
+def _particle(d, logd, eint, T0, X, Y, eion, rtol, maxiter, tmin, dmax, cvmin, warm):
+    """Solve one particle (logd = log10 d); returns (T, iterations, status, P, cs^2, 1/mu, min fraction)."""
     lq = logd if logd > -14.0 else -14.0  # max(-14., logd)
     logds = logd + _DLOG
     lqs = logds if logds > -14.0 else -14.0
@@ -282,32 +297,10 @@ def _particle(d, eint, T0, X, Y, eion, rtol, maxiter, tmin, dmax, cvmin, warm):
 
 
 @_jit
-def _guess(d, u, mu, table, lgd0, dlgd, lgu0, dlgu):  # same expressions as gasradrec.table_guess
-    """Cold-start guess: bilinear interpolation of ln T in the table (rows log10 rho, columns
-    log10 u, both cgs); outside it (or where a corner is NaN) Phantom's min(0.67 u mu/Rg, (u d/a)^0.25)."""
-    nr, nc = table.shape
-    if nr > 1:
-        fr = (math.log10(d) - lgd0) / dlgd
-        fc = (math.log10(u) - lgu0) / dlgu
-        if fr >= 0.0 and fc >= 0.0 and fr < nr - 1 and fc < nc - 1:
-            i = int(fr)
-            j = int(fc)
-            wr = fr - i
-            wc = fc - j
-            t00 = table[i, j]
-            t01 = table[i, j + 1]
-            t10 = table[i + 1, j]
-            t11 = table[i + 1, j + 1]
-            lt = (1.0 - wr) * ((1.0 - wc) * t00 + wc * t01) + wr * ((1.0 - wc) * t10 + wc * t11)
-            if math.isfinite(lt):
-                return math.exp(lt)
-    return min(0.67 * u * mu / Rg, (u * d / radconst) ** 0.25)
-
-
-@_jit
 def _run_all(rho, u, temp, has_temp, X, Y, mu, eion, udens, uergg, upres, uvel, rtol, maxiter, tmin, dmax,
              cvmin, table, lgd0, dlgd, lgu0, dlgu, ponrho, cs, Tout, gam, muout, its, status):
     n = rho.shape[0]
+    nr, nc = table.shape
     for i in range(n):
         r = rho[i]
         ui = u[i]
@@ -334,8 +327,25 @@ def _run_all(rho, u, temp, has_temp, X, Y, mu, eion, udens, uergg, upres, uvel, 
             continue
         t_in = temp[i] if has_temp else -1.0
         warm = t_in > 0.0
-        T0 = t_in if warm else _guess(d, ucgs, mu[i], table, lgd0, dlgd, lgu0, dlgu)
-        T, it, st, p, cs2, imu, xmin = _particle(d, eint, T0, X[i], Y[i], eion, rtol, maxiter, tmin, dmax,
+        logd = math.log10(d)
+        if warm:
+            T0 = t_in
+        else:  # gasradrec.table_guess, written out here (a call would incref/decref the table array)
+            T0 = math.nan
+            if nr > 1:
+                fr = (logd - lgd0) / dlgd
+                fc = (math.log10(ucgs) - lgu0) / dlgu
+                if fr >= 0.0 and fc >= 0.0 and fr < nr - 1 and fc < nc - 1:
+                    ir = int(fr)
+                    jc = int(fc)
+                    wr = fr - ir
+                    wc = fc - jc
+                    lt = (1.0 - wr) * ((1.0 - wc) * table[ir, jc] + wc * table[ir, jc + 1]) + wr * (
+                        (1.0 - wc) * table[ir + 1, jc] + wc * table[ir + 1, jc + 1])
+                    T0 = math.exp(lt)
+            if not math.isfinite(T0):
+                T0 = min(0.67 * ucgs * mu[i] / Rg, (ucgs * d / radconst) ** 0.25)
+        T, it, st, p, cs2, imu, xmin = _particle(d, logd, eint, T0, X[i], Y[i], eion, rtol, maxiter, tmin, dmax,
                                                  cvmin, warm)
         its[i] = it
         if st != ST_OK:
@@ -377,7 +387,7 @@ def energy_grid(d, T, X, Y, eion):
     """e(d_i, T_j) (erg/cm^3) on the outer product of d (rows) and T (columns); scalar X, Y."""
     out = np.empty((d.shape[0], T.shape[0]))
     _energy_grid(np.ascontiguousarray(d, dtype=float), np.ascontiguousarray(T, dtype=float), float(X), float(Y),
-                 np.asarray(eion, dtype=float), out)
+                 tuple(float(e) for e in eion), out)
     return out
 
 
@@ -395,7 +405,7 @@ def run(rho, u, temp, X, Y, mu, eion, units, rtol, maxiter, table=None):
     has_temp = temp is not None
     tab, lgd0, dlgd, lgu0, dlgu = table if table is not None else (_EMPTY, 0.0, 1.0, 0.0, 1.0)
     _run_all(np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(u, dtype=float),
-             f(temp) if has_temp else _EMPTY[0], has_temp, f(X), f(Y), f(mu), np.asarray(eion, dtype=float),
+             f(temp) if has_temp else _EMPTY[0], has_temp, f(X), f(Y), f(mu), tuple(float(e) for e in eion),
              float(units.unit_density), float(units.unit_ergg), float(units.unit_pressure),
              float(units.unit_velocity), float(rtol), int(maxiter), T_MIN, DLNT_MAX, CVEFF_MIN,
              tab, float(lgd0), float(dlgd), float(lgu0), float(dlgu), *out, its, st)
@@ -406,7 +416,7 @@ def run(rho, u, temp, X, Y, mu, eion, units, rtol, maxiter, table=None):
 def _solve(d, eint, T0, X, Y, eion, rtol, maxiter, tmin, dmax, cvmin, Tout, its, status, p, cs2, imu, xmin):
     for i in range(d.shape[0]):
         Tout[i], its[i], status[i], p[i], cs2[i], imu[i], xmin[i] = _particle(
-            d[i], eint[i], T0[i], X[i], Y[i], eion, rtol, maxiter, tmin, dmax, cvmin, False)
+            d[i], math.log10(d[i]), eint[i], T0[i], X[i], Y[i], eion, rtol, maxiter, tmin, dmax, cvmin, False)
 
 
 def solve_temperature(d, eint, T0, X, Y, eion, rtol, maxiter, outputs=False):
@@ -420,7 +430,7 @@ def solve_temperature(d, eint, T0, X, Y, eion, rtol, maxiter, outputs=False):
     st = np.empty(n, dtype=np.int8)
     outs = [np.empty(n) for _ in range(4)]
     f = lambda a: np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n,)))  # noqa: E731
-    _solve(f(d), f(eint), f(T0), f(X), f(Y), np.asarray(eion, dtype=float), float(rtol), int(maxiter), T_MIN,
+    _solve(f(d), f(eint), f(T0), f(X), f(Y), tuple(float(e) for e in eion), float(rtol), int(maxiter), T_MIN,
            DLNT_MAX, CVEFF_MIN, T, its, st, *outs)
     if outputs:
         return T, its, st, tuple(outs)
@@ -450,5 +460,5 @@ def pressure_cs2(d, T, X, Y, eion):
     n = d.shape[0]
     out = [np.empty(n) for _ in range(4)]
     f = lambda a: np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n,)))  # noqa: E731
-    _outputs(f(d), f(T), f(X), f(Y), np.asarray(eion, dtype=float), *out)
+    _outputs(f(d), f(T), f(X), f(Y), tuple(float(e) for e in eion), *out)
     return tuple(out)

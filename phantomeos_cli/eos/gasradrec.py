@@ -16,8 +16,10 @@ T0 = temp_in if temp_in > 0, else min(0.67 u mu/Rg, (u d/a)^(1/4)) with the *inp
 at |corr| < max(1e-15 T, 1e-15), and calls fatal after 500 iterations.  That stalls at round-off
 for isolated points of the H-ionisation zone and always fails for u <= 3e8 erg/g and u = 0.
 
-Here (deliberate deviation, same answer): from the same initial guess, safeguarded Newton on
-ln e(ln T) - ln eint with the exact derivative, inside a bracket [Tlo, Thi] kept from the signs
+Here (deliberate deviation, same answer): from temp_in if > 0, else (cold start) a guess
+interpolated in a coarse table T(log10 rho, log10 u) built once per composition from the forward
+fit (:func:`guess_table`; Phantom's own guess outside the table and for per-particle X, Z),
+safeguarded Newton on ln e(ln T) - ln eint with the exact derivative, inside a bracket [Tlo, Thi] kept from the signs
 of the residual (Thi starts at min((eint/a)^(1/4), eint/(Rg d cveff_min)), a guaranteed upper
 bound), with bisection in ln T whenever a step leaves the bracket.  It stops when the ln T step is
 below ``eos_rtol`` (a phantom-eos option, not Phantom's).  It converges at Phantom's fatal points
