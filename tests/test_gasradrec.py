@@ -234,6 +234,44 @@ def test_numba_equals_numpy():
     # cs^2 holds Phantom's forward differences (dlog = 1e-4), which magnify an ulp of log10 by ~1e4
     for q in ("sound_speed", "gamma"):
         np.testing.assert_allclose(a[q], b[q], rtol=1e-10, atol=0, err_msg=q)
+    # warm start from the reference's T: numba takes the outputs from its one evaluation (final step
+    # <= 1e-14, P and mu moved to T exp(dy) to first order), numpy evaluates them at T exp(dy)
+    T = a["temperature"]
+    aw = compute(20, rho, u=u, temperature=T, params={"X": X, "Z": Z, "mu": 0.6, "eos_solver": "numpy"})
+    bw = compute(20, rho, u=u, temperature=T, params={"X": X, "Z": Z, "mu": 0.6, "eos_solver": "numba"})
+    ok = np.isfinite(T)
+    assert bw.iterations[ok].max() == 1 and aw.iterations[ok].max() == 1
+    for q, tol in (("pressure", 1e-13), ("temperature", 1e-13), ("mu", 1e-13), ("sound_speed", 1e-10),
+                   ("gamma", 1e-10)):
+        np.testing.assert_allclose(aw[q], bw[q], rtol=tol, atol=0, err_msg=q)
+        np.testing.assert_allclose(bw[q], a[q], rtol=tol, atol=0, err_msg=q)
+
+
+def test_guess_table():
+    """The cold-start table: deterministic, close to the independent energy's inverse inside its range,
+    Phantom's guess outside it and for per-particle compositions; it makes cold starts short."""
+    from phantomeos_cli.eos import _ionization as ion
+    eion = ion.eion_for(0)
+    X, Y = np.array(0.7), np.array(0.28)
+    t1 = G.guess_table(X, Y, eion)
+    G._TABLES.clear()
+    t2 = G.guess_table(X, Y, eion)
+    np.testing.assert_array_equal(t1[0], t2[0])
+    assert G.guess_table(np.array([0.7, 0.6]), np.array([0.28, 0.38]), eion) is None
+    rho, T = _grid()
+    keep = (rho > 1e-19) & (rho < 1e5) & (T < 1e9)
+    rho, T = rho[keep], T[keep]
+    u = np.array([energy(r, t, 0.7, 0.02) for r, t in zip(rho, T)])
+    inside = (u > 1e6) & (u < 1e22)
+    g = G.table_guess(rho, u, np.full(rho.size, 0.6), t1)
+    err = np.abs(np.log(g[inside] / T[inside]))
+    assert np.median(err) < 2e-3 and err.max() < 0.3, (np.median(err), err.max())
+    far = np.array([1e-25, 1e-5]), np.array([1e12, 1e30])  # off the table in rho, then in u
+    np.testing.assert_array_equal(G.table_guess(*far, np.full(2, 0.6), t1),
+                                  G.initial_guess(*far, np.full(2, 0.6), None))
+    rng = np.random.default_rng(5)
+    r = _run(10 ** rng.uniform(-10, -1, 4000), 10 ** rng.uniform(11, 15, 4000))
+    assert r.converged.all() and r.iterations.mean() < 3.6
 
 
 def test_per_particle_composition_equals_scalar_runs():
