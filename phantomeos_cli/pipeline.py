@@ -110,6 +110,15 @@ def small_grain_dustfrac_columns(dump: Dump) -> list[str]:
     return cols
 
 
+def _run_stored_u(model: EOSModel, infile: Mapping) -> bool:
+    """Did the run store u (a non-isothermal build)?  Certain when the EOS needs u (it cannot run in an
+    ISOTHERMAL build); otherwise the .in tells: Phantom writes ipdv_heating/ishock_heating only when
+    the build is not isothermal (write_options_eos)."""
+    if "u" in model.needs:
+        return True
+    return any(k in infile for k in ("ipdv_heating", "ishock_heating"))
+
+
 def decide_ieos(dump: Dump, infile: Mapping, overrides: Mapping, warnings: list, infile_path=None) -> int:
     """``--set ieos`` > .in > header; warn when the header and the .in disagree."""
     hdr = dump.header.get("ieos")
@@ -193,6 +202,17 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
     kw = {}
     if "u" in inputs and dump.has("u"):
         kw["u"] = np.asarray(dump.column("u"), dtype=np.float64)[mask]
+    elif "u" in inputs and dump.is_small_dump() and _run_stored_u(model, infile_dict):
+        # A small dump never holds u.  Phantom's analysis reads it with read_smalldump and sets
+        # vxyzu = 0, so in a build that stores u the EOS is evaluated with u = 0 (ieos 2: P = cs = T = 0;
+        # ieos 20: its fatal stop).  We do the same, loudly: the numbers describe no physical state.
+        kw["u"] = np.zeros(int(mask.sum()))
+        warns.append(f"{dump.path.name} is a small dump: Phantom writes no u in small dumps and its analysis "
+                     f"tools then use u = 0, as done here (ieos={ieos}); recompute from a full dump for "
+                     f"meaningful values")
+    elif "u" in model.optional and dump.is_small_dump():
+        warns.append(f"{dump.path.name} is a small dump (no u): ieos={ieos} evaluated without u, as an "
+                     f"isothermal build does; if the run stored u, use a full dump")
     if "xyz" in inputs:
         kw["xyz"] = dump.xyz()[mask]
     if "sinks" in inputs:

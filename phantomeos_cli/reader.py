@@ -104,6 +104,11 @@ class Dump:
     def file_identifier(self) -> str:
         return str(self.header.get("file_identifier", ""))
 
+    def is_small_dump(self) -> bool:
+        """Phantom's small dumps ('S' as the identifier's first character, 'F' for full dumps) hold
+        only positions, h (all reals as float32), itype, dustfrac and sinks: never u."""
+        return self.file_identifier.startswith("S")
+
     def is_one_fluid_dust(self) -> bool:
         """Phantom writes '(hydro+1dust)' in one-fluid dust dumps; only then does the gas EOS use
         rho_gas = rho (1 - sum dustfrac).  Two-fluid dumps also carry dustfrac, which is not used.

@@ -51,3 +51,42 @@ def test_h5_hybrid_dust_small_grains_missing_refuses(tmp_path, rng):
                              ieos=np.int32(1), RK2=1.5, ndustsmall=np.int32(2), ndustlarge=np.int32(1))
     with pytest.raises(MissingInputError, match="ndustsmall = 2"):
         recompute_dump(f, infile=False)
+
+
+def _write_small(path, n, rng, ident="ST:Phantom:test: (hydro)", **params):
+    """A dump with the small-dump identifier and only x, y, z, h (what Phantom's write_smalldump gives)."""
+    from test_pipeline import _write
+
+    cols = {"x": rng.normal(size=n), "y": rng.normal(size=n), "z": rng.normal(size=n),
+            "h": rng.uniform(0.1, 0.2, n).astype(np.float32)}
+    _write(path, cols, file_identifier=ident, **params)
+    return cols
+
+
+def test_small_dump_of_adiabatic_run_uses_u_zero_as_phantom(tmp_path, rng):
+    """Phantom's analysis reads a small dump with vxyzu = 0: in a build that stores u (the .in holds
+    ipdv_heating/ishock_heating) ieos 2 then gives P = cs = T = 0.  We match it, with a warning."""
+    _write_small(tmp_path / "st_00001", 40, rng, ieos=np.int32(2), gamma=5.0 / 3.0, RK2=1.5)
+    (tmp_path / "st.in").write_text("ieos = 2\nipdv_heating = 1\nishock_heating = 1\nmu = 0.6\n")
+    d = read_dump(tmp_path / "st_00001")
+    assert d.is_small_dump() and not d.has("u")
+    res = recompute_dump(d)
+    assert np.all(res.result["pressure"] == 0.0) and np.all(res.result["sound_speed"] == 0.0)
+    assert np.all(res.result["temperature"] == 0.0)
+    assert any("small dump" in w and "u = 0" in w for w in res.warnings)
+
+
+def test_small_dump_of_isothermal_run_is_polytropic(tmp_path, rng):
+    """Without evidence of a u-storing build, ieos 2 on a small dump is the isothermal-build polytrope."""
+    cols = _write_small(tmp_path / "si_00001", 40, rng, ieos=np.int32(2), gamma=1.4, RK2=1.5)
+    (tmp_path / "si.in").write_text("ieos = 2\nmu = 2.381\n")
+    res = recompute_dump(tmp_path / "si_00001")
+    h = cols["h"].astype(np.float64)
+    rho = 1e-3 * (1.2 / h) ** 3
+    np.testing.assert_allclose(res.result["pressure"], 1.0 * rho ** 1.4, rtol=1e-12)  # polyk = 2/3 RK2
+    assert any("small dump" in w for w in res.warnings)
+
+
+def test_full_dump_identifier_is_not_small(tmp_path, rng):
+    _write_small(tmp_path / "f_00001", 10, rng, ident="FT:Phantom:test: (hydro)")
+    assert not read_dump(tmp_path / "f_00001").is_small_dump()
