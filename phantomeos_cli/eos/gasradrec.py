@@ -19,10 +19,10 @@ for isolated points of the H-ionisation zone and always fails for u <= 3e8 erg/g
 Here (deliberate deviation, same answer): from temp_in if > 0, else (cold start) a guess
 interpolated in a coarse table T(log10 rho, log10 u) built once per composition from the forward
 fit (:func:`guess_table`; Phantom's own guess outside the table and for per-particle X, Z),
-safeguarded Newton on ln e(ln T) - ln eint with the exact derivative, inside a bracket [Tlo, Thi] kept from the signs
-of the residual (Thi starts at min((eint/a)^(1/4), eint/(Rg d cveff_min)), a guaranteed upper
-bound), with bisection in ln T whenever a step leaves the bracket.  It stops when the ln T step is
-below ``eos_rtol`` (a phantom-eos option, not Phantom's).  It converges at Phantom's fatal points
+safeguarded Newton on ln e(ln T) - ln eint with the exact derivative, inside a bracket [Tlo, Thi]
+kept from the signs of the residual (Thi starts at min((eint/a)^(1/4), eint/(Rg d cveff_min)), a
+guaranteed upper bound), with bisection in ln T whenever a step leaves the bracket.  It stops when
+the ln T step is below ``eos_rtol`` (a phantom-eos option, not Phantom's).  It converges at Phantom's fatal points
 too (returning the root, unflagged).  Decided behaviours:
 
 * u <= 0 (Phantom: fatal, the d*erec >= eint floor shrinks T forever) -> NaN, flagged;
@@ -262,10 +262,12 @@ def guess_table(X, Y, eion, backend=None):
     X = np.asarray(X, dtype=float)
     Y = np.asarray(Y, dtype=float)
     x0, y0 = float(X.flat[0]), float(Y.flat[0])
-    if (X.size > 1 and np.any(X != x0)) or (Y.size > 1 and np.any(Y != y0)) or not (np.isfinite(x0) and np.isfinite(y0)):
+    if (X.size > 1 and np.any(X != x0)) or (Y.size > 1 and np.any(Y != y0)) or not np.isfinite(x0 + y0):
         return None
     key = (x0, y0, tuple(float(e) for e in eion), backend is None)
     if key not in _TABLES:
+        if len(_TABLES) >= 8:  # ~0.5 MB each: keep the cache bounded
+            _TABLES.pop(next(iter(_TABLES)))
         lgd = TABLE_LGD[0] + TABLE_LGD[1] * np.arange(TABLE_LGD[2])
         lgu = TABLE_LGU[0] + TABLE_LGU[1] * np.arange(TABLE_LGU[2])
         lgT = TABLE_LGT[0] + TABLE_LGT[1] * np.arange(TABLE_LGT[2])
