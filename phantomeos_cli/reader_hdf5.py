@@ -148,6 +148,11 @@ def read_hdf5_dump(path, columns=None) -> Dump:
         if missing:
             raise DumpReadError(f"{path}: HDF5 header has no {', '.join(missing)}; not a complete Phantom dump "
                                 f"(convert the native dump with phantom2hdf5, or give the native dump)")
+        if len(pgroup) == 0:
+            # what phantom2hdf5 leaves when it fails part-way, e.g. on a small dump (whose float32
+            # header and arrays it does not read): header written, /particles empty
+            raise DumpReadError(f"{path}: HDF5 file has an empty /particles group (an incomplete phantom2hdf5 "
+                                f"conversion; phantom2hdf5 cannot convert small dumps); give the native dump")
         if "h" not in pgroup or "xyz" not in pgroup:
             raise DumpReadError(f"{path}: HDF5 file has no particles/h or particles/xyz; not a Phantom dump "
                                 f"converted by phantom2hdf5")

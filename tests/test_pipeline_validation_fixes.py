@@ -90,3 +90,22 @@ def test_small_dump_of_isothermal_run_is_polytropic(tmp_path, rng):
 def test_full_dump_identifier_is_not_small(tmp_path, rng):
     _write_small(tmp_path / "f_00001", 10, rng, ident="FT:Phantom:test: (hydro)")
     assert not read_dump(tmp_path / "f_00001").is_small_dump()
+
+
+def test_h5_with_empty_particles_group_names_the_cause(tmp_path):
+    """phantom2hdf5 run on a small dump exits with an error after writing the header and an empty
+    /particles group; the reader says so in one line."""
+    import h5py
+
+    from phantomeos_cli.errors import DumpReadError
+
+    p = tmp_path / "sm_00001.h5"
+    with h5py.File(p, "w") as f:
+        g = f.create_group("header")
+        g["hfact"] = 0.0
+        g["massoftype"] = np.zeros(8)
+        f.create_group("particles")
+        f.create_group("sinks")
+    with pytest.raises(DumpReadError, match="empty /particles.*small dumps") as exc:
+        read_dump(p)
+    assert "\n" not in str(exc.value)
