@@ -494,6 +494,26 @@ def test_nan_u_runs_thirty_iterations_to_nan(table_dir):
     assert np.all(res.iterations == 30) and res.flags[helm.FLAG_MAXITER] == 2
 
 
+def test_numba_kernel_equals_numpy_reference(table):
+    """The compiled kernel repeats the numpy reference's arithmetic: bit-identical T, P, cs, gamma1,
+    iteration counts and flags, over the whole table, off it, with poor guesses and non-finite u/rho."""
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(21)
+    n = 20000
+    for comp in ((0, 0, .5, .5, 0, 0), (.7, .3, 0, 0, 0, 0)):
+        abar, zbar = abar_zbar(comp)
+        rho = 10 ** rng.uniform(-14, 17, n)
+        T = 10 ** rng.uniform(2.5, 13.5, n)
+        u = helm.energy_from_rhoT(table, rho, np.clip(T, 1e3, 1e13), abar, zbar) * rng.choice([1, 1, 1, .3, 3.], n)
+        t0 = T * 10 ** rng.uniform(-1, 1, n)
+        u[:20], u[20:40], u[40:60], rho[60:80], t0[80:100] = np.inf, -np.inf, np.nan, np.nan, np.inf
+        a = helm.solve_temperature(table, rho, u, t0, abar, zbar, use_numba=False)
+        b = helm.solve_temperature(table, rho, u, t0, abar, zbar, use_numba=True)
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+        assert a["maxed"].any() and a["hit_limit"].any() and a["converged"].any()
+
+
 # ------------------------------------------------------------------------- real data --------
 def test_real_helmholtz_table_when_available():
     base = _ORIG_ENV  # the autouse fixture hides the variable from the other tests

@@ -93,12 +93,34 @@ def energy_from_rhoT(table: HelmTable, rho_cgs, temp, abar: float, zbar: float) 
     return pres_sound(table, temp, rho_cgs, abar, zbar)["ener"]
 
 
+#: use the numba kernel (_helmholtz_numba.py, same arithmetic) when numba imports; numpy otherwise
+USE_NUMBA = True
+_KERNEL = []
+
+
+def _numba_solver():
+    if not _KERNEL:
+        try:
+            from ._helmholtz_numba import solve
+        except Exception:  # numba missing or broken: the numpy path
+            solve = None
+        _KERNEL.append(solve)
+    return _KERNEL[0]
+
+
 def solve_temperature(table: HelmTable, rho_cgs, u_cgs, t_guess, abar: float, zbar: float,
-                      maxiter: int = MAXITER, tol: float = TOL) -> dict:
+                      maxiter: int = MAXITER, tol: float = TOL, use_numba: bool | None = None) -> dict:
     """Phantom's eos_helmholtz_pres_sound iteration on arrays (all inputs valid: rho > 0, T0 > 0).
 
     Returns T [K] and P [erg/cm^3], cs [cm/s], gam1 from the last table call, iterations, converged
-    (tolerance met), hit_limit (ended on a table limit), maxed (ran out of iterations)."""
+    (tolerance met), hit_limit (ended on a table limit), maxed (ran out of iterations).
+    ``use_numba`` (default ``USE_NUMBA``): the compiled per-particle kernel, ~10x faster and
+    bit-identical; the numpy code below is the readable reference."""
+    if use_numba is None:
+        use_numba = USE_NUMBA
+    kernel = _numba_solver() if use_numba else None
+    if kernel is not None and maxiter >= 1:
+        return kernel(table, rho_cgs, u_cgs, t_guess, abar, zbar, maxiter, tol)
     g = table.grid
     tempmin, tempmax = g.tempmin, g.tempmax
     n = rho_cgs.shape[0]
