@@ -156,6 +156,22 @@ def _header_vs_infile(model: EOSModel, dump: Dump, infile: Mapping, params: Para
                 warnings.append(f"{spec.name}: header {a!r} vs .in {b!r}; using {params.sources[spec.name]} value")
 
 
+def _header_keys_missing(model: EOSModel, dump: Dump, params: Params, warnings: list) -> None:
+    """Warn when a parameter Phantom reads from the dump header is absent there and took its default.
+
+    Phantom writes some keys only for the ieos the run used (istrat, alpha_z, beta_z, z0: ieos 7 only),
+    so re-reading a dump with another ieos (from the .in or --set) meets headers without them.  For
+    ieos 7 Phantom's read_dump then stops ('error extracting necessary information from file header':
+    read_headeropts_eos keeps the status of its last extract, z0); we go on with the defaults, and say so."""
+    missing = [s.name for s in model.parameters
+               if s.header_key and s.header_key not in dump.header and params.sources.get(s.name) == "default"]
+    if missing:
+        stop = (" (Phantom's read_dump stops on such a dump for ieos 7)"
+                if model.ieos == 7 and "z0" in missing else "")
+        warnings.append(f"{', '.join(missing)}: not in the dump header{stop}; using Phantom's defaults "
+                        f"({', '.join(f'{n}={params.values[n]!r}' for n in missing)}); give them with --set")
+
+
 def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
                    tables=None, strict: bool = False, compare_stored: bool = True) -> DumpResult:
     """EOS values for the gas particles of ``dump`` (a :class:`Dump` or a path).
@@ -193,6 +209,7 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
                      infile_name=str(infile_path or ".in"))
     params.values["ieos"], params.sources["ieos"] = ieos, ieos_source
     _header_vs_infile(model, dump, infile_dict, params, warns)
+    _header_keys_missing(model, dump, params, warns)
 
     mask = gas_mask(dump)
     if not mask.any():

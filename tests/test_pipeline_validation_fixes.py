@@ -109,3 +109,26 @@ def test_h5_with_empty_particles_group_names_the_cause(tmp_path):
     with pytest.raises(DumpReadError, match="empty /particles.*small dumps") as exc:
         read_dump(p)
     assert "\n" not in str(exc.value)
+
+
+def test_ieos7_on_header_without_stratification_keys_warns(tmp_path, rng):
+    """A dump from a run with another ieos has no istrat/alpha_z/beta_z/z0 (written for ieos 7 only);
+    re-read with ieos 7 (from the .in) Phantom's read_dump stops.  We use the defaults and warn."""
+    from test_pipeline import _write
+
+    n = 20
+    cols = {"x": rng.uniform(1, 2, n), "y": rng.uniform(1, 2, n), "z": rng.uniform(-0.1, 0.1, n),
+            "h": rng.uniform(0.1, 0.2, n).astype(np.float32)}
+    _write(tmp_path / "d_00000", cols, ieos=np.int32(3), RK2=1.5e-2, polyk2=3e-2, qfacdisc=0.25, qfacdisc2=0.5)
+    (tmp_path / "d.in").write_text("ieos = 7\nmu = 2.381\n")
+    res = recompute_dump(tmp_path / "d_00000")
+    assert res.ieos == 7
+    w = [w for w in res.warnings if "not in the dump header" in w]
+    assert len(w) == 1 and all(k in w[0] for k in ("istrat", "alpha_z", "beta_z", "z0", "stops"))
+    # a header that has them: no such warning
+    _write(tmp_path / "e_00000", cols, ieos=np.int32(7), RK2=1.5e-2, polyk2=3e-2, qfacdisc=0.25, qfacdisc2=0.5,
+           istrat=np.int32(1), alpha_z=2.0, beta_z=0.4, z0=3.0)
+    (tmp_path / "e.in").write_text("ieos = 7\nmu = 2.381\n")
+    res = recompute_dump(tmp_path / "e_00000")
+    assert not [w for w in res.warnings if "not in the dump header" in w]
+    assert res.params.values["istrat"] == 1 and res.params.values["z0"] == 3.0
