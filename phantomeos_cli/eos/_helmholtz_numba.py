@@ -105,14 +105,58 @@ def _h3(q, c, w0t, w1t, w0mt, w1mt, w0d, w1d, w0md, w1md):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _evaluate(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi, dlo, dstpi, imax, jmax,
-              temp, den, abar, zbar):
-    """(pres, sound, ener, denerdt, gam1) at (temp, den): _helmholtz_physics.pres_sound, scalar."""
+def _density_terms(d, dd, dd2, ddi, dlo, dstpi, imax, den, abar, zbar):
+    """Everything of one evaluation that depends on density only (the same at every Newton step):
+    the density cell, its Hermite weights, ion number density and the Coulomb ion spacing."""
     ytot1 = 1.0 / abar
     ye = ytot1 * zbar
     if not (ye > 1.0e-16):
         ye = 1.0e-16
     deni = 1.0 / den
+    xni = _NA * ytot1 * den
+    dxnidd = _NA * ytot1
+    xion = abar * abar * math.sqrt(abar) * deni / _NA
+    din = ye * den
+    iat = _cell(din, dlo, dstpi, imax)
+    xd = (din - d[iat]) * ddi[iat]
+    if not (xd > 0.0):
+        xd = 0.0
+    mxd = 1.0 - xd
+    ddj = dd[iat]
+    dd2j = dd2[iat]
+    ddij = ddi[iat]
+    si0d = xd * xd * xd * (xd * (-6.0 * xd + 15.0) - 10.0) + 1.0
+    si1d = xd * (xd * xd * (xd * (-3.0 * xd + 8.0) - 6.0) + 1.0) * ddj
+    si2d = 0.5 * xd * xd * (xd * (xd * (-xd + 3.0) - 3.0) + 1.0) * dd2j
+    si0md = mxd * mxd * mxd * (mxd * (-6.0 * mxd + 15.0) - 10.0) + 1.0
+    si1md = -(mxd * (mxd * mxd * (mxd * (-3.0 * mxd + 8.0) - 6.0) + 1.0)) * ddj
+    si2md = 0.5 * mxd * mxd * (mxd * (mxd * (-mxd + 3.0) - 3.0) + 1.0) * dd2j
+    dsi0d = xd * xd * (xd * (-30.0 * xd + 60.0) - 30.0) * ddij
+    dsi1d = xd * xd * (xd * (-15.0 * xd + 32.0) - 18.0) + 1.0
+    dsi2d = 0.5 * xd * (xd * (xd * (-5.0 * xd + 12.0) - 9.0) + 2.0) * ddj
+    dsi0md = -(mxd * mxd * (mxd * (-30.0 * mxd + 60.0) - 30.0)) * ddij
+    dsi1md = mxd * mxd * (mxd * (-15.0 * mxd + 32.0) - 18.0) + 1.0
+    dsi2md = -(0.5 * mxd * (mxd * (mxd * (-5.0 * mxd + 12.0) - 9.0) + 2.0)) * ddj
+    x0d = xd * xd * (2.0 * xd - 3.0) + 1.0
+    x1d = xd * (xd * (xd - 2.0) + 1.0) * ddj
+    x0md = mxd * mxd * (2.0 * mxd - 3.0) + 1.0
+    x1md = -(mxd * (mxd * (mxd - 2.0) + 1.0)) * ddj
+    z = FORTH * _PI
+    s = z * xni
+    dsdd = z * dxnidd
+    lami = 1.0 / math.pow(s, THIRD)
+    inv_lami = 1.0 / lami
+    z = -THIRD * lami
+    lamidd = z * dsdd / s
+    return (ytot1, ye, deni, xni, dxnidd, xion, din, iat, ddj, si0d, si1d, si2d, si0md, si1md, si2md, dsi0d, dsi1d, dsi2d, dsi0md, dsi1md, dsi2md, x0d, x1d, x0md, x1md, s, lami, inv_lami, lamidd)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _evaluate(pq, pc, t, dt, dt2, dti, dt2i, tlo, tstpi, jmax, temp, den, abar, zbar, dq):
+    """(pres, sound, ener, denerdt, gam1) at (temp, den): _helmholtz_physics.pres_sound, scalar;
+    dq = _density_terms(den)."""
+    (ytot1, ye, deni, xni, dxnidd, xion, din, iat, ddj, si0d, si1d, si2d, si0md, si1md, si2md,
+     dsi0d, dsi1d, dsi2d, dsi0md, dsi1md, dsi2md, x0d, x1d, x0md, x1md, s_c, lami, inv_lami, lamidd) = dq
     tempi = 1.0 / temp
     kt = _KB * temp
     ktinv = 1.0 / kt
@@ -123,37 +167,25 @@ def _evaluate(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi, dlo, d
     deraddt = 3.0 * dpraddt * deni
     srad = (prad * deni + erad) * tempi
 
-    xni = _NA * ytot1 * den
-    dxnidd = _NA * ytot1
     pion = xni * kt
     dpiondd = dxnidd * kt
     dpiondt = xni * _KB
     eion = 1.5 * pion * deni
     deiondt = 1.5 * dpiondt * deni
-    x = abar * abar * math.sqrt(abar) * deni / _NA
     s = SIONCON * temp
-    z = x * s * math.sqrt(s)
+    z = xion * s * math.sqrt(s)
     sion = (pion * deni + eion) * tempi + KERGAVO * ytot1 * math.log(z)
 
     # electrons/positrons: cell, in-cell coordinates, basis functions
-    din = ye * den
     jat = _cell(temp, tlo, tstpi, jmax)
-    iat = _cell(din, dlo, dstpi, imax)
     xt = (temp - t[jat]) * dti[jat]
     if not (xt > 0.0):
         xt = 0.0
-    xd = (din - d[iat]) * ddi[iat]
-    if not (xd > 0.0):
-        xd = 0.0
     mxt = 1.0 - xt
-    mxd = 1.0 - xd
     dtj = dt[jat]
     dt2j = dt2[jat]
     dtij = dti[jat]
     dt2ij = dt2i[jat]
-    ddj = dd[iat]
-    dd2j = dd2[iat]
-    ddij = ddi[iat]
 
     # quintic basis, value / first / second derivative, at xt, mxt, xd, mxd
     si0t = xt * xt * xt * (xt * (-6.0 * xt + 15.0) - 10.0) + 1.0
@@ -162,12 +194,6 @@ def _evaluate(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi, dlo, d
     si0mt = mxt * mxt * mxt * (mxt * (-6.0 * mxt + 15.0) - 10.0) + 1.0
     si1mt = -(mxt * (mxt * mxt * (mxt * (-3.0 * mxt + 8.0) - 6.0) + 1.0)) * dtj
     si2mt = 0.5 * mxt * mxt * (mxt * (mxt * (-mxt + 3.0) - 3.0) + 1.0) * dt2j
-    si0d = xd * xd * xd * (xd * (-6.0 * xd + 15.0) - 10.0) + 1.0
-    si1d = xd * (xd * xd * (xd * (-3.0 * xd + 8.0) - 6.0) + 1.0) * ddj
-    si2d = 0.5 * xd * xd * (xd * (xd * (-xd + 3.0) - 3.0) + 1.0) * dd2j
-    si0md = mxd * mxd * mxd * (mxd * (-6.0 * mxd + 15.0) - 10.0) + 1.0
-    si1md = -(mxd * (mxd * mxd * (mxd * (-3.0 * mxd + 8.0) - 6.0) + 1.0)) * ddj
-    si2md = 0.5 * mxd * mxd * (mxd * (mxd * (-mxd + 3.0) - 3.0) + 1.0) * dd2j
 
     dsi0t = xt * xt * (xt * (-30.0 * xt + 60.0) - 30.0) * dtij
     dsi1t = xt * xt * (xt * (-15.0 * xt + 32.0) - 18.0) + 1.0
@@ -175,12 +201,6 @@ def _evaluate(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi, dlo, d
     dsi0mt = -(mxt * mxt * (mxt * (-30.0 * mxt + 60.0) - 30.0)) * dtij
     dsi1mt = mxt * mxt * (mxt * (-15.0 * mxt + 32.0) - 18.0) + 1.0
     dsi2mt = -(0.5 * mxt * (mxt * (mxt * (-5.0 * mxt + 12.0) - 9.0) + 2.0)) * dtj
-    dsi0d = xd * xd * (xd * (-30.0 * xd + 60.0) - 30.0) * ddij
-    dsi1d = xd * xd * (xd * (-15.0 * xd + 32.0) - 18.0) + 1.0
-    dsi2d = 0.5 * xd * (xd * (xd * (-5.0 * xd + 12.0) - 9.0) + 2.0) * ddj
-    dsi0md = -(mxd * mxd * (mxd * (-30.0 * mxd + 60.0) - 30.0)) * ddij
-    dsi1md = mxd * mxd * (mxd * (-15.0 * mxd + 32.0) - 18.0) + 1.0
-    dsi2md = -(0.5 * mxd * (mxd * (mxd * (-5.0 * mxd + 12.0) - 9.0) + 2.0)) * ddj
 
     ddsi0t = xt * (xt * (-120.0 * xt + 180.0) - 60.0) * dt2ij
     ddsi1t = xt * (xt * (-60.0 * xt + 96.0) - 36.0) * dtij
@@ -201,10 +221,6 @@ def _evaluate(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi, dlo, d
     x1t = xt * (xt * (xt - 2.0) + 1.0) * dtj
     x0mt = mxt * mxt * (2.0 * mxt - 3.0) + 1.0
     x1mt = -(mxt * (mxt * (mxt - 2.0) + 1.0)) * dtj
-    x0d = xd * xd * (2.0 * xd - 3.0) + 1.0
-    x1d = xd * (xd * (xd - 2.0) + 1.0) * ddj
-    x0md = mxd * mxd * (2.0 * mxd - 3.0) + 1.0
-    x1md = -(mxd * (mxd * (mxd - 2.0) + 1.0)) * ddj
     h3 = _h3(pc, c, x0t, x1t, x0mt, x1mt, x0d, x1d, x0md, x1md)
     dpepdd = ye * h3
     if not (dpepdd > 1.0e-30):
@@ -219,13 +235,6 @@ def _evaluate(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi, dlo, d
     deepdt = temp * dsepdt
 
     # Coulomb
-    z = FORTH * _PI
-    s = z * xni
-    dsdd = z * dxnidd
-    lami = 1.0 / math.pow(s, THIRD)
-    inv_lami = 1.0 / lami
-    z = -THIRD * lami
-    lamidd = z * dsdd / s
     plasg = zbar * zbar * ESQU * ktinv * inv_lami
     z = -plasg * inv_lami
     plasgdd = z * lamidd
@@ -295,8 +304,9 @@ def solve_kernel(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi, dlo
         den = rho[p]
         tg = t0[p]
         up = u[p]
-        pres, sound, ener, dedt, gam1 = _evaluate(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi,
-                                                  dlo, dstpi, imax, jmax, tg, den, abar, zbar)
+        dq = _density_terms(d, dd, dd2, ddi, dlo, dstpi, imax, den, abar, zbar)
+        pres, sound, ener, dedt, gam1 = _evaluate(pq, pc, t, dt, dt2, dti, dt2i, tlo, tstpi, jmax, tg, den,
+                                                  abar, zbar, dq)
         tnew = tg - (ener - up) / dedt
         if tnew > 2.0 * tg:
             tnew = 2.0 * tg
@@ -312,8 +322,8 @@ def solve_kernel(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi, dlo
         while True:
             it += 1
             tprev = tnew
-            pres, sound, ener, dedt, gam1 = _evaluate(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi,
-                                                      dlo, dstpi, imax, jmax, tprev, den, abar, zbar)
+            pres, sound, ener, dedt, gam1 = _evaluate(pq, pc, t, dt, dt2, dti, dt2i, tlo, tstpi, jmax, tprev, den,
+                                                      abar, zbar, dq)
             tnew = tprev - (ener - up) / dedt
             if tnew > 2.0 * tprev:
                 tnew = 2.0 * tprev
