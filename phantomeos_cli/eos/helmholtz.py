@@ -173,6 +173,9 @@ def solve_temperature(table: HelmTable, rho_cgs, u_cgs, t_guess, abar: float, zb
             "converged": converged, "hit_limit": hit_limit, "maxed": maxed}
 
 
+# tolerance: bit-identical to Phantom's gfortran build on this machine (numpy and numba paths);
+# 1e-12 leaves room for another C library's pow/log10 at well-conditioned points (where e(T) is
+# flat -- strong coupling, off-table density -- 1 ulp in de/dT can move T far more)
 @register(15, "Helmholtz free energy (Timmes & Swesty 2000)", needs=("u", "temperature", "tables"),
           yields=("pressure", "sound_speed", "temperature"), parameters=PARAMS, iterative=True,
           tolerance=1e-12)
