@@ -204,3 +204,17 @@ def test_22_parameters_from_header_and_infile():
     res = compute(22, np.ones(1), u=np.ones(1), header={"gamma": 1.4}, infile={"mu": "1.3"}, units=DISC)
     assert res.params.sources["gamma"] == "header" and res.params.sources["mu"] == ".in"
     assert res["temperature"][0] == pytest.approx(tcoef_indep(DISC) * 1.3 * 0.4, rel=4e-16)
+
+
+def test_hii_stored_T_switch_reproduces_the_analysis_path():
+    """Default: the stored T marks ionised particles (as in the run); hii_stored_T=0: all neutral
+    (T = -1 as Phantom's analysis wrappers pass), whatever temperature is given."""
+    from phantomeos_cli import compute
+
+    T = np.array([1e4, 20.0, 1e4])
+    run = compute(21, np.ones(3), temperature=T, params={"polyk": 1e-4, "mu": 2.381})
+    ana = compute(21, np.ones(3), temperature=T, params={"polyk": 1e-4, "mu": 2.381, "hii_stored_T": 0})
+    assert run["temperature"][0] == 1e4 and run["pressure"][0] != run["pressure"][1]
+    np.testing.assert_array_equal(ana["pressure"], np.full(3, 1e-4))
+    ana2 = compute(21, np.ones(3), params={"polyk": 1e-4, "hii_stored_T": 0})  # no temperature needed
+    np.testing.assert_array_equal(ana2["pressure"], ana["pressure"])

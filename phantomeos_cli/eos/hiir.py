@@ -85,17 +85,32 @@ def hiir_constants(gamma: float, polyk: float, gmw: float, units: Units) -> dict
             "Tcold": (polyk * gmw) * units.temperature_coef, "Tion": TION, "muion": MUION}
 
 
+#: phantom-eos's own switch (not a Phantom option): where the ionisation state of ieos 21 comes from
+HII_STORED_T = ParamSpec(
+    "hii_stored_T", 1, "phantom-eos option, not Phantom's: 1 = ionised iff the temperature passed in (a dump's "
+    "stored T) is 1e4 K, as in the run (cons2prim passes the stored T); 0 = start every particle from T = -1 as "
+    "Phantom's analysis wrappers and phantomanalysis do (all neutral)", kind=int, minimum=0, maximum=1)
+
+
 @register(21, "HII region two-temperature, isothermal (ionised iff stored T == 1e4 K)",
-          needs=("temperature",), yields=("pressure", "sound_speed", "temperature"), parameters=(POLYK, MU))
+          needs=("temperature",), yields=("pressure", "sound_speed", "temperature"),
+          parameters=(POLYK, MU, HII_STORED_T))
 def hiir_isothermal(state: EOSState, p) -> dict:
-    """eos.f90 case(21): get_eos_HIIR_iso."""
-    if state.temperature is None:
+    """eos.f90 case(21): get_eos_HIIR_iso.
+
+    Decided: by default the ionisation state is the stored temperature (what the run computed; in a run
+    cons2prim passes eos_vars(itemp)).  Phantom's analysis path (get_temperature, phantomanalysis) passes
+    T = -1 instead, which makes every particle neutral: ``--set hii_stored_T=0`` reproduces that."""
+    n = state.rho.shape[0]
+    if int(p.get("hii_stored_T", 1)) == 0:
+        t_in = np.full(n, -1.0)
+    elif state.temperature is None:
         raise MissingInputError(
             "ieos=21 (HII region) needs each particle's stored temperature: Phantom marks ionised particles "
-            "with T = 1e4 K exactly (the dump's 'temperature' column); none was given. Pass temperature=-1 "
-            "to treat every particle as neutral, as Phantom's get_temperature/get_pressure wrappers do")
-    n = state.rho.shape[0]
-    t_in = state.temperature
+            "with T = 1e4 K exactly (the dump's 'temperature' column); none was given. Use --set hii_stored_T=0 "
+            "(or temperature=-1) to treat every particle as neutral, as Phantom's analysis wrappers do")
+    else:
+        t_in = state.temperature
     ionised = np.abs(t_in - TION) < EPSILON  # NaN compares False: neutral, as in Phantom
     polykion = polykion_from(state.units)
     polyk = float(p.polyk)
