@@ -214,7 +214,8 @@ def test_bad_file_is_a_clear_error(tmp_path):
         shen.load_shen(p)
 
 
-def test_matches_scalar_transcription_all_branches(small):
+@pytest.mark.parametrize("kernel", ["numpy", "numba"])
+def test_matches_scalar_transcription_all_branches(small, kernel):
     """Vectorised model == scalar port of eos_shen.f90 over every branch (to round-off)."""
     ref = ScalarShen(small / shen.FILENAME)
     rng = np.random.default_rng(7)
@@ -225,7 +226,7 @@ def test_matches_scalar_transcription_all_branches(small):
     T = 10 ** rng.uniform(-2.5, 1.87, n) * shen.MEVTOK
     rho[:5] = 0.0  # rho = 0: extension with log10(0) = -inf
     T[5:10] = 0.0  # T = 0: first T row, turning point -inf
-    p, cs, code = shen.eos_shen_nl3(_table(small), rho, T)
+    p, cs, code = shen.eos_shen_nl3(_table(small), rho, T, kernel=kernel)
     seen = set()
     for i in range(n):
         try:
@@ -390,3 +391,64 @@ def test_real_phantom_table():
     for i in range(3):
         pr, csr = ref.nl3(rho[i], T[i])
         assert p[i] == pytest.approx(pr, rel=1e-13) and cs[i] == pytest.approx(csr, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------------------------
+# the compiled kernel against the numpy reference; behaviours learned from compiled Phantom
+# ---------------------------------------------------------------------------------------------
+def _custom_table(tmp, y_axis, jitter=0.0, seed=0):
+    """A small table with a chosen Y_p axis (0.05 on a node, inside a cubic cell, in the first cell)
+    and optionally a density axis that is not log-uniform."""
+    nr, nt = 34, 28
+    t, _, d = shen_axes(nr, nt, len(y_axis))
+    if jitter:
+        ld = np.log10(d)
+        step = ld[1] - ld[0]
+        ld[1:-1] += np.random.default_rng(seed).uniform(-jitter, jitter, nr - 2) * step
+        d = 10 ** ld
+        d[0] = 1.0e-8
+    T, Y, D = np.meshgrid(t, np.asarray(y_axis, dtype=float), d, indexing="ij")
+    yf = 1 + 7 * (Y - 0.05) ** 2
+    g = {"t": T, "y": Y, "d": D, "f": MODEL.free_energy(D, T, Y) * yf, "p": MODEL.pressure(D, T, Y) * yf,
+         "s": MODEL.entropy(D, T, Y)}
+    return write_shen_table(tmp, g)
+
+
+def _all_branch_inputs(tab, rng, n=4000):
+    nb = 10 ** rng.uniform(-14, 0.25, n)
+    TM = np.where(rng.uniform(size=n) < 0.1, rng.uniform(0, 0.17, n), 10 ** rng.uniform(-3.5, 1.95, n))
+    k = rng.integers(0, tab.nr, 200)
+    i = rng.integers(0, tab.nt, 200)
+    special_nb = [1e-8, 1e-8 * 1.0001, 0.99999e-8, 1.495, 1.4959, 1.496, 1.5, 0.1, 0.1000001, 1.2e-8, np.nan,
+                  1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 0.0, np.inf]
+    special_T = [1.0, 1.0, 1.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 0.0, 1.0, 74.98, 74.989, 75.0, -0.1, np.nan, 1.0, 1.0]
+    nb = np.concatenate([nb, special_nb, tab.d_axis[k], tab.d_axis[k] * 1.0001])
+    TM = np.concatenate([TM, special_T, tab.t_axis[i], tab.t_axis[i]])
+    return nb * shen.AMU_FM3, TM * shen.MEVTOK
+
+
+@pytest.mark.parametrize("case", ["node", "cubic_y", "linear_y", "jittered_nB"])
+def test_numba_kernel_equals_numpy(tmp_path, case):
+    y_node = np.concatenate([[0.0], np.linspace(0.05, 0.56, 5)])
+    y_axis = {"node": y_node, "jittered_nB": y_node, "cubic_y": np.concatenate([[0.0], np.linspace(0.045, 0.56, 5)]),
+              "linear_y": np.concatenate([[0.0], np.linspace(0.06, 0.56, 5)])}[case]
+    path = _custom_table(tmp_path, y_axis, jitter=0.45 if case == "jittered_nB" else 0.0)
+    tab = shen.load_shen(path)
+    assert tab.collapsed == (case in ("node", "jittered_nB")) and tab.ybnd == (case == "linear_y")
+    rho, T = _all_branch_inputs(tab, np.random.default_rng(11))
+    a = shen.eos_shen_nl3(tab, rho, T, kernel="numpy")
+    b = shen.eos_shen_nl3(tab, rho, T, kernel="numba")
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)  # NaN == NaN here; bit-identical otherwise
+    assert {int(c) for c in np.unique(a[2])} == {shen.OK, shen.BAD_T, shen.BAD_RHO, shen.NO_CELL}
+    assert np.count_nonzero(a[2] == shen.OK) > 1000
+
+
+def test_nan_temperature_is_flagged_not_zero(small):
+    """Compiled Phantom, given a NaN T at an in-table density, prints nothing and returns P = 0
+    (p's initial value; no table cell brackets NaN) and a NaN sound speed.  Decided here: NaN for
+    both, counted under FLAG_NO_CELL, rather than a silent zero pressure."""
+    r = compute(16, np.array([1e-3, 1e-3]) * shen.AMU_FM3, u=np.array([np.nan, shen.MEVTOK]), tables=str(small))
+    assert np.isnan(r["pressure"][0]) and np.isnan(r["sound_speed"][0]) and np.isnan(r["temperature"][0])
+    assert np.isfinite(r["pressure"][1])
+    assert r.flags[shen.FLAG_NO_CELL] == 1

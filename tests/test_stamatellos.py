@@ -231,9 +231,44 @@ def test_off_table_extrapolates_and_is_counted(small):
 
 
 def test_minus_zero_u_passes_like_phantom(small):
-    r = compute(24, np.array([1e-10]), u=np.array([-0.0]), tables=str(small))
-    assert st.FLAG_U_NEGATIVE not in r.flags
-    assert np.isfinite(r["temperature"][0])  # extrapolated T; gamma = 1 + P/(-0) -> cs is nan/inf
+    """Compiled Phantom: u = -0.0 passes the u < 0 check; gamma = 1 + P/(rho*(-0)) = -inf makes
+    cs = sqrt(-inf) = NaN, while u = +0 gives gamma = +inf and cs = +inf; T, mu, P are the
+    extrapolated table values.  Both are counted under FLAG_U_ZERO."""
+    tab = _tab(small)
+    rho = np.array([1e-10, 1e-10])
+    r = compute(24, rho, u=np.array([-0.0, 0.0]), tables=str(small))
+    assert st.FLAG_U_NEGATIVE not in r.flags and r.flags[st.FLAG_U_ZERO] == 2
+    ref = st.getopac_opdep(tab, np.zeros(2), rho, kernel="numpy")
+    np.testing.assert_array_equal(r["temperature"], ref["T"])
+    np.testing.assert_allclose(r["pressure"], constants.kb_on_mh * rho * ref["T"] / ref["mu"], rtol=1e-15)
+    assert np.isnan(r["sound_speed"][0]) and r["sound_speed"][1] == np.inf
+
+
+def test_numba_kernel_equals_numpy(tmp_path):
+    """The compiled lookup is bit-identical to the numpy reference: in range, off the table on
+    every side, at table nodes (the search's equality shortcut), +-0, NaN, inf."""
+    for k, kw in enumerate(({"nx": 25, "ny": 31}, {"nx": 7, "ny": 9, "logrho": (-20, -4), "logT": (1, 3.5)})):
+        d = tmp_path / f"t{k}"
+        write_lombardi_table(d, **kw)
+        tab = _tab(d)
+        D = tab.data
+        rng = np.random.default_rng(5 + k)
+        n = 3000
+        lr = np.log10(D[:, 0, 0])
+        lu = np.log10(D[:, :, 2])
+        rho = 10 ** rng.uniform(lr[0] - 1, lr[-1] + 1, n)
+        u = 10 ** rng.uniform(lu.min() - 0.5, lu.max() + 0.5, n)
+        i = rng.integers(0, tab.nx, 300)
+        j = rng.integers(0, tab.ny, 300)
+        rho = np.concatenate([rho, D[i, 0, 0], D[i, 0, 0] * 1.5, [1e-10] * 5, [np.nan]])
+        u = np.concatenate([u, D[i, j, 2], D[i, j, 2], [0.0, -0.0, -1.0, np.nan, np.inf], [1e10]])
+        a = st.getopac_opdep(tab, u, rho, kernel="numpy")
+        b = st.getopac_opdep(tab, u, rho, kernel="numba")
+        for q in ("T", "mu", "kappa_bar", "kappa_part"):
+            np.testing.assert_array_equal(a[q], b[q])
+        for f in a["flags"]:
+            np.testing.assert_array_equal(a["flags"][f], b["flags"][f])
+        assert all(np.any(v) for v in a["flags"].values())
 
 
 def test_getintenerg_round_trip(small):

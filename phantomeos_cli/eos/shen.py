@@ -28,10 +28,21 @@ Hard cases (NaN plus a flag; Phantom has no usable answer there):
 * a lookup density outside [1e-8, 1.496) fm^-3 (e.g. n_B*1.0001 above the top, or the classical
   sound speed below the table at low T): Phantom prints "Invalid density" and then *reads stdin*
   (``read(5,*)``), which blocks or, with stdin at EOF, stops the run;
-* a point no table cell brackets (non-finite inputs): values unset in Phantom.
+* a point no table cell brackets (non-finite inputs): values unset in Phantom (compiled, a NaN T
+  at an in-table density returns P = 0, p's initial value, and a NaN sound speed, with no message).
 Consequence worth knowing: below the table (n_B <= 1e-8) only the edge extrapolation with
 T >= ~1.04 MeV gets a sound speed; Phantom's ideal-gas continuations (T < 0.226 MeV, or rho above
 the turning point) always reach the invalid-density stdin read in the classical sound speed.
+
+Checked against Phantom's own eos_shen.f90 compiled with gfortran (Phantom's flags) on full-size
+tables from :mod:`phantomeos_cli.testing.shen_tables` (Y_p = 0.05 on a node, inside a cubic Y_p
+cell, and in the linear first cell), every pressure and sound-speed branch, table nodes, the edge
+cells, off-table T and densities: P, cs and T bit-identical wherever Phantom has a value, and
+Phantom's "Invalid ..." messages on exactly the particles flagged here (the only difference is the
+NaN-T case above).  The pressure of the ideal-gas continuations, which Phantom computes before its
+sound speed reaches the stdin read, is bit-identical too.  The whole of eos_shen_nl3 has a numpy
+reference and a compiled numba loop (:mod:`._shen_numba`, used for >= NUMBA_MIN particles), held
+bit-identical by the tests.
 
 Deviation on purpose: Phantom only reads 328 x 109 x 53 tables.  A file with fewer records (a small
 synthetic test table) is accepted here with its dimensions inferred from the axis values; the
@@ -387,8 +398,41 @@ def _sound_speed_rel(tab, rin, tin, force_general=False):
     return np.sqrt(np.abs(c2 * par)), np.maximum(ca, cb)
 
 
-def eos_shen_nl3(tab: ShenTable, rho_cgs, temp_K, force_general=False):
-    """eos_shen_NL3(rin_cgs, tin_cgs, 0.05): (P [dyn/cm^2], cs [cm/s], code) for arrays."""
+# below this many particles "auto" uses the numpy reference (no compile/cache load for a handful)
+NUMBA_MIN = 256
+
+
+def _numba_module(kernel: str):
+    """The compiled module for kernel 'numba'/'auto' (None: the numpy reference)."""
+    if kernel not in ("numpy", "numba", "auto"):
+        raise ValueError(f"kernel must be 'numpy', 'numba' or 'auto', got {kernel!r}")
+    if kernel == "numpy":
+        return None
+    try:
+        from . import _shen_numba as nbk
+    except ImportError:  # pragma: no cover - numba absent
+        if kernel == "numba":
+            raise
+        return None
+    return nbk
+
+
+def eos_shen_nl3(tab: ShenTable, rho_cgs, temp_K, force_general=False, kernel: str = "auto"):
+    """eos_shen_NL3(rin_cgs, tin_cgs, 0.05): (P [dyn/cm^2], cs [cm/s], code) for arrays.
+
+    ``kernel``: 'numpy' (the readable reference below), 'numba' (compiled per-particle loop,
+    bit-identical, :mod:`._shen_numba`) or 'auto' (numba when importable and at least NUMBA_MIN
+    particles).  ``force_general`` (the full Y_p interpolation even where it collapses) is numpy-only."""
+    nbk = None if force_general else _numba_module(kernel)
+    rho_cgs = np.asarray(rho_cgs, dtype=float)
+    if nbk is not None and rho_cgs.ndim == 1 and (kernel == "numba" or rho_cgs.shape[0] >= NUMBA_MIN):
+        t = np.broadcast_to(np.asarray(temp_K, dtype=float), rho_cgs.shape)
+        return nbk.eos_shen_nl3(tab, rho_cgs, t)
+    return eos_shen_nl3_numpy(tab, rho_cgs, temp_K, force_general)
+
+
+def eos_shen_nl3_numpy(tab: ShenTable, rho_cgs, temp_K, force_general=False):
+    """The numpy reference of :func:`eos_shen_nl3`."""
     rho_cgs = np.asarray(rho_cgs, dtype=float)
     temp_K = np.asarray(temp_K, dtype=float)
     n = rho_cgs.shape[0]

@@ -19,10 +19,18 @@ Hard cases: u < 0 is fatal in Phantom (NaN + flag; -0.0 passes).  Off-table poin
 as in Phantom, values kept, and counted with Phantom's own warnings: rho above / below the table, or
 (only when rho is in range) u outside [u(1,1), u(1,ny)] -- the u range of the *lowest-density row*,
 which is what Phantom checks.  A further flag counts u outside the bracketing rows' own u range
-(extrapolated too; Phantom does not warn).  u = 0 gives gamma = inf and cs = inf, as in Phantom.
+(extrapolated too; Phantom does not warn).  u = +0 gives gamma = +inf and cs = +inf, u = -0 gamma = -inf and cs = NaN, exactly as compiled
+Phantom does (values kept, counted under a flag of their own).
 Phantom's equationofstate does not hand mu back through mu_local for ieos 24; the mu returned here
 is the interpolated table mu that enters P.  Opacities are extra outputs ``kappa_bar``,
 ``kappa_part`` (cm^2/g).
+
+Checked against Phantom's own eos_stamatellos.f90 compiled with gfortran (Phantom's flags) on tables
+from :mod:`phantomeos_cli.testing.lombardi_tables` (including wrapped rows, ``D`` exponents and
+``::`` lines), in range, off the table on every side, at table nodes (the search's equality
+shortcut), u = +-0, NaN and inf: P, cs, T, mu and both opacities bit-identical, and the warnings
+on the same particles.  The lookup has a numpy reference and a compiled numba loop
+(:mod:`._stamatellos_numba`, used for >= NUMBA_MIN particles), held bit-identical by the tests.
 """
 from __future__ import annotations
 
@@ -47,6 +55,8 @@ FLAG_RHO_BELOW = "rho below the table (Phantom warns 'rhoi below range of EOS ta
 FLAG_U_OUT = ("u outside the table's u range at its lowest density (Phantom warns 'ui out of range' "
               "and extrapolates)")
 FLAG_U_ROWS = "u outside the bracketing density rows' u range (extrapolated; Phantom does not warn)"
+FLAG_U_ZERO = ("u = 0: gamma = 1 + P/(rho u) is infinite; cs = +inf for u = +0 and NaN for u = -0, as "
+               "compiled Phantom gives (values kept)")
 
 
 @dataclass
@@ -187,8 +197,30 @@ def _rho_interp(tab: LombardiTable, irho, v1, v2, rho):
     return m * rho + c
 
 
-def getopac_opdep(tab: LombardiTable, u_cgs, rho_cgs) -> dict:
-    """getopac_opdep for arrays: {'T', 'mu', 'kappa_bar', 'kappa_part', 'flags'} (cgs)."""
+# below this many particles the numpy reference is used by "auto" (no compile/cache load for a handful)
+NUMBA_MIN = 256
+
+
+def _numba_module(kernel: str):
+    """The compiled module for kernel 'numba'/'auto' (None: the numpy reference)."""
+    if kernel not in ("numpy", "numba", "auto"):
+        raise ValueError(f"kernel must be 'numpy', 'numba' or 'auto', got {kernel!r}")
+    if kernel == "numpy":
+        return None
+    try:
+        from . import _stamatellos_numba as nbk
+    except ImportError:  # pragma: no cover - numba absent
+        if kernel == "numba":
+            raise
+        return None
+    return nbk
+
+
+def getopac_opdep(tab: LombardiTable, u_cgs, rho_cgs, kernel: str = "auto") -> dict:
+    """getopac_opdep for arrays: {'T', 'mu', 'kappa_bar', 'kappa_part', 'flags'} (cgs).
+
+    ``kernel``: 'numpy' (the readable reference), 'numba' (compiled per-particle loop, bit-identical)
+    or 'auto' (numba when importable and at least NUMBA_MIN particles)."""
     u = np.asarray(u_cgs, dtype=float)
     rho = np.asarray(rho_cgs, dtype=float)
     D = tab.data
@@ -196,15 +228,20 @@ def getopac_opdep(tab: LombardiTable, u_cgs, rho_cgs) -> dict:
     below = ~above & (rho < D[0, 0, 0])
     u_out = ~above & ~below & ((u > D[0, tab.ny - 1, 2]) | (u < D[0, 0, 2]))
     U = np.ascontiguousarray(D[:, :, 2])
-    irho = search_table(tab.rho, rho)
-    iu1 = search_table(U, u, rows=irho)
-    iu2 = search_table(U, u, rows=irho + 1)
-    out = {}
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for name, col in (("kappa_bar", 4), ("kappa_part", 5), ("T", 1), ("mu", 3)):
-            v1 = _row_interp(tab, irho, iu1, u, col, 2)
-            v2 = _row_interp(tab, irho + 1, iu2, u, col, 2)
-            out[name] = _rho_interp(tab, irho, v1, v2, rho)
+    nbk = _numba_module(kernel)
+    if nbk is not None and (kernel == "numba" or u.size >= NUMBA_MIN) and u.ndim == 1:
+        out = {}
+        out["T"], out["mu"], out["kappa_bar"], out["kappa_part"], irho = nbk.interpolate(D, u, rho)
+    else:
+        irho = search_table(tab.rho, rho)
+        iu1 = search_table(U, u, rows=irho)
+        iu2 = search_table(U, u, rows=irho + 1)
+        out = {}
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for name, col in (("kappa_bar", 4), ("kappa_part", 5), ("T", 1), ("mu", 3)):
+                v1 = _row_interp(tab, irho, iu1, u, col, 2)
+                v2 = _row_interp(tab, irho + 1, iu2, u, col, 2)
+                out[name] = _rho_interp(tab, irho, v1, v2, rho)
     rows_lo = np.minimum(U[irho, 0], U[irho + 1, 0])
     rows_hi = np.maximum(U[irho, -1], U[irho + 1, -1])
     u_rows = ~above & ~below & ((u < rows_lo) | (u > rows_hi))
@@ -249,7 +286,7 @@ def stamatellos(state: EOSState, p) -> dict:
            "kappa_bar": res["kappa_bar"], "kappa_part": res["kappa_part"]}
     for k in out:
         out[k] = np.where(bad_u, np.nan, out[k])
-    flags = {FLAG_U_NEGATIVE: bad_u}
+    flags = {FLAG_U_NEGATIVE: bad_u, FLAG_U_ZERO: eni == 0.0}
     flags.update({k: v & ~bad_u for k, v in res["flags"].items()})
     out["flags"] = flags
     return out
