@@ -34,6 +34,7 @@ class EOSResult(dict):
     iterations: np.ndarray | None
     converged: np.ndarray | None
     extra: dict
+    warnings: list
     model: EOSModel
 
     @property
@@ -123,7 +124,8 @@ def compute(ieos: int, rho, *, u=None, xyz=None, sinks=None, params: Mapping | N
     out.iterations = raw.get("iterations")
     out.converged = raw.get("converged")
     out.extra = {k: v for k, v in raw.items()
-                 if k not in QUANTITY_DIMENSIONS and k not in ("ponrho", "flags", "iterations", "converged")}
+                 if k not in QUANTITY_DIMENSIONS and k not in ("ponrho", "flags", "iterations", "converged", "warnings")}
+    out.warnings = list(raw.get("warnings") or ())
     flags = {k: int(np.count_nonzero(v)) for k, v in (raw.get("flags") or {}).items()}
     bad_in = ~np.isfinite(rho)
     if state.u is not None and "u" in (model.needs | model.optional):

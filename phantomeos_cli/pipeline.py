@@ -252,6 +252,7 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
         res = compute(ieos, rho, units=dump.units, quantities=quantities, tables=tables, strict=strict,
                       resolved=params, **kw)
     warns.extend(params.warnings)
+    warns.extend(res.warnings)
     dr = DumpResult(dump=dump, ieos=ieos, model=model, result=res, density=rho,
                     index=dump.index[mask], infile_path=infile_path, warnings=warns)
     if compare_stored:

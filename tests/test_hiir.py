@@ -218,3 +218,4 @@ def test_hii_stored_T_switch_reproduces_the_analysis_path():
     np.testing.assert_array_equal(ana["pressure"], np.full(3, 1e-4))
     ana2 = compute(21, np.ones(3), params={"polyk": 1e-4, "hii_stored_T": 0})  # no temperature needed
     np.testing.assert_array_equal(ana2["pressure"], ana["pressure"])
+    assert any("2 particle(s) have stored T = 1e4 K" in w for w in ana.warnings) and not run.warnings

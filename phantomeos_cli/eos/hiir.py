@@ -87,9 +87,10 @@ def hiir_constants(gamma: float, polyk: float, gmw: float, units: Units) -> dict
 
 #: phantom-eos's own switch (not a Phantom option): where the ionisation state of ieos 21 comes from
 HII_STORED_T = ParamSpec(
-    "hii_stored_T", 1, "phantom-eos option, not Phantom's: 1 = ionised iff the temperature passed in (a dump's "
-    "stored T) is 1e4 K, as in the run (cons2prim passes the stored T); 0 = start every particle from T = -1 as "
-    "Phantom's analysis wrappers and phantomanalysis do (all neutral)", kind=int, minimum=0, maximum=1)
+    "hii_stored_T", 1, "phantom-eos option, not Phantom's: 1 = ionised iff the temperature passed in is exactly "
+    "1e4 K (Phantom's equationofstate; from a dump, its stored T: the state the run used, as cons2prim passes "
+    "it); 0 = every particle enters with T = -1, as Phantom's analysis tools do (phantomanalysis, "
+    "get_temperature): all neutral", kind=int, minimum=0, maximum=1)
 
 
 @register(21, "HII region two-temperature, isothermal (ionised iff stored T == 1e4 K)",
@@ -98,17 +99,25 @@ HII_STORED_T = ParamSpec(
 def hiir_isothermal(state: EOSState, p) -> dict:
     """eos.f90 case(21): get_eos_HIIR_iso.
 
-    Decided: by default the ionisation state is the stored temperature (what the run computed; in a run
-    cons2prim passes eos_vars(itemp)).  Phantom's analysis path (get_temperature, phantomanalysis) passes
-    T = -1 instead, which makes every particle neutral: ``--set hii_stored_T=0`` reproduces that."""
+    Decided: the temperature passed in decides, as in Phantom's equationofstate; from a dump that is the
+    stored temperature, i.e. the ionisation state the run itself used (cons2prim passes eos_vars(itemp)).
+    Phantom's analysis tools pass T = -1 instead, which makes every particle neutral: ``--set
+    hii_stored_T=0`` reproduces that, with a warning counting the particles the run had ionised."""
     n = state.rho.shape[0]
+    out_warnings = []
     if int(p.get("hii_stored_T", 1)) == 0:
+        if state.temperature is not None:
+            n_ion = int(np.count_nonzero(np.abs(state.temperature - TION) < EPSILON))
+            if n_ion:
+                out_warnings.append(
+                    f"ieos=21: {n_ion} particle(s) have stored T = 1e4 K (ionised in the run); evaluated as "
+                    f"neutral (T = -1), as Phantom's analysis tools do, because hii_stored_T=0")
         t_in = np.full(n, -1.0)
     elif state.temperature is None:
         raise MissingInputError(
-            "ieos=21 (HII region) needs each particle's stored temperature: Phantom marks ionised particles "
-            "with T = 1e4 K exactly (the dump's 'temperature' column); none was given. Use --set hii_stored_T=0 "
-            "(or temperature=-1) to treat every particle as neutral, as Phantom's analysis wrappers do")
+            "ieos=21 (HII region) needs each particle's stored temperature (the dump's 'temperature' column; "
+            "T = 1e4 K marks ionised particles); none was given; --set hii_stored_T=0 treats every particle as "
+            "neutral, as Phantom's analysis tools do")
     else:
         t_in = state.temperature
     ionised = np.abs(t_in - TION) < EPSILON  # NaN compares False: neutral, as in Phantom
@@ -121,6 +130,7 @@ def hiir_isothermal(state: EOSState, p) -> dict:
         # neutral: (temperature_coef*mu)*polyk, evaluated in Phantom's order; ionised: Tion exactly
         out["temperature"] = np.where(ionised, TION, (state.units.temperature_coef * mu) * ponrho)
     out["flags"] = {FLAG_POLYK_NEGATIVE: ~ionised & (polyk < 0.0)}
+    out["warnings"] = out_warnings
     return out
 
 

@@ -14,6 +14,7 @@ dict with, in code units (T in K):
 * ``temperature`` (K), where the model yields it;
 * optionally ``gamma``, ``mu``, extra outputs, and solver diagnostics ``iterations`` (int array)
   and ``converged`` (bool array);
+* optionally ``warnings``: a list of notes that change no value (e.g. a decided convention);
 * optionally ``flags``: ``{reason: bool mask}`` for particles where Phantom would stop (fatal)
   or has no answer; those particles must already be NaN in the outputs.  The caller counts them.
 
