@@ -1,7 +1,9 @@
 """ieos 16 and 24: interpolation error against the analytic model as the synthetic grid is refined,
-and throughput at the finest grid.  Prints a table and saves a log-log plot to benchmarks/results/.
+and throughput at the finest grid; then numpy reference vs compiled numba kernel on the benchmark
+cases' tables (full-size Shen 328x109x53, Lombardi 100x200), with a bit-identity check.  Prints
+tables and saves a log-log plot to benchmarks/results/.
 
-    python benchmarks/bench_tabulated_small.py [--n 100000]
+    python benchmarks/bench_tabulated_small.py [--n 100000] [--kernel-n 1000000]
 """
 from __future__ import annotations
 
@@ -57,10 +59,53 @@ def lombardi_levels(tmp, rng, n):
     return rows
 
 
+def kernel_speeds(n, rng):
+    """particles/s of the numpy reference and the numba kernel (one warm call each, then timed)."""
+    import sys
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import cases_tabulated_small as C
+    from phantomeos_cli.eos import stamatellos
+
+    rows = []
+    for case in C.cases(n, rng):
+        kw = case["kwargs"]
+        ieos = case["ieos"]
+        if ieos == 16:
+            tab = shen.get_table(kw["tables"])
+            rho_cgs, T = kw["rho"], kw["u"]  # cgs units: u carries T [K]
+
+            def run(kernel):
+                return shen.eos_shen_nl3(tab, rho_cgs, T, kernel=kernel)[:2]
+        else:
+            tab = stamatellos.get_table(tables_dir=kw["tables"])
+
+            def run(kernel):
+                r = stamatellos.getopac_opdep(tab, kw["u"], kw["rho"], kernel=kernel)
+                return r["T"], r["mu"]
+        out = {}
+        for kernel in ("numpy", "numba"):
+            run(kernel)
+            t0 = time.perf_counter()
+            out[kernel] = run(kernel)
+            out[kernel + "_ps"] = n / (time.perf_counter() - t0)
+        same = all(np.array_equal(x, y, equal_nan=True) for x, y in zip(out["numpy"], out["numba"]))
+        t0 = time.perf_counter()
+        compute(ieos, **kw)
+        full = n / (time.perf_counter() - t0)
+        rows.append((case["label"][:46], out["numpy_ps"], out["numba_ps"], full, same))
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=100000)
+    ap.add_argument("--kernel-n", type=int, default=1000000)
     a = ap.parse_args()
+    rng = np.random.default_rng(42)
+    print(f"numpy reference vs numba kernel, n = {a.kernel_n} (particles/s; compute() = the whole model)")
+    print(f"{'case':>46} {'numpy':>10} {'numba':>10} {'compute()':>10} {'identical':>9}")
+    for label, p_np, p_nb, p_all, same in kernel_speeds(a.kernel_n, rng):
+        print(f"{label:>46} {p_np:10.3e} {p_nb:10.3e} {p_all:10.3e} {str(same):>9}")
     rng = np.random.default_rng(42)
     with tempfile.TemporaryDirectory() as tmp:
         res = {"ieos16 P (Shen, cubic)": shen_levels(tmp, rng, a.n),

@@ -269,6 +269,14 @@ def test_numba_kernel_equals_numpy(tmp_path):
         for f in a["flags"]:
             np.testing.assert_array_equal(a["flags"][f], b["flags"][f])
         assert all(np.any(v) for v in a["flags"].values())
+        if k == 0:  # repeated u values in a row: the kernel falls back to Phantom's bisection
+            tab2 = st.LombardiTable(tab.nx, tab.ny, D.copy())
+            tab2.data[3, 5:9, 2] = tab2.data[3, 5, 2]
+            tab2.data[4, 0, 2] = 0.0
+            a = st.getopac_opdep(tab2, u, rho, kernel="numpy")
+            b = st.getopac_opdep(tab2, u, rho, kernel="numba")
+            for q in ("T", "mu", "kappa_bar", "kappa_part"):
+                np.testing.assert_array_equal(a[q], b[q])
 
 
 def test_getintenerg_round_trip(small):

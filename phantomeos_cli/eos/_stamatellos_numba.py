@@ -9,12 +9,17 @@ Compiled once and cached on disk.
 """
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _search(D, row, col, n, x, along_rho):
+_jit = nb.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def _bisect(D, row, col, n, x, along_rho):
     """search_table on D[:, 0, 0] (along_rho) or on D[row, :, col]; 0-based."""
     left = 0
     right = n - 1
@@ -31,34 +36,86 @@ def _search(D, row, col, n, x, along_rho):
             left = mid
 
 
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _row(D, irho, iu, x, col, xcol):
-    m = (D[irho, iu, col] - D[irho, iu + 1, col]) / (D[irho, iu, xcol] - D[irho, iu + 1, xcol])
-    c = D[irho, iu + 1, col] - m * D[irho, iu + 1, xcol]
-    return m * x + c
+@_jit
+def getopac(D, fast, lu0, luinv, u, rho, T, mu, kbar, kpart, irho_out):
+    """Fill T, mu, kappa_bar, kappa_part and the density index for every particle.
 
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def _in_rho(D, irho, v1, v2, rho):
-    m = (v2 - v1) / (D[irho + 1, 0, 0] - D[irho, 0, 0])
-    c = v2 - m * D[irho + 1, 0, 0]
-    return m * rho + c
-
-
-@nb.njit(cache=True, nogil=True, error_model="numpy")
-def getopac(D, u, rho, T, mu, kbar, kpart, irho_out):
-    """Fill T, mu, kappa_bar, kappa_part and the density index for every particle."""
+    One function body (no helper taking an array on the common path: numba increfs/decrefs the
+    array arguments of every call).  ``fast`` (all u rows and the rho column strictly increasing and
+    positive, checked by the caller): the u searches start from a guess from a log-uniform row (row r
+    spans 10**lu0[r] .. with (ny-1)*luinv[r] cells per decade) and step to the bracket u[k] <= x <
+    u[k+1].  For strictly increasing rows that is exactly search_table's answer, including its
+    equality shortcut (x on a node returns that node), x below the row (0), x at or above the last node
+    and NaN (ny-2).  Otherwise Phantom's bisection itself."""
     nx, ny = D.shape[0], D.shape[1]
     for n in range(u.shape[0]):
         ui, ri = u[n], rho[n]
-        irho = _search(D, 0, 0, nx, ri, True)
-        iu1 = _search(D, irho, 2, ny, ui, False)
-        iu2 = _search(D, irho + 1, 2, ny, ui, False)
-        kbar[n] = _in_rho(D, irho, _row(D, irho, iu1, ui, 4, 2), _row(D, irho + 1, iu2, ui, 4, 2), ri)
-        kpart[n] = _in_rho(D, irho, _row(D, irho, iu1, ui, 5, 2), _row(D, irho + 1, iu2, ui, 5, 2), ri)
-        T[n] = _in_rho(D, irho, _row(D, irho, iu1, ui, 1, 2), _row(D, irho + 1, iu2, ui, 1, 2), ri)
-        mu[n] = _in_rho(D, irho, _row(D, irho, iu1, ui, 3, 2), _row(D, irho + 1, iu2, ui, 3, 2), ri)
+        irho = _bisect(D, 0, 0, nx, ri, True)
+        if fast:
+            lx = math.log10(ui) if ui > 0.0 else 0.0
+            iu1 = 0
+            iu2 = 0
+            for m in range(2):
+                r = irho + m
+                if not (ui >= D[r, 0, 2]):
+                    k = 0 if ui < D[r, 0, 2] else ny - 2
+                elif ui >= D[r, ny - 1, 2]:
+                    k = ny - 2
+                else:
+                    g = (lx - lu0[r]) * luinv[r]
+                    k = int(g) if g > 0.0 else 0
+                    if k > ny - 2:
+                        k = ny - 2
+                    while D[r, k, 2] > ui:
+                        k -= 1
+                    while D[r, k + 1, 2] <= ui:
+                        k += 1
+                if m == 0:
+                    iu1 = k
+                else:
+                    iu2 = k
+        else:
+            iu1 = _bisect(D, irho, 2, ny, ui, False)
+            iu2 = _bisect(D, irho + 1, 2, ny, ui, False)
+        r0 = D[irho, 0, 0]
+        r1 = D[irho + 1, 0, 0]
+        for col in (4, 5, 1, 3):
+            m = (D[irho, iu1, col] - D[irho, iu1 + 1, col]) / (D[irho, iu1, 2] - D[irho, iu1 + 1, 2])
+            c = D[irho, iu1 + 1, col] - m * D[irho, iu1 + 1, 2]
+            v1 = m * ui + c
+            m = (D[irho + 1, iu2, col] - D[irho + 1, iu2 + 1, col]) / (D[irho + 1, iu2, 2] - D[irho + 1, iu2 + 1, 2])
+            c = D[irho + 1, iu2 + 1, col] - m * D[irho + 1, iu2 + 1, 2]
+            v2 = m * ui + c
+            m = (v2 - v1) / (r1 - r0)
+            c = v2 - m * r1
+            v = m * ri + c
+            if col == 4:
+                kbar[n] = v
+            elif col == 5:
+                kpart[n] = v
+            elif col == 1:
+                T[n] = v
+            else:
+                mu[n] = v
         irho_out[n] = irho
+
+
+_GUESS = {}
+
+
+def _guess(data: np.ndarray):
+    """(fast, lu0, luinv) for a table, computed once per table array."""
+    hit = _GUESS.get(id(data))
+    if hit is None or hit[0] is not data:
+        U = data[:, :, 2]
+        fast = bool(np.all(U[:, 0] > 0) and np.all(np.diff(U, axis=1) > 0) and np.all(np.diff(data[:, 0, 0]) > 0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lu0 = np.log10(U[:, 0]) if fast else np.zeros(U.shape[0])
+            luinv = (U.shape[1] - 1) / (np.log10(U[:, -1]) - lu0) if fast else np.zeros(U.shape[0])
+        hit = (data, fast, np.ascontiguousarray(lu0), np.ascontiguousarray(luinv))
+        _GUESS.clear()
+        _GUESS[id(data)] = hit
+    return hit[1:]
 
 
 def interpolate(data: np.ndarray, u, rho):
@@ -68,5 +125,6 @@ def interpolate(data: np.ndarray, u, rho):
     n = u.shape[0]
     T, mu, kb, kp = (np.empty(n) for _ in range(4))
     irho = np.empty(n, dtype=np.int64)
-    getopac(data, u, rho, T, mu, kb, kp, irho)
+    fast, lu0, luinv = _guess(data)
+    getopac(data, fast, lu0, luinv, u, rho, T, mu, kb, kp, irho)
     return T, mu, kb, kp, irho
