@@ -39,7 +39,7 @@ import numpy as np
 from ..constants import Rg, radconst
 from . import _ionization as ion
 from ._ionization import LN10
-from ._common import MU, X_H, Z_METAL, sqrt_nowarn
+from ._common import MU, X_H, Z_METAL, compiled_backend, sqrt_nowarn
 from .registry import EOSState, ParamSpec, register
 
 IRECOMB = ParamSpec("irecomb", 0, "recombination energy included: 0=H2+H+He, 1=H+He, 2=He, 3=none",
@@ -141,17 +141,7 @@ def solve_temperature_numpy(d, eint, T0, X, Y, eion, rtol=1e-12, maxiter=MAXITER
 
 def _backend(solver: str):
     """The compiled module for 'numba'/'auto' (None: use the numpy reference)."""
-    if solver not in ("numpy", "numba", "auto"):
-        raise ValueError(f"eos_solver must be 'numpy', 'numba' or 'auto', got {solver!r}")
-    if solver == "numpy":
-        return None
-    try:
-        from . import _gasradrec_numba as nb
-    except ImportError:  # numba missing: the numpy reference
-        if solver == "numba":
-            raise
-        return None
-    return nb
+    return compiled_backend(solver, "_gasradrec_numba", "eos_solver")
 
 
 def outputs_numpy(d, T, X, Y, eion):

@@ -58,6 +58,7 @@ import numpy as np
 
 from .. import tables
 from ..errors import MissingInputError
+from ._common import compiled_backend
 from .registry import EOSState, register
 
 # -- Phantom's grid and constants (eos_shen.f90) -----------------------------------------------
@@ -404,17 +405,7 @@ NUMBA_MIN = 256
 
 def _numba_module(kernel: str):
     """The compiled module for kernel 'numba'/'auto' (None: the numpy reference)."""
-    if kernel not in ("numpy", "numba", "auto"):
-        raise ValueError(f"kernel must be 'numpy', 'numba' or 'auto', got {kernel!r}")
-    if kernel == "numpy":
-        return None
-    try:
-        from . import _shen_numba as nbk
-    except ImportError:  # pragma: no cover - numba absent
-        if kernel == "numba":
-            raise
-        return None
-    return nbk
+    return compiled_backend(kernel, "_shen_numba")
 
 
 def eos_shen_nl3(tab: ShenTable, rho_cgs, temp_K, force_general=False, kernel: str = "auto"):

@@ -42,6 +42,7 @@ import numpy as np
 
 from .. import constants, tables
 from ..errors import MissingInputError
+from ._common import compiled_backend
 from .registry import EOSState, ParamSpec, register
 
 SUBDIR = "lombardi"
@@ -203,17 +204,7 @@ NUMBA_MIN = 256
 
 def _numba_module(kernel: str):
     """The compiled module for kernel 'numba'/'auto' (None: the numpy reference)."""
-    if kernel not in ("numpy", "numba", "auto"):
-        raise ValueError(f"kernel must be 'numpy', 'numba' or 'auto', got {kernel!r}")
-    if kernel == "numpy":
-        return None
-    try:
-        from . import _stamatellos_numba as nbk
-    except ImportError:  # pragma: no cover - numba absent
-        if kernel == "numba":
-            raise
-        return None
-    return nbk
+    return compiled_backend(kernel, "_stamatellos_numba")
 
 
 def getopac_opdep(tab: LombardiTable, u_cgs, rho_cgs, kernel: str = "auto") -> dict:
