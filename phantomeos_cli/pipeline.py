@@ -16,7 +16,7 @@ from typing import Iterable, Mapping
 import numpy as np
 
 from .api import EOSResult, compute, normalise_quantities
-from .errors import DumpReadError, MissingInputError, ParameterError
+from .errors import DumpReadError, MissingInputError, ParameterError, PhantomEOSError
 from .eos.registry import EOSModel, get_model
 from .infile import infile_for_dump, read_infile
 from .params import Params, resolve
@@ -233,14 +233,7 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
     if "xyz" in inputs:
         kw["xyz"] = dump.xyz()[mask]
     if "sinks" in inputs:
-        # ieos 13 sums over nptmass sinks: with none Phantom gives 0/0 floored to cs_min^2 (the
-        # model flags it); the others need a sink row that a sink-less dump does not have
-        if dump.nsink == 0 and "sinks" in model.needs and ieos != 13:
-            raise MissingInputError(f"{dump.path}: ieos={ieos} ({model.name}) needs sink particles but the dump "
-                                    f"has none; check ieos (--set ieos=3 centres on the origin)")
-        kw["sinks"] = dump.sink_array()
-        if ieos == 14 and dump.nsink == 1:
-            warns.append("ieos=14 with one sink: Phantom uses a zero-mass second sink at the origin; so do we")
+        kw["sinks"] = dump.sink_array()  # the model decides what too few sinks means (6, 14: an error)
     if "temperature" in inputs and dump.has("temperature"):
         kw["temperature"] = np.asarray(dump.column("temperature"), dtype=np.float64)[mask]
     if "u" in model.needs and "u" not in kw:
@@ -248,9 +241,14 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
                                 f"(an isothermal build?); check ieos with --set ieos=N")
     from .tables import run_directories
 
-    with run_directories([dump.path.parent]):
-        res = compute(ieos, rho, units=dump.units, quantities=quantities, tables=tables, strict=strict,
-                      resolved=params, **kw)
+    try:
+        with run_directories([dump.path.parent]):
+            res = compute(ieos, rho, units=dump.units, quantities=quantities, tables=tables, strict=strict,
+                          resolved=params, **kw)
+    except PhantomEOSError as exc:
+        if str(dump.path) in str(exc):
+            raise
+        raise type(exc)(f"{dump.path}: {exc}") from None  # name the file in every one-line error
     warns.extend(params.warnings)
     warns.extend(res.warnings)
     dr = DumpResult(dump=dump, ieos=ieos, model=model, result=res, density=rho,

@@ -132,3 +132,30 @@ def test_info_and_list(run):
 def test_help_teaches():
     res = CliRunner().invoke(cli, ["recompute", "--help"])
     assert res.exit_code == 0 and "--set" in res.output and ".in" in res.output and "--units" in res.output
+
+
+def test_strict_turns_flagged_particles_into_an_error(tmp_path):
+    """u < 0 is fatal in Phantom: NaN + a warning by default, a one-line error with --strict."""
+    import warnings as _w
+
+    import pandas as pd
+    import sarracen
+
+    rng = np.random.default_rng(5)
+    u = rng.uniform(0.1, 1.0, 20)
+    u[[2, 7]] = -1.0
+    params = {"file_identifier": "FT:Phantom:test: (hydro)", "ieos": np.int32(2), "hfact": 1.2, "massoftype": 1e-3,
+              "gamma": 5 / 3, "RK2": 0.0, "udist": 1.0, "umass": 1.0, "utime": 1.0, "umagfd": 1.0, "time": 0.0}
+    cols = {"x": rng.normal(size=20), "y": rng.normal(size=20), "z": rng.normal(size=20),
+            "h": rng.uniform(0.1, 0.2, 20).astype(np.float32), "u": u}
+    with _w.catch_warnings():
+        _w.simplefilter("ignore")
+        sarracen.write_phantom(str(tmp_path / "neg_00000"), sarracen.SarracenDataFrame(pd.DataFrame(cols), params=params))
+    res = CliRunner().invoke(cli, ["recompute", str(tmp_path / "neg_00000"), "-o", str(tmp_path / "a.h5")])
+    assert res.exit_code == 0 and "2 particle(s): u < 0" in res.output
+    with h5py.File(tmp_path / "a.h5") as f:
+        assert np.isnan(f["pressure"][:][[2, 7]]).all() and np.isfinite(np.delete(f["pressure"][:], [2, 7])).all()
+        assert json.loads(f.attrs["flags"]) == {"u < 0 (Phantom stops: 'utherm < 0'); set to NaN": 2}
+    res = CliRunner().invoke(cli, ["recompute", str(tmp_path / "neg_00000"), "--strict", "-o", str(tmp_path / "b.h5")])
+    assert res.exit_code != 0 and "--strict" in res.output and "neg_00000" in res.output
+    assert len(res.output.strip().splitlines()) == 1 and not (tmp_path / "b.h5").exists()

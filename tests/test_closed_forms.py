@@ -166,3 +166,11 @@ def test_quantities_subset_and_unknown():
 def test_unknown_parameter_is_an_error():
     with pytest.raises(ParameterError, match="qfacdisc"):
         pe.compute(1, [1.0], params={"polyk": 1.0, "qfacdisc": 0.2})
+
+
+def test_farris_binary_with_one_sink_warns_and_uses_zero_mass_second_sink():
+    sinks = np.array([[1.0, 0, 0, 1.0]])
+    xyz = np.array([[3.0, 0, 0], [0, 2.0, 0]])
+    r = pe.compute(14, np.ones(2), xyz=xyz, sinks=sinks, params={"polyk": 1e-3, "qfacdisc": 0.5})
+    np.testing.assert_allclose(r["pressure"], 1e-3 / np.sqrt(_r2(xyz, sinks[0, :3])), rtol=1e-14)
+    assert any("one sink" in w for w in r.warnings)

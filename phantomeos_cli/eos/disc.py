@@ -63,7 +63,8 @@ def locally_isothermal_sink(state: EOSState, p) -> dict:
     """As ieos 3 but r measured from sink ``isink`` (1-based; 0 means 1, as init_eos sets it)."""
     sinks = state.sinks
     if sinks.shape[0] == 0:
-        raise MissingInputError("ieos=6 needs at least one sink particle; the input has none")
+        raise MissingInputError("ieos=6 needs sink particles but there are none; check ieos "
+                                "(--set ieos=3 centres on the origin)")
     i = effective_isink(p.isink, sinks.shape[0])
     r2 = _r2_from(state.xyz, *sinks[i - 1, :3])
     with np.errstate(divide="ignore", over="ignore"):
@@ -107,8 +108,12 @@ def farris_binary(state: EOSState, p) -> dict:
     With a single sink Phantom reads a zeroed second row (m2 = 0 at the origin); we do the same."""
     sinks = state.sinks
     if sinks.shape[0] == 0:
-        raise MissingInputError("ieos=14 needs two sink particles (a binary); the input has none")
+        raise MissingInputError("ieos=14 needs sink particles (a binary) but there are none; check ieos "
+                                "(--set ieos=3 centres on the origin)")
     two = np.zeros((2, 4))
     k = min(2, sinks.shape[0])
     two[:k] = sinks[:k, :4]
-    return _farris(state, p, two)
+    out = _farris(state, p, two)
+    if k == 1:
+        out["warnings"] = ["ieos=14 with one sink: Phantom uses a zero-mass second sink at the origin; so do we"]
+    return out
