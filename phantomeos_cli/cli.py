@@ -198,8 +198,13 @@ def info(dump, infile, set_, tables, strict):
         missing.append("u (not stored in this dump)")
     if "sinks" in model.needs and d.nsink == 0:
         missing.append("sink particles")
-    if "tables" in model.needs:
-        missing.append("table files (--tables DIR or $PHANTOM_EOS_TABLES)")
+    if "tables" in model.needs | model.optional:
+        from .tables import run_directories, search_bases
+
+        with run_directories([d.path.parent]):
+            where = search_bases(tables)
+        click.echo(f"tables:    looked for in {', '.join(map(str, where))} (each as the folder itself, or a Phantom "
+                   f"checkout / data/eos); set with --tables DIR or $PHANTOM_EOS_TABLES")
     click.echo(f"needs:     {', '.join(sorted(model.needs))}" + (f"; still missing: {', '.join(missing)}" if missing else ""))
     click.echo(f"yields:    {', '.join(sorted(model.yields))}")
 

@@ -35,8 +35,8 @@ def run_directories(dirs: Iterable):
         _run_dirs.reset(token)
 
 
-def candidate_dirs(subdir: str, tables_dir=None, extra_dirs: Iterable = ()) -> list[Path]:
-    """Every folder to look in, in order, without duplicates."""
+def search_bases(tables_dir=None, extra_dirs: Iterable = ()) -> list[Path]:
+    """The base folders, in search order: explicit, $PHANTOM_EOS_TABLES, extra, run folder, $PHANTOM_DIR."""
     bases = []
     if tables_dir:
         bases.append(Path(tables_dir).expanduser())
@@ -46,8 +46,14 @@ def candidate_dirs(subdir: str, tables_dir=None, extra_dirs: Iterable = ()) -> l
     bases.extend(_run_dirs.get())
     if os.environ.get("PHANTOM_DIR"):
         bases.append(Path(os.environ["PHANTOM_DIR"]).expanduser())
+    return list(dict.fromkeys(bases))
+
+
+def candidate_dirs(subdir: str, tables_dir=None, extra_dirs: Iterable = ()) -> list[Path]:
+    """Every folder to look in, in order, without duplicates: each base, and its <sub>, data/eos/<sub>
+    and eos/<sub> below it."""
     out = []
-    for b in bases:
+    for b in search_bases(tables_dir, extra_dirs):
         for d in (b, b / subdir, b / "data" / "eos" / subdir, b / "eos" / subdir):
             if d not in out:
                 out.append(d)
