@@ -147,11 +147,19 @@ def scan(path) -> NativeLayout:
         types = _types(endian, def_int, def_real)
         keys, values = [], []
         for dt in types:
-            _, _, data = cur.record()
+            off, _, data = cur.record()
             nvars = int(np.frombuffer(data, endian + "i4", 1)[0])
             if nvars > 0:
-                _, _, tags = cur.record()
-                _, _, vals = cur.record()
+                # check the lengths before using nvars: a corrupt count (or records out of step)
+                # must not become a list of billions of tags
+                toff, tlen, tags = cur.record()
+                if tlen != LENTAG * nvars:
+                    raise ValueError(f"header record at byte {off - 4} counts {nvars} values but the tag "
+                                     f"record after it has {tlen} bytes, not {LENTAG} x {nvars}")
+                voff, vlen, vals = cur.record()
+                if vlen != nvars * dt.itemsize:
+                    raise ValueError(f"header record at byte {voff - 4} has {vlen} bytes, expected "
+                                     f"{nvars} values x {dt.itemsize}")
                 keys += [tags[i:i + LENTAG].decode("ascii", errors="replace").strip()
                          for i in range(0, LENTAG * nvars, LENTAG)]
                 values += list(np.frombuffer(vals, dt, nvars))

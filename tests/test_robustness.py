@@ -1,0 +1,164 @@
+"""Bad input gets a one-line error naming the file, the problem and the fix, a non-zero exit and no
+traceback; inputs are never modified; empty inputs work.
+
+Each test stands for a class of bug found by fuzzing copies of sample_dumps/ (truncations at every
+record boundary, corrupted record markers and header counts, odd headers and identifiers, broken
+HDF5 twins, bad .in files, CLI options, API arguments).  The native files here are written by a
+small independent writer of Phantom's record layout (:func:`write_native`), not by the code under
+test.
+"""
+from __future__ import annotations
+
+import hashlib
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from phantomeos_cli.cli import cli
+
+SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"
+
+
+# -- helpers -------------------------------------------------------------------------------------
+def _sha(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def run_cli(args, inputs=(), ok=False):
+    """Invoke the CLI; assert no traceback and unchanged inputs; unless ``ok``, assert a non-zero exit
+    with exactly one 'Error:' line.  Returns the click result."""
+    before = {str(p): _sha(p) for p in inputs}
+    res = CliRunner().invoke(cli, [str(a) for a in args])
+    assert res.exception is None or isinstance(res.exception, SystemExit), (
+        f"traceback for {args}: {res.exception!r}")
+    assert "Traceback" not in res.output
+    assert {p: _sha(p) for p in before} == before, "an input was modified"
+    if ok:
+        assert res.exit_code == 0, res.output
+    else:
+        assert res.exit_code != 0, res.output
+        errors = [ln for ln in res.output.splitlines() if ln.startswith("Error:")]
+        assert len(errors) == 1, res.output
+    return res
+
+
+def error_line(res) -> str:
+    return next(ln for ln in res.output.splitlines() if ln.startswith("Error:"))
+
+
+def _rec(payload: bytes) -> bytes:
+    marker = np.array([len(payload)], "<i4").tobytes()
+    return marker + payload + marker
+
+
+def write_native(path, header: dict, particles: dict, sinks: dict | None = None,
+                 fileid: bytes | str = "FT:Phantom:robustness test (hydro)") -> Path:
+    """A little-endian Phantom dump (4-byte int, 8-byte real), written from the format description:
+    capture pattern, file identifier, 8 typed header sections, the block count, block headers and
+    tagged arrays.  Header values: python ints -> default int, floats -> default real; lists repeat a tag."""
+    out = bytearray()
+    out += _rec(np.array([60769], "<i4").tobytes() + np.array([60878.0], "<f8").tobytes()
+                + np.array([60878, 1, 690706], "<i4").tobytes())
+    fid = fileid.encode("latin-1") if isinstance(fileid, str) else fileid
+    out += _rec(fid.ljust(100)[:100])
+    ints, reals = [], []
+    for k, v in header.items():
+        for x in (v if isinstance(v, (list, tuple)) else [v]):
+            (ints if isinstance(x, (int, np.integer)) else reals).append((k, x))
+    for slot in range(8):
+        items = ints if slot == 0 else reals if slot == 5 else []
+        out += _rec(np.array([len(items)], "<i4").tobytes())
+        if items:
+            out += _rec(b"".join(k.ljust(16).encode() for k, _ in items))
+            out += _rec(np.array([x for _, x in items], "<i4" if slot == 0 else "<f8").tobytes())
+    slots = {np.dtype("i1"): 1, np.dtype("i2"): 2, np.dtype("i4"): 3, np.dtype("i8"): 4,
+             np.dtype("f4"): 6, np.dtype("f8"): 7}
+    blocks = [particles, sinks or {}]
+    out += _rec(np.array([len(blocks)], "<i4").tobytes())
+    for b in blocks:
+        n = len(next(iter(b.values()))) if b else 0
+        nums = np.zeros(8, "<i4")
+        for a in b.values():
+            nums[slots[np.asarray(a).dtype]] += 1
+        out += _rec(np.array([n], "<i8").tobytes() + nums.tobytes())
+    for b in blocks:
+        for slot in range(8):
+            for k, a in b.items():
+                if slots[np.asarray(a).dtype] == slot:
+                    out += _rec(k.ljust(16).encode()) + _rec(np.ascontiguousarray(a).tobytes())
+    Path(path).write_bytes(bytes(out))
+    return Path(path)
+
+
+def header(n=40, **kw) -> dict:
+    h = {"nparttot": n, "ntypes": 8, "npartoftype": [n] + [0] * 7, "ieos": 2, "nblocks": 1, "time": 0.0,
+         "gamma": 5 / 3, "RK2": 0.0, "hfact": 1.2, "massoftype": [1e-3] + [0.0] * 7,
+         "udist": 1.496e13, "umass": 1.9891e33, "utime": 5.0227e6}
+    h.update(kw)
+    return h
+
+
+def gas(n=40, seed=0, u=True, h=None, itype=None) -> dict:
+    rng = np.random.default_rng(seed)
+    p = {"x": rng.normal(size=n), "y": rng.normal(size=n), "z": rng.normal(size=n)}
+    if u:
+        p["u"] = rng.uniform(1, 2, n)
+    p["h"] = (rng.uniform(0.1, 0.2, n) if h is None else np.full(n, h)).astype(np.float32)
+    if itype is not None:
+        p["itype"] = np.full(n, itype, np.int8)
+    return p
+
+
+@pytest.fixture
+def run_dir(tmp_path):
+    for f in ("star_00000", "star.in", "disc_00000", "disc.in", "cbdisc_00000", "cbdisc.in"):
+        shutil.copy(SAMPLES / f, tmp_path / f)
+    return tmp_path
+
+
+# -- native dumps --------------------------------------------------------------------------------
+def _record_offsets(raw: bytes) -> list:
+    off, out = 0, []
+    while off + 4 <= len(raw):
+        n = int.from_bytes(raw[off:off + 4], "little")
+        out.append((off, n))
+        off += 8 + n
+    return out
+
+
+def test_truncated_native_dump_at_record_boundaries_and_mid_record(tmp_path):
+    raw = (SAMPLES / "cbdisc_00000").read_bytes()
+    recs = _record_offsets(raw)
+    cuts = set()
+    for off, n in recs:
+        cuts |= {off, off + 2, off + 4, off + 4 + n // 2, off + 4 + n}
+    cuts = sorted(c for c in cuts if 0 < c < len(raw))
+    cuts = cuts[:: max(1, len(cuts) // 60)]  # bounded, deterministic
+    p = tmp_path / "cut_00000"
+    from phantomeos_cli.errors import DumpReadError
+    from phantomeos_cli.reader import read_dump
+
+    for cut in cuts:
+        p.write_bytes(raw[:cut])
+        with pytest.raises(DumpReadError) as exc:
+            read_dump(p).column("h")
+        assert str(p) in str(exc.value) and "\n" not in str(exc.value), cut
+    run_cli(["recompute", p, "--infile", tmp_path / "none.in"], [p])  # and once through the CLI
+
+
+def test_corrupt_header_count_does_not_exhaust_memory(tmp_path):
+    """A corrupt header count (or records read out of step) used to become a list of ~2e9 tags
+    (minutes, then out of memory); now the record lengths are checked first."""
+    raw = bytearray((SAMPLES / "disc_00000").read_bytes())
+    recs = _record_offsets(bytes(raw))
+    off, _ = recs[2]  # the count of default-int header values
+    raw[off + 4:off + 8] = (0).to_bytes(4, "little")
+    p = tmp_path / "hdr_00000"
+    p.write_bytes(bytes(raw))
+    res = run_cli(["recompute", p], [p])
+    assert str(p) in error_line(res) and "corrupt" in error_line(res)
