@@ -228,7 +228,7 @@ def read_native(path, columns=None):
 
     Reads the header, ``h`` (to drop h <= 0 particles) and the sinks now; every other array when
     first used.  Raises :class:`NotHandled` for layouts left to sarracen."""
-    from .reader import Dump, LazyColumns, canonical_header
+    from .reader import Dump, LazyColumns, canonical_header, check_header
     from .units import Units
 
     path = Path(path)
@@ -277,6 +277,7 @@ def read_native(path, columns=None):
     if not multi and "apr_level" not in recs and "massoftype" in params:
         params["mass"] = params["massoftype"]  # sarracen's global mass for single-type dumps
     header = canonical_header(params)
+    check_header(path, header)
     mot = np.asarray(header["massoftype"], dtype=np.float64)
     if multi:
         loaders["mass"] = lambda: mot[np.asarray(itype, np.int64) - 1]

@@ -63,9 +63,18 @@ def density_from_h(dump: Dump, mask: np.ndarray) -> np.ndarray:
     hfact = float(dump.header["hfact"])
     mot = dump.massoftype()
     itype = dump.itype()[mask]
-    if mot.size == 0 or itype.max(initial=1) > mot.size:
-        raise DumpReadError(f"{dump.path}: header massoftype does not cover particle types {sorted(set(itype))}")
+    if mot.size == 0:
+        raise DumpReadError(f"{dump.path}: header has no massoftype (Phantom's read_dump stops: 'ERROR reading "
+                            f"massoftype'); cannot compute density from h; give a complete Phantom dump")
+    if itype.min(initial=1) < 1 or itype.max(initial=1) > mot.size:
+        raise DumpReadError(f"{dump.path}: header massoftype has {mot.size} types but the particles have types "
+                            f"{', '.join(str(int(t)) for t in np.unique(itype))}; the dump is corrupt")
     pmass = mot[itype - 1]
+    massless = np.unique(itype[pmass <= 0])
+    if massless.size:
+        raise DumpReadError(f"{dump.path}: header massoftype is 0 for particle type(s) "
+                            f"{', '.join(str(int(t)) for t in massless)}, so rho = m (hfact/h)^3 would be 0; "
+                            f"the header is corrupt or incomplete (re-copy or re-convert the dump)")
     h = np.abs(np.asarray(dump.column("h"))[mask].astype(np.float64))
     x = hfact / h
     rho = pmass * (x * x * x)
@@ -210,6 +219,11 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
     params.values["ieos"], params.sources["ieos"] = ieos, ieos_source
     _header_vs_infile(model, dump, infile_dict, params, warns)
     _header_keys_missing(model, dump, params, warns)
+    no_units = [k for k in ("udist", "umass", "utime") if k not in dump.header]
+    if no_units:
+        # Phantom's read_dump: 'ERROR reading units from dump file, assuming default' (set_units(): all 1)
+        warns.append(f"header has no {', '.join(no_units)}: code units taken as cgs (1), as Phantom's read_dump "
+                     f"assumes; cgs values and T are wrong unless the run used cgs units")
 
     mask = gas_mask(dump)
     if not mask.any():

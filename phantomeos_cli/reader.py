@@ -10,6 +10,8 @@ holds each returned particle's 1-based position in the dump, so rows can be matc
 """
 from __future__ import annotations
 
+import math
+import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -98,6 +100,10 @@ class Dump:
         """(nsink, 4): x, y, z, m in code units."""
         if not self.nsink:
             return np.zeros((0, 4))
+        missing = [c for c in ("x", "y", "z", "m") if c not in self.sinks]
+        if missing:
+            raise DumpReadError(f"{self.path}: the sink block has no {', '.join(missing)} array "
+                                f"(it has {', '.join(self.sinks) or 'none'}); the dump is corrupt or not Phantom's")
         return np.column_stack([np.asarray(self.sinks[c], dtype=np.float64) for c in ("x", "y", "z", "m")])
 
     @property
@@ -181,12 +187,59 @@ def canonical_header(params: Mapping) -> dict:
         if k in ("def_int_dtype", "def_real_dtype"):
             continue
         header[k] = v.item() if isinstance(v, np.generic) else v
-    ntypes = int(header.get("ntypes", 8))
+    # Phantom writes massoftype(1:ntypes) once per type: a corrupt ntypes (2**31-1 made a list of 2e9
+    # entries) is bounded by the massoftype values the header really holds
+    nmass = sum(1 for k in header if k == "massoftype" or re.fullmatch(r"massoftype_\d+", k))
+    try:
+        ntypes = int(header.get("ntypes", 8))
+    except (TypeError, ValueError, OverflowError):
+        ntypes = 8
+    ntypes = min(max(ntypes, 1), max(nmass, 8))
+    # no massoftype at all stays empty (Phantom's read_dump stops there; density_from_h says so)
     header["massoftype"] = np.array(
-        [float(header.get("massoftype" if i == 1 else f"massoftype_{i}", 0.0)) for i in range(1, ntypes + 1)])
+        [float(header.get("massoftype" if i == 1 else f"massoftype_{i}", 0.0)) for i in range(1, ntypes + 1)]
+        if nmass else [], dtype=np.float64)
     header["npartoftype"] = np.array(
         [int(header.get("npartoftype" if i == 1 else f"npartoftype_{i}", 0)) for i in range(1, ntypes + 1)])
     return header
+
+
+#: header values that must be positive finite numbers when present (Phantom divides by them)
+POSITIVE_HEADER_KEYS = ("hfact", "udist", "umass", "utime")
+
+
+def check_header(path, header: Mapping) -> None:
+    """A one-line :class:`DumpReadError` for header values no EOS evaluation can use: units or hfact
+    that are not positive finite numbers (they divide: zero gave a ZeroDivisionError), a massoftype
+    that is not finite and >= 0, an ieos that is not an integer.  Missing keys are left to the
+    pipeline (it knows which are needed and what Phantom assumes)."""
+    fix = "the header is corrupt; re-copy or re-convert the dump"
+    for key in POSITIVE_HEADER_KEYS:
+        if key not in header:
+            continue
+        v = header[key]
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            raise DumpReadError(f"{path}: header {key} = {v!r} is not a number; {fix}") from None
+        if not (math.isfinite(x) and x > 0):
+            raise DumpReadError(f"{path}: header {key} = {x!r} is not a positive finite number; {fix}")
+    if "massoftype" in header:
+        try:
+            mot = np.asarray(header["massoftype"], dtype=np.float64)
+        except (TypeError, ValueError):
+            raise DumpReadError(f"{path}: header massoftype = {header['massoftype']!r} is not numeric; {fix}") from None
+        if mot.ndim > 1 or not np.all(np.isfinite(mot)) or np.any(mot < 0):
+            raise DumpReadError(f"{path}: header massoftype = {mot.tolist()} is not a list of finite masses >= 0; {fix}")
+    if "ieos" in header:
+        v = header["ieos"]
+        try:
+            x = float(v)
+            ok = math.isfinite(x) and x == int(x)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise DumpReadError(f"{path}: header ieos = {v!r} is not an integer; {fix}, or give --set ieos=N")
 
 
 def _read_native(path: Path) -> Dump:
@@ -208,6 +261,7 @@ def _read_native(path: Path) -> Dump:
     else:
         sdf, sinks_df = res, None
     header = canonical_header(sdf.params)
+    check_header(path, header)
     columns = {c: sdf[c].to_numpy() for c in sdf.columns}
     index = np.asarray(sdf.index, dtype=np.int64) + 1
     sinks = {}

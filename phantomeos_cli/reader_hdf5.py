@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import DumpReadError
-from .reader import Dump, LazyColumns
+from .reader import Dump, LazyColumns, check_header
 from .units import Units
 
 #: header keys without which no EOS can be computed from the file
@@ -77,7 +77,11 @@ def read_header_group(group) -> dict:
         header.setdefault("file_identifier", "")
     for key, kind in (("massoftype", np.float64), ("npartoftype", np.int64)):
         if key in header:
-            header[key] = np.atleast_1d(np.asarray(header[key], dtype=kind))
+            try:
+                header[key] = np.atleast_1d(np.asarray(header[key], dtype=kind))
+            except (TypeError, ValueError, OverflowError):
+                raise DumpReadError(f"{group.file.filename}: header/{key} = {header[key]!r} is not numeric; "
+                                    f"the file is corrupt (re-convert the dump with phantom2hdf5)") from None
     return header
 
 
@@ -144,6 +148,7 @@ def read_hdf5_dump(path, columns=None) -> Dump:
         pgroup = _group(f, "particles", path, required=True)
         sgroup = _group(f, "sinks", path, required=False)
         header = read_header_group(hgroup)
+        check_header(path, header)
         missing = [k for k in REQUIRED_HEADER if k not in header]
         if missing:
             raise DumpReadError(f"{path}: HDF5 header has no {', '.join(missing)}; not a complete Phantom dump "

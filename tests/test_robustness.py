@@ -162,3 +162,47 @@ def test_corrupt_header_count_does_not_exhaust_memory(tmp_path):
     p.write_bytes(bytes(raw))
     res = run_cli(["recompute", p], [p])
     assert str(p) in error_line(res) and "corrupt" in error_line(res)
+
+
+@pytest.mark.parametrize("name,hdr,match", [
+    ("udist0", header(udist=0.0), "udist = 0.0 is not a positive"),      # was ZeroDivisionError
+    ("utime0", header(utime=0.0), "utime = 0.0 is not a positive"),
+    ("udistneg", header(udist=-1.0), "udist = -1.0"),
+    ("hfact0", header(hfact=0.0), "hfact = 0.0"),                          # was silently rho = 0
+    ("hfactnan", header(hfact=float("nan")), "hfact = nan"),
+    ("mass0", header(massoftype=[0.0] * 8), "massoftype is 0 for particle type(s) 1"),  # was P = 0
+    ("nomass", {k: v for k, v in header().items() if k != "massoftype"}, "no massoftype"),  # was P = 0
+    ("nohfact", {k: v for k, v in header().items() if k != "hfact"}, "no 'hfact'"),
+])
+def test_unusable_header_values_are_one_line_errors(tmp_path, name, hdr, match):
+    p = write_native(tmp_path / f"{name}_00000", hdr, gas())
+    for cmd in ("recompute", "check", "plot"):
+        res = CliRunner().invoke(cli, [cmd, str(p), "--infile", str(SAMPLES / "star.in"), "-o" if cmd != "check" else "--brief",
+                                       *( [str(tmp_path / "o.png" if cmd == "plot" else tmp_path / "o.h5")] if cmd != "check" else [])])
+        assert res.exit_code != 0 and "Traceback" not in res.output, (cmd, res.output)
+        assert not isinstance(res.exception, Exception) or isinstance(res.exception, SystemExit), res.exception
+        assert match in res.output and str(p) in res.output, (cmd, res.output)
+
+
+def test_corrupt_ntypes_is_bounded_by_the_massoftype_values(tmp_path):
+    """ntypes = 2**31-1 used to build a 2e9-entry massoftype list (tens of seconds, then out of memory)."""
+    p = write_native(tmp_path / "nt_00000", header(ntypes=2 ** 31 - 1), gas())
+    from phantomeos_cli.reader import read_dump
+
+    assert read_dump(p).massoftype().size == 8
+
+
+def test_missing_units_warn_as_phantom_assumes_cgs(tmp_path):
+    hdr = {k: v for k, v in header().items() if k != "udist"}
+    p = write_native(tmp_path / "nou_00000", hdr, gas())
+    res = run_cli(["recompute", p, "--infile", SAMPLES / "star.in", "-o", tmp_path / "o.h5"], [p], ok=True)
+    assert "header has no udist" in res.output
+
+
+def test_sink_block_without_positions_or_mass(tmp_path):
+    """A sink block lacking m (or y, z) was a KeyError traceback in info and for ieos 6/13/14."""
+    p = write_native(tmp_path / "snk_00000", header(ieos=13), gas(),
+                     sinks={"x": np.zeros(1), "y": np.zeros(1), "z": np.zeros(1)})
+    for cmd in ("info", "recompute"):
+        res = run_cli([cmd, p, "--infile", SAMPLES / "disc.in", "--set", "ieos=13"], [p])
+        assert "sink block has no m" in error_line(res) and str(p) in error_line(res)
