@@ -85,13 +85,46 @@ def _same_file(a: Path, b: Path) -> bool:
         return False
 
 
+def _run_file_kind(path: Path) -> str | None:
+    """What an existing file at ``path`` is, if it is a run's file that no output may replace: a
+    Phantom .in file, a native Phantom dump (other than our own ``.eos`` copies) or a phantom2hdf5 dump.
+    ``-o`` aimed at the run's .in file or at another dump of the run used to overwrite it."""
+    if not path.is_file():
+        return None
+    if path.name.endswith(".in"):
+        return "a Phantom parameter (.in) file"
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(12)
+    except OSError:
+        return None
+    if head.startswith(b"\x89HDF\r\n\x1a\n"):
+        try:
+            import h5py
+
+            with h5py.File(path, "r") as f:
+                if "particles" in f and "header" in f:
+                    return "an HDF5 Phantom dump"
+        except Exception:  # unreadable HDF5: not a dump we can recognise
+            return None
+        return None
+    if len(head) == 12 and not path.name.endswith(SUFFIXES["phantom"]):
+        # the capture pattern: record length 20/24/36/40, then i1 = 60769 (int*4 or int*8, either byte order)
+        le, be = (60769).to_bytes(4, "little"), (60769).to_bytes(4, "big")
+        for order, i1 in (("little", le), ("big", be)):
+            if int.from_bytes(head[:4], order) in (20, 24, 36, 40) and (
+                    head[4:8] == i1 or (order == "big" and head[4:12] == b"\0" * 4 + be)):
+                return "a Phantom dump"
+    return None
+
+
 def write_h5(dr, out_path, *, system: str = "code") -> Path:
     """Write a DumpResult to ``out_path`` atomically (temporary file in the same folder, then rename)."""
     import h5py
 
     out_path = Path(out_path)
     units = dr.dump.units
-    with atomic_output(out_path, [dr.dump.path]) as tmp:
+    with atomic_output(out_path, [dr.dump.path, getattr(dr, "infile_path", None)]) as tmp:
         with h5py.File(tmp, "w") as f:
             for name, (arr, dim) in columns_for_output(dr, system).items():
                 ds = f.create_dataset(name, data=arr)
@@ -139,6 +172,9 @@ def atomic_output(out_path, inputs=(), *, option: str = "-o"):
     for src in inputs:
         if src is not None and (_same_file(out_path, Path(src)) or out_path.resolve() == Path(src).resolve()):
             raise PhantomEOSError(f"{out_path}: refusing to overwrite an input ({Path(src).name}); choose another {option}")
+    kind = _run_file_kind(out_path)
+    if kind:
+        raise PhantomEOSError(f"{out_path}: refusing to overwrite {kind}; choose another {option}")
     parent = out_path.parent if str(out_path.parent) else Path(".")
     if not parent.is_dir():
         raise PhantomEOSError(f"{out_path}: output folder {parent} does not exist; create it or choose another {option}")

@@ -95,7 +95,7 @@ def write_phantom_dump(dr, out_path, *, system: str = "code") -> tuple[Path, dic
     f8 = np.dtype(layout.endian + "f8")
 
     out_path = Path(out_path)
-    with atomic_output(out_path, [src_path]) as tmp:
+    with atomic_output(out_path, [src_path, getattr(dr, "infile_path", None)]) as tmp:
         with open(src_path, "rb") as src, open(tmp, "wb") as dst:
             _copy_range(src, dst, 0, block.header_offset)
             nums = block.nums.astype(np.int64).copy()

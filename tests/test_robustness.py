@@ -206,3 +206,32 @@ def test_sink_block_without_positions_or_mass(tmp_path):
     for cmd in ("info", "recompute"):
         res = run_cli([cmd, p, "--infile", SAMPLES / "disc.in", "--set", "ieos=13"], [p])
         assert "sink block has no m" in error_line(res) and str(p) in error_line(res)
+
+
+# -- outputs never replace a run's files -----------------------------------------------------------
+def test_output_never_replaces_the_in_file_or_another_dump(run_dir):
+    """``-o star.in`` used to overwrite the run's .in file with HDF5 (and -o another dump, that dump)."""
+    star, disc = run_dir / "star_00000", run_dir / "disc_00000"
+    inputs = [star, disc, run_dir / "star.in", run_dir / "disc.in"]
+    for target, what in ((run_dir / "star.in", ".in"), (run_dir / "disc.in", ".in"), (disc, "Phantom dump")):
+        for fmt in ("h5", "phantom"):
+            res = run_cli(["recompute", star, "-o", target, "--format", fmt], inputs)
+            assert "refusing to overwrite" in error_line(res) and what in error_line(res)
+    res = run_cli(["plot", star, "-o", run_dir / "star.in"], inputs)  # plots: .png only
+    # our own outputs may be replaced (a re-run)
+    for fmt in ("h5", "phantom"):
+        run_cli(["recompute", star, "--format", fmt], inputs, ok=True)
+        run_cli(["recompute", star, "--format", fmt], inputs, ok=True)
+
+
+def test_output_never_replaces_an_hdf5_dump(tmp_path):
+    import h5py
+
+    twin = tmp_path / "twin_00000.h5"
+    with h5py.File(twin, "w") as f:
+        f.create_group("header")
+        f.create_group("particles")
+    star = tmp_path / "star_00000"
+    shutil.copy(SAMPLES / "star_00000", star)
+    res = run_cli(["recompute", star, "--infile", SAMPLES / "star.in", "-o", twin], [star, twin])
+    assert "HDF5 Phantom dump" in error_line(res)
