@@ -148,7 +148,6 @@ def read_hdf5_dump(path, columns=None) -> Dump:
         pgroup = _group(f, "particles", path, required=True)
         sgroup = _group(f, "sinks", path, required=False)
         header = read_header_group(hgroup)
-        check_header(path, header)
         missing = [k for k in REQUIRED_HEADER if k not in header]
         if missing:
             raise DumpReadError(f"{path}: HDF5 header has no {', '.join(missing)}; not a complete Phantom dump "
@@ -158,6 +157,7 @@ def read_hdf5_dump(path, columns=None) -> Dump:
             # header and arrays it does not read): header written, /particles empty
             raise DumpReadError(f"{path}: HDF5 file has an empty /particles group (an incomplete phantom2hdf5 "
                                 f"conversion; phantom2hdf5 cannot convert small dumps); give the native dump")
+        check_header(path, header)  # after the empty-/particles test: that header is all zeros
         if "h" not in pgroup or "xyz" not in pgroup:
             raise DumpReadError(f"{path}: HDF5 file has no particles/h or particles/xyz; not a Phantom dump "
                                 f"converted by phantom2hdf5")
