@@ -78,23 +78,33 @@ def convert_value(spec: ParamSpec, raw: Any, where: str) -> Any:
         return raw.astype(np.int64 if spec.kind is int else np.float64)
     try:
         if spec.kind is int:
-            if isinstance(raw, str):
-                val = int(float(raw.replace("d", "e").replace("D", "e")))
-            else:
-                val = int(raw)
+            x = float(raw.replace("d", "e").replace("D", "e")) if isinstance(raw, str) else raw
+            if isinstance(x, (float, np.floating)) and not (math.isfinite(x) and x == int(x)):
+                raise ValueError(x)  # 1.5, inf, nan: not an integer (int() truncated 1.5, raised on inf)
+            val = int(x)
         elif spec.kind is bool:
             val = raw if isinstance(raw, bool) else str(raw).strip().upper() in ("T", "TRUE", ".TRUE.", "1", "YES")
         elif spec.kind is str:
             val = str(raw)
         else:
             val = float(raw.replace("d", "e").replace("D", "e")) if isinstance(raw, str) else float(raw)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ParameterError(f"{where}: parameter {spec.name}={raw!r} is not a valid {spec.kind.__name__}; "
                              f"give e.g. {spec.name}={spec.default if spec.default is not None else 1}") from None
     return val
 
 
+def _check_finite(spec: ParamSpec, val: Any, where: str) -> None:
+    """Refuse NaN/inf for a scalar float parameter from --set, the .in file or compute()'s params:
+    a deliberate deviation (Phantom's read would take 'NaN'/'Inf' and give NaN/inf for every particle)."""
+    if isinstance(val, float) and not math.isfinite(val):
+        raise ParameterError(f"{where}: {spec.name}={val} is not a finite number; give e.g. "
+                             f"{spec.name}={spec.default if spec.default is not None else 1}")
+
+
 def _check_range(spec: ParamSpec, val: Any, where: str) -> None:
+    """Range checks of values given with --set or compute()'s params (and the finite check below)."""
+    _check_finite(spec, val, where)
     if isinstance(val, (int, float)) and not isinstance(val, bool):
         if spec.minimum is not None and val < spec.minimum:
             raise ParameterError(f"{where}: {spec.name}={val} is below its minimum {spec.minimum}")
@@ -127,6 +137,7 @@ def resolve(model: EOSModel, *, header: Mapping | None = None, infile: Mapping |
             _check_range(spec, val, override_source)
         elif spec.infile_key and _infile_has(infile, spec.infile_key):
             val, src = convert_value(spec, _infile_get(infile, spec.infile_key), infile_name), SOURCE_INFILE
+            _check_finite(spec, val, infile_name)
         elif spec.header_key and spec.header_key in header:
             raw = header[spec.header_key]
             if spec.header_transform is not None:
@@ -138,8 +149,8 @@ def resolve(model: EOSModel, *, header: Mapping | None = None, infile: Mapping |
             places = [s for s in ((f"header key {spec.header_key!r}" if spec.header_key else None),
                                   (f".in option {spec.infile_key!r}" if spec.infile_key else None)) if s]
             raise ParameterError(
-                f"ieos={model.ieos} needs parameter {name} ({spec.doc}) and "
-                f"{' or '.join(places) or 'no source'} gives it; pass --set {name}=VALUE")
+                f"ieos={model.ieos} needs parameter {name} ({spec.doc}) but no "
+                f"{' or '.join(places) or 'source'} gives it; pass --set {name}=VALUE")
         p.values[name] = val
         p.sources[name] = src
     return p

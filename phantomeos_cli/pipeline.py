@@ -8,6 +8,7 @@ itype 3, which Phantom's get_partinfo treats as gas; h > 0); compute rho from h 
 """
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -128,19 +129,26 @@ def _run_stored_u(model: EOSModel, infile: Mapping) -> bool:
     return any(k in infile for k in ("ipdv_heating", "ishock_heating"))
 
 
+def _integer_ieos(raw, what: str, fix: str) -> int:
+    """ieos text -> int; '3.5', 'inf', 'nan', '1e300' are refused (int(float()) truncated 3.5 to 3
+    and raised OverflowError on inf).  Phantom reads ieos as an integer (read_inopt, 1..maxeos)."""
+    try:
+        x = float(str(raw).strip().replace("d", "e").replace("D", "e"))
+    except ValueError:
+        x = float("nan")
+    if not (math.isfinite(x) and x == int(x) and abs(x) < 2 ** 31):
+        raise ParameterError(f"{what} is not an integer equation-of-state number; {fix}")
+    return int(x)
+
+
 def decide_ieos(dump: Dump, infile: Mapping, overrides: Mapping, warnings: list, infile_path=None) -> int:
     """``--set ieos`` > .in > header; warn when the header and the .in disagree."""
     hdr = dump.header.get("ieos")
     inf = infile.get("ieos")
-    try:
-        inf = int(float(inf)) if inf is not None else None
-    except ValueError:
-        raise ParameterError(f"{infile_path}: ieos = {infile.get('ieos')!r} is not an integer") from None
+    if inf is not None:
+        inf = _integer_ieos(inf, f"{infile_path}: ieos = {inf!r}", "fix the .in file or give --set ieos=N")
     if "ieos" in overrides:
-        try:
-            return int(float(overrides["ieos"]))
-        except ValueError:
-            raise ParameterError(f"--set ieos={overrides['ieos']!r}: not an integer") from None
+        return _integer_ieos(overrides["ieos"], f"--set ieos={overrides['ieos']!r}", "give e.g. --set ieos=2")
     if inf is not None:
         if hdr is not None and int(hdr) != inf:
             warnings.append(f"ieos differs: header {int(hdr)}, {infile_path} {inf}; using the .in value "
@@ -210,12 +218,17 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
         infile_dict = read_infile(infile_path)
 
     ieos = decide_ieos(dump, infile_dict, overrides, warns, infile_path)
-    model = get_model(ieos)
-    quantities = normalise_quantities(model, quantities)
-    ieos_source = "--set" if "ieos" in overrides else (".in" if "ieos" in infile_dict else "header")
-    overrides.pop("ieos", None)
-    params = resolve(model, header=dump.header, infile=infile_dict, overrides=overrides,
-                     infile_name=str(infile_path or ".in"))
+    try:
+        model = get_model(ieos)
+        quantities = normalise_quantities(model, quantities)
+        ieos_source = "--set" if "ieos" in overrides else (".in" if "ieos" in infile_dict else "header")
+        overrides.pop("ieos", None)
+        params = resolve(model, header=dump.header, infile=infile_dict, overrides=overrides,
+                         infile_name=str(infile_path or ".in"))
+    except PhantomEOSError as exc:
+        if str(dump.path) in str(exc):
+            raise
+        raise type(exc)(f"{dump.path}: {exc}") from None  # name the dump in every one-line error
     params.values["ieos"], params.sources["ieos"] = ieos, ieos_source
     _header_vs_infile(model, dump, infile_dict, params, warns)
     _header_keys_missing(model, dump, params, warns)

@@ -235,3 +235,54 @@ def test_output_never_replaces_an_hdf5_dump(tmp_path):
     shutil.copy(SAMPLES / "star_00000", star)
     res = run_cli(["recompute", star, "--infile", SAMPLES / "star.in", "-o", twin], [star, twin])
     assert "HDF5 Phantom dump" in error_line(res)
+
+
+# -- ieos and parameter values ---------------------------------------------------------------------
+@pytest.mark.parametrize("value", ["3.5", "inf", "1e400", "nan", "1e300", "abc", ""])
+def test_non_integer_ieos_is_refused_in_in_file_and_set(run_dir, value):
+    """ieos = 3.5 was silently ieos 3; inf / 1e400 were OverflowError tracebacks."""
+    star = run_dir / "star_00000"
+    bad_in = run_dir / "bad.in"
+    bad_in.write_text(f"ieos = {value}\nmu = 0.6\n")
+    res = run_cli(["recompute", star, "--infile", bad_in], [star, bad_in])
+    assert "not an integer" in error_line(res) and str(bad_in) in error_line(res)
+    if value:
+        res = run_cli(["recompute", star, "--set", f"ieos={value}"], [star])
+        assert "not an integer" in error_line(res)
+
+
+@pytest.mark.parametrize("ieos", ["99", "0", "-1"])
+def test_unknown_ieos_names_the_dump(run_dir, ieos):
+    star = run_dir / "star_00000"
+    (run_dir / "star.in").write_text(f"ieos = {ieos}\n")
+    res = run_cli(["recompute", star], [star])
+    assert "not a supported equation of state" in error_line(res) and str(star) in error_line(res)
+
+
+@pytest.mark.parametrize("where,text", [("set", "mu=nan"), ("set", "mu=inf"), ("in", "mu = NaN"), ("in", "mu = inf"),
+                                        ("in", "mu = " + "9" * 400)])
+def test_non_finite_parameter_values_are_refused(run_dir, where, text):
+    """mu = inf / NaN gave inf/NaN temperatures for every particle with exit 0."""
+    star = run_dir / "star_00000"
+    if where == "set":
+        res = run_cli(["recompute", star, "--set", text], [star])
+    else:
+        (run_dir / "star.in").write_text("ieos = 2\n" + text + "\n")
+        res = run_cli(["recompute", star], [star])
+    assert "not a finite number" in error_line(res)
+
+
+def test_integer_parameters_refuse_fractions_and_infinity(run_dir):
+    """--set isink=1.5 was truncated to 1; --set isink=inf was an OverflowError traceback."""
+    disc = run_dir / "cbdisc_00000"
+    for v in ("1.5", "inf"):
+        res = run_cli(["recompute", disc, "--set", "ieos=6", "--set", f"isink={v}"], [disc])
+        assert "not a valid int" in error_line(res)
+
+
+def test_parameter_errors_name_the_dump(tmp_path):
+    """A missing required parameter (no gamma in the header) did not say which dump."""
+    hdr = {k: v for k, v in header().items() if k != "gamma"}
+    p = write_native(tmp_path / "nog_00000", hdr, gas())
+    res = run_cli(["recompute", p, "--infile", SAMPLES / "star.in"], [p])
+    assert str(p) in error_line(res) and "needs parameter gamma" in error_line(res)
