@@ -286,3 +286,55 @@ def test_parameter_errors_name_the_dump(tmp_path):
     p = write_native(tmp_path / "nog_00000", hdr, gas())
     res = run_cli(["recompute", p, "--infile", SAMPLES / "star.in"], [p])
     assert str(p) in error_line(res) and "needs parameter gamma" in error_line(res)
+
+
+# -- Python API --------------------------------------------------------------------------------------
+UNITS = {"udist": 1.496e13, "umass": 1.9891e33, "utime": 5.0227e6}
+HDR = {"gamma": 5 / 3, "RK2": 1.5e-3, "qfacdisc": 0.25, "polyk2": 0.0, "isink": 1, "cs_min": 0.0}
+
+
+@pytest.fixture(scope="module")
+def synthetic_tables(tmp_path_factory):
+    from phantomeos_cli.testing import helmholtz_tables, lombardi_tables, mesa_tables, shen_tables
+
+    d = tmp_path_factory.mktemp("tables")
+    helmholtz_tables.write_helm_table(d)
+    mesa_tables.write_uniform_tables(d)
+    shen_tables.write_shen_table(d)
+    lombardi_tables.write_lombardi_table(d)
+    return d
+
+
+def _api_inputs(model, n, tables, rng=None):
+    rng = rng or np.random.default_rng(3)
+    kw = {"tables": tables}
+    inputs = model.needs | model.optional
+    if "u" in inputs:
+        kw["u"] = rng.uniform(1e-3, 1e-2, n)
+    if "xyz" in inputs:
+        kw["xyz"] = rng.normal(size=(n, 3)) * 10
+    if "sinks" in inputs:
+        kw["sinks"] = np.array([[0.5, 0, 0, 1.0], [-1, 0, 0, 0.5]])
+    if "temperature" in model.needs:
+        kw["temperature"] = rng.uniform(10, 1e4, n)
+    return kw
+
+
+def _all_ieos():
+    from phantomeos_cli.eos import supported
+
+    return supported()
+
+
+@pytest.mark.parametrize("ieos", _all_ieos())
+def test_zero_particles_give_empty_arrays_for_every_ieos(ieos, synthetic_tables):
+    """N = 0 must work (ieos 20 raised IndexError building its guess table)."""
+    import phantomeos_cli as pe
+    from phantomeos_cli.eos import get_model
+
+    model = get_model(ieos)
+    res = pe.compute(ieos, np.zeros(0), header=HDR, units=UNITS, **_api_inputs(model, 0, synthetic_tables))
+    assert set(res) and all(np.shape(v) == (0,) for v in res.values()), {k: np.shape(v) for k, v in res.items()}
+    assert res.flags == {}
+    for diag in (res.iterations, res.converged):
+        assert diag is None or np.shape(diag) == (0,)

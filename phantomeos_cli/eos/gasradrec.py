@@ -251,6 +251,8 @@ def guess_table(X, Y, eion, backend=None):
     The guess only shortens the iteration; the root, and the result to round-off, do not depend on it."""
     X = np.asarray(X, dtype=float)
     Y = np.asarray(Y, dtype=float)
+    if X.size == 0 or Y.size == 0:  # no particles: no table needed (X.flat[0] raised IndexError)
+        return None
     x0, y0 = float(X.flat[0]), float(Y.flat[0])
     if (X.size > 1 and np.any(X != x0)) or (Y.size > 1 and np.any(Y != y0)) or not np.isfinite(x0 + y0):
         return None
