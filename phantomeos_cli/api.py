@@ -5,7 +5,7 @@ from typing import Iterable, Mapping
 
 import numpy as np
 
-from .errors import MissingInputError, StrictModeError, UnsupportedEOSError
+from .errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
 from .eos.registry import EOSModel, EOSState, get_model
 from .params import Params, resolve
 from .units import Units
@@ -79,24 +79,33 @@ def compute(ieos: int, rho, *, u=None, xyz=None, sinks=None, params: Mapping | N
     model = get_model(ieos)
     units = Units.from_mapping(units)
     qs = normalise_quantities(model, quantities)
-    rho = np.ascontiguousarray(rho, dtype=np.float64)
+    rho = _numeric(rho, "rho")
     if rho.ndim == 0:
         rho = rho.reshape(1)
+    if rho.ndim != 1:  # a (N, 1) rho broadcast to (N, N) pressures for some models
+        raise MissingInputError(f"rho must have shape (N,), got {rho.shape}; pass a 1-D array (e.g. rho.ravel())")
     n = rho.shape[0]
+    for name, value in (("params", params), ("header", header), ("infile", infile)):
+        if value is not None and not isinstance(value, Mapping):
+            raise ParameterError(f"{name} must be a mapping of Phantom parameter names to values, "
+                                 f"not {type(value).__name__}")
     p = resolved if resolved is not None else resolve(model, header=header, infile=infile, overrides=params,
                                                       override_source="argument")
+    for name, value in p.values.items():
+        if isinstance(value, np.ndarray) and value.ndim > 0 and value.shape != (n,):
+            raise ParameterError(f"parameter {name} has shape {value.shape}; per-particle values need ({n},)")
     state = EOSState(rho=rho, units=units, quantities=frozenset(qs))
     state.u = _optional_array(u, n, "u")
     if xyz is not None:
-        xyz = np.ascontiguousarray(xyz, dtype=np.float64)
+        xyz = _numeric(xyz, "xyz")
         if xyz.shape != (n, 3):
             raise MissingInputError(f"xyz must have shape (N, 3) = ({n}, 3), got {xyz.shape}")
     state.xyz = xyz
     if sinks is not None:
-        sinks = np.atleast_2d(np.asarray(sinks, dtype=np.float64))
+        sinks = np.atleast_2d(_numeric(sinks, "sinks"))
         if sinks.size == 0:
             sinks = np.zeros((0, 4))
-        if sinks.shape[1] < 4:
+        if sinks.ndim != 2 or sinks.shape[1] < 4:
             raise MissingInputError(f"sinks must have shape (nsink, 4): x, y, z, m; got {sinks.shape}")
     state.sinks = sinks
     state.temperature = _optional_array(temperature, n, "temperature")
@@ -139,10 +148,22 @@ def compute(ieos: int, rho, *, u=None, xyz=None, sinks=None, params: Mapping | N
     return out
 
 
+def _numeric(x, name: str) -> np.ndarray:
+    """float64 C-contiguous array of ``x``; a one-line error for None, text or ragged input."""
+    if x is None:
+        raise MissingInputError(f"{name} is required (an array of numbers), got None")
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+        return np.ascontiguousarray(arr) if arr.ndim else arr
+    except (TypeError, ValueError):
+        raise MissingInputError(f"{name} must be an array of numbers, got {type(x).__name__} "
+                                f"{str(x)[:40]!r}") from None
+
+
 def _optional_array(x, n: int, name: str):
     if x is None:
         return None
-    arr = np.asarray(x, dtype=np.float64)
+    arr = _numeric(x, name)
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if arr.shape != (n,):

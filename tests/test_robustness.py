@@ -338,3 +338,36 @@ def test_zero_particles_give_empty_arrays_for_every_ieos(ieos, synthetic_tables)
     assert res.flags == {}
     for diag in (res.iterations, res.converged):
         assert diag is None or np.shape(diag) == (0,)
+
+
+@pytest.mark.parametrize("ieos", _all_ieos())
+def test_bad_api_arguments_are_phantom_eos_errors(ieos, synthetic_tables):
+    """2-D rho was accepted (P came back (N, N)) or crashed inside the model; text/None rho, a
+    non-mapping params, wrong-length per-particle parameters and 3-D sinks raised numpy/numba errors
+    or were accepted.  Integer dtypes and lists give the float64 result."""
+    import phantomeos_cli as pe
+    from phantomeos_cli.eos import get_model
+    from phantomeos_cli.errors import PhantomEOSError
+
+    model = get_model(ieos)
+    kw = _api_inputs(model, 5, synthetic_tables)
+    rho = np.array([1e-12, 1e-11, 1e-10, 1e-9, 1e-8]) if ieos not in (10, 15, 16, 23, 25) else np.linspace(0.1, 1, 5)
+    bad = [dict(rho=rho.reshape(5, 1)), dict(rho=np.vstack([rho, rho])), dict(rho=["a"] * 5), dict(rho=None),
+           dict(params=5)]
+    if "mu" in model.param_names():
+        bad += [dict(params={"mu": np.ones(3)}), dict(params={"mu": float("nan")}), dict(params={"mu": "abc"})]
+    if "sinks" in kw:
+        bad += [dict(sinks=np.zeros((2, 4, 1))), dict(sinks=[[1.0, 2.0]])]
+    if "u" in kw:
+        bad += [dict(u=np.ones(3)), dict(u=["x"] * 5)]
+    for change in bad:
+        args = {"rho": rho, **kw, **change}
+        r = args.pop("rho")
+        with pytest.raises(PhantomEOSError):
+            pe.compute(ieos, r, header=HDR, units=UNITS, **args)
+    ref = pe.compute(ieos, np.ones(5), header=HDR, units=UNITS, **{**kw, **({"u": np.ones(5)} if "u" in kw else {})})
+    alt = pe.compute(ieos, [1, 1, 1, 1, 1], header=HDR, units=UNITS,
+                     **{**kw, **({"u": np.ones(5, dtype=np.int32)} if "u" in kw else {})})
+    for q in ref:
+        assert alt[q].dtype == np.float64
+        np.testing.assert_array_equal(alt[q], ref[q])
