@@ -106,17 +106,31 @@ def _column_loaders(path: Path, group: str, datasets: dict, n: int, keep) -> dic
         def load():
             import h5py
 
-            with h5py.File(path, "r") as f:
-                ds = f[group][dsname]
-                arr = ds[()] if comp is None else ds[:, comp]
+            try:
+                with h5py.File(path, "r") as f:
+                    ds = f[group][dsname]
+                    arr = ds[()] if comp is None else ds[:, comp]
+            except (OSError, KeyError) as exc:  # file changed or corrupt since it was opened
+                raise DumpReadError(f"{path}: cannot read {group}/{dsname} ({exc}); the file may be truncated "
+                                    f"or corrupt (re-convert the dump with phantom2hdf5)") from None
             arr = np.asarray(arr)
+            if arr.dtype.kind not in "biuf":
+                raise DumpReadError(f"{path}: {group}/{dsname} holds {arr.dtype} values, not numbers; "
+                                    f"the file is corrupt (re-convert the dump with phantom2hdf5)")
             return arr if keep is None else arr[keep]
 
+        return load
+
+    def wrong_length(dsname, shape):
+        def load():
+            raise DumpReadError(f"{path}: {group}/{dsname} has shape {shape}, expected ({n}, ...) like particles/h; "
+                                f"the file is corrupt (re-convert the dump with phantom2hdf5)")
         return load
 
     out = {}
     for name, (shape, _dtype) in datasets.items():
         if not shape or shape[0] != n:
+            out[name] = wrong_length(name, shape)  # an error when used (u of 5831 rows was silently ignored)
             continue
         if len(shape) == 1:
             out[name] = loader(name)
@@ -162,8 +176,14 @@ def read_hdf5_dump(path, columns=None) -> Dump:
             raise DumpReadError(f"{path}: HDF5 file has no particles/h or particles/xyz; not a Phantom dump "
                                 f"converted by phantom2hdf5")
         hds = pgroup["h"]
+        if not isinstance(hds, h5py.Dataset) or not isinstance(pgroup["xyz"], h5py.Dataset):
+            raise DumpReadError(f"{path}: particles/h and particles/xyz must be datasets; not a Phantom dump "
+                                f"converted by phantom2hdf5")
         if hds.ndim != 1:
             raise DumpReadError(f"{path}: particles/h has shape {hds.shape}, expected (N,)")
+        if hds.dtype.kind != "f":
+            raise DumpReadError(f"{path}: particles/h holds {hds.dtype} values, not reals; the file is corrupt "
+                                f"(re-convert the dump with phantom2hdf5)")
         h = np.asarray(hds[()])
         n_file = h.shape[0]
         datasets = {k: (v.shape, v.dtype) for k, v in pgroup.items() if isinstance(v, h5py.Dataset)}
@@ -172,13 +192,25 @@ def read_hdf5_dump(path, columns=None) -> Dump:
         older = "fileident" in hgroup
         itype_file = None
         if "itype" in pgroup:
-            itype_file = np.asarray(pgroup["itype"][()])
+            its = pgroup["itype"]
+            if not isinstance(its, h5py.Dataset) or its.shape != (n_file,) or its.dtype.kind not in "iu":
+                raise DumpReadError(f"{path}: particles/itype must be ({n_file},) integers like particles/h, got "
+                                    f"{getattr(its, 'shape', 'a group')} {getattr(its, 'dtype', '')}; the file is "
+                                    f"corrupt (re-convert the dump with phantom2hdf5)")
+            itype_file = np.asarray(its[()])
             if older:
                 # Phantom's old writer stored iphase: +type when active, -type when inactive
                 itype_file = np.abs(itype_file.astype(np.int64)).astype(itype_file.dtype)
         sinks = {}
         if sgroup is not None and "xyz" in sgroup:
-            nsink = sgroup["xyz"].shape[0]
+            sxyz = sgroup["xyz"]
+            if not isinstance(sxyz, h5py.Dataset) or len(sxyz.shape) != 2 or sxyz.shape[1] != 3:
+                raise DumpReadError(f"{path}: sinks/xyz has shape {getattr(sxyz, 'shape', None)}, expected (nsink, 3); "
+                                    f"the file is corrupt (re-convert the dump with phantom2hdf5)")
+            nsink = sxyz.shape[0]
+            if "m" in sgroup and getattr(sgroup["m"], "shape", None) != (nsink,):
+                raise DumpReadError(f"{path}: sinks/m has shape {getattr(sgroup['m'], 'shape', None)}, expected "
+                                    f"({nsink},) like sinks/xyz; the file is corrupt")
             for name, ds in sgroup.items():
                 if not isinstance(ds, h5py.Dataset) or not ds.shape or ds.shape[0] != nsink:
                     continue

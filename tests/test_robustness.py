@@ -371,3 +371,62 @@ def test_bad_api_arguments_are_phantom_eos_errors(ieos, synthetic_tables):
     for q in ref:
         assert alt[q].dtype == np.float64
         np.testing.assert_array_equal(alt[q], ref[q])
+
+
+# -- HDF5 twins ------------------------------------------------------------------------------------
+def _h5_star(path, n=30, mutate=None):
+    import h5py
+
+    rng = np.random.default_rng(5)
+    with h5py.File(path, "w") as f:
+        hg = f.create_group("header")
+        for k, v in header(n).items():
+            hg[k] = np.asarray(v)
+        pg = f.create_group("particles")
+        pg["xyz"] = rng.normal(size=(n, 3))
+        pg["h"] = rng.uniform(0.1, 0.2, n).astype(np.float32)
+        pg["u"] = rng.uniform(1, 2, n)
+        f.create_group("sinks")
+        if mutate:
+            mutate(f)
+    return path
+
+
+def _replace(group, name, value):
+    del group[name]
+    group[name] = value
+
+
+@pytest.mark.parametrize("name,mutate,match", [
+    ("hstr", lambda f: _replace(f["particles"], "h", np.array([b"a"] * 30)), "particles/h holds"),
+    ("hgrp", lambda f: (f["particles"].__delitem__("h"), f["particles"].create_group("h")), "must be datasets"),
+    ("ushort", lambda f: _replace(f["particles"], "u", np.ones(25)), "particles/u has shape (25,)"),  # was ignored
+    ("ustr", lambda f: _replace(f["particles"], "u", np.array([b"a"] * 30)), "particles/u holds"),
+    ("itypeshort", lambda f: f["particles"].create_dataset("itype", data=np.ones(3, np.int8)), "particles/itype"),
+    ("hfactstr", lambda f: _replace(f["header"], "hfact", b"abc"), "hfact = 'abc' is not a number"),
+    ("motstr", lambda f: _replace(f["header"], "massoftype", b"abc"), "massoftype"),
+    ("ieosstr", lambda f: _replace(f["header"], "ieos", b"two"), "ieos = 'two' is not an integer"),
+    ("ieosfrac", lambda f: _replace(f["header"], "ieos", 2.5), "ieos = 2.5 is not an integer"),
+    ("udist0", lambda f: _replace(f["header"], "udist", 0.0), "udist = 0.0"),
+    ("sinkxyz", lambda f: f["sinks"].create_dataset("xyz", data=np.zeros((2, 2))), "sinks/xyz has shape"),
+])
+def test_broken_hdf5_twins_are_one_line_errors(tmp_path, name, mutate, match):
+    """Each of these was a traceback (ValueError, AttributeError, UFuncNoLoopError, ZeroDivisionError,
+    broadcast error) or, for a u of the wrong length, silently evaluated without u."""
+    p = _h5_star(tmp_path / f"{name}_00000.h5", mutate=mutate)
+    for cmd in ("recompute", "check"):
+        res = CliRunner().invoke(cli, [cmd, str(p), "--infile", str(SAMPLES / "star.in")])
+        assert res.exit_code != 0 and (res.exception is None or isinstance(res.exception, SystemExit)), res.output
+        assert match in res.output and str(p) in res.output, res.output
+    _h5_star(tmp_path / "good_00000.h5")
+    run_cli(["recompute", tmp_path / "good_00000.h5", "--infile", SAMPLES / "star.in"], ok=True)
+
+
+def test_truncated_hdf5_twin(tmp_path):
+    good = _h5_star(tmp_path / "good_00000.h5")
+    raw = good.read_bytes()
+    for frac in (0.05, 0.5, 0.95):
+        p = tmp_path / f"t{int(frac * 100)}_00000.h5"
+        p.write_bytes(raw[: int(len(raw) * frac)])
+        res = run_cli(["recompute", p, "--infile", SAMPLES / "star.in"], [p])
+        assert str(p) in error_line(res)
