@@ -35,18 +35,33 @@ def _library_errors(func):
     return wrapper
 
 
+def _check_tables_dir(ctx, param, value):
+    """--tables must be a folder: a one-line error (click's own check printed the usage block)."""
+    if value is not None and Path(value).exists() and not Path(value).is_dir():
+        raise click.ClickException(f"--tables {value}: is a file; give the folder holding Phantom's table files "
+                                   f"(a Phantom checkout, its data/eos, or the folder itself)")
+    return value
+
+
+def _check_infile(ctx, param, value):
+    """--infile must be a file: a one-line error (click's own check printed the usage block)."""
+    if value is not None and Path(value).is_dir():
+        raise click.ClickException(f"--infile {value}: is a folder; give the run's .in file (e.g. {Path(value) / 'disc.in'})")
+    return value
+
+
 def parameter_options(func):
     """Options shared by every command that evaluates an EOS (defined once)."""
     func = click.option("--strict", is_flag=True,
                         help="Fail instead of writing NaN where Phantom would stop (fatal) or a solver fails.")(func)
-    func = click.option("--tables", type=click.Path(file_okay=False), default=None,
+    func = click.option("--tables", type=click.Path(), default=None, callback=_check_tables_dir,
                         help="Folder with Phantom's EOS tables (ieos 10, 15, 16, 24): a Phantom checkout, its "
                              "data/eos, or the folder itself. Default: $PHANTOM_EOS_TABLES.")(func)
     func = click.option("--set", "set_", multiple=True, metavar="NAME=VALUE",
                         help="Override a parameter (Phantom's names: ieos, mu, gamma, polyk, qfacdisc, X, Z, ...). "
                              "Beats the .in file, which beats the dump header, which beats Phantom's default. "
                              "Repeatable.")(func)
-    func = click.option("--infile", type=click.Path(dir_okay=False), default=None,
+    func = click.option("--infile", type=click.Path(), default=None, callback=_check_infile,
                         help="The run's .in file (default: found beside the dump by Phantom's naming, "
                              "disc_00100 -> disc.in).")(func)
     return func
@@ -159,6 +174,7 @@ def info(dump, infile, set_, tables, strict):
     import numpy as np
 
     from .eos import get_model
+    from .errors import PhantomEOSError
     from .infile import infile_for_dump, read_infile
     from .params import parse_set_options, resolve
     from .pipeline import decide_ieos, gas_mask
@@ -170,26 +186,32 @@ def info(dump, infile, set_, tables, strict):
     indict = read_infile(inpath) if inpath else {}
     warns = []
     ieos = decide_ieos(d, indict, overrides, warns, inpath)
+    # everything that can fail is done before printing, so a bad input gives only the error line
+    try:
+        model = get_model(ieos)
+        overrides.pop("ieos", None)
+        p = resolve(model, header=d.header, infile=indict, overrides=overrides, infile_name=str(inpath or ".in"))
+    except PhantomEOSError as exc:
+        raise PhantomEOSError(str(exc) if str(d.path) in str(exc) else f"{d.path}: {exc}") from None
+    sink_rows = d.sink_array()
     u = d.units
     itype = d.itype()
+    n_gas = int(np.count_nonzero(gas_mask(d)))
     click.echo(f"dump:      {d.path} ({d.format}; {d.file_identifier.strip()})")
     click.echo(f"time:      {d.header.get('time', float('nan'))}")
     types = ", ".join(f"itype {t}: {int(np.count_nonzero(itype == t))}" for t in np.unique(itype))
-    click.echo(f"particles: {d.n} active ({types}); {int(np.count_nonzero(gas_mask(d)))} get EOS values")
+    click.echo(f"particles: {d.n} active ({types}); {n_gas} get EOS values")
     click.echo(f"sinks:     {d.nsink}")
-    for i, row in enumerate(d.sink_array(), 1):
+    for i, row in enumerate(sink_rows, 1):
         click.echo(f"  sink {i}: x={row[0]:.6g} y={row[1]:.6g} z={row[2]:.6g} m={row[3]:.6g}")
     click.echo(f"units:     udist={u.udist:.6g} cm  umass={u.umass:.6g} g  utime={u.utime:.6g} s")
     click.echo(f"           density {u.unit_density:.6g} g/cm^3, pressure {u.unit_pressure:.6g} dyn/cm^2, "
                f"velocity {u.unit_velocity:.6g} cm/s, specific energy {u.unit_ergg:.6g} erg/g")
     click.echo(f"columns:   {', '.join(d.columns)}")
     click.echo(f"infile:    {inpath or 'none found (give --infile)'}")
-    model = get_model(ieos)
     click.echo(f"ieos:      {ieos} ({model.name}); header says {d.header.get('ieos')}, .in says {indict.get('ieos')}")
     for w in warns:
         click.echo(f"warning:   {w}")
-    overrides.pop("ieos", None)
-    p = resolve(model, header=d.header, infile=indict, overrides=overrides)
     click.echo("parameters:")
     for spec in model.parameters:
         click.echo(f"  {spec.name:<10} = {p.values[spec.name]!r:<24} [{p.sources[spec.name]}]  {spec.doc}")

@@ -430,3 +430,54 @@ def test_truncated_hdf5_twin(tmp_path):
         p.write_bytes(raw[: int(len(raw) * frac)])
         res = run_cli(["recompute", p, "--infile", SAMPLES / "star.in"], [p])
         assert str(p) in error_line(res)
+
+
+# -- CLI options -------------------------------------------------------------------------------------
+def test_path_options_of_the_wrong_kind_are_one_line_errors(run_dir):
+    """--tables FILE and --infile DIR printed click's usage block (4 lines, exit 2)."""
+    star = run_dir / "star_00000"
+    for cmd in ("recompute", "check", "plot", "info"):
+        res = run_cli([cmd, star, "--tables", run_dir / "star.in"], [star])
+        assert len(res.output.strip().splitlines()) == 1 and "--tables" in res.output
+        res = run_cli([cmd, star, "--infile", run_dir], [star])
+        assert len(res.output.strip().splitlines()) == 1 and "--infile" in res.output
+
+
+def test_info_prints_only_the_error_for_bad_input(run_dir):
+    """info printed half its report (dump, units, columns...) before failing on ieos or a parameter."""
+    star = run_dir / "star_00000"
+    for args in (["--set", "ieos=99"], ["--set", "mu=abc"], ["--set", "bogus=1"]):
+        res = run_cli(["info", star, *args], [star])
+        assert len(res.output.strip().splitlines()) == 1 and str(star) in res.output
+
+
+def test_folders_without_dumps_or_with_text_named_like_dumps(tmp_path):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    res = run_cli(["recompute", empty])
+    assert "no Phantom dumps" in error_line(res)
+    odd = tmp_path / "odd"
+    odd.mkdir()
+    (odd / "notes_00001.txt").write_text("hello")
+    (odd / "x_00001").write_text("plain text\n" * 5)
+    res = run_cli(["recompute", odd], [odd / "x_00001"])
+    assert "x_00001" in error_line(res) and "not a Phantom dump" in error_line(res)
+    res = CliRunner().invoke(cli, ["check", str(odd)])
+    assert res.exit_code == 1 and "x_00001: ERROR" in res.output and res.exception is None or isinstance(res.exception, SystemExit)
+
+
+def test_real_process_stderr_is_one_line(run_dir):
+    """The installed command, as a user runs it: one line on stderr, exit 1, nothing else."""
+    exe = shutil.which("phantom-eos")
+    base = [exe] if exe else [sys.executable, "-m", "phantomeos_cli.cli"]
+    star = run_dir / "star_00000"
+    trunc = run_dir / "trunc_00000"
+    trunc.write_bytes(star.read_bytes()[:5000])
+    before = _sha(run_dir / "star.in")
+    for args in (["recompute", str(trunc)], ["recompute", str(star), "-o", str(run_dir / "star.in")],
+                 ["recompute", str(star), "--set", "ieos=inf"], ["info", str(star), "--tables", str(run_dir / "star.in")]):
+        proc = subprocess.run(base + args, capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 1, (args, proc.stderr)
+        assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("Error: "), proc.stderr
+        assert "Traceback" not in proc.stderr + proc.stdout
+    assert _sha(run_dir / "star.in") == before
