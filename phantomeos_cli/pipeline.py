@@ -257,6 +257,12 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
     elif "u" in model.optional and dump.is_small_dump():
         warns.append(f"{dump.path.name} is a small dump (no u): ieos={ieos} evaluated without u, as an "
                      f"isothermal build does; if the run stored u, use a full dump")
+    elif "u" in model.optional and _run_stored_u(model, infile_dict):
+        # a full dump of a u-storing run (its .in has ipdv_heating) that holds no u: damaged or converted
+        # without it; the isothermal-build form (ieos 2: polyk rho^gamma) describes another run
+        warns.append(f"{dump.path.name} holds no u although the run stored it (its .in has ipdv_heating/"
+                     f"ishock_heating): ieos={ieos} evaluated without u, as an isothermal build does; "
+                     f"check the dump (or its phantom2hdf5 conversion)")
     if "xyz" in inputs:
         kw["xyz"] = dump.xyz()[mask]
     if "sinks" in inputs:

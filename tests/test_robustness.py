@@ -481,3 +481,16 @@ def test_real_process_stderr_is_one_line(run_dir):
         assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("Error: "), proc.stderr
         assert "Traceback" not in proc.stderr + proc.stdout
     assert _sha(run_dir / "star.in") == before
+
+
+def test_full_dump_without_u_of_a_u_storing_run_warns(tmp_path):
+    """An HDF5 twin or dump missing u in a run that stored u was silently evaluated as a polytrope."""
+    import h5py
+
+    p = _h5_star(tmp_path / "nou_00000.h5", mutate=lambda f: f["particles"].__delitem__("u"))
+    inf = tmp_path / "nou.in"
+    inf.write_text("ieos = 2\nmu = 0.6\nipdv_heating = 1\nishock_heating = 1\n")
+    res = run_cli(["recompute", p, "--infile", inf], [p, inf], ok=True)
+    assert "holds no u although the run stored it" in res.output
+    with h5py.File(p, "r") as f:
+        assert "u" not in f["particles"]
