@@ -224,6 +224,15 @@ def check_header(path, header: Mapping) -> None:
             raise DumpReadError(f"{path}: header {key} = {v!r} is not a number; {fix}") from None
         if not (math.isfinite(x) and x > 0):
             raise DumpReadError(f"{path}: header {key} = {x!r} is not a positive finite number; {fix}")
+    units = Units.from_header(header)  # derived factors: udist = 5e-324 is positive but udist^3 is 0
+    try:
+        derived = (units.unit_density, units.unit_pressure, units.unit_velocity, units.unit_ergg,
+                   units.temperature_coef)
+    except (ZeroDivisionError, OverflowError):
+        derived = (float("nan"),)
+    if not all(math.isfinite(x) and x > 0 for x in derived):
+        raise DumpReadError(f"{path}: header units udist={units.udist!r}, umass={units.umass!r}, utime={units.utime!r} "
+                            f"give no finite density/pressure/velocity unit; {fix}")
     if "massoftype" in header:
         try:
             mot = np.asarray(header["massoftype"], dtype=np.float64)

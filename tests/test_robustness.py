@@ -494,3 +494,10 @@ def test_full_dump_without_u_of_a_u_storing_run_warns(tmp_path):
     assert "holds no u although the run stored it" in res.output
     with h5py.File(p, "r") as f:
         assert "u" not in f["particles"]
+
+
+def test_units_whose_derived_factors_underflow(tmp_path):
+    """A corrupt udist of 5e-324 is positive, but udist^3 = 0: ZeroDivisionError when writing."""
+    p = write_native(tmp_path / "tiny_00000", header(udist=5e-324), gas())
+    res = run_cli(["recompute", p, "--infile", SAMPLES / "star.in", "-o", tmp_path / "o.h5"], [p])
+    assert "give no finite density" in error_line(res)
