@@ -120,11 +120,8 @@ def recompute(dumps, output, quantities, units_system, fmt, infile, set_, tables
     position in the dump) and every parameter used, with its source. Input dumps are never
     modified; outputs are written atomically.
     """
-    from .output import SUFFIXES, output_path_for, write_h5
-    from .output_phantom import write_phantom_dump
+    from .errors import PhantomEOSError
     from .params import parse_set_options
-    from .pipeline import recompute_dump
-    from .stored import summary_line as stored_summary_line
 
     overrides = parse_set_options(set_)
     qs = [q.strip() for q in quantities.split(",") if q.strip()] if quantities else None
@@ -134,25 +131,46 @@ def recompute(dumps, output, quantities, units_system, fmt, infile, set_, tables
         raise click.ClickException(f"{output}: several dumps need an output folder, not a file")
     if many and output:
         Path(output).mkdir(parents=True, exist_ok=True)
+    failed = []
     for f in files:
-        dr = recompute_dump(f, infile=infile, overrides=overrides, quantities=qs, tables=tables, strict=strict)
-        target = output_path_for(f, Path(output) if output else None, many, SUFFIXES[fmt])
-        if fmt == "phantom":
-            out, tags = write_phantom_dump(dr, target, system=units_system)
-            renamed = {q: t for q, t in tags.items() if t.endswith("_eos")}
-            if renamed:
-                click.echo(f"note: {f.name}: the dump already stores {', '.join(t[:-4] for t in renamed.values())}; "
-                           f"recomputed values written as {', '.join(renamed.values())}", err=True)
-        else:
-            out = write_h5(dr, target, system=units_system)
-        for w in dr.warnings:
-            click.echo(f"warning: {f.name}: {w}", err=True)
-        for reason, count in dr.result.flags.items():
-            click.echo(f"warning: {f.name}: {count} particle(s): {reason}", err=True)
-        click.echo(_summary_line(dr, out))
-        line = stored_summary_line(dr.stored)
-        if line:
-            click.echo(f"{f.name}: {line}")
+        if not many:
+            _recompute_one(f, output, many, fmt, units_system, infile, overrides, qs, tables, strict)
+            continue
+        try:  # a batch goes on past a bad dump, and says so at the end
+            _recompute_one(f, output, many, fmt, units_system, infile, overrides, qs, tables, strict)
+        except PhantomEOSError as exc:
+            failed.append(f.name)
+            click.echo(f"error: {exc}", err=True)
+    if failed:
+        raise click.ClickException(f"{len(failed)} of {len(files)} dumps failed ({', '.join(failed[:5])}"
+                                   f"{', ...' if len(failed) > 5 else ''}); the others were written")
+
+
+def _recompute_one(f, output, many, fmt, units_system, infile, overrides, qs, tables, strict):
+    """Recompute one dump, write it, report warnings and the summary line."""
+    from .output import SUFFIXES, output_path_for, write_h5
+    from .output_phantom import write_phantom_dump
+    from .pipeline import recompute_dump
+    from .stored import summary_line as stored_summary_line
+
+    dr = recompute_dump(f, infile=infile, overrides=overrides, quantities=qs, tables=tables, strict=strict)
+    target = output_path_for(f, Path(output) if output else None, many, SUFFIXES[fmt])
+    if fmt == "phantom":
+        out, tags = write_phantom_dump(dr, target, system=units_system)
+        renamed = {q: t for q, t in tags.items() if t.endswith("_eos")}
+        if renamed:
+            click.echo(f"note: {f.name}: the dump already stores {', '.join(t[:-4] for t in renamed.values())}; "
+                       f"recomputed values written as {', '.join(renamed.values())}", err=True)
+    else:
+        out = write_h5(dr, target, system=units_system)
+    for w in dr.warnings:
+        click.echo(f"warning: {f.name}: {w}", err=True)
+    for reason, count in dr.result.flags.items():
+        click.echo(f"warning: {f.name}: {count} particle(s): {reason}", err=True)
+    click.echo(_summary_line(dr, out))
+    line = stored_summary_line(dr.stored)
+    if line:
+        click.echo(f"{f.name}: {line}")
 
 
 def _summary_line(dr, out) -> str:

@@ -159,3 +159,12 @@ def test_strict_turns_flagged_particles_into_an_error(tmp_path):
     res = CliRunner().invoke(cli, ["recompute", str(tmp_path / "neg_00000"), "--strict", "-o", str(tmp_path / "b.h5")])
     assert res.exit_code != 0 and "--strict" in res.output and "neg_00000" in res.output
     assert len(res.output.strip().splitlines()) == 1 and not (tmp_path / "b.h5").exists()
+
+
+def test_batch_goes_on_past_a_bad_dump(run):
+    (run / "broken_00001").write_bytes(b"\x00" * 7)
+    out = run / "eos"
+    res = CliRunner().invoke(cli, ["recompute", str(run), "-o", str(out)])
+    assert res.exit_code == 1 and "Traceback" not in res.output
+    assert "1 of 4 dumps failed (broken_00001)" in res.output and "broken_00001" in res.output
+    assert sorted(p.name for p in out.iterdir()) == ["cbdisc_00000.eos.h5", "disc_00000.eos.h5", "star_00000.eos.h5"]
