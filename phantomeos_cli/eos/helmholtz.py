@@ -41,6 +41,7 @@ from .. import tables
 from ..errors import MissingInputError, ParameterError
 from ._helmholtz_physics import SPECIES_OPTIONS, abar_zbar, mass_fraction_sum, pres_sound
 from ._helmholtz_table import HelmTable, load_phantom_table
+from ._common import compiled_backend
 from .registry import EOSState, ParamSpec, register
 
 FILENAME = "helm_data.tab"
@@ -95,17 +96,12 @@ def energy_from_rhoT(table: HelmTable, rho_cgs, temp, abar: float, zbar: float) 
 
 #: use the numba kernel (_helmholtz_numba.py, same arithmetic) when numba imports; numpy otherwise
 USE_NUMBA = True
-_KERNEL = []
 
 
 def _numba_solver():
-    if not _KERNEL:
-        try:
-            from ._helmholtz_numba import solve
-        except Exception:  # numba missing or broken: the numpy path
-            solve = None
-        _KERNEL.append(solve)
-    return _KERNEL[0]
+    """The compiled solver (None when numba cannot be imported: the numpy path)."""
+    mod = compiled_backend("auto", "_helmholtz_numba")
+    return mod.solve if mod is not None else None
 
 
 def solve_temperature(table: HelmTable, rho_cgs, u_cgs, t_guess, abar: float, zbar: float,

@@ -52,7 +52,7 @@ import numpy as np
 
 from .. import tables
 from ..errors import MissingInputError, ParameterError
-from ._common import X_H, Z_METAL, sqrt_nowarn
+from ._common import X_H, Z_METAL, compiled_backend, sqrt_nowarn
 from .registry import EOSState, register
 
 #: Phantom's composition grid (get_eos_constants_mesa: repeated addition of dz, dh)
@@ -356,17 +356,12 @@ def lookup(tab: MesaTable, rho_cgs: np.ndarray, u_cgs: np.ndarray, use_numba: bo
 
 #: use the numba kernel when numba is importable (numpy otherwise)
 USE_NUMBA = True
-_KERNEL = []
 
 
 def _numba_kernel():
-    if not _KERNEL:
-        try:
-            from ._mesa_numba import lookup_kernel
-        except Exception:  # numba missing or broken: the numpy path
-            lookup_kernel = None
-        _KERNEL.append(lookup_kernel)
-    return _KERNEL[0]
+    """The compiled lookup (None when numba cannot be imported: the numpy path)."""
+    mod = compiled_backend("auto", "_mesa_numba")
+    return mod.lookup_kernel if mod is not None else None
 
 
 def _scalar_composition(val, name: str) -> float:
