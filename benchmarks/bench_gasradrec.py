@@ -22,8 +22,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from cases_gasradrec import PHANTOM_NS, STAR, _inputs, refine_reference  # noqa: E402
 
 from phantomeos_cli import compute  # noqa: E402
-from phantomeos_cli.eos import _ionization as ion  # noqa: E402
-from phantomeos_cli.eos import gasradrec as G  # noqa: E402
+from phantomeos_cli.eos.gasradrec import ionization as ion  # noqa: E402
+from phantomeos_cli.eos.gasradrec import model as G  # noqa: E402
 
 
 def timed(fn, repeat):

@@ -25,9 +25,9 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 from cases_helmholtz import ABAR, MODEL, ZBAR, exact_eos  # noqa: E402
-from phantomeos_cli.eos import _helmholtz_interp as hi  # noqa: E402
-from phantomeos_cli.eos._helmholtz_physics import pres_sound  # noqa: E402
-from phantomeos_cli.eos.helmholtz import solve_temperature  # noqa: E402
+from phantomeos_cli.eos.helmholtz import interp as hi  # noqa: E402
+from phantomeos_cli.eos.helmholtz.physics import pres_sound  # noqa: E402
+from phantomeos_cli.eos.helmholtz.model import solve_temperature  # noqa: E402
 
 SHAPES = ((55, 21), (136, 51), (271, 101), (541, 201), (1081, 401))
 

@@ -27,7 +27,7 @@ sys.path.insert(0, str(HERE.parent))
 from cases_idealplusrad import STAR, reference_solution, regime_inputs  # noqa: E402
 
 from phantomeos_cli import compute  # noqa: E402
-from phantomeos_cli.eos import idealplusrad as ipr  # noqa: E402
+from phantomeos_cli.eos.idealplusrad import model as ipr  # noqa: E402
 from phantomeos_cli.params import resolve  # noqa: E402
 from phantomeos_cli.eos import get_model  # noqa: E402
 from phantomeos_cli.eos.registry import EOSState  # noqa: E402

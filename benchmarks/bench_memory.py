@@ -26,7 +26,7 @@ CHILD = r"""
 import json, resource, sys, time, tracemalloc
 import numpy as np
 from phantomeos_cli.pipeline import recompute_dump
-from phantomeos_cli.reader import read_dump
+from phantomeos_cli.io.read import read_dump
 path, engine, ieos, qs = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
 if engine == "sarracen":
     import sarracen  # noqa: F401  (its import cost is not the reading cost)

@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from phantomeos_cli import compute, tables
-from phantomeos_cli.eos import shen
+from phantomeos_cli import compute
+from phantomeos_cli.eos import tables
+from phantomeos_cli.eos.shen import model as shen
 from phantomeos_cli.testing.lombardi_tables import PowerLawGas, write_lombardi_table
 from phantomeos_cli.testing.shen_tables import PolytropePlusIdeal, write_shen_table
 
@@ -64,7 +65,7 @@ def kernel_speeds(n, rng):
     import sys
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import cases_tabulated_small as C
-    from phantomeos_cli.eos import stamatellos
+    from phantomeos_cli.eos.stamatellos import model as stamatellos
 
     rows = []
     for case in C.cases(n, rng):

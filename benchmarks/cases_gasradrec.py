@@ -25,8 +25,8 @@ def reference_temperature(d, eint, X, Y, eion, nbis=120):
 
     Independent of the Newton solver (no derivatives, no guess); 120 halvings of ~1400 in ln T
     reach below 1 ulp."""
-    from phantomeos_cli.eos import _ionization as ion
-    from phantomeos_cli.eos.gasradrec import upper_bound
+    from phantomeos_cli.eos.gasradrec import ionization as ion
+    from phantomeos_cli.eos.gasradrec.model import upper_bound
 
     lo = np.full(d.shape, np.log(1e-300))
     hi = np.log(upper_bound(d, eint)) + 1e-12
@@ -42,7 +42,7 @@ def reference_temperature(d, eint, X, Y, eion, nbis=120):
 def refine_reference(d, eint, T, X, Y, eion, rel=1e-6, nbis=36):
     """Bisection on e(T) = eint inside [T(1-rel), T(1+rel)] around a candidate T, after checking the
     sign change there (full-range bisection where it fails); 36 halvings reach ~1e-17."""
-    from phantomeos_cli.eos import _ionization as ion
+    from phantomeos_cli.eos.gasradrec import ionization as ion
 
     lo, hi = T * (1 - rel), T * (1 + rel)
     ok = (ion.internal_energy(d, lo, X, Y, eion) < eint) & (ion.internal_energy(d, hi, X, Y, eion) > eint)
@@ -67,7 +67,7 @@ def _inputs(n, rng):
 
 def cases(n, rng):
     from phantomeos_cli import compute
-    from phantomeos_cli.eos import _ionization as ion
+    from phantomeos_cli.eos.gasradrec import ionization as ion
 
     rho, u, d, uc = _inputs(n, rng)
     params = {"X": 0.7, "Z": 0.02, "mu": 0.6, "irecomb": 0}

@@ -15,7 +15,7 @@ from pathlib import Path
 
 
 from phantomeos_cli.constants import kb_on_mh
-from phantomeos_cli.eos import shen
+from phantomeos_cli.eos.shen import model as shen
 from phantomeos_cli.testing.lombardi_tables import PowerLawGas, write_lombardi_table
 from phantomeos_cli.testing.shen_tables import PolytropePlusIdeal, write_shen_table
 

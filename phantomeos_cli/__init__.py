@@ -18,7 +18,7 @@ from .errors import PhantomEOSError  # noqa: E402
 
 def read_dump(path, **kwargs):
     """Read a Phantom dump (native or HDF5); see :func:`phantomeos_cli.reader.read_dump`."""
-    from .reader import read_dump as _read
+    from .io.read import read_dump as _read
 
     return _read(path, **kwargs)
 

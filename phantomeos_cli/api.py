@@ -8,17 +8,8 @@ import numpy as np
 from .errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
 from .eos.registry import EOSModel, EOSState, get_model
 from .params import Params, resolve
+from .quantities import QUANTITY_DIMENSIONS, canonical_name
 from .units import Units
-
-#: what compute() can return, and the physical dimension of each (for units in outputs)
-QUANTITY_DIMENSIONS = {
-    "pressure": "pressure",
-    "sound_speed": "velocity",
-    "temperature": "temperature",
-    "gamma": "dimensionless",
-    "mu": "dimensionless",
-}
-
 
 class EOSResult(dict):
     """dict of output arrays (code units, T in K) with the run's bookkeeping as attributes.
@@ -51,7 +42,7 @@ def normalise_quantities(model: EOSModel, quantities: Iterable[str] | None) -> t
         return default_quantities(model)
     qs = []
     for q in quantities:
-        q = {"P": "pressure", "cs": "sound_speed", "T": "temperature", "spsound": "sound_speed"}.get(q, q)
+        q = canonical_name(q) or q
         if q not in QUANTITY_DIMENSIONS:
             raise UnsupportedEOSError(f"unknown quantity {q!r}; choose from {', '.join(QUANTITY_DIMENSIONS)}")
         if q not in model.yields:

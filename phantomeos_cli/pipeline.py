@@ -19,9 +19,10 @@ import numpy as np
 from .api import EOSResult, compute, normalise_quantities
 from .errors import DumpReadError, MissingInputError, ParameterError, PhantomEOSError
 from .eos.registry import EOSModel, get_model
-from .infile import infile_for_dump, read_infile
+from .io.infile import infile_for_dump, read_infile
 from .params import Params, resolve
-from .reader import IBOUNDARY, IGAS, Dump, read_dump
+from .io.dump import IBOUNDARY, IGAS, Dump
+from .io.read import read_dump
 
 
 @dataclass
@@ -272,7 +273,7 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
     if "u" in model.needs and "u" not in kw:
         raise MissingInputError(f"{dump.path}: ieos={ieos} ({model.name}) needs u but the dump stores none "
                                 f"(an isothermal build?); check ieos with --set ieos=N")
-    from .tables import run_directories
+    from .eos.tables import run_directories
 
     try:
         with run_directories([dump.path.parent]):
@@ -287,7 +288,7 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
     dr = DumpResult(dump=dump, ieos=ieos, model=model, result=res, density=rho,
                     index=dump.index[mask], infile_path=infile_path, warnings=warns)
     if compare_stored:
-        from . import stored
+        from .analysis import stored
 
         dr.stored = stored.compare_stored(dump, dr.index, res)
         if dr.stored:

@@ -11,7 +11,7 @@ import pytest
 from phantomeos_cli.eos.registry import get_model
 from phantomeos_cli.params import resolve
 from phantomeos_cli.pipeline import density_from_h
-from phantomeos_cli.reader import Dump
+from phantomeos_cli.io.dump import Dump
 from phantomeos_cli.units import Units
 
 

@@ -1,4 +1,4 @@
-"""phantom-eos sanity check (phantomeos_cli.check and `phantom-eos check`), on copies of the sample dumps."""
+"""phantom-eos sanity check (phantomeos_cli.analysis.check and `phantom-eos check`), on copies of the sample dumps."""
 import dataclasses
 import shutil
 from pathlib import Path
@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from phantomeos_cli.check import EXIT_HARD, EXIT_OK, EXIT_WARN_STRICT, check_dump
+from phantomeos_cli.analysis.check import EXIT_HARD, EXIT_OK, EXIT_WARN_STRICT, check_dump
 from phantomeos_cli.cli import cli
 from phantomeos_cli.constants import Rg
 from phantomeos_cli.pipeline import recompute_dump
-from phantomeos_cli.reader import read_dump
+from phantomeos_cli.io.read import read_dump
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "dumps"

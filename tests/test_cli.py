@@ -110,7 +110,7 @@ def test_refuses_to_overwrite_input(run):
 
 
 def test_failed_write_leaves_no_partial_file(run, monkeypatch):
-    import phantomeos_cli.output as output
+    import phantomeos_cli.io.write_h5 as output
 
     def boom(*a, **k):
         raise RuntimeError("disk full")

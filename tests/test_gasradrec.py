@@ -9,7 +9,7 @@ from phantom_reference import compare, describe, fatal_rows, have_reference, loa
 from phantomeos_cli import compute
 from phantomeos_cli.errors import StrictModeError
 from phantomeos_cli.eos import get_model
-from phantomeos_cli.eos import gasradrec as G
+from phantomeos_cli.eos.gasradrec import model as G
 
 RG = 8.31446261815324e7
 ARAD = 7.5646e-15
@@ -250,7 +250,7 @@ def test_numba_equals_numpy():
 def test_guess_table():
     """The cold-start table: deterministic, close to the independent energy's inverse inside its range,
     Phantom's guess outside it and for per-particle compositions; it makes cold starts short."""
-    from phantomeos_cli.eos import _ionization as ion
+    from phantomeos_cli.eos.gasradrec import ionization as ion
     eion = ion.eion_for(0)
     X, Y = np.array(0.7), np.array(0.28)
     t1 = G.guess_table(X, Y, eion)

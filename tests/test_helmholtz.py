@@ -14,12 +14,13 @@ import pytest
 
 from phantom_reference import have_reference
 
-from phantomeos_cli import compute, tables
+from phantomeos_cli import compute
+from phantomeos_cli.eos import tables
 from phantomeos_cli.errors import MissingInputError, ParameterError, StrictModeError, TableNotFoundError
-from phantomeos_cli.eos import _helmholtz_interp as hi
-from phantomeos_cli.eos import helmholtz as helm
-from phantomeos_cli.eos._helmholtz_physics import abar_zbar, pres_sound
-from phantomeos_cli.eos._helmholtz_table import read_helm_table
+from phantomeos_cli.eos.helmholtz import interp as hi
+from phantomeos_cli.eos.helmholtz import model as helm
+from phantomeos_cli.eos.helmholtz.physics import abar_zbar, pres_sound
+from phantomeos_cli.eos.helmholtz.table import read_helm_table
 from phantomeos_cli.testing.helmholtz_tables import AnalyticElectronGas, write_helm_table
 from phantomeos_cli.units import Units
 
@@ -438,7 +439,7 @@ def test_grid_nodes_are_c_library_pow():
     """Phantom's nodes are 10.0**(lo + (k-1)*step) with gfortran calling the C library's pow;
     numpy's SIMD power can be 1 ulp off at some nodes, which shifts every in-cell coordinate there.
     (Learned by building Phantom's module: with np.power nodes ~10% of evaluations differed.)"""
-    from phantomeos_cli.eos._helmholtz_table import make_grid
+    from phantomeos_cli.eos.helmholtz.table import make_grid
     g = make_grid()
     tstp, dstp = (13.0 - 3.0) / 100.0, (15.0 - (-12.0)) / 270.0
     assert all(g.t[k] == math.pow(10.0, 3.0 + k * tstp) for k in range(101))

@@ -10,7 +10,7 @@ from phantom_reference import compare, describe, have_reference, load, run_refer
 
 from phantomeos_cli import compute
 from phantomeos_cli.eos import get_model
-from phantomeos_cli.eos import idealplusrad as ipr
+from phantomeos_cli.eos.idealplusrad import model as ipr
 from phantomeos_cli.params import resolve
 from phantomeos_cli.units import Units
 

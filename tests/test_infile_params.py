@@ -4,7 +4,7 @@ import pytest
 
 from phantomeos_cli.eos import get_model
 from phantomeos_cli.errors import ParameterError
-from phantomeos_cli.infile import infile_for_dump, parse_hhhmm, parse_infile_text, parse_logical
+from phantomeos_cli.io.infile import infile_for_dump, parse_hhhmm, parse_infile_text, parse_logical
 from phantomeos_cli.params import parse_set_options, resolve
 
 IN_TEXT = """# Runtime options file for Phantom

@@ -21,7 +21,7 @@ import pytest
 
 from phantomeos_cli import compute
 from phantomeos_cli.errors import MissingInputError, ParameterError, TableNotFoundError
-from phantomeos_cli.eos import mesa as M
+from phantomeos_cli.eos.mesa import model as M
 from phantomeos_cli.testing import mesa_tables as mt
 from phantomeos_cli.units import Units
 

@@ -8,10 +8,10 @@ import pytest
 
 from phantom_reference import DUMPS
 
-from phantomeos_cli import phantom_native
+from phantomeos_cli.io import native as phantom_native
 from phantomeos_cli.errors import DumpReadError
 from phantomeos_cli.pipeline import recompute_dump
-from phantomeos_cli.reader import read_dump
+from phantomeos_cli.io.read import read_dump
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"
 

@@ -12,7 +12,7 @@ from phantom_reference import DUMPS
 
 from phantomeos_cli.cli import cli
 from phantomeos_cli.errors import PhantomEOSError
-from phantomeos_cli.output_phantom import write_phantom_dump
+from phantomeos_cli.io.write_native import write_phantom_dump
 from phantomeos_cli.pipeline import recompute_dump
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"
@@ -117,7 +117,7 @@ def test_phantom_format_refusals(tmp_path):
 
 
 def test_failed_phantom_write_leaves_nothing(tmp_path, monkeypatch):
-    import phantomeos_cli.output_phantom as op
+    import phantomeos_cli.io.write_native as op
 
     src = _copy(SAMPLES / "disc_00000", tmp_path)
 

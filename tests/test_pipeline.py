@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from phantomeos_cli.pipeline import recompute_dump
-from phantomeos_cli.reader import read_dump
+from phantomeos_cli.io.read import read_dump
 
 
 def _write(path, cols, **params):

@@ -6,7 +6,7 @@ from test_hdf5_reader import write_current_layout
 
 from phantomeos_cli.errors import MissingInputError
 from phantomeos_cli.pipeline import recompute_dump
-from phantomeos_cli.reader import read_dump
+from phantomeos_cli.io.read import read_dump
 
 
 @pytest.fixture

@@ -1,4 +1,4 @@
-"""phantom-eos plots (phantomeos_cli.plotting and `phantom-eos plot`), on copies of the sample dumps."""
+"""phantom-eos plots (phantomeos_cli.analysis.plots and `phantom-eos plot`), on copies of the sample dumps."""
 import hashlib
 import os
 import shutil
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from phantomeos_cli import plotting
+from phantomeos_cli.analysis import plots as plotting
 from phantomeos_cli.cli import cli
 from phantomeos_cli.constants import Rg
 from phantomeos_cli.errors import PhantomEOSError

@@ -141,7 +141,7 @@ def test_truncated_native_dump_at_record_boundaries_and_mid_record(tmp_path):
     cuts = cuts[:: max(1, len(cuts) // 60)]  # bounded, deterministic
     p = tmp_path / "cut_00000"
     from phantomeos_cli.errors import DumpReadError
-    from phantomeos_cli.reader import read_dump
+    from phantomeos_cli.io.read import read_dump
 
     for cut in cuts:
         p.write_bytes(raw[:cut])
@@ -187,7 +187,7 @@ def test_unusable_header_values_are_one_line_errors(tmp_path, name, hdr, match):
 def test_corrupt_ntypes_is_bounded_by_the_massoftype_values(tmp_path):
     """ntypes = 2**31-1 used to build a 2e9-entry massoftype list (tens of seconds, then out of memory)."""
     p = write_native(tmp_path / "nt_00000", header(ntypes=2 ** 31 - 1), gas())
-    from phantomeos_cli.reader import read_dump
+    from phantomeos_cli.io.read import read_dump
 
     assert read_dump(p).massoftype().size == 8
 

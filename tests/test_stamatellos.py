@@ -9,9 +9,10 @@ import os
 import numpy as np
 import pytest
 
-from phantomeos_cli import compute, constants, tables
+from phantomeos_cli import compute, constants
+from phantomeos_cli.eos import tables
 from phantomeos_cli.errors import MissingInputError, TableNotFoundError
-from phantomeos_cli.eos import stamatellos as st
+from phantomeos_cli.eos.stamatellos import model as st
 from phantomeos_cli.testing.lombardi_tables import PowerLawGas, lombardi_grid, write_lombardi_table
 from phantomeos_cli.units import Units
 

@@ -12,7 +12,7 @@ from phantomeos_cli.cli import cli
 from phantomeos_cli.constants import Rg
 from phantomeos_cli.eos import supported
 from phantomeos_cli.pipeline import recompute_dump
-from phantomeos_cli.stored import STORED_RTOL, compare_stored, summary_line
+from phantomeos_cli.analysis.stored import STORED_RTOL, compare_stored, summary_line
 
 from test_hdf5_reader import UNITS, write_current_layout
 

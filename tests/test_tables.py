@@ -1,7 +1,7 @@
 """Where table files are looked for, in which order, and the error when they are missing."""
 import pytest
 
-from phantomeos_cli import tables
+from phantomeos_cli.eos import tables
 from phantomeos_cli.errors import TableNotFoundError
 
 

@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from phantomeos_cli.cli import cli
-from phantomeos_cli.reader import read_dump
+from phantomeos_cli.io.read import read_dump
 from phantomeos_cli.units import Units
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"

@@ -39,7 +39,7 @@ def test_dump_matches_phantom(dump, ref):
     if ieos not in supported():
         pytest.skip(f"ieos {ieos} not implemented yet")
     if dump.suffix == ".h5":
-        pytest.importorskip("phantomeos_cli.reader_hdf5")
+        pytest.importorskip("h5py")
     want = _load_ref(ref)
     res = recompute_dump(dump)
     assert res.ieos == ieos

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from ._common import MU, POLYK, POLYK2, temperature_from_ponrho
+from .common import MU, POLYK, POLYK2, temperature_from_ponrho
 from .registry import EOSState, ParamSpec, register
 
 _TINY = np.finfo(np.float64).tiny

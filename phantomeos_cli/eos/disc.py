@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import MissingInputError, ParameterError
-from ._common import CS_MIN, ISINK, MU, POLYK, QFACDISC, fortran_max, temperature_from_ponrho
+from .common import CS_MIN, ISINK, MU, POLYK, QFACDISC, fortran_max, temperature_from_ponrho
 from .registry import EOSState, register
 
 FLAG_ON_CENTRE = "particle at r = 0 from the temperature centre (Phantom gives P/rho = inf)"

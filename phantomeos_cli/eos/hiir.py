@@ -41,7 +41,7 @@ import numpy as np
 from .. import constants
 from ..errors import MissingInputError
 from ..units import Units
-from ._common import GAMMA, MU, POLYK, sqrt_nowarn
+from .common import GAMMA, MU, POLYK, sqrt_nowarn
 from .registry import EOSState, ParamSpec, register
 
 #: Phantom's eos_HIIR parameters

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import GAMMA, MU, POLYK, sqrt_nowarn, temperature_from_ponrho
+from .common import GAMMA, MU, POLYK, sqrt_nowarn, temperature_from_ponrho
 from .registry import EOSState, register
 
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from ._common import MU, temperature_from_ponrho
+from .common import MU, temperature_from_ponrho
 from .barotropic import branch_index, cpow
 from .registry import EOSState, ParamSpec, register
 

@@ -94,6 +94,9 @@ class EOSModel:
         return [p.name for p in self.parameters]
 
 
+#: modules of ``phantomeos_cli.eos`` that hold no model (every other module or subpackage is a family)
+NOT_FAMILIES = frozenset({"registry", "common", "tables", "backend"})
+
 _REGISTRY: dict[int, EOSModel] = {}
 _LOADED = False
 
@@ -127,7 +130,7 @@ def load_all() -> None:
     from .. import eos as pkg
 
     for info in pkgutil.iter_modules(pkg.__path__):
-        if info.name.startswith("_") or info.name == "registry":
+        if info.name.startswith("_") or info.name in NOT_FAMILIES:
             continue
         importlib.import_module(f"{pkg.__name__}.{info.name}")
     _LOADED = True

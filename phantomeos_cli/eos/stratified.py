@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from ._common import CS_MIN, MU, POLYK, POLYK2, QFACDISC, QFACDISC2, temperature_from_ponrho
+from .common import CS_MIN, MU, POLYK, POLYK2, QFACDISC, QFACDISC2, temperature_from_ponrho
 from .registry import EOSState, ParamSpec, register
 
 FLAG_ON_AXIS = "particle on the z axis (R = 0): Phantom gives inf or NaN (R^(-q) infinite, zq = 0)"

@@ -1,0 +1,78 @@
+"""What the commands share: the EOS options, library errors mapped to one-line messages, and
+the expansion of folders into dumps.  Defined once, used by every command module."""
+from __future__ import annotations
+
+import functools
+import re
+from pathlib import Path
+
+import click
+
+from ..quantities import EOS_OUTPUTS
+
+QUANTITY_CHOICES = EOS_OUTPUTS
+_DUMP_NAME = re.compile(r"^.+_\d+(\.h5)?$")
+
+
+def library_errors(func):
+    """Turn library and I/O errors into click errors (one line, exit 1)."""
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        from ..errors import PhantomEOSError
+
+        try:
+            return func(*args, **kwargs)
+        except PhantomEOSError as exc:
+            raise click.ClickException(str(exc)) from None
+        except OSError as exc:
+            raise click.ClickException(f"{exc.filename or ''}: {exc.strerror or exc}") from None
+        except MemoryError:
+            raise click.ClickException("out of memory; process fewer dumps at once or ask for fewer --quantities") from None
+
+    return wrapper
+
+
+def _check_tables_dir(ctx, param, value):
+    """--tables must be a folder: a one-line error (click's own check printed the usage block)."""
+    if value is not None and Path(value).exists() and not Path(value).is_dir():
+        raise click.ClickException(f"--tables {value}: is a file; give the folder holding Phantom's table files "
+                                   f"(a Phantom checkout, its data/eos, or the folder itself)")
+    return value
+
+
+def _check_infile(ctx, param, value):
+    """--infile must be a file: a one-line error (click's own check printed the usage block)."""
+    if value is not None and Path(value).is_dir():
+        raise click.ClickException(f"--infile {value}: is a folder; give the run's .in file (e.g. {Path(value) / 'disc.in'})")
+    return value
+
+
+def parameter_options(func):
+    """Options shared by every command that evaluates an EOS (defined once)."""
+    func = click.option("--strict", is_flag=True,
+                        help="Fail instead of writing NaN where Phantom would stop (fatal) or a solver fails.")(func)
+    func = click.option("--tables", type=click.Path(), default=None, callback=_check_tables_dir,
+                        help="Folder with Phantom's EOS tables (ieos 10, 15, 16, 24): a Phantom checkout, its "
+                             "data/eos, or the folder itself. Default: $PHANTOM_EOS_TABLES.")(func)
+    func = click.option("--set", "set_", multiple=True, metavar="NAME=VALUE",
+                        help="Override a parameter (Phantom's names: ieos, mu, gamma, polyk, qfacdisc, X, Z, ...). "
+                             "Beats the .in file, which beats the dump header, which beats Phantom's default. "
+                             "Repeatable.")(func)
+    func = click.option("--infile", type=click.Path(), default=None, callback=_check_infile,
+                        help="The run's .in file (default: found beside the dump by Phantom's naming, "
+                             "disc_00100 -> disc.in).")(func)
+    return func
+
+
+def expand_dumps(paths) -> list[Path]:
+    out = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            found = sorted(f for f in p.iterdir() if f.is_file() and _DUMP_NAME.match(f.name))
+            if not found:
+                raise click.ClickException(f"{p}: no Phantom dumps (files named like prefix_00100) in this folder")
+            out.extend(found)
+        else:
+            out.append(p)
+    return out

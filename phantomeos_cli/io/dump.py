@@ -1,0 +1,207 @@
+"""The plain container every reader yields, :class:`Dump`, and the header checks they share.
+
+A Dump knows nothing of equations of state: it holds arrays, the header, sinks, units and the
+path.  The readers are :mod:`.native` (Fortran binary dumps, array by array on demand),
+:mod:`.hdf5` (``phantom2hdf5`` files) and :mod:`.sarracen_reader` (sarracen's reader, the reference the
+native one is tested against); :func:`phantomeos_cli.io.read.read_dump` picks one from the content.
+
+Particles with h <= 0 (accreted or dead) are not returned (sarracen drops them too); ``index``
+holds each returned particle's 1-based position in the dump, so rows can be matched to the file.
+"""
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Mapping
+
+import numpy as np
+
+from ..errors import DumpReadError
+from ..units import Units
+
+HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
+
+IGAS = 1
+IBOUNDARY = 3
+IDUST = 7
+
+
+class LazyColumns(Mapping):
+    """name -> array, loaded on first access from a loader (so unneeded columns are never read)."""
+
+    def __init__(self, loaders: Mapping[str, Callable[[], np.ndarray]]):
+        self._loaders = dict(loaders)
+        self._arrays: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._arrays:
+            if name not in self._loaders:
+                raise KeyError(name)
+            self._arrays[name] = self._loaders[name]()
+        return self._arrays[name]
+
+    def __iter__(self):
+        return iter(self._loaders)
+
+    def __len__(self) -> int:
+        return len(self._loaders)
+
+    def loaded(self) -> list[str]:
+        return list(self._arrays)
+
+
+@dataclass
+class Dump:
+    """A Phantom dump: per-particle ``columns`` (code units), ``header``, ``sinks``, ``units``.
+
+    ``columns`` maps names (x, y, z, h, u, itype, dustfrac, pressure, temperature, ...) to (N,)
+    arrays; ``sinks`` maps sink column names (x, y, z, m, h, ...) to (nsink,) arrays.
+    ``header['massoftype']`` is an array over types; ``index`` the 1-based file positions.
+    """
+
+    path: Path
+    format: str
+    header: dict
+    units: Units
+    columns: Mapping
+    index: np.ndarray
+    sinks: dict = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        return int(self.index.shape[0])
+
+    @property
+    def nsink(self) -> int:
+        return int(len(self.sinks.get("x", ())))
+
+    def has(self, name: str) -> bool:
+        return name in self.columns
+
+    def column(self, name: str) -> np.ndarray:
+        try:
+            return self.columns[name]
+        except KeyError:
+            raise DumpReadError(f"{self.path}: the dump has no '{name}' column") from None
+
+    def itype(self) -> np.ndarray:
+        """Particle types (1 = gas) ; a single-type dump has no itype array: all gas."""
+        if "itype" in self.columns:
+            return np.asarray(self.columns["itype"], dtype=np.int64)
+        return np.full(self.n, IGAS, dtype=np.int64)
+
+    def xyz(self) -> np.ndarray:
+        return np.column_stack([np.asarray(self.column(c), dtype=np.float64) for c in ("x", "y", "z")])
+
+    def sink_array(self) -> np.ndarray:
+        """(nsink, 4): x, y, z, m in code units."""
+        if not self.nsink:
+            return np.zeros((0, 4))
+        missing = [c for c in ("x", "y", "z", "m") if c not in self.sinks]
+        if missing:
+            raise DumpReadError(f"{self.path}: the sink block has no {', '.join(missing)} array "
+                                f"(it has {', '.join(self.sinks) or 'none'}); the dump is corrupt or not Phantom's")
+        return np.column_stack([np.asarray(self.sinks[c], dtype=np.float64) for c in ("x", "y", "z", "m")])
+
+    @property
+    def file_identifier(self) -> str:
+        return str(self.header.get("file_identifier", ""))
+
+    def is_small_dump(self) -> bool:
+        """Phantom's small dumps ('S' as the identifier's first character, 'F' for full dumps) hold
+        only positions, h (all reals as float32), itype, dustfrac and sinks: never u."""
+        return self.file_identifier.startswith("S")
+
+    def is_one_fluid_dust(self) -> bool:
+        """Phantom writes '(hydro+1dust)' in one-fluid dust dumps; only then does the gas EOS use
+        rho_gas = rho (1 - sum dustfrac).  Two-fluid dumps also carry dustfrac, which is not used.
+        Files without an identifier (phantom2hdf5's current layout) are one-fluid when the header's
+        ``ndustsmall`` > 0: Phantom writes '+1dust' exactly when small (one-fluid) grains are used."""
+        if self.file_identifier.strip():
+            return "1dust" in self.file_identifier
+        try:
+            return int(self.header.get("ndustsmall", 0)) > 0
+        except (TypeError, ValueError):
+            return False
+
+    def dustfrac_columns(self) -> list[str]:
+        return sorted(c for c in self.columns if c.startswith("dustfrac"))
+
+    def massoftype(self) -> np.ndarray:
+        return np.asarray(self.header.get("massoftype", []), dtype=np.float64)
+
+
+def canonical_header(params: Mapping) -> dict:
+    """sarracen's params -> a plain header dict; massoftype/npartoftype gathered into arrays."""
+    header = {}
+    for k, v in params.items():
+        if k in ("def_int_dtype", "def_real_dtype"):
+            continue
+        header[k] = v.item() if isinstance(v, np.generic) else v
+    # Phantom writes massoftype(1:ntypes) once per type: a corrupt ntypes (2**31-1 made a list of 2e9
+    # entries) is bounded by the massoftype values the header really holds
+    nmass = sum(1 for k in header if k == "massoftype" or re.fullmatch(r"massoftype_\d+", k))
+    try:
+        ntypes = int(header.get("ntypes", 8))
+    except (TypeError, ValueError, OverflowError):
+        ntypes = 8
+    ntypes = min(max(ntypes, 1), max(nmass, 8))
+    # no massoftype at all stays empty (Phantom's read_dump stops there; density_from_h says so)
+    header["massoftype"] = np.array(
+        [float(header.get("massoftype" if i == 1 else f"massoftype_{i}", 0.0)) for i in range(1, ntypes + 1)]
+        if nmass else [], dtype=np.float64)
+    header["npartoftype"] = np.array(
+        [int(header.get("npartoftype" if i == 1 else f"npartoftype_{i}", 0)) for i in range(1, ntypes + 1)])
+    return header
+
+
+#: header values that must be positive finite numbers when present (Phantom divides by them)
+POSITIVE_HEADER_KEYS = ("hfact", "udist", "umass", "utime")
+
+
+def check_header(path, header: Mapping) -> None:
+    """A one-line :class:`DumpReadError` for header values no EOS evaluation can use: units or hfact
+    that are not positive finite numbers (they divide: zero gave a ZeroDivisionError), a massoftype
+    that is not finite and >= 0, an ieos that is not an integer.  Missing keys are left to the
+    pipeline (it knows which are needed and what Phantom assumes)."""
+    fix = "the header is corrupt; re-copy or re-convert the dump"
+    for key in POSITIVE_HEADER_KEYS:
+        if key not in header:
+            continue
+        v = header[key]
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            raise DumpReadError(f"{path}: header {key} = {v!r} is not a number; {fix}") from None
+        if not (math.isfinite(x) and x > 0):
+            raise DumpReadError(f"{path}: header {key} = {x!r} is not a positive finite number; {fix}")
+    units = Units.from_header(header)  # derived factors: udist = 5e-324 is positive but udist^3 is 0
+    try:
+        derived = (units.unit_density, units.unit_pressure, units.unit_velocity, units.unit_ergg,
+                   units.temperature_coef)
+    except (ZeroDivisionError, OverflowError):
+        derived = (float("nan"),)
+    if not all(math.isfinite(x) and x > 0 for x in derived):
+        raise DumpReadError(f"{path}: header units udist={units.udist!r}, umass={units.umass!r}, utime={units.utime!r} "
+                            f"give no finite density/pressure/velocity unit; {fix}")
+    if "massoftype" in header:
+        try:
+            mot = np.asarray(header["massoftype"], dtype=np.float64)
+        except (TypeError, ValueError):
+            raise DumpReadError(f"{path}: header massoftype = {header['massoftype']!r} is not numeric; {fix}") from None
+        if mot.ndim > 1 or not np.all(np.isfinite(mot)) or np.any(mot < 0):
+            raise DumpReadError(f"{path}: header massoftype = {mot.tolist()} is not a list of finite masses >= 0; {fix}")
+    if "ieos" in header:
+        v = header["ieos"]
+        try:
+            x = float(v)
+            ok = math.isfinite(x) and x == int(x)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise DumpReadError(f"{path}: header ieos = {v!r} is not an integer; {fix}, or give --set ieos=N")
+
+
