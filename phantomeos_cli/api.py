@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from typing import Iterable, Mapping
 
+from numpy.typing import ArrayLike
+
 import numpy as np
 
 from .errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
@@ -14,12 +16,17 @@ from .units import Units
 class EOSResult(dict):
     """dict of output arrays (code units, T in K) with the run's bookkeeping as attributes.
 
-    ``params``: the resolved :class:`~phantomeos_cli.params.Params`; ``flags``: {reason: count} of
+    ``ieos``: the equation of state evaluated; ``units``: the :class:`~phantomeos_cli.units.Units`
+    the arrays are in (code units of that system; temperature in K), see :meth:`unit_of`;
+    ``params``: the resolved :class:`~phantomeos_cli.params.Params` (``params.ignored``: names given
+    that this ieos does not use); ``flags``: {reason: count} of
     particles that got NaN where Phantom stops or has no value; ``iterations``/``converged``:
     per-particle solver diagnostics for iterative EOS (None otherwise); ``extra``: additional
     model outputs (e.g. opacities) not among the standard quantities.
     """
 
+    ieos: int
+    units: Units
     params: Params
     flags: dict
     iterations: np.ndarray | None
@@ -32,14 +39,23 @@ class EOSResult(dict):
     def n_flagged(self) -> int:
         return int(sum(self.flags.values()))
 
+    def unit_of(self, quantity: str) -> str:
+        """Units of an output array, in words (e.g. 'code units (umass/(udist utime^2))', 'K')."""
+        from .units import code_unit_text
+
+        return code_unit_text(QUANTITY_DIMENSIONS[canonical_name(quantity) or quantity])
+
 
 def default_quantities(model: EOSModel) -> tuple:
     return tuple(q for q in QUANTITY_DIMENSIONS if q in model.yields)
 
 
-def normalise_quantities(model: EOSModel, quantities: Iterable[str] | None) -> tuple:
+def normalise_quantities(model: EOSModel, quantities: Iterable[str] | str | None) -> tuple:
+    """The outputs asked for, canonical names in order; a single string is one quantity."""
     if quantities is None:
         return default_quantities(model)
+    if isinstance(quantities, str):
+        quantities = [quantities]
     qs = []
     for q in quantities:
         q = canonical_name(q) or q
@@ -53,7 +69,7 @@ def normalise_quantities(model: EOSModel, quantities: Iterable[str] | None) -> t
     return tuple(qs)
 
 
-def compute(ieos: int, rho, *, u=None, xyz=None, sinks=None, params: Mapping | None = None,
+def compute(ieos: int, rho: ArrayLike, *, u=None, xyz=None, sinks=None, params: Mapping | None = None,
             units=None, quantities: Iterable[str] | None = None, temperature=None,
             header: Mapping | None = None, infile: Mapping | None = None, tables=None,
             composition: Mapping | None = None, strict: bool = False,
@@ -67,7 +83,7 @@ def compute(ieos: int, rho, *, u=None, xyz=None, sinks=None, params: Mapping | N
     Returns an :class:`EOSResult` with the requested ``quantities`` (default: all the model yields):
     pressure, sound_speed in code units, temperature in K, gamma, mu.
     """
-    model = get_model(ieos)
+    model = get_model(ieos)  # refuses 3.7, NaN, text
     units = Units.from_mapping(units)
     qs = normalise_quantities(model, quantities)
     rho = _numeric(rho, "rho")
@@ -80,8 +96,9 @@ def compute(ieos: int, rho, *, u=None, xyz=None, sinks=None, params: Mapping | N
         if value is not None and not isinstance(value, Mapping):
             raise ParameterError(f"{name} must be a mapping of Phantom parameter names to values, "
                                  f"not {type(value).__name__}")
+    own = resolved is None
     p = resolved if resolved is not None else resolve(model, header=header, infile=infile, overrides=params,
-                                                      override_source="argument")
+                                                      override_source="argument", strict=strict)
     for name, value in p.values.items():
         if isinstance(value, np.ndarray) and value.ndim > 0 and value.shape != (n,):
             raise ParameterError(f"parameter {name} has shape {value.shape}; per-particle values need ({n},)")
@@ -119,13 +136,15 @@ def compute(ieos: int, rho, *, u=None, xyz=None, sinks=None, params: Mapping | N
         if q not in raw:
             raise UnsupportedEOSError(f"ieos={model.ieos} ({model.name}) did not produce {q}")
         out[q] = np.broadcast_to(np.asarray(raw[q], dtype=np.float64), (n,)).copy()
+    out.ieos = model.ieos
+    out.units = units
     out.params = p
     out.model = model
     out.iterations = raw.get("iterations")
     out.converged = raw.get("converged")
     out.extra = {k: v for k, v in raw.items()
                  if k not in QUANTITY_DIMENSIONS and k not in ("ponrho", "flags", "iterations", "converged", "warnings")}
-    out.warnings = list(raw.get("warnings") or ())
+    out.warnings = (list(p.warnings) if own else []) + list(raw.get("warnings") or ())
     flags = {k: int(np.count_nonzero(v)) for k, v in (raw.get("flags") or {}).items()}
     bad_in = ~np.isfinite(rho)
     if state.u is not None and "u" in (model.needs | model.optional):

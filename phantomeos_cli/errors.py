@@ -1,6 +1,12 @@
 """Exceptions.  Every error a user can cause is a :class:`PhantomEOSError` whose message is
 one line naming the file (where there is one), the problem and the fix.  The CLI turns these
-into ``click.ClickException`` (non-zero exit, no traceback)."""
+into one-line messages with a non-zero exit (no traceback).
+
+Each class also subclasses the built-in exception a Python caller would expect: ``ValueError``
+for bad values, parameters and unsupported requests, ``OSError`` for files that are missing,
+unreadable or not dumps (as unyt's and numpy's errors subclass ValueError), so
+``except ValueError`` / ``except OSError`` work without importing this module.
+"""
 from __future__ import annotations
 
 
@@ -8,29 +14,37 @@ class PhantomEOSError(Exception):
     """Base class: a user-facing, one-line error."""
 
 
-class DumpReadError(PhantomEOSError):
+class DumpReadError(PhantomEOSError, OSError):
     """The file is missing, truncated, or not a Phantom dump."""
 
 
-class ParameterError(PhantomEOSError):
+class ParameterError(PhantomEOSError, ValueError):
     """A parameter is missing, malformed or out of range."""
 
 
-class UnsupportedEOSError(PhantomEOSError):
+class InfileError(ParameterError, OSError):
+    """The run's .in file is missing, unreadable or malformed."""
+
+
+class UnsupportedEOSError(PhantomEOSError, ValueError):
     """The ieos is unknown or not implemented, or an output is not available for it."""
 
 
-class MissingInputError(PhantomEOSError):
+class MissingInputError(PhantomEOSError, ValueError):
     """The EOS needs an input (u, positions, sinks, a table) that is not available."""
 
 
-class TableNotFoundError(MissingInputError):
+class TableNotFoundError(MissingInputError, OSError):
     """A tabulated EOS could not find its table files."""
 
 
-class ConvergenceError(PhantomEOSError):
+class ConvergenceError(PhantomEOSError, ValueError):
     """An iterative solver left particles unconverged and ``strict`` was asked for."""
 
 
-class StrictModeError(PhantomEOSError):
+class StrictModeError(PhantomEOSError, ValueError):
     """Some particles got NaN (a Phantom fatal case) and ``strict`` was asked for."""
+
+
+class OutputError(PhantomEOSError, OSError):
+    """An output cannot be written where asked (an input, a run file, a read-only folder...)."""

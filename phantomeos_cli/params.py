@@ -7,6 +7,7 @@ Priority: ``--set`` (or the ``params`` argument of :func:`phantomeos_cli.compute
 """
 from __future__ import annotations
 
+import difflib
 import json
 import math
 from dataclasses import dataclass, field
@@ -15,7 +16,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import ParameterError
-from .eos.registry import EOSModel, ParamSpec
+from .eos.registry import EOSModel, ParamSpec, all_models
 
 SOURCE_SET = "--set"
 SOURCE_INFILE = ".in"
@@ -30,6 +31,9 @@ class Params:
     values: dict = field(default_factory=dict)
     sources: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
+    #: names given (--set, compute()'s params) that are Phantom EOS parameters of another ieos:
+    #: accepted and not used (so one parameter set can serve dumps of every ieos)
+    ignored: list = field(default_factory=list)
 
     def __getattr__(self, name: str) -> Any:
         try:
@@ -112,24 +116,74 @@ def _check_range(spec: ParamSpec, val: Any, where: str) -> None:
             raise ParameterError(f"{where}: {spec.name}={val} is above its maximum {spec.maximum}")
 
 
+def known_parameters() -> dict:
+    """{name or alias: sorted ieos using it} over every registered model (``ieos`` included)."""
+    out: dict = {"ieos": []}
+    for ieos, model in all_models().items():
+        for spec in model.parameters:
+            for n in spec.names():
+                out.setdefault(n, []).append(ieos)
+    return out
+
+
+def _suggestion(name: str, known) -> str:
+    """' (did you mean X?)' for the closest known name, or ''."""
+    lower = {k.lower(): k for k in known}
+    best = lower.get(name.lower()) or next(iter(difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)), None)
+    return f" (did you mean {best}?)" if best else ""
+
+
+def split_overrides(model: EOSModel, overrides: Mapping, *, strict: bool = False,
+                    source: str = SOURCE_SET) -> tuple[dict, list]:
+    """({parameter name of ``model``: value}, [ignored names]) from user-given names.
+
+    A name may be the parameter's own, its .in option name or an alias (``gmw`` for mu).  A
+    Phantom EOS parameter that ``model`` does not use is ignored (listed), or refused when
+    ``strict``; a name no EOS knows is refused, suggesting the nearest known one."""
+    canon = {n: spec.name for spec in model.parameters for n in spec.names()}
+    known = known_parameters()
+    source = "compute() params" if source == "argument" else source
+    used: dict = {}
+    given_as: dict = {}
+    ignored, unknown = [], []
+    for key, value in overrides.items():
+        if key == "ieos":
+            continue
+        if key in canon:
+            name = canon[key]
+            if name in used:
+                raise ParameterError(f"{source}: {given_as[name]} and {key} are the same parameter ({name}); "
+                                     f"give it once")
+            used[name], given_as[name] = value, key
+        elif key in known:
+            ignored.append(key)
+        else:
+            unknown.append(key)
+    if unknown:
+        key = unknown[0]
+        raise ParameterError(f"{source}: unknown parameter {key!r}{_suggestion(key, known)}; ieos={model.ieos} "
+                             f"({model.name}) uses {', '.join(model.param_names()) or 'no parameters'}")
+    if ignored and strict:
+        users = "; ".join(f"{k} is used by ieos {', '.join(map(str, known[k]))}" for k in ignored)
+        raise ParameterError(f"{source}: {', '.join(ignored)} not used by ieos={model.ieos} ({model.name}) ({users}); "
+                             f"drop them, or drop --strict to have them ignored")
+    return used, ignored
+
+
 def resolve(model: EOSModel, *, header: Mapping | None = None, infile: Mapping | None = None,
             overrides: Mapping | None = None, infile_name: str = ".in file",
-            override_source: str = SOURCE_SET) -> Params:
+            override_source: str = SOURCE_SET, strict: bool = False) -> Params:
     """Resolve each of ``model.parameters``: overrides > .in > header > default.
 
-    ``infile`` is the parsed .in file ({key: text}); ``header`` the dump header dict.  Raises
-    :class:`ParameterError` for unknown override names and for required parameters (default None)
-    that no source gives.
+    ``infile`` is the parsed .in file ({key: text}); ``header`` the dump header dict.
+    ``overrides`` may name parameters by alias; Phantom parameters of other ieos are ignored and
+    listed in ``Params.ignored`` (refused with ``strict``); unknown names are refused.  Raises
+    :class:`ParameterError` for those and for required parameters (default None) no source gives.
     """
     header = header or {}
     infile = infile or {}
-    overrides = dict(overrides or {})
     specs = {s.name: s for s in model.parameters}
-    unknown = [k for k in overrides if k not in specs and k != "ieos"]
-    if unknown:
-        known = ", ".join(specs) or "(none)"
-        raise ParameterError(f"parameter(s) {', '.join(unknown)} not used by ieos={model.ieos} ({model.name}); "
-                             f"its parameters are: {known}")
+    overrides, ignored = split_overrides(model, dict(overrides or {}), strict=strict, source=override_source)
     p = Params()
     for name, spec in specs.items():
         if name in overrides:
@@ -153,6 +207,10 @@ def resolve(model: EOSModel, *, header: Mapping | None = None, infile: Mapping |
                 f"{' or '.join(places) or 'source'} gives it; pass --set {name}=VALUE")
         p.values[name] = val
         p.sources[name] = src
+    p.ignored = ignored
+    if ignored:
+        p.warnings.append(f"{', '.join(ignored)}: not used by ieos={model.ieos} ({model.name}); ignored "
+                          f"(--strict refuses them)")
     return p
 
 

@@ -8,7 +8,6 @@ itype 3, which Phantom's get_partinfo treats as gas; h > 0); compute rho from h 
 """
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +17,7 @@ import numpy as np
 
 from .api import EOSResult, compute, normalise_quantities
 from .errors import DumpReadError, MissingInputError, ParameterError, PhantomEOSError
-from .eos.registry import EOSModel, get_model
+from .eos.registry import EOSModel, as_ieos, get_model
 from .io.infile import infile_for_dump, read_infile
 from .params import Params, resolve
 from .io.dump import IBOUNDARY, IGAS, Dump
@@ -130,26 +129,14 @@ def _run_stored_u(model: EOSModel, infile: Mapping) -> bool:
     return any(k in infile for k in ("ipdv_heating", "ishock_heating"))
 
 
-def _integer_ieos(raw, what: str, fix: str) -> int:
-    """ieos text -> int; '3.5', 'inf', 'nan', '1e300' are refused (int(float()) truncated 3.5 to 3
-    and raised OverflowError on inf).  Phantom reads ieos as an integer (read_inopt, 1..maxeos)."""
-    try:
-        x = float(str(raw).strip().replace("d", "e").replace("D", "e"))
-    except ValueError:
-        x = float("nan")
-    if not (math.isfinite(x) and x == int(x) and abs(x) < 2 ** 31):
-        raise ParameterError(f"{what} is not an integer equation-of-state number; {fix}")
-    return int(x)
-
-
 def decide_ieos(dump: Dump, infile: Mapping, overrides: Mapping, warnings: list, infile_path=None) -> int:
     """``--set ieos`` > .in > header; warn when the header and the .in disagree."""
     hdr = dump.header.get("ieos")
     inf = infile.get("ieos")
     if inf is not None:
-        inf = _integer_ieos(inf, f"{infile_path}: ieos = {inf!r}", "fix the .in file or give --set ieos=N")
+        inf = as_ieos(inf, f"{infile_path}: ieos")
     if "ieos" in overrides:
-        return _integer_ieos(overrides["ieos"], f"--set ieos={overrides['ieos']!r}", "give e.g. --set ieos=2")
+        return as_ieos(overrides["ieos"], "--set ieos")
     if inf is not None:
         if hdr is not None and int(hdr) != inf:
             warnings.append(f"ieos differs: header {int(hdr)}, {infile_path} {inf}; using the .in value "
@@ -225,7 +212,7 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
         ieos_source = "--set" if "ieos" in overrides else (".in" if "ieos" in infile_dict else "header")
         overrides.pop("ieos", None)
         params = resolve(model, header=dump.header, infile=infile_dict, overrides=overrides,
-                         infile_name=str(infile_path or ".in"))
+                         infile_name=str(infile_path or ".in"), strict=strict)
     except PhantomEOSError as exc:
         if str(dump.path) in str(exc):
             raise

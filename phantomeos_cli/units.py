@@ -5,9 +5,15 @@ repeated multiplication; ``pow`` can differ in the last bit.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Mapping
 
 from . import constants
+from .errors import ParameterError
+
+#: the header keys that define code units
+UNIT_KEYS = ("udist", "umass", "utime")
 
 
 @dataclass(frozen=True)
@@ -52,17 +58,37 @@ class Units:
 
     @classmethod
     def from_mapping(cls, m) -> "Units":
-        """From a dict {udist, umass, utime} (cgs) or a Units; None gives code = cgs."""
+        """From a mapping {udist, umass, utime} (cm, g, s) or a Units; None gives code = cgs.
+        A one-line :class:`~phantomeos_cli.errors.ParameterError` for anything else: missing or
+        extra keys, values that are not positive finite numbers."""
         if m is None:
             return cls()
         if isinstance(m, Units):
             return m
-        return cls(float(m["udist"]), float(m["umass"]), float(m["utime"]))
+        example = "units={'udist': 1.496e13, 'umass': 1.9891e33, 'utime': 5.0227e6}"
+        if not isinstance(m, Mapping):
+            raise ParameterError(f"units must be a mapping of udist, umass, utime (cgs) or a Units, not "
+                                 f"{type(m).__name__}; e.g. {example}")
+        missing = [k for k in UNIT_KEYS if k not in m]
+        extra = [k for k in m if k not in UNIT_KEYS]
+        if missing or extra:
+            what = "; ".join(x for x in ((f"missing {', '.join(missing)}" if missing else ""),
+                                         (f"unknown {', '.join(map(str, extra))}" if extra else "")) if x)
+            raise ParameterError(f"units: {what}; give udist [cm], umass [g], utime [s], e.g. {example}")
+        vals = []
+        for k in UNIT_KEYS:
+            try:
+                x = float(m[k])
+            except (TypeError, ValueError):
+                x = float("nan")
+            if not (math.isfinite(x) and x > 0):
+                raise ParameterError(f"units: {k} = {m[k]!r} is not a positive finite number; e.g. {example}")
+            vals.append(x)
+        return cls(*vals)
 
     @classmethod
     def from_dist_mass_G1(cls, udist: float, umass: float) -> "Units":
         """Phantom's ``set_units(dist, mass, G=1)``: utime = sqrt(udist^3/(G umass))."""
-        import math
         utime = math.sqrt((udist * udist * udist) / (constants.gg * umass))
         return cls(udist, umass, utime)
 
@@ -92,3 +118,30 @@ CGS_UNIT_NAMES = {
     "temperature": "K",
     "dimensionless": "",
 }
+
+#: units text of each dimension in code units (temperature is always K)
+CODE_UNIT_TEXT = {
+    "density": "code units (umass/udist^3)",
+    "pressure": "code units (umass/(udist utime^2))",
+    "velocity": "code units (udist/utime)",
+    "specific_energy": "code units ((udist/utime)^2)",
+    "length": "code units (udist)",
+    "mass": "code units (umass)",
+    "time": "code units (utime)",
+    "temperature": "K",
+    "dimensionless": "dimensionless",
+}
+
+
+def code_unit_text(dimension: str) -> str:
+    """Units text of a quantity of ``dimension`` held in code units."""
+    return CODE_UNIT_TEXT[dimension]
+
+
+def dataset_units(dimension: str, units: Units, system: str) -> tuple[str, float]:
+    """(units text, factor to cgs) for a dataset written in ``system`` ('code' or 'cgs')."""
+    if dimension == "opacity":
+        return "cm^2/g", 1.0
+    if system == "cgs" or dimension in ("temperature", "dimensionless"):
+        return (CGS_UNIT_NAMES[dimension] or "dimensionless"), 1.0
+    return CODE_UNIT_TEXT[dimension], units.cgs_factor(dimension)

@@ -163,9 +163,12 @@ def test_quantities_subset_and_unknown():
         pe.compute(99, [1.0])
 
 
-def test_unknown_parameter_is_an_error():
+def test_parameter_of_another_ieos_is_ignored_and_listed_or_refused_with_strict():
+    r = pe.compute(1, [1.0], params={"polyk": 1.0, "qfacdisc": 0.2})
+    assert r.params.ignored == ["qfacdisc"] and "qfacdisc" not in r.params.values
+    assert any("qfacdisc" in w and "ignored" in w for w in r.warnings)
     with pytest.raises(ParameterError, match="qfacdisc"):
-        pe.compute(1, [1.0], params={"polyk": 1.0, "qfacdisc": 0.2})
+        pe.compute(1, [1.0], params={"polyk": 1.0, "qfacdisc": 0.2}, strict=True)
 
 
 def test_farris_binary_with_one_sink_warns_and_uses_zero_mass_second_sink():

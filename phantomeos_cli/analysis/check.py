@@ -160,7 +160,7 @@ def count_at_floor(dr) -> tuple[float | None, int | None]:
 def check_dump(dr, *, system: str = "code") -> CheckReport:
     """Sanity-check a :class:`~phantomeos_cli.pipeline.DumpResult` (see the module docstring)."""
     from . import stored as stored_mod
-    from ..io.write_h5 import dataset_units
+    from ..units import dataset_units
 
     units = dr.dump.units
     cols = {"density": (dr.density, "density")}

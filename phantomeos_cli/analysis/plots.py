@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..quantities import QUANTITY_DIMENSIONS
-from ..errors import PhantomEOSError
+from ..errors import ParameterError, UnsupportedEOSError
 
 #: quantities a plot can show, with their physical dimension
 PLOT_QUANTITIES = {
@@ -48,7 +48,7 @@ _PRETTY = {"temperature": "temperature T", "pressure": "pressure P", "sound_spee
 def canonical_quantity(quantity: str) -> str:
     q = _ALIASES.get(quantity, quantity)
     if q not in PLOT_QUANTITIES:
-        raise PhantomEOSError(f"cannot plot {quantity!r}; choose one of {', '.join(PLOT_QUANTITIES)}")
+        raise ParameterError(f"cannot plot {quantity!r}; choose one of {', '.join(PLOT_QUANTITIES)}")
     return q
 
 
@@ -56,7 +56,7 @@ def geometry_for(dr, geometry: str | None = None) -> str:
     """'cylindrical' for discs (sinks present, or ieos 3, 6, 7, 13, 14), else 'spherical'; or ``geometry``."""
     if geometry is not None:
         if geometry not in GEOMETRIES:
-            raise PhantomEOSError(f"radius {geometry!r}: choose spherical or cylindrical")
+            raise ParameterError(f"radius {geometry!r}: choose spherical or cylindrical")
         return geometry
     return "cylindrical" if (dr.dump.nsink > 0 or int(dr.ieos) in DISC_IEOS) else "spherical"
 
@@ -67,7 +67,7 @@ def gas_positions(dr) -> np.ndarray:
 
     mask = gas_mask(dr.dump)
     if not np.array_equal(dr.dump.index[mask], dr.index):
-        raise PhantomEOSError(f"{dr.dump.path}: cannot match the result rows to the dump's particles")
+        raise ValueError(f"{dr.dump.path}: cannot match the result rows to the dump's particles")
     return dr.dump.xyz()[mask]
 
 
@@ -81,7 +81,7 @@ def radius(dr, geometry: str) -> np.ndarray:
 
 
 def _unit_text(dimension: str, units, system: str) -> str:
-    from ..io.write_h5 import dataset_units
+    from ..units import dataset_units
 
     if dimension == "length":  # not a written dataset, so not in output's table
         return "cm" if system == "cgs" else f"code units, udist = {units.udist:.4g} cm"
@@ -93,14 +93,14 @@ def quantity_values(dr, quantity: str, system: str = "code") -> tuple[np.ndarray
     """(values in ``system`` units, axis label with units) of ``quantity`` for every row of ``dr``."""
     q = canonical_quantity(quantity)
     if system not in ("code", "cgs"):
-        raise PhantomEOSError(f"units {system!r}: choose code or cgs")
+        raise ParameterError(f"units {system!r}: choose code or cgs")
     if q == "density":
         arr = np.asarray(dr.density, dtype=np.float64)
     elif q in dr.result:
         arr = np.asarray(dr.result[q], dtype=np.float64)
     else:
         yields = ", ".join(sorted(set(dr.model.yields) & set(PLOT_QUANTITIES)) + ["density"])
-        raise PhantomEOSError(f"ieos={dr.ieos} ({dr.model.name}) gave no {q} for {dr.dump.path.name}; "
+        raise UnsupportedEOSError(f"ieos={dr.ieos} ({dr.model.name}) gave no {q} for {dr.dump.path.name}; "
                               f"choose -q from {yields}")
     dim = PLOT_QUANTITIES[q]
     assert q == "density" or QUANTITY_DIMENSIONS[q] == dim
@@ -284,7 +284,7 @@ def save_png(fig, out_path, inputs=()) -> Path:
 
     out_path = Path(out_path)
     if out_path.suffix.lower() != ".png":
-        raise PhantomEOSError(f"{out_path}: plots are written as PNG; give an output name ending in .png")
+        raise ParameterError(f"{out_path}: plots are written as PNG; give an output name ending in .png")
     with atomic_output(out_path, inputs) as tmp:
         fig.savefig(tmp, format="png", dpi=fig.dpi)
     return out_path
@@ -298,7 +298,7 @@ def plot(dr, out_path=None, *, kind: str = "profile", quantity: str = "temperatu
          geometry: str | None = None, **kwargs) -> tuple[Path, dict]:
     """Make and write one plot; returns (PNG path, info).  Default path: DUMP.<quantity>.<kind>.png."""
     if kind not in KINDS:
-        raise PhantomEOSError(f"plot kind {kind!r}: choose profile or hist")
+        raise ParameterError(f"plot kind {kind!r}: choose profile or hist")
     if kind == "profile":
         fig, info = profile_figure(dr, quantity, system=system, geometry=geometry, **kwargs)
     else:

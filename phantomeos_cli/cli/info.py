@@ -33,9 +33,10 @@ def info(dump, infile, set_, tables, strict):
     try:
         model = get_model(ieos)
         overrides.pop("ieos", None)
-        p = resolve(model, header=d.header, infile=indict, overrides=overrides, infile_name=str(inpath or ".in"))
+        p = resolve(model, header=d.header, infile=indict, overrides=overrides, infile_name=str(inpath or ".in"),
+                    strict=strict)
     except PhantomEOSError as exc:
-        raise PhantomEOSError(str(exc) if str(d.path) in str(exc) else f"{d.path}: {exc}") from None
+        raise type(exc)(str(exc) if str(d.path) in str(exc) else f"{d.path}: {exc}") from None
     sink_rows = d.sink_array()
     u = d.units
     itype = d.itype()

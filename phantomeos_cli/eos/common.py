@@ -13,7 +13,7 @@ def _polyk_from_rk2(rk2: float) -> float:
 
 # -- parameters many families share (Phantom's names; defaults from eos.f90 module variables) ----
 MU = ParamSpec("mu", 2.381, "mean molecular weight (Phantom's gmw); only in the .in file", infile_key="mu",
-               minimum=0.0)
+               minimum=0.0, aliases=("gmw",))
 GAMMA = ParamSpec("gamma", None, "adiabatic index (header 'gamma')", header_key="gamma")
 POLYK = ParamSpec("polyk", None, "sound speed squared / polytropic constant K, code units (header RK2 = 1.5 polyk)",
                   header_key="RK2", header_transform=_polyk_from_rk2)
@@ -26,8 +26,10 @@ CS_MIN = ParamSpec("cs_min", 0.0, "sound-speed floor, code units: P/rho >= cs_mi
                    header_key="cs_min")
 ISINK = ParamSpec("isink", 0, "sink the temperature profile is centred on (1-based; 0 means 1)",
                   header_key="isink", kind=int)
-X_H = ParamSpec("X", 0.74, "hydrogen mass fraction", infile_key="X", minimum=0.0, maximum=1.0)
-Z_METAL = ParamSpec("Z", 0.02, "metallicity", infile_key="Z", minimum=0.0, maximum=1.0)
+X_H = ParamSpec("X", 0.74, "hydrogen mass fraction (Phantom's X_in)", infile_key="X", minimum=0.0, maximum=1.0,
+                aliases=("X_in",))
+Z_METAL = ParamSpec("Z", 0.02, "metallicity (Phantom's Z_in)", infile_key="Z", minimum=0.0, maximum=1.0,
+                    aliases=("Z_in",))
 
 
 def temperature_from_ponrho(ponrho: np.ndarray, mu, units) -> np.ndarray:

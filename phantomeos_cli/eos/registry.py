@@ -23,6 +23,7 @@ A model may skip outputs that are not in ``state.quantities``.
 from __future__ import annotations
 
 import importlib
+import math
 import pkgutil
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
@@ -59,6 +60,13 @@ class ParamSpec:
     #: allowed range (inclusive) for values given by the user, or None
     minimum: float | None = None
     maximum: float | None = None
+    #: other names users may give it: Phantom's Fortran variable name where it differs
+    #: (``gmw`` for mu, ``X_in``/``Z_in`` for X/Z); the .in name is always accepted too
+    aliases: tuple = ()
+
+    def names(self) -> tuple:
+        """Every name that refers to this parameter: its own, the .in option, the aliases."""
+        return tuple(dict.fromkeys((self.name, *((self.infile_key,) if self.infile_key else ()), *self.aliases)))
 
 
 @dataclass
@@ -141,12 +149,32 @@ def supported() -> list[int]:
     return sorted(_REGISTRY)
 
 
-def get_model(ieos: int) -> EOSModel:
-    """The model for ``ieos``; a clear error listing the supported ones otherwise."""
+def as_ieos(value: Any, where: str = "ieos") -> int:
+    """An ieos number as an int: integers, integral floats (3.0) and their text ('3', '3.0', '3d0');
+    3.7, NaN, inf, True and other text are refused (Phantom reads ieos as an integer)."""
+    if isinstance(value, (bool, np.bool_)):
+        ok, x = False, float("nan")
+    elif isinstance(value, (int, np.integer)):
+        return int(value)
+    else:
+        try:
+            x = float(str(value).strip().replace("d", "e").replace("D", "e")) if isinstance(value, str) else float(value)
+            ok = math.isfinite(x) and x == int(x) and abs(x) < 2 ** 31
+        except (TypeError, ValueError, OverflowError):
+            ok = False
+    if not ok:
+        raise UnsupportedEOSError(f"{where} = {value!r} is not an integer equation-of-state number; give e.g. "
+                                  f"ieos=2 (supported: {', '.join(map(str, supported()))})")
+    return int(x)
+
+
+def get_model(ieos: Any) -> EOSModel:
+    """The model for ``ieos`` (see :func:`as_ieos`); a clear error listing the supported ones otherwise."""
     load_all()
+    i = as_ieos(ieos)
     try:
-        return _REGISTRY[int(ieos)]
-    except (KeyError, ValueError, TypeError):
+        return _REGISTRY[i]
+    except KeyError:
         names = ", ".join(f"{k} ({m.name})" for k, m in sorted(_REGISTRY.items()))
         raise UnsupportedEOSError(
             f"ieos={ieos} is not a supported equation of state; supported: {names}") from None

@@ -11,7 +11,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from ..errors import PhantomEOSError
+from ..errors import OutputError
 
 #: file name suffix of our native-dump copies (``--format phantom``), which may be replaced
 NATIVE_COPY_SUFFIX = ".eos"
@@ -69,19 +69,19 @@ def atomic_output(out_path, inputs=(), *, option: str = "-o"):
     out_path = Path(out_path)
     for src in inputs:
         if src is not None and (_same_file(out_path, Path(src)) or out_path.resolve() == Path(src).resolve()):
-            raise PhantomEOSError(f"{out_path}: refusing to overwrite an input ({Path(src).name}); choose another {option}")
+            raise OutputError(f"{out_path}: refusing to overwrite an input ({Path(src).name}); choose another {option}")
     kind = _run_file_kind(out_path)
     if kind:
-        raise PhantomEOSError(f"{out_path}: refusing to overwrite {kind}; choose another {option}")
+        raise OutputError(f"{out_path}: refusing to overwrite {kind}; choose another {option}")
     parent = out_path.parent if str(out_path.parent) else Path(".")
     if not parent.is_dir():
-        raise PhantomEOSError(f"{out_path}: output folder {parent} does not exist; create it or choose another {option}")
+        raise OutputError(f"{out_path}: output folder {parent} does not exist; create it or choose another {option}")
     if parent.stat().st_mode & 0o222 == 0:
-        raise PhantomEOSError(f"{out_path}: folder {parent} is read-only; write elsewhere with {option}")
+        raise OutputError(f"{out_path}: folder {parent} is read-only; write elsewhere with {option}")
     try:
         fd, tmp = tempfile.mkstemp(prefix="." + out_path.name + ".", suffix=".tmp", dir=parent)
     except OSError as exc:
-        raise PhantomEOSError(f"{out_path}: cannot write in {parent} ({exc.strerror}); choose another {option}") from None
+        raise OutputError(f"{out_path}: cannot write in {parent} ({exc.strerror}); choose another {option}") from None
     os.close(fd)
     umask = os.umask(0)
     os.umask(umask)

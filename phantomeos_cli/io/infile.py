@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import ParameterError
+from ..errors import InfileError, ParameterError
 
 
 
@@ -50,9 +50,9 @@ def read_infile(path) -> dict:
     try:
         text = path.read_text(errors="replace")
     except FileNotFoundError:
-        raise ParameterError(f"{path}: parameter file not found; give the run's .in file with --infile") from None
+        raise InfileError(f"{path}: parameter file not found; give the run's .in file with --infile") from None
     except OSError as exc:
-        raise ParameterError(f"{path}: cannot read parameter file ({exc.strerror})") from None
+        raise InfileError(f"{path}: cannot read parameter file ({exc.strerror})") from None
     return parse_infile_text(text, str(path))
 
 

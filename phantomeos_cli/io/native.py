@@ -234,6 +234,8 @@ def read_native(path, columns=None):
     path = Path(path)
     try:
         layout = scan(path)
+    except DumpReadError:
+        raise
     except (EOFError, ValueError, IndexError, UnicodeError) as exc:
         raise DumpReadError(f"{path}: cannot read as a Phantom dump, the file may be truncated or corrupt "
                             f"({exc})") from None

@@ -17,18 +17,8 @@ import numpy as np
 
 from .. import __version__
 from ..quantities import QUANTITY_DIMENSIONS
-from ..errors import PhantomEOSError
-from ..units import CGS_UNIT_NAMES, Units
+from ..units import Units, dataset_units
 from .atomic import atomic_output
-
-CODE_UNIT_TEXT = {
-    "density": "code units (umass/udist^3)",
-    "pressure": "code units (umass/(udist utime^2))",
-    "velocity": "code units (udist/utime)",
-    "specific_energy": "code units ((udist/utime)^2)",
-    "temperature": "K",
-    "dimensionless": "dimensionless",
-}
 
 #: dimensions of known extra outputs (anything else is written as dimensionless)
 EXTRA_DIMENSIONS = {"kappa_bar": "opacity", "kappa_part": "opacity"}
@@ -47,15 +37,6 @@ def output_path_for(dump_path: Path, out: Path | None, many: bool, suffix: str =
     if out.is_dir() or many or str(out).endswith(os.sep):
         return out / name
     return out
-
-
-def dataset_units(dimension: str, units: Units, system: str) -> tuple[str, float]:
-    """(units text, factor to cgs) for a dataset written in ``system`` ('code' or 'cgs')."""
-    if dimension == "opacity":
-        return "cm^2/g", 1.0
-    if system == "cgs" or dimension in ("temperature", "dimensionless"):
-        return (CGS_UNIT_NAMES[dimension] or "dimensionless"), 1.0
-    return CODE_UNIT_TEXT[dimension], units.cgs_factor(dimension)
 
 
 def columns_for_output(dr, system: str = "code") -> dict:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import PhantomEOSError
+from ..errors import OutputError, ParameterError
 from .atomic import atomic_output
 from .native import NotHandled, scan
 
@@ -42,7 +42,7 @@ def tags_for(dr, existing) -> dict:
         if tag in existing:
             tag = tag + "_eos"
         if len(tag) > 16:
-            raise PhantomEOSError(f"array name {tag!r} is longer than Phantom's 16-character tags")
+            raise OutputError(f"array name {tag!r} is longer than Phantom's 16-character tags")
         out[q] = tag
     return out
 
@@ -53,7 +53,7 @@ def _copy_range(src, dst, start: int, stop: int, chunk: int = 1 << 24) -> None:
     while left > 0:
         buf = src.read(min(chunk, left))
         if not buf:
-            raise PhantomEOSError(f"{src.name}: file ended early while copying")
+            raise OutputError(f"{src.name}: file ended early while copying")
         dst.write(buf)
         left -= len(buf)
 
@@ -69,20 +69,20 @@ def write_phantom_dump(dr, out_path, *, system: str = "code") -> tuple[Path, dic
     """Write the dump of ``dr`` plus its recomputed columns to ``out_path`` (atomically: a temporary
     file in the same folder, then a rename).  Returns (path, {quantity: tag written})."""
     if system != "code":
-        raise PhantomEOSError("--format phantom writes code units (T in K), as Phantom's dumps hold them; "
+        raise ParameterError("--format phantom writes code units (T in K), as Phantom's dumps hold them; "
                               "drop --units cgs, or use --format h5 for cgs columns")
     src_path = Path(dr.dump.path)
     if dr.dump.format != "phantom":
-        raise PhantomEOSError(f"{src_path}: --format phantom copies a native dump and adds columns; this is an "
+        raise OutputError(f"{src_path}: --format phantom copies a native dump and adds columns; this is an "
                               f"HDF5 file: give the native dump, or use --format h5")
     try:
         layout = scan(src_path)
     except NotHandled as exc:
-        raise PhantomEOSError(f"{src_path}: --format phantom cannot extend this layout ({exc}); use --format h5") from None
+        raise OutputError(f"{src_path}: --format phantom cannot extend this layout ({exc}); use --format h5") from None
     except EOFError as exc:
-        raise PhantomEOSError(f"{src_path}: cannot map the dump ({exc})") from None
+        raise OutputError(f"{src_path}: cannot map the dump ({exc})") from None
     if not layout.blocks:
-        raise PhantomEOSError(f"{src_path}: the dump has no particle block")
+        raise OutputError(f"{src_path}: the dump has no particle block")
     block = layout.blocks[0]
     npart = block.n
     existing = {r.raw_tag for r in block.arrays} | {r.tag for r in block.arrays}
@@ -91,7 +91,7 @@ def write_phantom_dump(dr, out_path, *, system: str = "code") -> tuple[Path, dic
     tags = tags_for(dr, existing)
     rows = np.asarray(dr.index, dtype=np.int64) - 1
     if rows.size and (rows.min() < 0 or rows.max() >= npart):
-        raise PhantomEOSError(f"{src_path}: result rows do not match the dump's {npart} particles")
+        raise OutputError(f"{src_path}: result rows do not match the dump's {npart} particles")
     f8 = np.dtype(layout.endian + "f8")
 
     out_path = Path(out_path)
