@@ -3,7 +3,7 @@
 What is counted, per quantity (density, pressure, sound_speed, temperature, and gamma/mu where the
 EOS yields them): NaN, +inf, -inf, negative and zero values; min/median/max over the finite values
 (code units, T in K; cgs with ``system='cgs'``).  Also: particles at the cs_min floor for the locally
-isothermal discs (ieos 3, 6, 7, 13, 14, where Phantom applies P/rho = max(P/rho, cs_min^2)),
+isothermal discs (the EOS whose registry entry names the floor: Phantom applies P/rho = max(P/rho, cs_min^2)),
 particles the EOS flagged (Phantom fatal cases, unconverged solvers), and, when the dump stores
 pressure or temperature, the worst relative difference stored vs recomputed (from
 :mod:`phantomeos_cli.stored`, which also explains the differences expected from float32 h and
@@ -25,8 +25,6 @@ import numpy as np
 
 from ..quantities import QUANTITY_DIMENSIONS
 
-#: ieos that floor P/rho at cs_min^2 (eos.f90 cases 3, 6, 7, 13, 14)
-FLOOR_IEOS = frozenset({3, 6, 7, 13, 14})
 #: outputs in which NaN/inf is a hard problem
 OUTPUTS = ("pressure", "sound_speed", "temperature", "gamma", "mu")
 #: quantities for which a negative value is suspicious
@@ -140,13 +138,15 @@ def _stats(name: str, arr: np.ndarray, units: str) -> QuantityCheck:
 
 
 def count_at_floor(dr) -> tuple[float | None, int | None]:
-    """(cs_min, particles at the floor) for ieos 3, 6, 7, 13, 14; (None, None) otherwise.
+    """(floor, particles at it) for an EOS whose registry entry names a floor (cs_min of the locally
+    isothermal discs); (None, None) otherwise.
 
     The models return cs = sqrt(P/rho) with P/rho = cs_min^2 exactly for floored particles, so the
     test is cs == sqrt(cs_min*cs_min) (exact); without cs, |P/rho - cs_min^2| <= 4 ulp."""
-    if int(dr.ieos) not in FLOOR_IEOS or "cs_min" not in dr.params.values:
+    floor = dr.model.floor
+    if floor is None or floor not in dr.params.values:
         return None, None
-    cs_min = float(dr.params.values["cs_min"])
+    cs_min = float(dr.params.values[floor])
     floor2 = cs_min * cs_min
     if "sound_speed" in dr.result:
         return cs_min, int(np.count_nonzero(dr.result["sound_speed"] == np.sqrt(floor2)))

@@ -9,8 +9,8 @@ Library functions take a :class:`~phantomeos_cli.pipeline.DumpResult` (what
     fig, info = profile_figure(dr)         # a matplotlib Figure, to adjust or save yourself
 
 Radius: spherical r from the origin for stars and spheres, cylindrical R = sqrt(x^2 + y^2) from the
-origin for discs; a dump counts as a disc when it has sink particles or its ieos is a locally
-isothermal disc (3, 6, 7, 13, 14).  ``geometry=`` overrides.  Particles whose value (or radius) is
+origin for discs; a dump counts as a disc when it has sink particles or its EOS's registry entry
+says geometry 'disc' (the locally isothermal discs).  ``geometry=`` overrides.  Particles whose value (or radius) is
 NaN or infinite are left out of the plot and counted in its title.  An axis is logarithmic when
 every shown value is positive and the 1st-99th percentile range spans at least a factor 10.
 
@@ -36,8 +36,6 @@ PLOT_QUANTITIES = {
     "density": "density",
 }
 _ALIASES = {"T": "temperature", "P": "pressure", "cs": "sound_speed", "rho": "density", "spsound": "sound_speed"}
-#: ieos whose temperature is a prescribed function of position in a disc
-DISC_IEOS = frozenset({3, 6, 7, 13, 14})
 GEOMETRIES = ("spherical", "cylindrical")
 KINDS = ("profile", "hist")
 
@@ -53,12 +51,13 @@ def canonical_quantity(quantity: str) -> str:
 
 
 def geometry_for(dr, geometry: str | None = None) -> str:
-    """'cylindrical' for discs (sinks present, or ieos 3, 6, 7, 13, 14), else 'spherical'; or ``geometry``."""
+    """'cylindrical' for discs (the EOS's registry geometry is 'disc', or the dump has sinks), else
+    'spherical'; or ``geometry``."""
     if geometry is not None:
         if geometry not in GEOMETRIES:
             raise ParameterError(f"radius {geometry!r}: choose spherical or cylindrical")
         return geometry
-    return "cylindrical" if (dr.dump.nsink > 0 or int(dr.ieos) in DISC_IEOS) else "spherical"
+    return "cylindrical" if (dr.dump.nsink > 0 or dr.model.geometry == "disc") else "spherical"
 
 
 def gas_positions(dr) -> np.ndarray:

@@ -19,7 +19,7 @@ def check(dumps, units_system, brief, infile, set_, tables, strict):
 
     DUMPS are files or folders of dumps. Prints one summary line per dump (OK, or WARN with the
     reasons), then the details: NaN/inf/negative/zero counts and min/median/max of each
-    quantity, particles at the cs_min floor (ieos 3, 6, 7, 13, 14), flagged particles and, when
+    quantity, particles at the EOS's floor (cs_min of the locally isothermal discs), flagged particles and, when
     the dump stores pressure or temperature, the worst relative difference stored vs recomputed.
 
     \b

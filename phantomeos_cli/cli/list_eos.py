@@ -16,3 +16,9 @@ def list_eos():
         click.echo(f"{ieos:>3}  {m.name}")
         click.echo(f"     needs {', '.join(sorted(m.needs))}; yields {', '.join(sorted(m.yields))}; "
                    f"parameters {', '.join(m.param_names()) or '-'}")
+        facts = [f"centre: {m.centre}" if m.centre else "", f"floor: {m.floor}^2 on P/rho" if m.floor else "",
+                 f"tables: {m.tables}" if m.tables else "",
+                 f"iterative (tolerance {m.tolerance:g})" if m.iterative else ""]
+        facts = [f for f in facts if f]
+        if facts:
+            click.echo(f"     {'; '.join(facts)}")

@@ -48,13 +48,34 @@ def _check_infile(ctx, param, value):
     return value
 
 
+def ieos_where(predicate) -> str:
+    """'10, 15, 16, 24': the registered ieos whose model satisfies ``predicate``."""
+    from ..eos import all_models
+
+    return ", ".join(str(i) for i, m in all_models().items() if predicate(m))
+
+
+class RegistryHelpOption(click.Option):
+    """An option whose help text names ieos taken from the registry; filled in only when help is
+    shown, so other commands do not load every EOS to build their help."""
+
+    def __init__(self, *args, help_template: str, predicate, **kwargs):
+        self.help_template, self.predicate = help_template, predicate
+        super().__init__(*args, help=help_template.replace("{ieos}", "..."), **kwargs)
+
+    def get_help_record(self, ctx):
+        self.help = self.help_template.format(ieos=ieos_where(self.predicate))
+        return super().get_help_record(ctx)
+
+
 def parameter_options(func):
     """Options shared by every command that evaluates an EOS (defined once)."""
     func = click.option("--strict", is_flag=True,
                         help="Fail instead of writing NaN where Phantom would stop (fatal) or a solver fails.")(func)
-    func = click.option("--tables", type=click.Path(), default=None, callback=_check_tables_dir,
-                        help="Folder with Phantom's EOS tables (ieos 10, 15, 16, 24): a Phantom checkout, its "
-                             "data/eos, or the folder itself. Default: $PHANTOM_EOS_TABLES.")(func)
+    func = click.option("--tables", type=click.Path(), default=None, callback=_check_tables_dir, cls=RegistryHelpOption,
+                        predicate=lambda m: m.needs_tables,
+                        help_template="Folder with Phantom's EOS tables (ieos {ieos}): a Phantom checkout, its "
+                                      "data/eos, or the folder itself. Default: $PHANTOM_EOS_TABLES.")(func)
     func = click.option("--set", "set_", multiple=True, metavar="NAME=VALUE",
                         help="Override a parameter (Phantom's names: ieos, mu, gamma, polyk, qfacdisc, X, Z, ...). "
                              "Beats the .in file, which beats the dump header, which beats Phantom's default. "

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import click
 
-from .options import library_errors, parameter_options
+from .options import RegistryHelpOption, library_errors, parameter_options
 
 PLOT_QUANTITY_CHOICES = ("temperature", "pressure", "sound_speed", "density")
 
@@ -20,8 +20,9 @@ PLOT_QUANTITY_CHOICES = ("temperature", "pressure", "sound_speed", "density")
 @click.option("--units", "units_system", type=click.Choice(["code", "cgs"]), default="code", show_default=True,
               help="Units of the axes (temperature is always K).")
 @click.option("--radius", "geometry", type=click.Choice(["spherical", "cylindrical"]), default=None,
-              help="Radius for profiles, from the origin. Default: cylindrical R for discs (dumps with "
-                   "sinks, or ieos 3, 6, 7, 13, 14), spherical r otherwise.")
+              cls=RegistryHelpOption, predicate=lambda m: m.geometry == "disc",
+              help_template="Radius for profiles, from the origin. Default: cylindrical R for discs (dumps with "
+                            "sinks, or ieos {ieos}), spherical r otherwise.")
 @parameter_options
 @library_errors
 def plot(dump, quantity, kind, output, units_system, geometry, infile, set_, tables, strict):

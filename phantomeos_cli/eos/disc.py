@@ -38,7 +38,11 @@ def _r2_from(xyz: np.ndarray, cx: float = 0.0, cy: float = 0.0, cz: float = 0.0)
     return dx * dx + dy * dy + dz * dz
 
 
-@register(3, "locally isothermal disc (about the origin)", needs=("xyz",), yields=_YIELDS, parameters=_PARAMS)
+_DISC = dict(geometry="disc", floor="cs_min")
+
+
+@register(3, "locally isothermal disc (about the origin)", needs=("xyz",), yields=_YIELDS, parameters=_PARAMS,
+          centre="origin", **_DISC)
 def locally_isothermal(state: EOSState, p) -> dict:
     """P/rho = max(polyk (x^2+y^2+z^2)^(-qfacdisc), cs_min^2); r is spherical, from the origin."""
     r2 = _r2_from(state.xyz)
@@ -58,7 +62,7 @@ def effective_isink(isink: int, nsink: int) -> int:
 
 
 @register(6, "locally isothermal disc (about sink isink)", needs=("xyz", "sinks"), yields=_YIELDS,
-          parameters=_PARAMS + (ISINK,))
+          parameters=_PARAMS + (ISINK,), centre="sink isink", **_DISC)
 def locally_isothermal_sink(state: EOSState, p) -> dict:
     """As ieos 3 but r measured from sink ``isink`` (1-based; 0 means 1, as init_eos sets it)."""
     sinks = state.sinks
@@ -94,14 +98,14 @@ def _farris(state: EOSState, p, sinks: np.ndarray) -> dict:
 
 
 @register(13, "locally isothermal, Farris et al. (2014) generalised to N sinks", needs=("xyz", "sinks"),
-          yields=_YIELDS, parameters=_PARAMS)
+          yields=_YIELDS, parameters=_PARAMS, centre="all sinks (mass-weighted)", **_DISC)
 def farris_nsinks(state: EOSState, p) -> dict:
     """Case 13: the Farris prescription summed over every sink."""
     return _farris(state, p, state.sinks)
 
 
 @register(14, "locally isothermal, Farris et al. (2014) binary", needs=("xyz", "sinks"), yields=_YIELDS,
-          parameters=_PARAMS)
+          parameters=_PARAMS, centre="sinks 1 and 2 (mass-weighted)", **_DISC)
 def farris_binary(state: EOSState, p) -> dict:
     """Case 14: the Farris prescription with sinks 1 and 2 only, whatever nptmass is.
 

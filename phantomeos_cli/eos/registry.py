@@ -38,6 +38,10 @@ from ..units import Units
 INPUT_NAMES = ("rho", "u", "xyz", "sinks", "temperature", "tables", "composition")
 #: every output name a model may declare
 OUTPUT_NAMES = ("pressure", "sound_speed", "temperature", "gamma", "mu")
+#: centres an EOS's spatial law can have: the origin, sink ``isink`` (1-based; 0 means 1), every sink
+#: weighted by mass (Farris et al. 2014 generalised), the first two sinks (the Farris binary)
+CENTRES = ("origin", "sink isink", "all sinks (mass-weighted)", "sinks 1 and 2 (mass-weighted)")
+GEOMETRIES = ("disc",)
 
 
 @dataclass(frozen=True)
@@ -97,9 +101,26 @@ class EOSModel:
     #: relative accuracy promised against Phantom's own numbers (round-off for closed forms,
     #: the solver tolerance for iterative ones); the validation tests hold the model to it
     tolerance: float = 1e-13
+    #: where the EOS's spatial law is centred (plots and checks measure radii from it):
+    #: one of :data:`CENTRES`, or None when the EOS does not depend on position
+    centre: str | None = None
+    #: 'disc' (profiles against cylindrical R by default) or None (decided from the data)
+    geometry: str | None = None
+    #: name of the parameter whose square floors P/rho (Phantom's ``max(ponrho, cs_min**2)``), or None
+    floor: str | None = None
+    #: the table files the EOS reads, in words (empty: no tables)
+    tables: str = ""
+    #: plausible temperatures [K] for a run of this EOS (checks), or None where T means nothing
+    temperature_range: tuple | None = None
+    #: the Phantom routine the model follows
+    phantom_routine: str = ""
 
     def param_names(self) -> list[str]:
         return [p.name for p in self.parameters]
+
+    @property
+    def needs_tables(self) -> bool:
+        return bool(self.tables)
 
 
 #: modules of ``phantomeos_cli.eos`` that hold no model (every other module or subpackage is a family)
@@ -110,8 +131,17 @@ _LOADED = False
 
 
 def register(ieos: int, name: str, *, needs=("rho",), optional=(), yields=("pressure", "sound_speed"),
-             parameters=(), description: str = "", iterative: bool = False, tolerance: float = 1e-13):
-    """Decorator adding a model function to the registry under ``ieos``."""
+             parameters=(), description: str = "", iterative: bool = False, tolerance: float = 1e-13,
+             centre: str | None = None, geometry: str | None = None, floor: str | None = None,
+             tables: str = "", temperature_range: tuple | None = None, phantom_routine: str = ""):
+    """Decorator adding a model function to the registry under ``ieos``; every keyword is a field
+    of :class:`EOSModel` (what the CLI, checks, plots and docs know about the EOS)."""
+    if centre is not None and centre not in CENTRES:
+        raise ValueError(f"ieos {ieos}: centre {centre!r} is not one of {CENTRES}")
+    if geometry is not None and geometry not in GEOMETRIES:
+        raise ValueError(f"ieos {ieos}: geometry {geometry!r} is not one of {GEOMETRIES}")
+    if floor is not None and floor not in {p.name for p in parameters}:
+        raise ValueError(f"ieos {ieos}: floor {floor!r} is not one of its parameters")
     for n in tuple(needs) + tuple(optional):
         if n not in INPUT_NAMES:
             raise ValueError(f"unknown input name {n!r} for ieos {ieos}")
@@ -124,7 +154,8 @@ def register(ieos: int, name: str, *, needs=("rho",), optional=(), yields=("pres
             raise ValueError(f"ieos {ieos} registered twice ({_REGISTRY[ieos].func.__module__}, {func.__module__})")
         _REGISTRY[ieos] = EOSModel(ieos, name, func, frozenset(needs) | {"rho"}, frozenset(optional),
                                    frozenset(yields), tuple(parameters), description or (func.__doc__ or "").strip(),
-                                   iterative, tolerance)
+                                   iterative, tolerance, centre, geometry, floor, tables, temperature_range,
+                                   phantom_routine or f"eos.f90: equationofstate case({ieos})")
         return func
 
     return deco

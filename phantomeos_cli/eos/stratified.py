@@ -76,7 +76,8 @@ def _max_nan_propagating(a, b):
 
 @register(7, "vertically stratified locally isothermal disc", needs=("xyz",),
           yields=("pressure", "sound_speed", "temperature"),
-          parameters=(POLYK, POLYK2, QFACDISC, QFACDISC2, ISTRAT, ALPHA_Z, BETA_Z, Z0, CS_MIN, MU))
+          parameters=(POLYK, POLYK2, QFACDISC, QFACDISC2, ISTRAT, ALPHA_Z, BETA_Z, Z0, CS_MIN, MU),
+          centre="origin", geometry="disc", floor="cs_min", phantom_routine="eos_stratified.f90: get_eos_stratified")
 def stratified(state: EOSState, p) -> dict:
     """eos.f90 case(7): get_eos_stratified, then the cs_min floor."""
     xyz = state.xyz

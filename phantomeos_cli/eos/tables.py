@@ -1,4 +1,4 @@
-"""Finding and caching Phantom's EOS table files (ieos 10, 15, 16, 24).
+"""Finding and caching Phantom's EOS table files (the EOS whose registry entry names tables).
 
 Search order: the directory given explicitly (``--tables DIR`` or ``compute(..., tables=DIR)``),
 then ``$PHANTOM_EOS_TABLES``, then folders a model names from the run's parameters, then the run's
