@@ -1,5 +1,4 @@
 """phantom-eos sanity check (phantomeos_cli.analysis.check and `phantom-eos check`), on copies of the sample dumps."""
-import dataclasses
 import shutil
 from pathlib import Path
 
@@ -38,9 +37,7 @@ def _disc_T(dump, mu=2.381):
 
 def _with_columns(dump, **cols):
     """A copy of ``dump`` with some columns replaced or added (full length, dump order)."""
-    merged = {k: np.asarray(dump.column(k)) for k in dump.columns}
-    merged.update(cols)
-    return dataclasses.replace(dump, columns=merged)
+    return dump.with_columns(**cols)
 
 
 def _bad_star(run, n_bad=4):

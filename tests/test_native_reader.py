@@ -29,7 +29,12 @@ def assert_same_dump(a, b):
         x, y = np.asarray(a.columns[c]), np.asarray(b.columns[c])
         assert x.dtype == y.dtype, c
         np.testing.assert_array_equal(x, y, err_msg=c)
-    np.testing.assert_array_equal(a.index, b.index)
+    if int(b.header.get("nblocks", 1)) > 1:
+        # sarracen's row labels restart in every MPI block; ours are the positions in the file
+        assert len(set(b.index.tolist())) < b.n
+        np.testing.assert_array_equal(a.index, np.arange(1, a.n_rows + 1)[np.asarray(a.source.read("h", 0, a.n_rows)) > 0])
+    else:
+        np.testing.assert_array_equal(a.index, b.index)
     assert list(a.sinks) == list(b.sinks)
     for c in b.sinks:
         assert a.sinks[c].dtype == b.sinks[c].dtype
@@ -79,10 +84,10 @@ def test_reads_only_what_the_eos_uses(monkeypatch):
     calls = []
     real = phantom_native.read_array
 
-    def spy(layout, rec):
+    def spy(layout, rec, *args):
         if rec.n > 1:  # particle arrays (the sample disc has one sink)
             calls.append(rec.tag)
-        return real(layout, rec)
+        return real(layout, rec, *args)
 
     monkeypatch.setattr(phantom_native, "read_array", spy)
     d = read_dump(SAMPLES / "disc_00000")
@@ -108,12 +113,3 @@ def test_truncated_and_bad_files_are_one_line(tmp_path):
     p.write_bytes(bytes(bad))
     with pytest.raises(DumpReadError, match="capture pattern"):
         read_dump(p)
-
-
-def test_several_mpi_blocks_fall_back_to_sarracen(monkeypatch):
-    def refuse(path, columns=None):
-        raise phantom_native.NotHandled("2 MPI blocks")
-
-    monkeypatch.setattr(phantom_native, "read_native", refuse)
-    d = read_dump(SAMPLES / "star_00000")
-    assert isinstance(d.columns, dict)  # sarracen's eager dict

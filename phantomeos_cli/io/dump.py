@@ -13,9 +13,9 @@ from __future__ import annotations
 import math
 import re
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Callable, Iterator, Mapping
 
 import numpy as np
 
@@ -53,33 +53,176 @@ class LazyColumns(Mapping):
         return list(self._arrays)
 
 
+class RowSource:
+    """The particle rows of a file, readable in any contiguous range: the chunked path reads through
+    this, so memory is bounded by the chunk, not by the dump.
+
+    ``n_rows`` rows in file order (every particle, h <= 0 included); ``dtypes`` maps column names to
+    their dtypes; :meth:`read` returns rows [start, stop) of a column in native byte order;
+    :meth:`file_index` the 1-based positions in the file of rows [start, stop)."""
+
+    n_rows: int = 0
+    dtypes: dict
+
+    def read(self, name: str, start: int, stop: int) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def file_index(self, start: int, stop: int) -> np.ndarray:
+        return np.arange(start + 1, stop + 1, dtype=np.int64)
+
+    def names(self) -> list[str]:
+        return list(self.dtypes)
+
+
+class ArraySource(RowSource):
+    """Rows held in memory (a sarracen DataFrame, arrays built by hand); ``index`` gives their
+    1-based file positions (default 1..N)."""
+
+    def __init__(self, columns: Mapping, index=None):
+        self._columns = columns
+        n = None
+        self.dtypes = {}
+        for k in columns:
+            a = np.asarray(columns[k])
+            self.dtypes[k] = a.dtype
+            n = a.shape[0] if n is None else n
+        self.n_rows = int(n if n is not None else (len(index) if index is not None else 0))
+        self._index = None if index is None else np.asarray(index, dtype=np.int64)
+
+    def read(self, name: str, start: int, stop: int) -> np.ndarray:
+        return np.asarray(self._columns[name])[start:stop]
+
+    def file_index(self, start: int, stop: int) -> np.ndarray:
+        if self._index is None:
+            return super().file_index(start, stop)
+        return self._index[start:stop]
+
+
 @dataclass
+class Chunk:
+    """Rows [start, stop) of a :class:`RowSource`: the columns asked for and their file positions."""
+
+    start: int
+    stop: int
+    columns: dict
+    index: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.stop - self.start
+
+
 class Dump:
     """A Phantom dump: per-particle ``columns`` (code units), ``header``, ``sinks``, ``units``.
 
     ``columns`` maps names (x, y, z, h, u, itype, dustfrac, pressure, temperature, ...) to (N,)
-    arrays; ``sinks`` maps sink column names (x, y, z, m, h, ...) to (nsink,) arrays.
-    ``header['massoftype']`` is an array over types; ``index`` the 1-based file positions.
+    arrays of the active particles (h > 0, as sarracen returns them); ``index`` holds their 1-based
+    positions in the file.  Both are read on first use.  ``source`` reads the file's rows (all of
+    them, in file order) chunk by chunk: :meth:`chunks` is how large dumps are processed in bounded
+    memory.  ``sinks`` maps sink column names (x, y, z, m, h, ...) to (nsink,) arrays;
+    ``header['massoftype']`` is an array over types; ``warnings`` notes about the file itself (e.g.
+    bytes after its last record).  Build one from arrays with ``Dump(path, format, header, units,
+    columns=..., index=...)``.
     """
 
-    path: Path
-    format: str
-    header: dict
-    units: Units
-    columns: Mapping
-    index: np.ndarray
-    sinks: dict = field(default_factory=dict)
+    def __init__(self, path, format: str, header: dict, units: Units, columns: Mapping | None = None,
+                 index=None, sinks: dict | None = None, source: RowSource | None = None,
+                 warnings: list | None = None, layout=None):
+        self.path = Path(path)
+        self.format = format
+        self.header = header
+        self.units = units
+        self.sinks = dict(sinks or {})
+        self.warnings = list(warnings or [])
+        self.layout = layout  # the format's own map of the file (native: record offsets), if any
+        if source is None:
+            if columns is None:
+                raise ValueError("Dump needs columns or a source")
+            source = ArraySource(columns, index)
+            if index is None:
+                index = source.file_index(0, source.n_rows)
+        self.source = source
+        self._columns = columns
+        self._index = None if index is None else np.asarray(index, dtype=np.int64)
+        self._keep = None
+        self._h_active = None
+
+    # ---------------------------------------------------------------- whole-array view (h > 0)
+    def _active(self):
+        """Rows of the source with h > 0 (None: all of them), computed once."""
+        if self._index is None:
+            src = self.source
+            if "h" in src.dtypes:
+                h = src.read("h", 0, src.n_rows)
+                active = h > 0
+                self._keep = None if active.all() else np.flatnonzero(active)
+                self._h_active = h if self._keep is None else h[self._keep]  # the 'h' column, read once
+            idx = src.file_index(0, src.n_rows)
+            self._index = idx if self._keep is None else idx[self._keep]
+        return self._keep
+
+    @property
+    def index(self) -> np.ndarray:
+        self._active()
+        return self._index
+
+    @property
+    def columns(self) -> Mapping:
+        if self._columns is None:
+            keep = self._active()
+            src = self.source
+
+            def loader(name):
+                def load():
+                    if name == "h" and self._h_active is not None:
+                        return self._h_active
+                    arr = src.read(name, 0, src.n_rows)
+                    return arr if keep is None else arr[keep]
+                return load
+
+            cols = LazyColumns({name: loader(name) for name in src.names()})
+            cols._loaders.update(self._derived_loaders(cols))
+            self._columns = cols
+        return self._columns
+
+    def _derived_loaders(self, cols: LazyColumns) -> dict:
+        """sarracen's per-particle 'mass' column where it adds one: several particle types among the
+        active ones (massoftype by type), or APR levels (massoftype(1) / 2^(level-1))."""
+        mot = self.massoftype()
+        if mot.size == 0 or "mass" in cols:
+            return {}
+        if "itype" in cols:
+            it = np.asarray(cols["itype"], dtype=np.int64)
+            if np.unique(it).size > 1:
+                return {"mass": lambda: mot[np.clip(it, 1, mot.size) - 1]}
+            return {}
+        if "apr_level" in cols:
+            return {"mass": lambda: mot[0] / (np.float64(2) ** (np.asarray(cols["apr_level"], np.float64) - 1))}
+        return {}
 
     @property
     def n(self) -> int:
         return int(self.index.shape[0])
 
     @property
-    def nsink(self) -> int:
-        return int(len(self.sinks.get("x", ())))
+    def n_rows(self) -> int:
+        """Particles in the file, h <= 0 included."""
+        return int(self.source.n_rows)
+
+    # ---------------------------------------------------------------- chunked view (file rows)
+    def chunks(self, names, chunk: int, start: int = 0, stop: int | None = None) -> Iterator[Chunk]:
+        """Rows [start, stop) of the file (every particle, in file order) in chunks of ``chunk``
+        rows, with the columns ``names`` that the file has (others are left out)."""
+        src = self.source
+        stop = src.n_rows if stop is None else min(int(stop), src.n_rows)
+        chunk = max(int(chunk), 1)
+        names = [n for n in dict.fromkeys(names) if n in src.dtypes]
+        for a in range(int(start), stop, chunk):
+            b = min(a + chunk, stop)
+            yield Chunk(a, b, {n: src.read(n, a, b) for n in names}, src.file_index(a, b))
 
     def has(self, name: str) -> bool:
-        return name in self.columns
+        return name in self.source.dtypes or name in self.columns
 
     def column(self, name: str) -> np.ndarray:
         try:
@@ -95,6 +238,10 @@ class Dump:
 
     def xyz(self) -> np.ndarray:
         return np.column_stack([np.asarray(self.column(c), dtype=np.float64) for c in ("x", "y", "z")])
+
+    @property
+    def nsink(self) -> int:
+        return int(len(self.sinks.get("x", ())))
 
     def sink_array(self) -> np.ndarray:
         """(nsink, 4): x, y, z, m in code units."""
@@ -128,10 +275,22 @@ class Dump:
             return False
 
     def dustfrac_columns(self) -> list[str]:
-        return sorted(c for c in self.columns if c.startswith("dustfrac"))
+        names = self.source.names() if self._columns is None else list(self.columns)
+        return sorted(c for c in names if c.startswith("dustfrac"))
 
     def massoftype(self) -> np.ndarray:
         return np.asarray(self.header.get("massoftype", []), dtype=np.float64)
+
+    def with_columns(self, **columns) -> "Dump":
+        """An in-memory copy with some columns of the active rows replaced or added (each an (N,)
+        array in the order of ``index``); the file is not touched."""
+        merged = {k: np.asarray(self.column(k)) for k in self.columns}
+        merged.update({k: np.asarray(v) for k, v in columns.items()})
+        return Dump(self.path, self.format, self.header, self.units, columns=merged, index=self.index,
+                    sinks=self.sinks, warnings=self.warnings)
+
+    def __repr__(self) -> str:
+        return f"Dump({str(self.path)!r}, format={self.format!r}, n_rows={self.n_rows}, nsink={self.nsink})"
 
 
 def canonical_header(params: Mapping) -> dict:

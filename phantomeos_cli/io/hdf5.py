@@ -22,16 +22,32 @@ split from ``xyz``, ``h``, ``u``, ``itype``...; header with ``massoftype``/``npa
 """
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import DumpReadError
-from .dump import Dump, LazyColumns, check_header
+from .dump import Dump, RowSource, check_header
 from ..units import Units
 
 #: header keys without which no EOS can be computed from the file
 REQUIRED_HEADER = ("hfact", "massoftype")
+
+
+@contextlib.contextmanager
+def h5_errors(path: Path, what: str):
+    """Any error h5py raises while reading (corrupt metadata gives OSError, RuntimeError, KeyError,
+    ValueError, UnicodeDecodeError, ...) becomes one :class:`DumpReadError` line naming the file."""
+    try:
+        yield
+    except DumpReadError:
+        raise
+    except MemoryError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - h5py has no common base for its read errors
+        raise DumpReadError(f"{path}: cannot read {what} ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}); "
+                            f"the file may be truncated or corrupt (re-convert the dump with phantom2hdf5)") from None
 
 
 def _open(path: Path):
@@ -40,7 +56,8 @@ def _open(path: Path):
     try:
         return h5py.File(path, "r")
     except OSError as exc:
-        raise DumpReadError(f"{path}: cannot open as HDF5, the file may be truncated or corrupt ({exc})") from None
+        raise DumpReadError(f"{path}: cannot open as HDF5, the file may be truncated or corrupt "
+                            f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
 
 
 def _scalar(value):
@@ -97,54 +114,67 @@ def _group(f, name: str, path: Path, required: bool):
     return g
 
 
-def _column_loaders(path: Path, group: str, datasets: dict, n: int, keep) -> dict:
-    """name -> loader for each particle dataset of length n: (n,) arrays under their own name,
-    (n, 3) ``<base>xyz`` split into ``<base>x``, ``<base>y``, ``<base>z``, other (n, k) arrays into
-    ``<name>1..k`` (``<name>`` alone when k = 1).  ``keep`` selects the active rows (or None)."""
+class HDF5Source(RowSource):
+    """Rows of ``/particles`` read as hyperslabs (rows [start, stop) of a dataset, or of one of its
+    components), so chunks are read without the rest of the file.  (n, 3) ``<base>xyz`` datasets are
+    the columns ``<base>x``, ``<base>y``, ``<base>z``; other (n, k) arrays ``<name>1..k`` (``<name>``
+    alone when k = 1).  A dataset whose length differs from particles/h is an error when read (a
+    short u was once silently ignored).  In the older layout ``itype`` is Phantom's iphase, whose
+    sign marks inactive particles: its absolute value is the type."""
 
-    def loader(dsname, comp=None):
-        def load():
-            import h5py
-
-            try:
-                with h5py.File(path, "r") as f:
-                    ds = f[group][dsname]
-                    arr = ds[()] if comp is None else ds[:, comp]
-            except (OSError, KeyError) as exc:  # file changed or corrupt since it was opened
-                raise DumpReadError(f"{path}: cannot read {group}/{dsname} ({exc}); the file may be truncated "
-                                    f"or corrupt (re-convert the dump with phantom2hdf5)") from None
-            arr = np.asarray(arr)
-            if arr.dtype.kind not in "biuf":
-                raise DumpReadError(f"{path}: {group}/{dsname} holds {arr.dtype} values, not numbers; "
-                                    f"the file is corrupt (re-convert the dump with phantom2hdf5)")
-            return arr if keep is None else arr[keep]
-
-        return load
-
-    def wrong_length(dsname, shape):
-        def load():
-            raise DumpReadError(f"{path}: {group}/{dsname} has shape {shape}, expected ({n}, ...) like particles/h; "
-                                f"the file is corrupt (re-convert the dump with phantom2hdf5)")
-        return load
-
-    out = {}
-    for name, (shape, _dtype) in datasets.items():
-        if not shape or shape[0] != n:
-            out[name] = wrong_length(name, shape)  # an error when used (u of 5831 rows was silently ignored)
-            continue
-        if len(shape) == 1:
-            out[name] = loader(name)
-        elif len(shape) == 2 and shape[1] == 3 and name.endswith("xyz"):
-            base = name[:-3]
-            for i, c in enumerate("xyz"):
-                out[base + c] = loader(name, i)
-        elif len(shape) == 2:
-            if shape[1] == 1:
-                out[name] = loader(name, 0)
-            else:
+    def __init__(self, path: Path, datasets: dict, n: int, older: bool):
+        self.path, self.n_rows, self.older = path, int(n), older
+        self._map: dict = {}
+        self.dtypes = {}
+        for name, (shape, dtype) in datasets.items():
+            if not shape:
+                continue
+            if len(shape) == 1:
+                self._map[name] = (name, None, shape)
+            elif len(shape) == 2 and shape[1] == 3 and name.endswith("xyz"):
+                for i, c in enumerate("xyz"):
+                    self._map[name[:-3] + c] = (name, i, shape)
+            elif len(shape) == 2 and shape[1] == 1:
+                self._map[name] = (name, 0, shape)
+            elif len(shape) == 2:
                 for i in range(shape[1]):
-                    out[f"{name}{i + 1}"] = loader(name, i)
-    return out
+                    self._map[f"{name}{i + 1}"] = (name, i, shape)
+            else:
+                continue
+        for col, (name, _comp, _shape) in self._map.items():
+            self.dtypes[col] = np.dtype(datasets[name][1]).newbyteorder("=")
+        self._file = None
+
+    def _handle(self):
+        if self._file is None:
+            self._file = _open(self.path)
+        return self._file
+
+    def close(self) -> None:
+        if self._file is not None:
+            try:
+                self._file.close()
+            except Exception:  # noqa: BLE001 - closing a broken file must not raise
+                pass
+            self._file = None
+
+    def __del__(self):
+        self.close()
+
+    def read(self, name: str, start: int, stop: int) -> np.ndarray:
+        dsname, comp, shape = self._map[name]
+        if shape[0] != self.n_rows:
+            raise DumpReadError(f"{self.path}: particles/{dsname} has shape {shape}, expected ({self.n_rows}, ...) like "
+                                f"particles/h; the file is corrupt (re-convert the dump with phantom2hdf5)")
+        with h5_errors(self.path, f"particles/{dsname}"):
+            ds = self._handle()["particles"][dsname]
+            arr = np.asarray(ds[start:stop] if comp is None else ds[start:stop, comp])
+        if arr.dtype.kind not in "biuf":
+            raise DumpReadError(f"{self.path}: particles/{dsname} holds {arr.dtype} values, not numbers; "
+                                f"the file is corrupt (re-convert the dump with phantom2hdf5)")
+        if name == "itype" and self.older:
+            arr = np.abs(arr.astype(np.int64)).astype(arr.dtype)
+        return arr.astype(arr.dtype.newbyteorder("="), copy=False)
 
 
 def read_hdf5_dump(path, columns=None) -> Dump:
@@ -157,7 +187,7 @@ def read_hdf5_dump(path, columns=None) -> Dump:
     import h5py
 
     path = Path(path)
-    with _open(path) as f:
+    with _open(path) as f, h5_errors(path, "the header, particle list or sinks"):
         hgroup = _group(f, "header", path, required=True)
         pgroup = _group(f, "particles", path, required=True)
         sgroup = _group(f, "sinks", path, required=False)
@@ -184,23 +214,17 @@ def read_hdf5_dump(path, columns=None) -> Dump:
         if hds.dtype.kind != "f":
             raise DumpReadError(f"{path}: particles/h holds {hds.dtype} values, not reals; the file is corrupt "
                                 f"(re-convert the dump with phantom2hdf5)")
-        h = np.asarray(hds[()])
-        n_file = h.shape[0]
+        n_file = hds.shape[0]
         datasets = {k: (v.shape, v.dtype) for k, v in pgroup.items() if isinstance(v, h5py.Dataset)}
         if datasets["xyz"][0] != (n_file, 3):
             raise DumpReadError(f"{path}: particles/xyz has shape {datasets['xyz'][0]}, expected ({n_file}, 3)")
         older = "fileident" in hgroup
-        itype_file = None
         if "itype" in pgroup:
             its = pgroup["itype"]
             if not isinstance(its, h5py.Dataset) or its.shape != (n_file,) or its.dtype.kind not in "iu":
                 raise DumpReadError(f"{path}: particles/itype must be ({n_file},) integers like particles/h, got "
                                     f"{getattr(its, 'shape', 'a group')} {getattr(its, 'dtype', '')}; the file is "
                                     f"corrupt (re-convert the dump with phantom2hdf5)")
-            itype_file = np.asarray(its[()])
-            if older:
-                # Phantom's old writer stored iphase: +type when active, -type when inactive
-                itype_file = np.abs(itype_file.astype(np.int64)).astype(itype_file.dtype)
         sinks = {}
         if sgroup is not None and "xyz" in sgroup:
             sxyz = sgroup["xyz"]
@@ -223,22 +247,10 @@ def read_hdf5_dump(path, columns=None) -> Dump:
             if "m" not in sinks and nsink:
                 raise DumpReadError(f"{path}: sinks group has xyz but no m; not a Phantom sink block")
 
-    active = h > 0  # accreted / dead particles (h <= 0) are dropped, as the native reader does
-    keep = None if active.all() else np.flatnonzero(active)
-    index = np.flatnonzero(active).astype(np.int64) + 1
-    loaders = _column_loaders(path, "particles", datasets, n_file, keep)
-    h_active = h if keep is None else h[keep]
-    loaders["h"] = lambda: h_active
-    if itype_file is not None:
-        it_active = itype_file if keep is None else itype_file[keep]
-        loaders["itype"] = lambda: it_active
-    if itype_file is not None and np.unique(it_active).size > 1:
-        # per-particle mass, as sarracen gives multi-type native dumps
-        mot = np.asarray(header["massoftype"], dtype=np.float64)
-        loaders["mass"] = lambda: mot[np.clip(it_active.astype(np.int64), 1, mot.size) - 1]
-    cols = LazyColumns(loaders)
+    source = HDF5Source(path, datasets, n_file, older)
+    dump = Dump(path=path, format="hdf5", header=header, units=Units.from_header(header), sinks=sinks,
+                source=source)
     for name in columns or ():
-        if name in cols:
-            cols[name]  # read now, as asked
-    return Dump(path=path, format="hdf5", header=header, units=Units.from_header(header),
-                columns=cols, index=index, sinks=sinks)
+        if name in dump.columns:
+            dump.columns[name]  # read now, as asked
+    return dump

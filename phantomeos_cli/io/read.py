@@ -2,13 +2,34 @@
 content and hands it to the native, HDF5 or sarracen reader."""
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 
 from ..errors import DumpReadError
 from .dump import HDF5_MAGIC, Dump
 
+
+def check_regular_file(path: Path, what: str = "dump") -> None:
+    """A one-line error unless ``path`` is an existing regular file: a FIFO would block forever in
+    open(), a device or socket is never a dump.  Checked with stat, before anything opens it."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise DumpReadError(f"{path}: no such file; check the path (a {what} such as disc_00100)") from None
+    except OSError as exc:
+        raise DumpReadError(f"{path}: cannot open ({exc.strerror or exc})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise DumpReadError(f"{path}: is a directory, not a {what} file")
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a FIFO (named pipe)" if stat.S_ISFIFO(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
+                else "a device" if (stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)) else "not a regular file")
+        raise DumpReadError(f"{path}: is {kind}, not a {what} file; give the {what} itself")
+
+
 def detect_format(path: Path) -> str:
     """'hdf5' or 'phantom' from the file's first bytes; a one-line error otherwise."""
+    check_regular_file(path)
     try:
         with open(path, "rb") as fh:
             head = fh.read(8)
@@ -31,10 +52,10 @@ def detect_format(path: Path) -> str:
 
 def read_dump(path, *, columns=None, engine: str = "auto") -> Dump:
     """Read a native or HDF5 Phantom dump.  Columns are read lazily, on first use (``columns``:
-    names to read at once).  Native dumps: ``engine='auto'`` reads only the arrays used
-    (:mod:`phantomeos_cli.phantom_native`; the same result as sarracen, tested) and falls back to
-    sarracen for layouts it leaves alone (several MPI blocks); ``'sarracen'`` always uses sarracen,
-    which reads every array."""
+    names to read at once), and :meth:`Dump.chunks` reads rows chunk by chunk.  Native dumps:
+    ``engine='auto'`` is :mod:`.native` (every layout Phantom writes: MPI blocks, subrecords; the
+    same arrays as sarracen, tested); ``'sarracen'`` reads everything with sarracen (a reference for
+    tests; its row labels restart in each MPI block, so ``index`` is wrong for MPI dumps there)."""
     path = Path(path)
     fmt = detect_format(path)
     if fmt == "hdf5":
