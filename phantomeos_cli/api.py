@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 import numpy as np
 
+from . import parallel
 from .errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
 from .eos.registry import EOSModel, EOSState, get_model
 from .params import Params, resolve
@@ -19,7 +20,7 @@ class EOSResult(dict):
     ``ieos``: the equation of state evaluated; ``units``: the :class:`~phantomeos_cli.units.Units`
     the arrays are in (code units of that system; temperature in K), see :meth:`unit_of`;
     ``params``: the resolved :class:`~phantomeos_cli.params.Params` (``params.ignored``: names given
-    that this ieos does not use); ``flags``: {reason: count} of
+    that this ieos does not use); ``flag_masks``: {reason: bool mask}; ``flags``: {reason: count} of
     particles that got NaN where Phantom stops or has no value; ``iterations``/``converged``:
     per-particle solver diagnostics for iterative EOS (None otherwise); ``extra``: additional
     model outputs (e.g. opacities) not among the standard quantities.
@@ -29,6 +30,7 @@ class EOSResult(dict):
     units: Units
     params: Params
     flags: dict
+    flag_masks: dict
     iterations: np.ndarray | None
     converged: np.ndarray | None
     extra: dict
@@ -73,7 +75,7 @@ def compute(ieos: int, rho: ArrayLike, *, u=None, xyz=None, sinks=None, params: 
             units=None, quantities: Iterable[str] | None = None, temperature=None,
             header: Mapping | None = None, infile: Mapping | None = None, tables=None,
             composition: Mapping | None = None, strict: bool = False,
-            resolved: Params | None = None) -> EOSResult:
+            resolved: Params | None = None, threads: int | None = None) -> EOSResult:
     """Evaluate Phantom's ``ieos`` on N particles.
 
     rho, u: (N,) code units (rho is the *gas* density); xyz: (N, 3) code units; sinks: (nsink, 4)
@@ -81,7 +83,9 @@ def compute(ieos: int, rho: ArrayLike, *, u=None, xyz=None, sinks=None, params: 
     per-particle mu/gamma/X/Z); units: {udist, umass, utime} cgs (default: code units = cgs);
     temperature: (N,) initial guess for iterative EOS or state temperature (ieos 16, 21), K.
     Returns an :class:`EOSResult` with the requested ``quantities`` (default: all the model yields):
-    pressure, sound_speed in code units, temperature in K, gamma, mu.
+    pressure, sound_speed in code units, temperature in K, gamma, mu.  ``threads``: particles are
+    split over this many threads (default: :func:`phantomeos_cli.parallel.thread_count`); results
+    are identical for any count.
     """
     model = get_model(ieos)  # refuses 3.7, NaN, text
     units = Units.from_mapping(units)
@@ -122,39 +126,137 @@ def compute(ieos: int, rho: ArrayLike, *, u=None, xyz=None, sinks=None, params: 
     if composition:
         state.extra["composition"] = dict(composition)
     _check_needs(model, state)
+    extra_warnings = list(p.warnings) if own else []
+    nthreads = parallel.thread_count(threads)
+    if nthreads > 1 and n >= 2 * parallel.MIN_SPLIT:
+        ranges = parallel.split_range(n, nthreads)
+        parts = parallel.map_ordered(lambda r: evaluate(model, state_slice(state, *r), params_slice(p, n, *r), qs),
+                                     ranges, nthreads)
+        out = merge_results(parts, model, units, p)
+        out.warnings = extra_warnings + [w for w in out.warnings if w not in extra_warnings]
+    else:
+        out = evaluate(model, state, p, qs, extra_warnings=extra_warnings)
+    if strict and out.flags:
+        detail = "; ".join(f"{v} particle(s): {k}" for k, v in out.flags.items())
+        raise StrictModeError(f"ieos={model.ieos}: {detail} (drop --strict to get NaN for these particles)")
+    return out
 
+
+#: reasons compute() itself adds to the model's flags (the same for every EOS)
+FLAG_NONFINITE_INPUT = "non-finite input (rho or u)"
+FLAG_RHO_NEGATIVE = "rho < 0: no physical gas state; every output NaN"
+FLAG_RHO_ZERO = "rho = 0: no gas (Phantom's value kept where it is finite, e.g. P = 0 for isothermal EOS)"
+
+
+def flag_nonfinite_output(q: str) -> str:
+    return (f"non-finite {q} from finite inputs without a model reason (over/underflow: the input lies "
+            f"outside the range the EOS can represent)")
+
+
+def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *, extra_warnings=()) -> EOSResult:
+    """Run ``model`` on a validated state and package an :class:`EOSResult`: pressure from P/rho,
+    the outputs asked for, and flags.  Besides the model's own flags, the same rules for every EOS:
+    non-finite rho or u is flagged; rho < 0 gives NaN outputs and a flag; rho = 0 is flagged (Phantom's
+    value kept where finite); any other non-finite output is flagged as such, so that every NaN or inf
+    in a result is counted under some reason."""
+    rho = state.rho
+    n = rho.shape[0]
     raw = model.func(state, p)
-
     out = EOSResult()
-    ponrho = raw.get("ponrho")
-    if "pressure" in qs:
-        with np.errstate(over="ignore", invalid="ignore"):
-            out["pressure"] = raw["pressure"] if "pressure" in raw else ponrho * rho
+    masks = {k: np.asarray(v, dtype=bool) for k, v in (raw.get("flags") or {}).items()}
     for q in qs:
         if q == "pressure":
-            continue
-        if q not in raw:
+            if "pressure" in raw:
+                arr = raw["pressure"]
+            else:
+                with np.errstate(over="ignore", invalid="ignore"):
+                    arr = raw["ponrho"] * rho
+        elif q in raw:
+            arr = raw[q]
+        else:
             raise UnsupportedEOSError(f"ieos={model.ieos} ({model.name}) did not produce {q}")
-        out[q] = np.broadcast_to(np.asarray(raw[q], dtype=np.float64), (n,)).copy()
+        arr = np.asarray(arr, dtype=np.float64)
+        if arr.shape != (n,) or not arr.flags.writeable:
+            arr = np.broadcast_to(arr, (n,)).copy()
+        out[q] = arr
+    covered = np.zeros(n, dtype=bool)  # particles some reason already accounts for
+    for m in masks.values():
+        covered |= np.broadcast_to(m, (n,))
+
+    def add(reason, mask):
+        mask = mask & ~covered
+        if mask.any():
+            masks[reason] = mask
+            covered[mask] = True
+
+    bad_in = ~np.isfinite(rho)
+    if state.u is not None and "u" in (model.needs | model.optional):
+        bad_in |= ~np.isfinite(state.u)
+    add(FLAG_NONFINITE_INPUT, bad_in)
+    with np.errstate(invalid="ignore"):
+        neg = rho < 0.0
+    if neg.any():
+        for arr in out.values():
+            arr[neg] = np.nan
+        add(FLAG_RHO_NEGATIVE, neg)
+    add(FLAG_RHO_ZERO, rho == 0.0)
+    for q, arr in out.items():
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            add(flag_nonfinite_output(q), bad)
     out.ieos = model.ieos
-    out.units = units
+    out.units = state.units
     out.params = p
     out.model = model
     out.iterations = raw.get("iterations")
     out.converged = raw.get("converged")
     out.extra = {k: v for k, v in raw.items()
-                 if k not in QUANTITY_DIMENSIONS and k not in ("ponrho", "flags", "iterations", "converged", "warnings")}
-    out.warnings = (list(p.warnings) if own else []) + list(raw.get("warnings") or ())
-    flags = {k: int(np.count_nonzero(v)) for k, v in (raw.get("flags") or {}).items()}
-    bad_in = ~np.isfinite(rho)
-    if state.u is not None and "u" in (model.needs | model.optional):
-        bad_in |= ~np.isfinite(state.u)
-    if np.any(bad_in):
-        flags["non-finite input (rho or u)"] = int(np.count_nonzero(bad_in))
-    out.flags = {k: v for k, v in flags.items() if v}
-    if strict and out.flags:
-        detail = "; ".join(f"{v} particle(s): {k}" for k, v in out.flags.items())
-        raise StrictModeError(f"ieos={model.ieos}: {detail} (drop --strict to get NaN for these particles)")
+                 if k not in QUANTITY_DIMENSIONS and k not in ("ponrho", "pressure", "flags", "iterations", "converged",
+                                                               "warnings", "density")}
+    out.warnings = list(extra_warnings) + list(raw.get("warnings") or ())
+    out.flag_masks = {k: m for k, m in masks.items() if m.any()}
+    out.flags = {k: int(np.count_nonzero(m)) for k, m in out.flag_masks.items()}
+    return out
+
+
+def state_slice(state: EOSState, a: int, b: int) -> EOSState:
+    """The particles [a, b) of a state (sinks, units and the rest shared)."""
+    def cut(x):
+        return None if x is None else x[a:b]
+    return EOSState(rho=state.rho[a:b], units=state.units, quantities=state.quantities, u=cut(state.u),
+                    xyz=cut(state.xyz), sinks=state.sinks, temperature=cut(state.temperature), extra=state.extra)
+
+
+def params_slice(p: Params, n: int, a: int, b: int) -> Params:
+    """Per-particle parameter arrays (mu, gamma, X, Z of length n) cut to [a, b); scalars shared."""
+    vals = {k: (v[a:b] if isinstance(v, np.ndarray) and v.ndim == 1 and v.shape[0] == n else v)
+            for k, v in p.values.items()}
+    return Params(values=vals, sources=p.sources, warnings=p.warnings, ignored=p.ignored)
+
+
+def merge_results(parts: list, model: EOSModel, units: Units, p: Params) -> EOSResult:
+    """One EOSResult from the results of consecutive particle ranges (in order)."""
+    out = EOSResult()
+    for q in parts[0]:
+        out[q] = np.concatenate([r[q] for r in parts])
+    out.ieos, out.units, out.params, out.model = model.ieos, units, p, model
+
+    def cat(name):
+        vals = [getattr(r, name) for r in parts]
+        return None if any(v is None for v in vals) else np.concatenate(vals)
+
+    out.iterations, out.converged = cat("iterations"), cat("converged")
+    out.extra = {k: np.concatenate([r.extra[k] for r in parts]) if np.ndim(parts[0].extra[k]) else parts[0].extra[k]
+                 for k in parts[0].extra}
+    warnings: list = []
+    for r in parts:
+        warnings += [w for w in r.warnings if w not in warnings]
+    out.warnings = warnings
+    reasons = list(dict.fromkeys(k for r in parts for k in r.flag_masks))
+    sizes = [len(r[next(iter(r))]) if len(r) else 0 for r in parts]
+    out.flag_masks = {k: np.concatenate([r.flag_masks.get(k, np.zeros(sz, dtype=bool)) for r, sz in zip(parts, sizes)])
+                      for k in reasons}
+    out.flags = {k: int(sum(r.flags.get(k, 0) for r in parts)) for k in reasons}
     return out
 
 

@@ -3,12 +3,12 @@ import math
 
 import numpy as np
 import pytest
-
 from phantom_reference import compare, describe, have_reference, run_reference
 
 from phantomeos_cli import compute
+from phantomeos_cli.api import FLAG_RHO_NEGATIVE, FLAG_RHO_ZERO
 from phantomeos_cli.eos import get_model
-from phantomeos_cli.eos.barotropic import (FLAG_TRANSITION_NAN, WARN_NO_WARM, barotropic_setup, branch_index)
+from phantomeos_cli.eos.barotropic import FLAG_TRANSITION_NAN, WARN_NO_WARM, barotropic_setup, branch_index
 from phantomeos_cli.errors import ParameterError
 from phantomeos_cli.params import resolve
 from phantomeos_cli.units import Units
@@ -190,10 +190,11 @@ def test_rho_zero_nan_negative():
     warm = run(rho, polyk2=POLYK2)
     assert warm["pressure"][0] == 0.0 and warm["sound_speed"][0] == math.sqrt(POLYK2)
     assert np.isnan(warm["pressure"][1]) and np.isnan(warm["sound_speed"][1]) and np.isnan(warm["temperature"][1])
-    # negative rho: rho < rhocritT, so Phantom's warm branch (P/rho = polyk2, P < 0); not checked by Phantom
-    assert warm["pressure"][2] == -POLYK2 and warm["gamma"][2] == 1.0
+    # negative rho: Phantom's warm branch would give P/rho = polyk2, P < 0 (not checked by Phantom);
+    # decided for every EOS (issue 11): rho < 0 has no physical state, every output NaN and flagged
+    assert all(np.isnan(warm[q][2]) for q in warm)
     assert np.isinf(warm["pressure"][3]) and warm["gamma"][3] == GAMMAS[3]
-    assert warm.flags == {"non-finite input (rho or u)": 2}
+    assert warm.flags == {"non-finite input (rho or u)": 2, FLAG_RHO_NEGATIVE: 1, FLAG_RHO_ZERO: 1}
     cold = run(rho[:1])
     assert cold["sound_speed"][0] == math.sqrt(POLYK)
 

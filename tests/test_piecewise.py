@@ -3,10 +3,10 @@ import math
 
 import numpy as np
 import pytest
-
 from phantom_reference import compare, describe, have_reference, run_reference
 
 from phantomeos_cli import compute
+from phantomeos_cli.api import FLAG_RHO_ZERO
 from phantomeos_cli.eos import get_model
 from phantomeos_cli.eos.piecewise import piecewise_setup
 from phantomeos_cli.errors import ParameterError
@@ -118,7 +118,7 @@ def test_rho_zero_nan_inf():
     assert np.isnan(res["pressure"][1]) and np.isnan(res["sound_speed"][1]) and np.isnan(res["temperature"][1])
     assert np.isinf(res["pressure"][2]) and res["gamma"][2] == 3.281
     assert res["pressure"][3] == 0.0  # (1e-300)^(5/3) underflows
-    assert res.flags == {"non-finite input (rho or u)": 2}
+    assert res.flags == {"non-finite input (rho or u)": 2, FLAG_RHO_ZERO: 1}  # rho = 0 counted, value kept
 
 
 def test_presets_match_read_2009():

@@ -3,10 +3,10 @@ import math
 
 import numpy as np
 import pytest
-
 from phantom_reference import compare, describe, have_reference, run_reference
 
 from phantomeos_cli import compute
+from phantomeos_cli.api import FLAG_RHO_ZERO
 from phantomeos_cli.eos import get_model
 from phantomeos_cli.eos.stratified import FLAG_ON_AXIS
 from phantomeos_cli.units import Units
@@ -108,4 +108,4 @@ def test_nan_rho_does_not_matter_but_is_counted():
                   params=dict(BASE, istrat=0), units=DISC)
     assert np.isnan(res["pressure"][0]) and res["pressure"][1] == 0.0
     assert res["sound_speed"][0] == res["sound_speed"][1] > 0
-    assert res.flags == {"non-finite input (rho or u)": 1}
+    assert res.flags == {"non-finite input (rho or u)": 1, FLAG_RHO_ZERO: 1}  # rho = 0 counted, value kept

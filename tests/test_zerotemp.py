@@ -126,7 +126,8 @@ def test_hard_cases():
     res = compute(25, rho, units=STAR)
     ponrho = res["pressure"] / np.where(rho == 0, 1, rho)
     assert np.isnan(res["pressure"][0]) and res["sound_speed"][0] == 0.0  # 0/0, cs guard
-    assert np.isnan(res["pressure"][1]) and res["sound_speed"][1] == 0.0
+    # rho < 0: Phantom's guard gives cs = 0; decided for every EOS (issue 11): every output NaN
+    assert np.isnan(res["pressure"][1]) and np.isnan(res["sound_speed"][1])
     assert np.isinf(ponrho[2]) and np.isnan(res["sound_speed"][2])  # inf and inf/inf
     assert np.isnan(res["pressure"][3])
     assert np.isfinite(res["pressure"][4]) and res["pressure"][4] > 0
