@@ -1,27 +1,43 @@
-"""From a :class:`~phantomeos_cli.reader.Dump` to EOS values for its gas particles.
+"""From a :class:`~phantomeos_cli.io.dump.Dump` to EOS values for its gas particles, chunk by chunk.
 
-Steps: find and parse the run's .in file; decide ieos (``--set ieos`` > .in > header, as Phantom's
-analysis tools take it from the .in file); resolve the model's parameters (``--set`` > .in >
-header > default); select the particles Phantom's EOS handles (gas, itype 1, and boundary,
-itype 3, which Phantom's get_partinfo treats as gas; h > 0); compute rho from h as Phantom's
-``rhoh`` does, using the gas density in one-fluid dust dumps; call :func:`phantomeos_cli.compute`.
+:func:`plan` does everything that is decided once per dump: find and parse the run's .in file;
+decide ieos (``--set ieos`` > .in > header, as Phantom's analysis tools take it from the .in file);
+resolve the model's parameters (``--set`` > .in > header > default); decide which columns the EOS
+needs.  :meth:`Plan.evaluate` then takes a chunk of file rows: it selects the particles Phantom's
+EOS handles (gas, itype 1, and boundary, itype 3, which Phantom's get_partinfo treats as gas; h > 0
+as Phantom drops h <= 0), computes rho from h as Phantom's ``rhoh`` does (the gas density in
+one-fluid dust dumps) and calls the model.  Every particle depends on itself alone, so chunks are
+independent: :meth:`Plan.results` runs them on threads, in order, with memory bounded by the chunks
+in flight, and the results are identical for any chunk size and thread count (tested).
+
+:func:`recompute_dump` joins every chunk into whole arrays (a :class:`DumpResult`, for Python use);
+:func:`recompute_to_file` streams them into an output file and keeps only statistics.
 """
 from __future__ import annotations
 
 import re
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Mapping
+from typing import Callable, Iterable, Iterator, Mapping
 
 import numpy as np
 
-from .api import EOSResult, compute, normalise_quantities
+from . import parallel
+from .api import EOSResult, compute, merge_results, normalise_quantities
 from .errors import DumpReadError, MissingInputError, ParameterError, PhantomEOSError
 from .eos.registry import EOSModel, as_ieos, get_model
+from .io.dump import IBOUNDARY, IGAS, Chunk, Dump
 from .io.infile import infile_for_dump, read_infile
-from .params import Params, resolve
-from .io.dump import IBOUNDARY, IGAS, Dump
 from .io.read import read_dump
+from .params import Params, resolve
+
+#: rows per chunk: large enough that per-chunk overhead is small (~0.1 ms against ~1 ms of work
+#: at 4 ns/particle), small enough that a chunk's inputs and outputs (~100 bytes/particle, ~26 MB)
+#: times the chunks in flight stay far below memory; ``--chunk`` changes it
+DEFAULT_CHUNK = 1 << 18
+
+FLAG_H_NONFINITE = "h is NaN or inf in the dump: no density; every output NaN (kept as a row, counted)"
 
 
 @dataclass
@@ -36,49 +52,98 @@ class DumpResult:
     index: np.ndarray  # 1-based position in the dump of each row
     infile_path: Path | None
     warnings: list = field(default_factory=list)
-    #: stored-vs-recomputed report ({quantity: {max_rel_diff, n_over, ...}}; see stored.py)
+    #: stored-vs-recomputed report ({quantity: {max_rel_diff, n_over, ...}}; see analysis/stored.py)
     stored: dict = field(default_factory=dict)
-    #: extra root attributes for the HDF5 output (output.write_h5 writes each one)
+    #: extra root attributes for the HDF5 output (io.write_h5 writes each one)
     attrs: dict = field(default_factory=dict)
+    #: particle masses of the rows (code units), for mass-weighted statistics
+    mass: np.ndarray | None = None
 
     @property
     def params(self) -> Params:
         return self.result.params
 
 
+@dataclass
+class ChunkResult:
+    """EOS values for the gas rows of one chunk of file rows [start, stop)."""
+
+    start: int
+    stop: int
+    rows: np.ndarray  # positions within the chunk of the gas rows (0-based)
+    index: np.ndarray  # their 1-based positions in the file
+    density: np.ndarray
+    mass: np.ndarray
+    result: EOSResult
+    stored: dict  # {quantity: stored values of the gas rows} for the comparison
+    seconds: dict  # {'read': s, 'density': s, 'eos': s} spent on this chunk
+
+    @property
+    def n(self) -> int:
+        return int(self.index.shape[0])
+
+
+def gas_rows(itype: np.ndarray | None, h: np.ndarray) -> np.ndarray:
+    """Rows Phantom's EOS handles: itype 1 or 3 (isgas in get_partinfo) and not h <= 0 (Phantom's
+    accreted/dead particles).  h = NaN or inf is kept (and flagged by the plan): Phantom drops only
+    h <= 0, and a dump with NaN h is a damaged dump that must not look smaller than it is."""
+    keep = ~(h <= 0)
+    if itype is not None:
+        it = np.asarray(itype)
+        keep &= (it == IGAS) | (it == IBOUNDARY)
+    return keep
+
+
 def gas_mask(dump: Dump) -> np.ndarray:
-    """Particles Phantom's EOS handles: itype 1 or 3 (isgas in get_partinfo) with h > 0."""
-    itype = dump.itype()
-    h = np.asarray(dump.column("h"))
-    return ((itype == IGAS) | (itype == IBOUNDARY)) & (h > 0)
+    """:func:`gas_rows` over the dump's whole-array view (``dump.index`` order)."""
+    return gas_rows(dump.columns["itype"] if "itype" in dump.columns else None, np.asarray(dump.column("h")))
 
 
-def density_from_h(dump: Dump, mask: np.ndarray) -> np.ndarray:
-    """rho = massoftype(itype) (hfact/|h|)^3 (part.F90: rhoh), from the stored float32 h in float64.
-
-    The cube is x*x*x as gfortran evaluates ``**3``.  In one-fluid dust dumps the gas density
-    rho (1 - sum dustfrac) is returned (cons2prim's gasfrac, small grains only, in species order)."""
+def check_density_header(dump: Dump) -> tuple[float, np.ndarray]:
+    """(hfact, massoftype) from the header; a one-line error where rho cannot be formed."""
     if "hfact" not in dump.header:
         raise DumpReadError(f"{dump.path}: header has no 'hfact'; cannot compute density from h "
                             f"(is this a complete Phantom dump?)")
-    hfact = float(dump.header["hfact"])
     mot = dump.massoftype()
-    itype = dump.itype()[mask]
     if mot.size == 0:
         raise DumpReadError(f"{dump.path}: header has no massoftype (Phantom's read_dump stops: 'ERROR reading "
                             f"massoftype'); cannot compute density from h; give a complete Phantom dump")
-    if itype.min(initial=1) < 1 or itype.max(initial=1) > mot.size:
+    return float(dump.header["hfact"]), mot
+
+
+def particle_mass(dump: Dump, itype: np.ndarray | None, n: int) -> np.ndarray:
+    """massoftype(itype) per row; one-line errors for types the header has no (positive) mass for."""
+    _, mot = check_density_header(dump)
+    if itype is None:
+        it = np.ones(n, dtype=np.int64)
+    else:
+        it = np.asarray(itype, dtype=np.int64)
+    if it.size and (it.min() < 1 or it.max() > mot.size):
         raise DumpReadError(f"{dump.path}: header massoftype has {mot.size} types but the particles have types "
-                            f"{', '.join(str(int(t)) for t in np.unique(itype))}; the dump is corrupt")
-    pmass = mot[itype - 1]
-    massless = np.unique(itype[pmass <= 0])
+                            f"{', '.join(str(int(t)) for t in np.unique(it))}; the dump is corrupt")
+    pmass = mot[it - 1]
+    massless = np.unique(it[pmass <= 0])
     if massless.size:
         raise DumpReadError(f"{dump.path}: header massoftype is 0 for particle type(s) "
                             f"{', '.join(str(int(t)) for t in massless)}, so rho = m (hfact/h)^3 would be 0; "
                             f"the header is corrupt or incomplete (re-copy or re-convert the dump)")
-    h = np.abs(np.asarray(dump.column("h"))[mask].astype(np.float64))
-    x = hfact / h
-    rho = pmass * (x * x * x)
+    return pmass
+
+
+def rho_from_h(pmass: np.ndarray, hfact: float, h: np.ndarray) -> np.ndarray:
+    """rho = m (hfact/|h|)^3 (part.F90: rhoh), from the stored float32 h in float64; the cube is
+    x*x*x as gfortran evaluates ``**3``."""
+    x = hfact / np.abs(np.asarray(h, dtype=np.float64))
+    return pmass * (x * x * x)
+
+
+def density_from_h(dump: Dump, mask: np.ndarray) -> np.ndarray:
+    """rho of the rows ``mask`` selects in the whole-array view; the gas density rho (1 - sum of
+    the small grains' dustfrac) in one-fluid dust dumps (cons2prim's gasfrac)."""
+    hfact, _ = check_density_header(dump)
+    itype = dump.columns["itype"][mask] if "itype" in dump.columns else None
+    pmass = particle_mass(dump, itype, int(np.count_nonzero(mask)))
+    rho = rho_from_h(pmass, hfact, np.asarray(dump.column("h"))[mask])
     if dump.is_one_fluid_dust():
         cols = small_grain_dustfrac_columns(dump)
         if cols:
@@ -177,36 +242,166 @@ def _header_keys_missing(model: EOSModel, dump: Dump, params: Params, warnings: 
                         f"({', '.join(f'{n}={params.values[n]!r}' for n in missing)}); give them with --set")
 
 
-def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
-                   tables=None, strict: bool = False, compare_stored: bool = True) -> DumpResult:
-    """EOS values for the gas particles of ``dump`` (a :class:`Dump` or a path).
+def _named(exc: PhantomEOSError, dump: Dump) -> PhantomEOSError:
+    """The same error, its message starting with the dump's path (every one-line error names its file)."""
+    return exc if str(dump.path) in str(exc) else type(exc)(f"{dump.path}: {exc}")
+
+
+def _infile(dump: Dump, infile, warns: list):
+    """(path or None, parsed dict) of the run's .in file (see :func:`plan`)."""
+    if infile is None:
+        path = infile_for_dump(dump.path)
+        if path is None:
+            warns.append(f"no .in file found beside {dump.path.name}; parameters only in the .in file "
+                         f"(mu, X, Z, ...) take Phantom's defaults; give --infile RUN.in")
+            return None, {}
+        return path, read_infile(path)
+    if infile is False:
+        return None, {}
+    if isinstance(infile, Mapping):
+        return None, dict(infile)
+    path = Path(infile)
+    return path, read_infile(path)
+
+
+@dataclass
+class Plan:
+    """Everything decided once for a dump; :meth:`evaluate` applies it to chunks of rows."""
+
+    dump: Dump
+    ieos: int
+    model: EOSModel
+    params: Params
+    quantities: tuple
+    infile_path: Path | None
+    warnings: list
+    u_mode: str | None  # 'column' (the dump's u), 'zero' (a small dump of a u-storing run), None
+    use_xyz: bool
+    sinks: np.ndarray | None
+    use_temperature: bool  # the dump's stored temperature goes to the model (guess / state)
+    dust_columns: list
+    stored_columns: list  # stored EOS columns to compare with (pressure, temperature)
+    tables: object = None
+    strict: bool = False
+
+    @property
+    def columns(self) -> list[str]:
+        """File columns read for each chunk."""
+        cols = ["h"]
+        if "itype" in self.dump.source.dtypes:
+            cols.append("itype")
+        if self.u_mode == "column":
+            cols.append("u")
+        if self.use_xyz:
+            cols += ["x", "y", "z"]
+        if self.use_temperature:
+            cols.append("temperature")
+        cols += self.dust_columns + self.stored_columns
+        return list(dict.fromkeys(cols))
+
+    def read(self, start: int, stop: int) -> Chunk:
+        return next(self.dump.chunks(self.columns, stop - start, start, stop))
+
+    def evaluate(self, chunk: Chunk) -> ChunkResult:
+        """EOS values for the gas rows of ``chunk``."""
+        t0 = time.perf_counter()
+        c = chunk.columns
+        h = c["h"]
+        itype = c.get("itype")
+        rows = np.flatnonzero(gas_rows(itype, h))
+        n = rows.size
+        hfact, _ = check_density_header(self.dump)
+        it = None if itype is None else itype[rows]
+        pmass = particle_mass(self.dump, it, n)
+        hr = h[rows]
+        rho = rho_from_h(pmass, hfact, hr)
+        if self.dust_columns:
+            total = np.zeros(n)
+            for name in self.dust_columns:
+                total = total + np.asarray(c[name][rows], dtype=np.float64)
+            rho = rho * (1.0 - total)
+        bad_h = ~np.isfinite(hr)
+        if bad_h.any():
+            rho[bad_h] = np.nan
+        t1 = time.perf_counter()
+        kw = {}
+        if self.u_mode == "column":
+            kw["u"] = np.asarray(c["u"][rows], dtype=np.float64)
+        elif self.u_mode == "zero":
+            kw["u"] = np.zeros(n)
+        if self.use_xyz:
+            kw["xyz"] = np.column_stack([np.asarray(c[k][rows], dtype=np.float64) for k in "xyz"])
+        if self.sinks is not None:
+            kw["sinks"] = self.sinks
+        if self.use_temperature:
+            kw["temperature"] = np.asarray(c["temperature"][rows], dtype=np.float64)
+        from .eos.tables import run_directories
+
+        try:
+            with run_directories([self.dump.path.parent]):
+                res = compute(self.ieos, rho, units=self.dump.units, quantities=self.quantities, tables=self.tables,
+                              strict=False, resolved=self.params, threads=1, **kw)
+        except PhantomEOSError as exc:
+            raise _named(exc, self.dump) from None
+        if bad_h.any():
+            _reflag(res, FLAG_H_NONFINITE, bad_h)
+        if self.strict and res.flags:
+            from .errors import StrictModeError
+
+            detail = "; ".join(f"{v} particle(s): {k}" for k, v in res.flags.items())
+            raise StrictModeError(f"{self.dump.path}: ieos={self.ieos}: {detail} (drop --strict to get NaN for "
+                                  f"these particles)")
+        t2 = time.perf_counter()
+        stored = {q: np.asarray(c[q][rows], dtype=np.float64) for q in self.stored_columns if q in res}
+        return ChunkResult(start=chunk.start, stop=chunk.stop, rows=rows, index=chunk.index[rows], density=rho,
+                           mass=pmass, result=res, stored=stored,
+                           seconds={"read": 0.0, "density": t1 - t0, "eos": t2 - t1})
+
+    def evaluate_range(self, bounds: tuple[int, int]) -> ChunkResult:
+        t0 = time.perf_counter()
+        chunk = self.read(*bounds)
+        t1 = time.perf_counter()
+        out = self.evaluate(chunk)
+        out.seconds["read"] = t1 - t0
+        return out
+
+    def ranges(self, chunk: int = DEFAULT_CHUNK) -> list[tuple[int, int]]:
+        chunk = max(int(chunk), 1)
+        n = self.dump.n_rows
+        return [(a, min(a + chunk, n)) for a in range(0, n, chunk)]
+
+    def results(self, chunk: int = DEFAULT_CHUNK, threads: int | None = None) -> Iterator[ChunkResult]:
+        """Every chunk's result, in file order, computed on ``threads`` threads (at most threads + 1
+        chunks in memory)."""
+        return parallel.imap_ordered(self.evaluate_range, self.ranges(chunk), parallel.thread_count(threads))
+
+
+def _reflag(res: EOSResult, reason: str, mask: np.ndarray) -> None:
+    """Count ``mask``'s particles under ``reason`` instead of the generic reasons compute() gave them."""
+    masks = {k: m & ~mask for k, m in res.flag_masks.items()}
+    masks[reason] = mask
+    for arr in res.values():
+        arr[mask] = np.nan
+    res.flag_masks = {k: m for k, m in masks.items() if m.any()}
+    res.flags = {k: int(np.count_nonzero(m)) for k, m in res.flag_masks.items()}
+
+
+def plan(dump, *, infile=None, overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
+         tables=None, strict: bool = False, compare_stored: bool = True) -> Plan:
+    """Decide, once, how ``dump`` (a :class:`Dump` or a path) is evaluated.
 
     ``infile``: path of the run's .in file, a parsed dict, False to ignore any, or None to find it by
     Phantom's naming beside the dump.  ``overrides``: {name: value} (``--set``), including ``ieos``.
-    ``compare_stored``: compare with the pressure/temperature the dump stores, if any (stored.py).
-    Only the columns the EOS needs are read (h, itype, and u, positions, dustfrac when used).
+    ``compare_stored``: compare with the pressure/temperature the dump stores, if any.  Only the
+    columns the EOS needs are read (h, itype, and u, positions, dustfrac, stored T when used).
     """
     if not isinstance(dump, Dump):
         dump = read_dump(dump)
     overrides = dict(overrides or {})
-    warns: list[str] = []
-    infile_path = None
-    if infile is None:
-        infile_path = infile_for_dump(dump.path)
-        infile_dict = read_infile(infile_path) if infile_path else {}
-        if infile_path is None:
-            warns.append(f"no .in file found beside {dump.path.name}; parameters only in the .in file "
-                         f"(mu, X, Z, ...) take Phantom's defaults; give --infile RUN.in")
-    elif infile is False:
-        infile_dict = {}
-    elif isinstance(infile, Mapping):
-        infile_dict = dict(infile)
-    else:
-        infile_path = Path(infile)
-        infile_dict = read_infile(infile_path)
-
-    ieos = decide_ieos(dump, infile_dict, overrides, warns, infile_path)
+    warns: list[str] = list(dump.warnings)
+    infile_path, infile_dict = _infile(dump, infile, warns)
     try:
+        ieos = decide_ieos(dump, infile_dict, overrides, warns, infile_path)
         model = get_model(ieos)
         quantities = normalise_quantities(model, quantities)
         ieos_source = "--set" if "ieos" in overrides else (".in" if "ieos" in infile_dict else "header")
@@ -214,9 +409,7 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
         params = resolve(model, header=dump.header, infile=infile_dict, overrides=overrides,
                          infile_name=str(infile_path or ".in"), strict=strict)
     except PhantomEOSError as exc:
-        if str(dump.path) in str(exc):
-            raise
-        raise type(exc)(f"{dump.path}: {exc}") from None  # name the dump in every one-line error
+        raise _named(exc, dump) from None
     params.values["ieos"], params.sources["ieos"] = ieos, ieos_source
     _header_vs_infile(model, dump, infile_dict, params, warns)
     _header_keys_missing(model, dump, params, warns)
@@ -225,20 +418,18 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
         # Phantom's read_dump: 'ERROR reading units from dump file, assuming default' (set_units(): all 1)
         warns.append(f"header has no {', '.join(no_units)}: code units taken as cgs (1), as Phantom's read_dump "
                      f"assumes; cgs values and T are wrong unless the run used cgs units")
-
-    mask = gas_mask(dump)
-    if not mask.any():
-        raise DumpReadError(f"{dump.path}: no gas particles (itype 1 or 3 with h > 0) to compute an EOS for")
-    rho = density_from_h(dump, mask)
+    check_density_header(dump)
+    if "h" not in dump.source.dtypes:
+        raise DumpReadError(f"{dump.path}: the dump has no 'h' column; cannot compute density")
     inputs = model.needs | model.optional
-    kw = {}
+    u_mode = None
     if "u" in inputs and dump.has("u"):
-        kw["u"] = np.asarray(dump.column("u"), dtype=np.float64)[mask]
+        u_mode = "column"
     elif "u" in inputs and dump.is_small_dump() and _run_stored_u(model, infile_dict):
         # A small dump never holds u.  Phantom's analysis reads it with read_smalldump and sets
         # vxyzu = 0, so in a build that stores u the EOS is evaluated with u = 0 (ieos 2: P = cs = T = 0;
         # ieos 20: its fatal stop).  We do the same, loudly: the numbers describe no physical state.
-        kw["u"] = np.zeros(int(mask.sum()))
+        u_mode = "zero"
         warns.append(f"{dump.path.name} is a small dump: Phantom writes no u in small dumps and its analysis "
                      f"tools then use u = 0, as done here (ieos={ieos}); recompute from a full dump for "
                      f"meaningful values")
@@ -251,33 +442,55 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
         warns.append(f"{dump.path.name} holds no u although the run stored it (its .in has ipdv_heating/"
                      f"ishock_heating): ieos={ieos} evaluated without u, as an isothermal build does; "
                      f"check the dump (or its phantom2hdf5 conversion)")
-    if "xyz" in inputs:
-        kw["xyz"] = dump.xyz()[mask]
-    if "sinks" in inputs:
-        kw["sinks"] = dump.sink_array()  # the model decides what too few sinks means (6, 14: an error)
-    if "temperature" in inputs and dump.has("temperature"):
-        kw["temperature"] = np.asarray(dump.column("temperature"), dtype=np.float64)[mask]
-    if "u" in model.needs and "u" not in kw:
+    if "u" in model.needs and u_mode is None:
         raise MissingInputError(f"{dump.path}: ieos={ieos} ({model.name}) needs u but the dump stores none "
                                 f"(an isothermal build?); check ieos with --set ieos=N")
-    from .eos.tables import run_directories
+    use_xyz = "xyz" in inputs
+    if use_xyz:
+        missing = [k for k in "xyz" if k not in dump.source.dtypes]
+        if missing:
+            raise DumpReadError(f"{dump.path}: the dump has no '{missing[0]}' column; ieos={ieos} needs positions")
+    sinks = dump.sink_array() if "sinks" in inputs else None  # the model decides what too few sinks means
+    use_temperature = "temperature" in inputs and dump.has("temperature")
+    dust = small_grain_dustfrac_columns(dump) if dump.is_one_fluid_dust() else []
+    from .analysis.stored import STORED_QUANTITIES
 
-    try:
-        with run_directories([dump.path.parent]):
-            res = compute(ieos, rho, units=dump.units, quantities=quantities, tables=tables, strict=strict,
-                          resolved=params, **kw)
-    except PhantomEOSError as exc:
-        if str(dump.path) in str(exc):
-            raise
-        raise type(exc)(f"{dump.path}: {exc}") from None  # name the file in every one-line error
-    warns.extend(params.warnings)
-    warns.extend(res.warnings)
-    dr = DumpResult(dump=dump, ieos=ieos, model=model, result=res, density=rho,
-                    index=dump.index[mask], infile_path=infile_path, warnings=warns)
-    if compare_stored:
+    stored_cols = [q for q in STORED_QUANTITIES if compare_stored and q in quantities and dump.has(q)]
+    return Plan(dump=dump, ieos=ieos, model=model, params=params, quantities=quantities, infile_path=infile_path,
+                warnings=warns + list(params.warnings), u_mode=u_mode, use_xyz=use_xyz, sinks=sinks,
+                use_temperature=use_temperature, dust_columns=dust, stored_columns=stored_cols, tables=tables,
+                strict=strict)
+
+
+def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
+                   tables=None, strict: bool = False, compare_stored: bool = True, chunk: int = DEFAULT_CHUNK,
+                   threads: int | None = None) -> DumpResult:
+    """EOS values for the gas particles of ``dump`` (a :class:`Dump` or a path), as whole arrays.
+
+    Arguments as for :func:`plan`; ``chunk`` rows are evaluated at a time on ``threads`` threads (the
+    arrays are the same for any choice).  For dumps too large to hold, use :func:`recompute_to_file`.
+    """
+    pl = plan(dump, infile=infile, overrides=overrides, quantities=quantities, tables=tables, strict=strict,
+              compare_stored=compare_stored)
+    parts = list(pl.results(chunk, threads))
+    parts = [p for p in parts if p.n] or parts[:1]
+    if not parts or sum(p.n for p in parts) == 0:
+        raise DumpReadError(f"{pl.dump.path}: no gas particles (itype 1 or 3 with h > 0) to compute an EOS for")
+    res = merge_results([p.result for p in parts], pl.model, pl.dump.units, pl.params) if len(parts) > 1 \
+        else parts[0].result
+    warns = list(pl.warnings)
+    warns += [w for w in res.warnings if w not in warns]
+    cat = (lambda name: np.concatenate([getattr(p, name) for p in parts])) if len(parts) > 1 \
+        else (lambda name: getattr(parts[0], name))
+    dr = DumpResult(dump=pl.dump, ieos=pl.ieos, model=pl.model, result=res, density=cat("density"),
+                    index=cat("index"), infile_path=pl.infile_path, warnings=warns, mass=cat("mass"))
+    if pl.stored_columns:
         from .analysis import stored
 
-        dr.stored = stored.compare_stored(dump, dr.index, res)
+        rep = stored.StoredComparison()
+        for p in parts:
+            rep.update(p.stored, p.result, p.index)
+        dr.stored = rep.report()
         if dr.stored:
             dr.attrs["stored_comparison"] = stored.to_json(dr.stored)
     return dr

@@ -28,6 +28,41 @@ STORED_RTOL = 1e-2
 EXPECTED_WHY = "Phantom stored them from float64 h (~1e-6) and, after step 1, mid-step (up to ~3e-3)"
 
 
+class StoredComparison:
+    """The stored-vs-recomputed report accumulated chunk by chunk (see :func:`compare_stored`)."""
+
+    def __init__(self, rtol: float = STORED_RTOL):
+        self.rtol = float(rtol)
+        self._q: dict = {}
+
+    def update(self, stored: dict, result, index) -> None:
+        """``stored``: {quantity: stored values}; ``result``: {quantity: recomputed values}, same rows;
+        ``index``: their 1-based dump positions."""
+        index = np.asarray(index)
+        for q, sv in stored.items():
+            if q not in result:
+                continue
+            sv = np.asarray(sv, dtype=np.float64)
+            ours = np.asarray(result[q], dtype=np.float64)
+            ok = np.isfinite(sv) & np.isfinite(ours)
+            diff = np.abs(ours[ok] - sv[ok])
+            scale = np.abs(sv[ok])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rel = np.where(scale > 0, diff / np.where(scale > 0, scale, 1.0), np.where(diff > 0, np.inf, 0.0))
+            acc = self._q.setdefault(q, {"max_rel_diff": float("nan"), "n_over": 0, "n_compared": 0,
+                                         "n_skipped": 0, "rtol": self.rtol, "worst_index": -1})
+            if rel.size:
+                k = int(np.argmax(rel))
+                if not (acc["max_rel_diff"] >= rel[k]):  # NaN start or a larger one
+                    acc["max_rel_diff"], acc["worst_index"] = float(rel[k]), int(index[ok][k])
+            acc["n_over"] += int(np.count_nonzero(rel > self.rtol))
+            acc["n_compared"] += int(rel.size)
+            acc["n_skipped"] += int(np.count_nonzero(~ok))
+
+    def report(self) -> dict:
+        return {q: dict(r) for q, r in self._q.items()}
+
+
 def compare_stored(dump, index, result, *, rtol: float = STORED_RTOL) -> dict:
     """{quantity: report} for each stored quantity that was also recomputed.
 
@@ -38,30 +73,15 @@ def compare_stored(dump, index, result, *, rtol: float = STORED_RTOL) -> dict:
     dump position of the largest difference, or -1).  Stored zeros: relative difference is 0 when
     the recomputed value is also 0, infinite otherwise.
     """
-    out = {}
     present = [q for q in STORED_QUANTITIES if dump.has(q) and q in result]
     if not present:
-        return out
+        return {}
     rows = np.searchsorted(dump.index, index)
     if rows.size and (rows.max() >= dump.n or not np.array_equal(dump.index[rows], index)):
         raise ValueError("index is not a subset of the dump's particles")
-    for q in present:
-        stored = np.asarray(dump.column(q), dtype=np.float64)[rows]
-        ours = np.asarray(result[q], dtype=np.float64)
-        ok = np.isfinite(stored) & np.isfinite(ours)
-        diff = np.abs(ours[ok] - stored[ok])
-        scale = np.abs(stored[ok])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rel = np.where(scale > 0, diff / np.where(scale > 0, scale, 1.0), np.where(diff > 0, np.inf, 0.0))
-        if rel.size:
-            k = int(np.argmax(rel))
-            worst, worst_index = float(rel[k]), int(index[ok][k])
-        else:
-            worst, worst_index = float("nan"), -1
-        out[q] = {"max_rel_diff": worst, "n_over": int(np.count_nonzero(rel > rtol)),
-                  "n_compared": int(rel.size), "n_skipped": int(np.count_nonzero(~ok)),
-                  "rtol": float(rtol), "worst_index": worst_index}
-    return out
+    acc = StoredComparison(rtol)
+    acc.update({q: np.asarray(dump.column(q), dtype=np.float64)[rows] for q in present}, result, index)
+    return acc.report()
 
 
 def to_json(report: dict) -> str:

@@ -222,7 +222,8 @@ class Dump:
             yield Chunk(a, b, {n: src.read(n, a, b) for n in names}, src.file_index(a, b))
 
     def has(self, name: str) -> bool:
-        return name in self.source.dtypes or name in self.columns
+        """Does the file have column ``name``?  (Asks the source: nothing per particle is read.)"""
+        return name in self.source.dtypes or (self._columns is not None and name in self._columns)
 
     def column(self, name: str) -> np.ndarray:
         try:
