@@ -1,5 +1,5 @@
-"""ieos 12: speed against solver tolerance (``eos_rtol``), for the numba kernel (the default for large N)
-and the numpy reference implementation.
+"""ieos 12: speed against solver tolerance (``eos_rtol``), for the compiled kernel (the program) and the
+numpy oracle of the tests (tests/oracles/idealplusrad.py).
 
     python benchmarks/bench_idealplusrad.py [--n 1000000] [--repeat 3]
 
@@ -23,11 +23,12 @@ import numpy as np  # noqa: E402
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE.parent / "tests"))  # tests/oracles
 
 from cases_idealplusrad import STAR, reference_solution, regime_inputs  # noqa: E402
+from oracles.idealplusrad import idealplusrad_numpy  # noqa: E402
 
 from phantomeos_cli import compute  # noqa: E402
-from phantomeos_cli.eos.idealplusrad import model as ipr  # noqa: E402
 from phantomeos_cli.params import resolve  # noqa: E402
 from phantomeos_cli.eos import get_model  # noqa: E402
 from phantomeos_cli.eos.registry import EOSState  # noqa: E402
@@ -42,10 +43,10 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=1_000_000)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--rtol", type=float, nargs="+", default=[1e-6, 1e-9, 1e-12, 1e-15])
-    ap.add_argument("--numpy-n", type=int, default=200_000, help="N for the (slow) numpy rows")
+    ap.add_argument("--numpy-n", type=int, default=200_000, help="N for the (slow) numpy oracle rows")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(2024)
-    hdr = (f"{'regime':<12} {'backend':<7} {'rtol':>7} {'N':>8} {'Mpart/s':>8} {'ns/part':>8} "
+    hdr = (f"{'regime':<12} {'impl':<7} {'rtol':>7} {'N':>8} {'Mpart/s':>8} {'ns/part':>8} "
            f"{'iter mean/max':>13} {'err T':>9} {'err P':>9}")
     print(hdr)
     print("-" * len(hdr))
@@ -53,18 +54,16 @@ def main(argv=None):
     for regime in ("phantom", "gas", "transition", "radiation"):
         rho, u = regime_inputs(regime, args.n, rng)
         ref = reference_solution(rho, u, 0.6)
-        for backend in ("numba", "numpy"):
-            if backend == "numba" and not ipr.numba_available():
-                continue
-            n = args.n if backend == "numba" else min(args.n, args.numpy_n)
+        for backend in ("kernel", "oracle"):
+            n = args.n if backend == "kernel" else min(args.n, args.numpy_n)
             r, e = rho[:n], u[:n]
             for rtol in args.rtol:
-                if backend == "numba":
+                if backend == "kernel":
                     run = lambda: compute(12, r, u=e, units=STAR, params={"mu": 0.6, "eos_rtol": rtol})  # noqa: E731
                 else:
                     p = resolve(model, overrides={"mu": 0.6, "eos_rtol": rtol})
                     st = EOSState(rho=r, u=e, units=STAR, quantities=frozenset())
-                    run = lambda: ipr.idealplusrad(st, p, backend="numpy")  # noqa: E731
+                    run = lambda: idealplusrad_numpy(st, p)  # noqa: E731
                 res = run()
                 best = float("inf")
                 for _ in range(args.repeat):

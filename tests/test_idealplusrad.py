@@ -1,16 +1,20 @@
 """ieos 12 (ideal gas + radiation): Phantom's reference numbers, a high-precision independent solve,
-round trips, numba == numpy, and the decided hard cases."""
+round trips, kernel == numpy oracle (tests/oracles/idealplusrad.py), and the decided hard cases."""
 import math
 
 import mpmath
 import numpy as np
 import pytest
 
+from oracles import idealplusrad as oracle
+from oracles import model_replaced
 from phantom_reference import compare, describe, have_reference, load, run_reference
 
 from phantomeos_cli import compute
 from phantomeos_cli.eos import get_model
+from phantomeos_cli.eos.idealplusrad import kernels as K
 from phantomeos_cli.eos.idealplusrad import model as ipr
+from phantomeos_cli.eos.registry import EOSState
 from phantomeos_cli.params import resolve
 from phantomeos_cli.units import Units
 
@@ -158,7 +162,7 @@ def test_round_trip_T_u_T():
     assert res.iterations.max() <= 2
 
 
-# ---------------------------------------------------------------------- numba == numpy --
+# --------------------------------------------------------------------- kernel == oracle --
 
 def _mixed_inputs(n=5000):
     rng = np.random.default_rng(7)
@@ -169,27 +173,67 @@ def _mixed_inputs(n=5000):
     return np.concatenate([rho, specials_rho]), np.concatenate([u, specials_u])
 
 
-@pytest.mark.skipif(not ipr.numba_available(), reason="numba not importable")
 @pytest.mark.parametrize("rtol", [1e-15, 1e-9, 1e-6])
-def test_numba_kernel_equals_numpy_reference(rtol):
+def test_kernel_equals_oracle(rtol):
     rho, u = _mixed_inputs()
     for mu in (0.6, np.linspace(0.5, 2.5, rho.size)):
-        a = ipr.evaluate_numpy(rho, u, mu, STAR, rtol)
-        b = ipr.evaluate_numba(rho, u, mu, STAR, rtol)
+        a = oracle.evaluate_numpy(rho, u, mu, STAR, rtol)
+        b = K.evaluate(rho, u, mu, STAR, rtol)
+        assert set(a) == set(b)
         for key in a:
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+            assert a[key].dtype == b[key].dtype, key
 
 
-@pytest.mark.skipif(not ipr.numba_available(), reason="numba not importable")
-def test_model_backends_agree():
+@pytest.mark.parametrize("n", [0, 1, 2, 11, 1999, 2000])
+def test_kernel_every_n(n):
+    """The kernel runs for every N (the numpy version used to take N < 2000): N = 0 gives empty
+    outputs; small N, special inputs and per-particle mu are bit-identical to the oracle."""
+    rho, u = _mixed_inputs(max(n - 11, 0))
+    rho, u = rho[-n:] if n else rho[:0], u[-n:] if n else u[:0]  # n = 1: the last special (u = -0)
+    assert rho.size == n
+    for mu in (0.6, np.linspace(0.5, 2.5, n)):
+        a = oracle.evaluate_numpy(rho, u, mu, STAR)
+        b = K.evaluate(rho, u, mu, STAR)
+        for key in a:
+            assert b[key].shape == (n,), key
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    res = run(rho, u, units=STAR)
+    assert res["temperature"].shape == (n,) and res.converged.shape == (n,)
+
+
+def test_one_particle():
+    u = u_of(1e-3, 1e5, 0.6)
+    one = run([1e-3], [u])
+    assert one.converged[0] and not one.flags and one.iterations[0] == 2
+    Tm, Pm, gm, cm = mp_solution(1e-3, u, 0.6)
+    assert math.isclose(one["temperature"][0], Tm, rel_tol=2e-15)
+    assert math.isclose(one["pressure"][0], Pm, rel_tol=1e-14)
+    assert math.isclose(one["gamma"][0], gm, rel_tol=1e-14)
+    assert math.isclose(one["sound_speed"][0], cm, rel_tol=1e-14)
+
+
+def test_model_equals_oracle_model():
     rho, u = _mixed_inputs(3000)
     p = resolve(get_model(12), overrides={"mu": 0.6})
-    from phantomeos_cli.eos.registry import EOSState
     st = EOSState(rho=rho, u=u, units=STAR, quantities=frozenset())
-    a, b = ipr.idealplusrad(st, p, backend="numpy"), ipr.idealplusrad(st, p, backend="numba")
+    a, b = oracle.idealplusrad_numpy(st, p), ipr.idealplusrad(st, p)
     for key in ("ponrho", "sound_speed", "temperature", "gamma", "iterations", "converged"):
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
     assert {k: v.sum() for k, v in a["flags"].items()} == {k: v.sum() for k, v in b["flags"].items()}
+    for flag in (ipr.FLAG_U_NEG, ipr.FLAG_U_ZERO, ipr.FLAG_RHO_ZERO, ipr.FLAG_RHO_NEG, ipr.FLAG_CGS):
+        assert b["flags"][flag].any(), flag  # the special inputs reach every decided case
+
+
+def test_kernel_equals_oracle_on_phantom_rows():
+    """The oracle through compute() (put in the registry for this test only) on Phantom's rows."""
+    if not have_reference(12):
+        pytest.skip("../shared/reference not present")
+    _, ours = run_reference(12)
+    with model_replaced(12, oracle.idealplusrad_numpy):
+        _, theirs = run_reference(12)
+    for key in ours:
+        np.testing.assert_array_equal(ours[key], theirs[key], err_msg=key)
 
 
 # ---------------------------------------------------------------------------- hard cases --
@@ -291,35 +335,36 @@ def test_eos_rtol_parameter():
 
 def test_guess_polynomials_accurate():
     t = np.linspace(0, 1, 2001)
-    assert np.max(np.abs(ipr._horner(ipr.GAS_GUESS, t) - ipr._exact_x(t))) < 3e-5
-    assert np.max(np.abs(ipr._horner(ipr.RAD_GUESS, t) - ipr._exact_z(t))) < 1e-6
+    assert np.max(np.abs(oracle.horner(K.GAS_GUESS, t) - K._exact_x(t))) < 3e-5
+    assert np.max(np.abs(oracle.horner(K.RAD_GUESS, t) - K._exact_z(t))) < 1e-6
     # the scaled roots really solve the scaled equations
-    x, z = ipr._exact_x(t), ipr._exact_z(t)
+    x, z = K._exact_x(t), K._exact_z(t)
     np.testing.assert_allclose(x + t ** 4 * x ** 4, 1.0, atol=1e-15)
     np.testing.assert_allclose(t * z + z ** 4, 1.0, atol=1e-15)
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
-def test_masked_iteration_with_a_poor_first_guess(monkeypatch, backend):
+def test_masked_iteration_with_a_poor_first_guess(monkeypatch):
     """With the first guess replaced by x0 = 1 (error up to 38%), particles need different numbers of
-    Newton steps: the mask must keep iterating the unconverged ones, converge all, and agree with the
-    high-precision root; with maxiter too small they are NaN and flagged unconverged."""
-    if backend == "numba" and not ipr.numba_available():
-        pytest.skip("numba not importable")
-    flat_gas = np.zeros_like(ipr.GAS_GUESS)
+    Newton steps: the kernel's second pass (the oracle's mask) must keep iterating the unconverged
+    ones, converge all, and agree with the high-precision root; with maxiter too small they are NaN
+    and flagged unconverged.  The oracle gives the same bits."""
+    flat_gas = np.zeros_like(K.GAS_GUESS)
     flat_gas[-1] = 1.0
-    flat_rad = np.zeros_like(ipr.RAD_GUESS)
+    flat_rad = np.zeros_like(K.RAD_GUESS)
     flat_rad[-1] = 1.0
-    monkeypatch.setattr(ipr, "GAS_GUESS", flat_gas)
-    monkeypatch.setattr(ipr, "RAD_GUESS", flat_rad)
-    evaluate = ipr.evaluate_numpy if backend == "numpy" else ipr.evaluate_numba
+    monkeypatch.setattr(K, "GAS_GUESS", flat_gas)  # read at call time by the kernel's wrapper and the oracle
+    monkeypatch.setattr(K, "RAD_GUESS", flat_rad)
     rho, T = _regime_grid()
     u = u_of(rho, T, 0.6)
-    out = evaluate(rho, u, 0.6, Units())
+    out = K.evaluate(rho, u, 0.6, Units())
     assert (out["status"] == ipr.ST_OK).all()
     assert out["iterations"].max() > out["iterations"].min() >= 2
     np.testing.assert_allclose(out["temperature"], T, rtol=2e-15)
-    short = evaluate(rho, u, 0.6, Units(), maxiter=2)
+    short = K.evaluate(rho, u, 0.6, Units(), maxiter=2)
     unconv = short["status"] == ipr.ST_UNCONVERGED
     assert unconv.any() and np.isnan(short["temperature"][unconv]).all()
     assert np.isfinite(short["temperature"][~unconv]).all()
+    for got, maxiter in ((out, K.MAXITER), (short, 2)):
+        want = oracle.evaluate_numpy(rho, u, 0.6, Units(), maxiter=maxiter)
+        for key in want:
+            np.testing.assert_array_equal(got[key], want[key], err_msg=key)
