@@ -1,6 +1,7 @@
-"""ieos 20: speed against solver tolerance (eos_rtol, a phantom-eos option), numba and numpy.
+"""ieos 20: speed against solver tolerance (eos_rtol, a phantom-eos option), the kernel (the program)
+and the numpy oracle of the tests (tests/oracles/gasradrec.py, put in the registry here).
 
-python benchmarks/bench_gasradrec.py [--n 100000] [--repeat 5] [--solvers numba numpy]
+python benchmarks/bench_gasradrec.py [--n 100000] [--repeat 5] [--solvers kernel oracle]
                [--rtol 1e-6 1e-9 1e-12 1e-15]
 Prints, for cold (own guess) and warm (temp_in = converged T) starts, particles/s and ns/particle
 (median over --repeat runs of compute(); wall clock and, in brackets, this process's CPU time, which
@@ -11,6 +12,7 @@ the timings, which follow a warm-up call)."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import time
@@ -19,11 +21,23 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # tests/oracles
 from cases_gasradrec import PHANTOM_NS, STAR, _inputs, refine_reference  # noqa: E402
+from oracles import gasradrec as oracle  # noqa: E402
+from oracles import model_replaced  # noqa: E402
 
 from phantomeos_cli import compute  # noqa: E402
 from phantomeos_cli.eos.gasradrec import ionization as ion  # noqa: E402
 from phantomeos_cli.eos.gasradrec import model as G  # noqa: E402
+
+
+def implementation(solver):
+    """Context in which compute(20, ...) runs 'kernel' (the program) or 'oracle' (numpy)."""
+    if solver == "kernel":
+        return contextlib.nullcontext()
+    if solver == "oracle":
+        return model_replaced(20, oracle.gasradrec_numpy)
+    raise SystemExit(f"--solvers: 'kernel' or 'oracle', not {solver!r}")
 
 
 def timed(fn, repeat):
@@ -40,7 +54,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=100_000)
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--solvers", nargs="+", default=["numba", "numpy"])
+    ap.add_argument("--solvers", nargs="+", default=["kernel", "oracle"])
     ap.add_argument("--rtol", type=float, nargs="+", default=[1e-6, 1e-9, 1e-12, 1e-15])
     a = ap.parse_args(argv)
     rng = np.random.default_rng(2024)
@@ -50,20 +64,22 @@ def main(argv=None):
     Tref = refine_reference(d, uc * d, T0, 0.7, 0.28, ion.eion_for(0))
     print(f"N = {a.n}, median of {a.repeat}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     for solver in a.solvers:
-        backend = G._backend(solver)
+        build = G.guess_table if solver == "kernel" else oracle.guess_table_numpy
         G._TABLES.clear()
+        oracle._TABLES.clear()
         t = time.perf_counter()
-        G.guess_table(np.array(0.7), np.array(0.28), ion.eion_for(0), backend)
+        build(np.array(0.7), np.array(0.28), ion.eion_for(0))
         print(f"{solver}: guess table built in {1e3 * (time.perf_counter() - t):.1f} ms (once per composition)")
     print(f"{'solver':<6} {'start':<5} {'rtol':>7} {'Mpart/s':>8} {'ns/part (cpu)':>14} {'Phantom ns':>10} "
           f"{'speedup':>7} {'iter mean/max':>13} {'worst T err':>11}")
     for solver in a.solvers:
         for rtol in a.rtol:
             for start in ("cold", "warm"):
-                p = {**base, "eos_rtol": rtol, "eos_solver": solver}
+                p = {**base, "eos_rtol": rtol}
                 kw = dict(u=u, units=STAR, params=p, temperature=None if start == "cold" else T0)
-                compute(20, rho[:10], u=u[:10], units=STAR, params=p)
-                wall, cpu, r = timed(lambda: compute(20, rho, **kw), a.repeat)
+                with implementation(solver):
+                    compute(20, rho[:10], u=u[:10], units=STAR, params=p)
+                    wall, cpu, r = timed(lambda: compute(20, rho, **kw), a.repeat)
                 ns, ns_cpu = wall / a.n * 1e9, cpu / a.n * 1e9
                 err = np.nanmax(np.abs(r["temperature"] / Tref - 1))
                 print(f"{solver:<6} {start:<5} {rtol:>7.0e} {a.n / wall / 1e6:>8.3f} {ns:>6.0f} ({ns_cpu:>5.0f}) "

@@ -3,10 +3,18 @@
 rho = 10^U(-10,-1) g/cm^3, u = 10^U(11,15) erg/g; "cold" (own guess) and "warm" (temp_in = the
 converged T).  The reference temperature is an independent high-precision solve: 200 bisections in
 ln T of the energy equation in extended precision, then P, cs, ... follow from T (we compare T only,
-plus P = (Rg d/mu + a T^3/3) T evaluated at the reference T by the same fit)."""
+plus P = (Rg d/mu + a T^3/3) T evaluated at the reference T by the same fit).  The energy of the
+reference solve is the numpy oracle's (tests/oracles/gasradrec.py), not the kernel's."""
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
+
+_TESTS = str(Path(__file__).resolve().parents[1] / "tests")  # for tests/oracles (never on the run-time path)
+if _TESTS not in sys.path:
+    sys.path.insert(0, _TESTS)
 
 from phantomeos_cli.units import Units
 
@@ -25,8 +33,8 @@ def reference_temperature(d, eint, X, Y, eion, nbis=120):
 
     Independent of the Newton solver (no derivatives, no guess); 120 halvings of ~1400 in ln T
     reach below 1 ulp."""
-    from phantomeos_cli.eos.gasradrec import ionization as ion
-    from phantomeos_cli.eos.gasradrec.model import upper_bound
+    from oracles import gasradrec as ion
+    from oracles.gasradrec import upper_bound
 
     lo = np.full(d.shape, np.log(1e-300))
     hi = np.log(upper_bound(d, eint)) + 1e-12
@@ -42,7 +50,7 @@ def reference_temperature(d, eint, X, Y, eion, nbis=120):
 def refine_reference(d, eint, T, X, Y, eion, rel=1e-6, nbis=36):
     """Bisection on e(T) = eint inside [T(1-rel), T(1+rel)] around a candidate T, after checking the
     sign change there (full-range bisection where it fails); 36 halvings reach ~1e-17."""
-    from phantomeos_cli.eos.gasradrec import ionization as ion
+    from oracles import gasradrec as ion
 
     lo, hi = T * (1 - rel), T * (1 + rel)
     ok = (ion.internal_energy(d, lo, X, Y, eion) < eint) & (ion.internal_energy(d, hi, X, Y, eion) > eint)

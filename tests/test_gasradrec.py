@@ -1,9 +1,12 @@
-"""ieos 20 (gas + radiation + recombination, HORMONE): against Phantom's numbers, and without them."""
+"""ieos 20 (gas + radiation + recombination, HORMONE): against Phantom's numbers, and without them;
+the kernel against the numpy oracle (tests/oracles/gasradrec.py)."""
 import math
 
 import numpy as np
 import pytest
 
+from oracles import gasradrec as oracle
+from oracles import model_replaced
 from phantom_reference import compare, describe, fatal_rows, have_reference, load, relative_error, run_reference
 
 from phantomeos_cli import compute
@@ -13,7 +16,6 @@ from phantomeos_cli.eos.gasradrec import model as G
 
 RG = 8.31446261815324e7
 ARAD = 7.5646e-15
-SOLVERS = ["numpy", "numba"]
 
 
 # ---- an independent scalar transcription of HORMONE's energy e(rho, T) (erg/cm^3) ---------------
@@ -72,27 +74,49 @@ def energy(rho, T, X, Z, irecomb=0):
     return ARAD * T ** 4 / rho + RG * cveff * T + erec
 
 
-def _run(rho, u, solver="numba", **params):
-    params = {"X": 0.7, "Z": 0.02, "mu": 0.6, "eos_solver": solver, **params}
+def _run(rho, u, **params):
+    params = {"X": 0.7, "Z": 0.02, "mu": 0.6, **params}
     return compute(20, np.atleast_1d(np.asarray(rho, float)), u=np.atleast_1d(np.asarray(u, float)), params=params)
 
 
+def _kernel(fn, *args, **kwargs):
+    """fn(*args, **kwargs) as the program runs it (the compiled kernels)."""
+    return fn(*args, **kwargs)
+
+
+def _oracle(fn, *args, **kwargs):
+    """fn(*args, **kwargs) -- _run, compute, run_reference -- with the numpy oracle as ieos 20."""
+    with model_replaced(20, oracle.gasradrec_numpy):
+        return fn(*args, **kwargs)
+
+
+# kernel against oracle: libm vs numpy log10/pow can differ by an ulp; cs^2 holds Phantom's forward
+# differences (dlog = 1e-4), which magnify an ulp of log10 by ~1e4
+AGREE = (("pressure", 1e-13), ("temperature", 1e-13), ("mu", 1e-13), ("sound_speed", 1e-10), ("gamma", 1e-10))
+
+
+def _assert_agree(kernel, oracle_result):
+    np.testing.assert_array_equal(kernel.converged, oracle_result.converged)
+    for q, tol in AGREE:
+        np.testing.assert_allclose(oracle_result[q], kernel[q], rtol=tol, atol=0, err_msg=q)
+
+
 # ---- against Phantom ---------------------------------------------------------------------------
-def _ref(solver):
-    rows, ours = run_reference(20, extra_params=lambda meta, config: {"eos_solver": solver})
-    return rows, ours
+def _ref(use_oracle=False):
+    return _oracle(run_reference, 20) if use_oracle else run_reference(20)
 
 
-@pytest.mark.parametrize("solver", SOLVERS)
-def test_matches_phantom(solver):
+@pytest.mark.parametrize("use_oracle", [False, True], ids=["kernel", "oracle"])
+def test_matches_phantom(use_oracle):
     """Within the model tolerance (1e-10) wherever Phantom's T is resolved relatively (T >= 1 K).
 
     Below 1 K Phantom's stopping test max(1e-15 T, 1e-15) is an *absolute* 1e-15 K, so its T is only
     that accurate (row rho=1e-300, u=1e-10: T=1.1e-70 K after one damped step, energy residual
-    2.7e-9); there we hold T to Phantom's own absolute tolerance and our residual to be smaller."""
+    2.7e-9); there we hold T to Phantom's own absolute tolerance and our residual to be smaller.
+    The kernel is the program; the oracle is held to the same numbers."""
     if not have_reference(20):
         pytest.skip("../shared/reference not present")
-    rows, ours = _ref(solver)
+    rows, ours = _ref(use_oracle)
     tol = get_model(20).tolerance
     assert tol == 1e-10
     resolved = rows["temperature"] >= 1.0
@@ -122,7 +146,7 @@ def test_phantom_fatal_rows_converge_or_nan():
     u <= 0, rho <= 0, X = 1 & Z = 0 (0/0 in Phantom's cveff), or eint out of range."""
     if not have_reference(20):
         pytest.skip("../shared/reference not present")
-    rows, ours = _ref("numba")
+    rows, ours = _ref()
     _, meta = load(20)
     fatal = np.flatnonzero(fatal_rows(rows))
     assert fatal.size
@@ -148,18 +172,23 @@ def test_phantom_fatal_rows_converge_or_nan():
 
 
 # ---- without ../shared --------------------------------------------------------------------------
-@pytest.mark.parametrize("solver", SOLVERS)
-def test_known_phantom_failure_converges(solver):
-    """A point where Phantom's 500 iterations run out (README of the reference data)."""
+def test_known_phantom_failure_converges():
+    """A point where Phantom's 500 iterations run out (README of the reference data).  The kernel,
+    then the oracle: the same checks, and the two agree."""
     rho, u = 6.3031949110651142e-4, 2404668296818.7231
-    r = _run(rho, u, solver)
-    assert r.converged[0] and not r.flags
-    T = r["temperature"][0]
-    assert 7000 < T < 9000
-    assert abs(energy(rho, T, 0.7, 0.02) - u) / u < 1e-13
-    # warm start from our own T: one iteration, same T
-    r2 = compute(20, [rho], u=[u], temperature=[T], params={"X": 0.7, "Z": 0.02, "eos_solver": solver})
-    assert r2.iterations[0] <= 2 and abs(r2["temperature"][0] / T - 1) < 1e-13
+    runs = []
+    for via in (_kernel, _oracle):
+        r = via(_run, rho, u)
+        assert r.converged[0] and not r.flags
+        T = r["temperature"][0]
+        assert 7000 < T < 9000
+        assert abs(energy(rho, T, 0.7, 0.02) - u) / u < 1e-13
+        # warm start from our own T: one iteration, same T
+        r2 = via(compute, 20, [rho], u=[u], temperature=[T], params={"X": 0.7, "Z": 0.02})
+        assert r2.iterations[0] <= 2 and abs(r2["temperature"][0] / T - 1) < 1e-13
+        runs.append((r, r2))
+    _assert_agree(runs[0][0], runs[1][0])
+    _assert_agree(runs[0][1], runs[1][1])
 
 
 def _grid():
@@ -179,52 +208,61 @@ def test_round_trip_T_u_T(irecomb, X, Z):
     and ionisation-zone states (rho 1e-16..1e4 g/cm^3, T 3..1e9 K)."""
     rho, T = _grid()
     u = np.array([energy(r, t, X, Z, irecomb) for r, t in zip(rho, T)])
-    r = _run(rho, u, "numba", X=X, Z=Z, irecomb=irecomb)
+    r = _run(rho, u, X=X, Z=Z, irecomb=irecomb)
     assert r.converged.all() and not r.flags
     err = np.abs(r["temperature"] / T - 1)
     assert err.max() < 1e-11, (rho[err.argmax()], T[err.argmax()], err.max())
 
 
-@pytest.mark.parametrize("solver", SOLVERS)
-def test_limits_radiation_and_gas(solver):
+def test_limits_radiation_and_gas():
     """Radiation-dominated: P = u rho/3, gamma = 4/3; hot gas-dominated, fully ionised: P = 2/3 u rho,
-    gamma = 5/3, mu = 1/(2X + 3/4 Y + Z/2) as HORMONE's fit has it (1/mu = 2X + 3Y/4 + 1/2 Z-ish)."""
-    rad = _run([1e-14], [1e19], solver)  # gas and recombination hold ~1e-6 of u here
-    assert abs(rad["pressure"][0] / (1e19 * 1e-14 / 3) - 1) < 1e-5
-    assert abs(rad["gamma"][0] - 4 / 3) < 1e-5
-    gas = _run([1e3], [1e16], solver)
-    T = gas["temperature"][0]
-    assert T > 1e7
-    X, Y = 0.7, 0.28
-    imu = (0.5 + 1) * X + 0.25 * (2 - 1) * Y + 0.5  # fully ionised H and He
-    assert abs(gas["mu"][0] * imu - 1) < 1e-12
-    prad = ARAD * T ** 4 / 3
-    assert abs(gas["pressure"][0] / (RG * imu * 1e3 * T + prad) - 1) < 1e-12
-    assert abs(gas["gamma"][0] - 5 / 3) < 5e-3
+    gamma = 5/3, mu = 1/(2X + 3/4 Y + Z/2) as HORMONE's fit has it (1/mu = 2X + 3Y/4 + 1/2 Z-ish).
+    The kernel, then the oracle: the same checks, and the two agree."""
+    runs = []
+    for via in (_kernel, _oracle):
+        rad = via(_run, [1e-14], [1e19])  # gas and recombination hold ~1e-6 of u here
+        assert abs(rad["pressure"][0] / (1e19 * 1e-14 / 3) - 1) < 1e-5
+        assert abs(rad["gamma"][0] - 4 / 3) < 1e-5
+        gas = via(_run, [1e3], [1e16])
+        T = gas["temperature"][0]
+        assert T > 1e7
+        X, Y = 0.7, 0.28
+        imu = (0.5 + 1) * X + 0.25 * (2 - 1) * Y + 0.5  # fully ionised H and He
+        assert abs(gas["mu"][0] * imu - 1) < 1e-12
+        prad = ARAD * T ** 4 / 3
+        assert abs(gas["pressure"][0] / (RG * imu * 1e3 * T + prad) - 1) < 1e-12
+        assert abs(gas["gamma"][0] - 5 / 3) < 5e-3
+        runs.append((rad, gas))
+    _assert_agree(runs[0][0], runs[1][0])
+    _assert_agree(runs[0][1], runs[1][1])
 
 
-@pytest.mark.parametrize("solver", SOLVERS)
-def test_ionisation_zone_random(solver):
-    """Random points of the H-ionisation zone (where Phantom can stall): all converge, tiny residual."""
+def test_ionisation_zone_random():
+    """Random points of the H-ionisation zone (where Phantom can stall): all converge, tiny residual.
+    The kernel, then the oracle: the same checks, and the two agree."""
     rng = np.random.default_rng(7)
     rho = 10 ** rng.uniform(-10, -1, 2000)
     u = 10 ** rng.uniform(np.log10(1.1e12), np.log10(2.5e12), 2000)
-    r = _run(rho, u, solver)
-    assert r.converged.all() and not r.flags
-    res = [abs(energy(a, t, 0.7, 0.02) - b) / b for a, t, b in zip(rho[:300], r["temperature"][:300], u[:300])]
-    assert max(res) < 1e-12
-    assert r.iterations.max() < 40
+    runs = []
+    for via in (_kernel, _oracle):
+        r = via(_run, rho, u)
+        assert r.converged.all() and not r.flags
+        res = [abs(energy(a, t, 0.7, 0.02) - b) / b for a, t, b in zip(rho[:300], r["temperature"][:300], u[:300])]
+        assert max(res) < 1e-12
+        assert r.iterations.max() < 40
+        runs.append(r)
+    _assert_agree(*runs)
 
 
-def test_numba_equals_numpy():
+def test_kernel_equals_oracle():
     rng = np.random.default_rng(3)
     n = 3000
     rho = 10 ** rng.uniform(-18, 4, n)
     u = 10 ** rng.uniform(8, 18, n)
     X = rng.uniform(0, 0.8, n)
     Z = rng.uniform(0, 0.05, n)
-    a = _run(rho, u, "numpy", X=X, Z=Z)
-    b = _run(rho, u, "numba", X=X, Z=Z)
+    a = _oracle(_run, rho, u, X=X, Z=Z)
+    b = _run(rho, u, X=X, Z=Z)
     # libm vs numpy log10/pow can differ by an ulp, which may move a stopping test by one iteration
     di = np.abs(a.iterations - b.iterations)
     assert di.max() <= 1 and np.count_nonzero(di) < n // 100
@@ -234,11 +272,11 @@ def test_numba_equals_numpy():
     # cs^2 holds Phantom's forward differences (dlog = 1e-4), which magnify an ulp of log10 by ~1e4
     for q in ("sound_speed", "gamma"):
         np.testing.assert_allclose(a[q], b[q], rtol=1e-10, atol=0, err_msg=q)
-    # warm start from the reference's T: numba takes the outputs from its one evaluation (final step
-    # <= 1e-14, P and mu moved to T exp(dy) to first order), numpy evaluates them at T exp(dy)
+    # warm start from the oracle's T: the kernel takes the outputs from its one evaluation (final step
+    # <= 1e-14, P and mu moved to T exp(dy) to first order), the oracle evaluates them at T exp(dy)
     T = a["temperature"]
-    aw = compute(20, rho, u=u, temperature=T, params={"X": X, "Z": Z, "mu": 0.6, "eos_solver": "numpy"})
-    bw = compute(20, rho, u=u, temperature=T, params={"X": X, "Z": Z, "mu": 0.6, "eos_solver": "numba"})
+    aw = _oracle(compute, 20, rho, u=u, temperature=T, params={"X": X, "Z": Z, "mu": 0.6})
+    bw = compute(20, rho, u=u, temperature=T, params={"X": X, "Z": Z, "mu": 0.6})
     ok = np.isfinite(T)
     assert bw.iterations[ok].max() == 1 and aw.iterations[ok].max() == 1
     for q, tol in (("pressure", 1e-13), ("temperature", 1e-13), ("mu", 1e-13), ("sound_speed", 1e-10),
@@ -248,8 +286,10 @@ def test_numba_equals_numpy():
 
 
 def test_guess_table():
-    """The cold-start table: deterministic, close to the independent energy's inverse inside its range,
-    Phantom's guess outside it and for per-particle compositions; it makes cold starts short."""
+    """The cold-start table (built by the energy kernel): deterministic, equal to the oracle's table
+    built from its numpy energy, close to the independent energy's inverse inside its range (looked up
+    by the oracle's table_guess, the kernel's lookup in array form), Phantom's guess outside it and for
+    per-particle compositions; it makes cold starts short."""
     from phantomeos_cli.eos.gasradrec import ionization as ion
     eion = ion.eion_for(0)
     X, Y = np.array(0.7), np.array(0.28)
@@ -258,17 +298,21 @@ def test_guess_table():
     t2 = G.guess_table(X, Y, eion)
     np.testing.assert_array_equal(t1[0], t2[0])
     assert G.guess_table(np.array([0.7, 0.6]), np.array([0.28, 0.38]), eion) is None
+    t3 = oracle.guess_table_numpy(X, Y, eion)
+    assert t3[1:] == t1[1:]
+    np.testing.assert_array_equal(np.isnan(t3[0]), np.isnan(t1[0]))
+    np.testing.assert_allclose(t3[0], t1[0], rtol=1e-14, atol=0)  # an ulp of the energy (seen: 1.3e-15)
     rho, T = _grid()
     keep = (rho > 1e-19) & (rho < 1e5) & (T < 1e9)
     rho, T = rho[keep], T[keep]
     u = np.array([energy(r, t, 0.7, 0.02) for r, t in zip(rho, T)])
     inside = (u > 1e6) & (u < 1e22)
-    g = G.table_guess(rho, u, np.full(rho.size, 0.6), t1)
+    g = oracle.table_guess(rho, u, np.full(rho.size, 0.6), t1)
     err = np.abs(np.log(g[inside] / T[inside]))
     assert np.median(err) < 2e-3 and err.max() < 0.3, (np.median(err), err.max())
     far = np.array([1e-25, 1e-5]), np.array([1e12, 1e30])  # off the table in rho, then in u
-    np.testing.assert_array_equal(G.table_guess(*far, np.full(2, 0.6), t1),
-                                  G.initial_guess(*far, np.full(2, 0.6), None))
+    np.testing.assert_array_equal(oracle.table_guess(*far, np.full(2, 0.6), t1),
+                                  oracle.initial_guess(*far, np.full(2, 0.6), None))
     rng = np.random.default_rng(5)
     r = _run(10 ** rng.uniform(-10, -1, 4000), 10 ** rng.uniform(11, 15, 4000))
     assert r.converged.all() and r.iterations.mean() < 3.6

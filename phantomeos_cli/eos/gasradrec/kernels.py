@@ -1,12 +1,14 @@
-"""Compiled (numba) version of ieos 20: checks, guess, temperature solve and outputs in one pass.
+"""Compiled kernels of ieos 20, the only run-time path: checks, guess, temperature solve and outputs
+in one pass per particle.
 
-The same algorithm as the numpy reference (:func:`.gasradrec.solve_temperature_numpy`,
-:mod:`._ionization`, :func:`.gasradrec.table_guess`), with the same expressions in the same
-order except where noted below; the tests hold the two equal (T, P, mu to 1e-13; cs and gamma,
-which hold Phantom's dlog = 1e-4 forward differences, to 1e-10).  numpy evaluates every array
-expression for all four species and both branches, with a temporary per operation; this
-per-particle loop does only what each particle needs.  Where the time goes and what was done
-(1e5 particles, one core, cold start; see benchmarks/bench_gasradrec.py):
+The algorithm is described in :mod:`.model`, the fit in :mod:`.ionization`.  Its readable numpy
+statement is the test oracle ``tests/oracles/gasradrec.py`` (whole arrays, the four species stacked,
+the solve under a mask), with the same expressions in the same order except where noted below; the
+tests hold the two equal (T, P, mu to 1e-13; cs and gamma, which hold Phantom's dlog = 1e-4 forward
+differences, to 1e-10).  numpy evaluates every array expression for all four species and both
+branches, with a temporary per operation; this per-particle loop does only what each particle
+needs.  Where the time goes and what was done (1e5 particles, one core, cold start; see
+benchmarks/bench_gasradrec.py):
 
 * an evaluation of e(T) and its slope costs ~65 ns, ~95 ns with the outputs; the rest of an
   iteration (log e, exp, bracket) ~15 ns; setup (log10 rho, log eint, bound, guess) ~30 ns;
@@ -21,14 +23,14 @@ per-particle loop does only what each particle needs.  Where the time goes and w
 * the outputs are asked for together with the energy whenever the iteration is expected to stop
   there (warm start, or the last Newton step was below ``PREDICT``).  If the final Newton step
   |dy| is then at most ``DY_REUSE`` (1e-14), the outputs of that evaluation are used: T is
-  returned as T exp(dy), as in the reference, P and 1/mu are moved to it by their exact first
+  returned as T exp(dy), as in the oracle, P and 1/mu are moved to it by their exact first
   derivative (error O(dy^2)), cs^2 and gamma are left at the evaluated T (relative error at most
   |d ln cs^2/d ln T| * 1e-14, a few 1e-13 in the ionisation zones, against the ~1e-11 of Phantom's
   own forward differences).  Otherwise the outputs are evaluated afresh at the final T, as the
-  reference does (~27% of cold starts, none of the warm ones);
-* log10 T is taken as log(T)/ln 10 and ln T as log(T) (the reference, like Phantom, calls log10 and
+  oracle does (~27% of cold starts, none of the warm ones);
+* log10 T is taken as log(T)/ln 10 and ln T as log(T) (the oracle, like Phantom, calls log10 and
   log): one libm call less per evaluation, an ulp of difference;
-* the cold-start guess comes from the table T(log10 rho, log10 u) of :func:`.gasradrec.guess_table`
+* the cold-start guess comes from the table T(log10 rho, log10 u) of :func:`.model.guess_table`
   (median error ~3e-4 in ln T against ~0.4 for Phantom's guess): 3.2 iterations instead of 5.9;
 * helpers take scalars and tuples only: numba increfs/decrefs every array passed to a call.
 
@@ -37,16 +39,18 @@ divisions (longer dependency chains), computing cvmol unconditionally, advancing
 particles in lockstep to overlap their dependency chains (bookkeeping cost more than the overlap
 gained).  fastmath is not used.
 
-Compiled once and cached on disk.
+Every kernel is a module-level :func:`~phantomeos_cli.eos.backend.kernel`, compiled once and cached
+on disk; the fit's constants are module globals, frozen into the kernels at compile time.  This
+module holds the solver's constants too (the model imports them from here).
 """
 from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
 from ...constants import Rg, radconst
+from ..backend import kernel
 from . import ionization as ion
 
 _TE = ion.TANH_EDGE
@@ -69,21 +73,24 @@ _LN10 = ion.LN10
 _DLOG = ion.DLOG
 _HALF_LN10 = 0.5 / _LN10
 
+#: lower bound of cveff = Cv/(mu Rg) over all fractions and compositions (exactly 0.375), with margin
+CVEFF_MIN = 0.37
+T_MIN = 1e-300  # below this we declare "no solution"
+DLNT_MAX = 4.6  # largest Newton step in ln T (a factor 100)
+MAXITER = 200
 #: largest final Newton step |d ln T| for which the outputs of the evaluation before it are used
 DY_REUSE = 1e-14
 #: evaluate the outputs together with the energy when the last Newton step was below this
 PREDICT = 1e-6
 
-# status codes of the fused kernel (gasradrec.py maps them to flags)
+# status codes of the fused kernel (model.py maps them to flags)
 ST_OK, ST_NOSOL, ST_NOCONV, ST_BADU, ST_BADRHO, ST_OVERFLOW, ST_NEGX, ST_NONFINITE = range(8)
-
-_jit = nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")  # x/0 -> inf/nan, as Fortran
 
 
 # The branches below (saturated or not) are written as selects between two values computed
 # unconditionally: particles come in random order, and mispredicted branches cost more than the
 # extra arithmetic.
-@_jit
+@kernel
 def _sigm(x):
     x2 = x * x
     a = 1.01892853 + (0.61598944 + 0.12291505 * x2) * x2
@@ -92,7 +99,7 @@ def _sigm(x):
     return math.copysign(1.0, x) if abs(x) >= _SE else r
 
 
-@_jit
+@kernel
 def _dsigm(x):
     x2 = x * x
     a = 1.01892853 + (0.61598944 + 0.12291505 * x2) * x2
@@ -103,17 +110,17 @@ def _dsigm(x):
     return 0.0 if abs(x) >= _SE else r
 
 
-@_jit
+@kernel
 def _cvmol(lnT):
     return 0.5 * (_sigm((lnT - _TROT) / _SR) + _sigm((lnT - _TVIB) / _SV) + 5.0)
 
 
-@_jit
+@kernel
 def _dcvmol(lnT):
     return 0.5 * (_dsigm((lnT - _TROT) / _SR) / _SR + _dsigm((lnT - _TVIB) / _SV) / _SV)
 
 
-@_jit
+@kernel
 def _species(T, logT, logQ, base, b, c, dr, want):
     """(x, exact dx/dlnT, Phantom's dxion if want) of one species at (T, logQ)."""
     ttra = base + b * logQ
@@ -136,7 +143,7 @@ def _species(T, logT, logQ, base, b, c, dr, want):
     return x, dxe, dxp
 
 
-@_jit
+@kernel
 def _xonly(logT, logQ, base, b, c, dr):
     ttra = base + b * logQ
     width = ttra * c * (1.0 + dr * logQ)
@@ -147,7 +154,7 @@ def _xonly(logT, logQ, base, b, c, dr):
     return 0.5 * ((te if abs(arg) >= _TE else tp) + 1.0)
 
 
-@_jit
+@kernel
 def _cveff(x1, x2, x3, x4, cvm, X, Y):
     if x1 < 1.0:
         xmol = (1.0 - x1) * X
@@ -159,7 +166,7 @@ def _cveff(x1, x2, x3, x4, cvm, X, Y):
     return 1.5 * imup
 
 
-@_jit
+@kernel
 def _evaluate(T, d, X, Y, lq, lqs, e0, e1, e2, e3, b0, bb0, bs0, bbs0, b1, b2, b3, want):
     """e(T), d ln e/d ln T (exact); with ``want`` also P, cs^2, 1/mu, min fraction (Phantom's
     formulas) and the exact dP/dlnT, d(1/mu)/dlnT.  lq = max(-14, log10 d), lqs the same at
@@ -214,7 +221,7 @@ def _evaluate(T, d, X, Y, lq, lqs, e0, e1, e2, e3, b0, bb0, bs0, bbs0, b1, b2, b
     return e, slope, p, cs2, imu, xmin, dp, dimu
 
 
-@_jit
+@kernel
 def _particle(d, logd, eint, T0, X, Y, eion, rtol, maxiter, tmin, dmax, cvmin, warm):
     """Solve one particle (logd = log10 d); returns (T, iterations, status, P, cs^2, 1/mu, min fraction)."""
     lq = logd if logd > -14.0 else -14.0  # max(-14., logd)
@@ -296,7 +303,7 @@ def _particle(d, logd, eint, T0, X, Y, eion, rtol, maxiter, tmin, dmax, cvmin, w
     return T, it, ST_NOCONV, math.nan, math.nan, math.nan, math.nan
 
 
-@_jit
+@kernel
 def _run_all(rho, u, temp, has_temp, X, Y, mu, eion, udens, uergg, upres, uvel, rtol, maxiter, tmin, dmax,
              cvmin, table, lgd0, dlgd, lgu0, dlgu, ponrho, cs, Tout, gam, muout, its, status):
     n = rho.shape[0]
@@ -330,7 +337,8 @@ def _run_all(rho, u, temp, has_temp, X, Y, mu, eion, udens, uergg, upres, uvel, 
         logd = math.log10(d)
         if warm:
             T0 = t_in
-        else:  # gasradrec.table_guess, written out here (a call would incref/decref the table array)
+        else:  # the table lookup (the oracle's table_guess), written out here (a call would incref/decref
+            # the table array)
             T0 = math.nan
             if nr > 1:
                 fr = (logd - lgd0) / dlgd
@@ -365,14 +373,14 @@ def _run_all(rho, u, temp, has_temp, X, Y, mu, eion, udens, uergg, upres, uvel, 
 _EMPTY = np.zeros((1, 1))
 
 
-@_jit
+@kernel
 def _energy_grid(d, T, X, Y, eion, out):
     for i in range(d.shape[0]):
         for j in range(T.shape[0]):
             out[i, j] = _particle_energy(d[i], T[j], X, Y, eion)
 
 
-@_jit
+@kernel
 def _particle_energy(d, T, X, Y, eion):
     logd = math.log10(d)
     lq = logd if logd > -14.0 else -14.0
@@ -391,74 +399,25 @@ def energy_grid(d, T, X, Y, eion):
     return out
 
 
-def run(rho, u, temp, X, Y, mu, eion, units, rtol, maxiter, table=None):
+def _per_particle(a, n):
+    """float64, C-contiguous, length n (a scalar is broadcast)."""
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n,)))
+
+
+def run(rho, u, temp, X, Y, mu, eion, units, rtol, maxiter=MAXITER, table=None):
     """The whole of ieos 20 for all particles in one compiled pass; ``table`` = (T table, log10 rho0,
     dlog10 rho, log10 u0, dlog10 u) for the cold-start guess, or None for Phantom's guess.
     Returns ponrho, cs (code units), T, gamma, mu, iterations, status (ST_* codes)."""
-    from .model import CVEFF_MIN, DLNT_MAX, T_MIN
-
     n = rho.shape[0]
-    f = lambda a: np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n,)))  # noqa: E731
     out = [np.empty(n) for _ in range(5)]
     its = np.empty(n, dtype=np.int64)
     st = np.empty(n, dtype=np.int8)
     has_temp = temp is not None
     tab, lgd0, dlgd, lgu0, dlgu = table if table is not None else (_EMPTY, 0.0, 1.0, 0.0, 1.0)
     _run_all(np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(u, dtype=float),
-             f(temp) if has_temp else _EMPTY[0], has_temp, f(X), f(Y), f(mu), tuple(float(e) for e in eion),
+             _per_particle(temp, n) if has_temp else _EMPTY[0], has_temp, _per_particle(X, n), _per_particle(Y, n),
+             _per_particle(mu, n), tuple(float(e) for e in eion),
              float(units.unit_density), float(units.unit_ergg), float(units.unit_pressure),
              float(units.unit_velocity), float(rtol), int(maxiter), T_MIN, DLNT_MAX, CVEFF_MIN,
              tab, float(lgd0), float(dlgd), float(lgu0), float(dlgu), *out, its, st)
     return (*out, its, st)
-
-
-@_jit
-def _solve(d, eint, T0, X, Y, eion, rtol, maxiter, tmin, dmax, cvmin, Tout, its, status, p, cs2, imu, xmin):
-    for i in range(d.shape[0]):
-        Tout[i], its[i], status[i], p[i], cs2[i], imu[i], xmin[i] = _particle(
-            d[i], math.log10(d[i]), eint[i], T0[i], X[i], Y[i], eion, rtol, maxiter, tmin, dmax, cvmin, False)
-
-
-def solve_temperature(d, eint, T0, X, Y, eion, rtol, maxiter, outputs=False):
-    """The solve alone on cgs arrays (valid inputs), as gasradrec.solve_temperature_numpy; with
-    ``outputs`` also (P, cs^2, 1/mu, min fraction) at the solution."""
-    from .model import CVEFF_MIN, DLNT_MAX, T_MIN
-
-    n = d.shape[0]
-    T = np.empty(n)
-    its = np.zeros(n, dtype=np.int64)
-    st = np.empty(n, dtype=np.int8)
-    outs = [np.empty(n) for _ in range(4)]
-    f = lambda a: np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n,)))  # noqa: E731
-    _solve(f(d), f(eint), f(T0), f(X), f(Y), tuple(float(e) for e in eion), float(rtol), int(maxiter), T_MIN,
-           DLNT_MAX, CVEFF_MIN, T, its, st, *outs)
-    if outputs:
-        return T, its, st, tuple(outs)
-    return T, its, st
-
-
-@_jit
-def _outputs(d, T, X, Y, eion, p, cs2, imu, xmin):
-    for i in range(d.shape[0]):
-        di = d[i]
-        Xi = X[i]
-        Yi = Y[i]
-        logd = math.log10(di)
-        lq = logd if logd > -14.0 else -14.0
-        logds = logd + _DLOG
-        lqs = logds if logds > -14.0 else -14.0
-        yfac = 1.0 - _FREC * Yi
-        b0, bb0 = (_A0LO * _LE0, _B0LO) if logd < _EDGE else (_A0HI * _LE0, _B0HI)
-        bs0, bbs0 = (_A0LO * _LE0, _B0LO) if logds < _EDGE else (_A0HI * _LE0, _B0HI)
-        _, _, p[i], cs2[i], imu[i], xmin[i], _, _ = _evaluate(
-            T[i], di, Xi, Yi, lq, lqs, eion[0] * Xi * 0.5, eion[1] * Xi, eion[2] * Yi * 0.25, eion[3] * Yi * 0.25,
-            b0, bb0, bs0, bbs0, yfac * _A1 * _LE1, yfac * _A2 * _LE2, yfac * _A3 * _LE3, True)
-
-
-def pressure_cs2(d, T, X, Y, eion):
-    """(P, cs^2, 1/mu, min fraction) at given (d, T), cgs."""
-    n = d.shape[0]
-    out = [np.empty(n) for _ in range(4)]
-    f = lambda a: np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n,)))  # noqa: E731
-    _outputs(f(d), f(T), f(X), f(Y), tuple(float(e) for e in eion), *out)
-    return tuple(out)
