@@ -1,11 +1,13 @@
 """ieos 25 (zero-temperature degenerate electron gas): Phantom's reference numbers, a scalar port
-evaluated here with Python's libm, high-precision and limiting-case physics, and the hard cases."""
+evaluated here with Python's libm, the numpy oracle (tests/oracles/zerotemp.py), high-precision and
+limiting-case physics, and the hard cases."""
 import math
 from fractions import Fraction
 
 import numpy as np
 import pytest
 
+from oracles.zerotemp import zerotemp_cgs_numpy
 from phantom_reference import compare, describe, have_reference, run_reference
 
 from phantomeos_cli import compute
@@ -45,11 +47,9 @@ def exact_cgs(rho_cgs, mu_e=2.0, dps=60):
 
 
 # -- (a) against Phantom --------------------------------------------------------------------------
-@pytest.mark.parametrize("backend", ["auto", "numba"])
-def test_matches_phantom(backend, monkeypatch):
+def test_matches_phantom():
     if not have_reference(25):
         pytest.skip("../shared/reference not present")
-    monkeypatch.setattr(zt, "BACKEND", backend)
     rows, ours = run_reference(25)
     report = compare(rows, ours)
     assert set(report) == {"pressure", "sound_speed", "temperature"}
@@ -63,19 +63,30 @@ def test_matches_phantom(backend, monkeypatch):
 RHO_CGS = np.concatenate([10.0 ** np.linspace(-12, 14, 241), [3e-4, 5.3e-5 * 5.9, 1e5, 2e6]])
 
 
-def test_numba_kernel_is_bit_identical_to_scalar_libm_port():
+def test_kernel_is_bit_identical_to_scalar_libm_port():
     """Including the low-density regime where P is round-off noise (and can be negative)."""
-    pres, cs = zt.zerotemp_cgs_numba(RHO_CGS, 2.0)
+    pres, cs = zt.zerotemp_cgs(RHO_CGS, 2.0)
     want = np.array([scalar_port(r) for r in RHO_CGS])
     assert np.array_equal(pres, want[:, 0])
     assert np.array_equal(cs, want[:, 1])
     assert (pres < 0).any(), "expected Phantom's negative round-off pressures at low density"
 
 
-def test_numpy_reference_agrees_where_well_conditioned():
+def test_kernel_small_n():
+    """Every N, 0 and 1 included."""
+    for n in (0, 1, 2):
+        pres, cs = zt.zerotemp_cgs(RHO_CGS[-n:] if n else RHO_CGS[:0], 2.0)
+        assert pres.shape == cs.shape == (n,)
+        want = np.array([scalar_port(r) for r in RHO_CGS[-n:]]) if n else np.empty((0, 2))
+        assert np.array_equal(pres, want[:, 0]) and np.array_equal(cs, want[:, 1])
+    res = compute(25, np.array([1.0]), units=STAR)
+    assert res["pressure"].shape == (1,) and res["pressure"][0] > 0 and not res.flags
+
+
+def test_numpy_oracle_agrees_where_well_conditioned():
     rho = 10.0 ** np.linspace(6.5, 14, 200)  # x > ~1.3: no cancellation
-    pn, cn = zt.zerotemp_cgs_numpy(rho, 2.0)
-    pb, cb = zt.zerotemp_cgs_numba(rho, 2.0)
+    pn, cn = zerotemp_cgs_numpy(rho, 2.0)
+    pb, cb = zt.zerotemp_cgs(rho, 2.0)
     assert np.allclose(pn, pb, rtol=5e-15, atol=0)
     assert np.allclose(cn, cb, rtol=2e-15, atol=0)
 
@@ -83,11 +94,11 @@ def test_numpy_reference_agrees_where_well_conditioned():
 def test_against_high_precision_physics():
     """Phantom's formula is accurate where x >~ 1; below, cancellation costs ~x^-4 ulp (reproduced)."""
     for rho in (1e7, 1e8, 1e10, 1e12, 1e14):
-        pres, cs = zt.zerotemp_cgs_numba(np.array([rho]), 2.0)
+        pres, cs = zt.zerotemp_cgs(np.array([rho]), 2.0)
         ep, ec = exact_cgs(rho)
         assert pres[0] == pytest.approx(ep, rel=3e-14)
         assert cs[0] == pytest.approx(ec, rel=3e-15)
-    pres, _ = zt.zerotemp_cgs_numba(np.array([1e-6]), 2.0)
+    pres, _ = zt.zerotemp_cgs(np.array([1e-6]), 2.0)
     ep, _ = exact_cgs(1e-6)
     assert abs(pres[0] - ep) > 1e3 * abs(ep)  # pure round-off there, as in Phantom
 
@@ -97,23 +108,23 @@ def test_limits_and_sound_speed_is_dp_drho():
     # non-relativistic: P = (3/pi)^(2/3) h^2/(20 m_e m_u^(5/3)) (rho/mu_e)^(5/3)
     k1 = (3 / math.pi) ** (2 / 3) * H ** 2 / (20 * ME * AMU ** (5 / 3))
     p_lo, _ = exact_cgs(1e2)
-    pres = zt.zerotemp_cgs_numba(np.array([1e2, 1e13]), mu_e)[0]
+    pres = zt.zerotemp_cgs(np.array([1e2, 1e13]), mu_e)[0]
     assert p_lo == pytest.approx(k1 * (1e2 / mu_e) ** (5 / 3), rel=1e-3)
     # ultra-relativistic: P = (3/pi)^(1/3) h c/(8 m_u^(4/3)) (rho/mu_e)^(4/3)
     k2 = (3 / math.pi) ** (1 / 3) * H * C / (8 * AMU ** (4 / 3))
     assert pres[1] == pytest.approx(k2 * (1e13 / mu_e) ** (4 / 3), rel=1e-3)
     rho = np.array([1e6, 1e8, 1e10])
     dr = rho * 1e-5
-    pp = zt.zerotemp_cgs_numba(rho + dr, mu_e)[0]
-    pm = zt.zerotemp_cgs_numba(rho - dr, mu_e)[0]
-    cs = zt.zerotemp_cgs_numba(rho, mu_e)[1]
+    pp = zt.zerotemp_cgs(rho + dr, mu_e)[0]
+    pm = zt.zerotemp_cgs(rho - dr, mu_e)[0]
+    cs = zt.zerotemp_cgs(rho, mu_e)[1]
     assert np.allclose(cs ** 2, (pp - pm) / (2 * dr), rtol=1e-8)
 
 
 def test_code_units_and_temperature_zero():
     rho = np.array([1e-3, 1.0, 1e3])
     res = compute(25, rho, units=STAR)
-    pres, cs = zt.zerotemp_cgs_numba(rho * STAR.unit_density, 2.0)
+    pres, cs = zt.zerotemp_cgs(rho * STAR.unit_density, 2.0)
     assert np.array_equal(res["pressure"], (pres / STAR.unit_pressure) / rho * rho)
     assert np.array_equal(res["sound_speed"], cs / STAR.unit_velocity)
     assert np.all(res["temperature"] == 0.0)

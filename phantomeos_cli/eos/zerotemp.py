@@ -19,13 +19,12 @@ Quirks reproduced on purpose:
 * **Cancellation at low density.** For x << 1 (rho_cgs below ~1e2 g/cm^3) f(x) ~ 8/5 x^5 is the tiny
   difference of two O(x) terms, so Phantom's P is dominated by round-off and can even be negative
   (e.g. P/rho < 0 near 3e-4 g/cm^3).  We reproduce Phantom's numbers bit for bit there, which needs the
-  same libm ``pow``/``log`` as gfortran: the compiled kernel (numba, calling the C library) does that.
-  numpy's own vectorised ``power``/``log`` differ from libm in the last bit now and then; the numpy
-  version (kept as the readable reference and as the fallback without numba) agrees to round-off where
-  the formula is well conditioned, but gives different round-off noise in that regime.  Measured on
-  1e6 particles: numpy ~35 ns/particle but up to 4e-12 relative from Phantom at 1e4-1e6 g/cm^3 (and
-  arbitrarily far below); numba ~50 ns/particle and bit-identical.  Exactness wins, so "auto" picks
-  numba; set PHANTOM_EOS_ZEROTEMP_BACKEND=numpy for speed.
+  same libm ``pow``/``log`` as gfortran: the compiled kernel (numba, calling the C library; ~50
+  ns/particle), the only run-time path, does that.  numpy's own vectorised ``power``/``log`` differ
+  from libm in the last bit now and then: the numpy statement of the formula, kept as a test oracle in
+  ``tests/oracles/zerotemp.py``, agrees to round-off where the formula is well conditioned but gives
+  different round-off noise in that regime (up to 4e-12 relative from Phantom at 1e4-1e6 g/cm^3, and
+  arbitrarily far below).
 * **rho = 0**: P = 0, so P/rho = 0/0 = NaN; cs = 0 (Phantom's rho <= 0 guard).  Flagged.
 * **rho < 0**: x = (negative)^(1/3) = NaN, so P/rho = NaN; cs = 0.  Flagged.
 * **huge rho** (x^2 overflows, e.g. rho = 1e300 code): P/rho = inf and cs = inf/inf = NaN.  Flagged.
@@ -33,13 +32,13 @@ Quirks reproduced on purpose:
 from __future__ import annotations
 
 import math
-import os
 from fractions import Fraction
 
 import numpy as np
 
 from .. import constants as k
 from ..errors import ParameterError
+from .backend import kernel
 from .registry import EOSState, ParamSpec, register
 
 
@@ -69,9 +68,6 @@ FLAG_RHO_ZERO = "rho = 0: P/rho = 0/0 is NaN in Phantom too (cs = 0)"
 FLAG_RHO_NEGATIVE = "rho < 0: (negative)^(1/3) is NaN in Phantom too (cs = 0)"
 FLAG_OVERFLOW = "rho so large that x^2 overflows: P/rho = inf, cs = inf/inf = NaN, as in Phantom"
 
-#: "numba" (bit-exact with Phantom's libm calls), "numpy", or "auto" (numba when importable)
-BACKEND = os.environ.get("PHANTOM_EOS_ZEROTEMP_BACKEND", "auto")
-
 
 def mu_e_from(fractions) -> float:
     """eos_zerotemp_init + calc_mu_e: check sum(X) = 1 within 1e-6, then 1/sum(X Z/A) summed in order."""
@@ -89,75 +85,35 @@ def mu_e_from(fractions) -> float:
     return 1.0 / s
 
 
-def zerotemp_cgs_numpy(rho_cgs: np.ndarray, mu_e: float):
-    """(P [dyn/cm^2], cs [cm/s]) with numpy; Phantom's operation order."""
-    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        ne = rho_cgs / (mu_e * _AMU)
-        x = np.power((3.0 * ne * _H3) / _X_DENOM, _THIRD)
+@kernel
+def _zerotemp_cgs(rho_cgs, mu_e, pres, cs):
+    """get_zerotemp_pressure and get_zerotemp_spsoundi per particle, calling the C library's
+    pow/log/sqrt as gfortran's code does; Phantom's operation order."""
+    nan = math.nan
+    for i in range(rho_cgs.shape[0]):
+        r = rho_cgs[i]
+        ne = r / (mu_e * _AMU)
+        y = (3.0 * ne * _H3) / _X_DENOM
+        x = y ** _THIRD if y >= 0.0 else nan  # Fortran/libm: pow(negative, 1/3) = NaN
         x2 = x * x
-        sq = np.sqrt(1.0 + x2)
-        f = x * (2.0 * x2 - 3.0) * sq + 3.0 * np.log(x + sq)
-        pres = _P_PREF * f
-        cs = np.where(rho_cgs <= 0.0, 0.0, np.sqrt((_MEC2 * x2) / (_THREE_AMU * mu_e * sq)))
-    return pres, cs
+        sq = math.sqrt(1.0 + x2)
+        arg = x + sq
+        lg = math.log(arg) if arg > 0.0 else (-math.inf if arg == 0.0 else nan)
+        pres[i] = _P_PREF * (x * (2.0 * x2 - 3.0) * sq + 3.0 * lg)
+        if r <= 0.0:
+            cs[i] = 0.0
+        else:
+            q = (_MEC2 * x2) / (_THREE_AMU * mu_e * sq)
+            cs[i] = math.sqrt(q) if q >= 0.0 else nan
 
 
-_NUMBA_KERNEL = None
-
-
-def _numba_kernel():
-    """Compile (once) a loop calling the C library's pow/log/sqrt, as gfortran's code does."""
-    global _NUMBA_KERNEL
-    if _NUMBA_KERNEL is None:
-        import numba
-
-        h3, xden, pref, mec2, three_amu, amu, third = _H3, _X_DENOM, _P_PREF, _MEC2, _THREE_AMU, _AMU, _THIRD
-
-        @numba.njit(cache=True, nogil=True)
-        def kernel(rho_cgs, mu_e, pres, cs):
-            nan = math.nan
-            for i in range(rho_cgs.shape[0]):
-                r = rho_cgs[i]
-                ne = r / (mu_e * amu)
-                y = (3.0 * ne * h3) / xden
-                x = y ** third if y >= 0.0 else nan  # Fortran/libm: pow(negative, 1/3) = NaN
-                x2 = x * x
-                sq = math.sqrt(1.0 + x2)
-                arg = x + sq
-                lg = math.log(arg) if arg > 0.0 else (-math.inf if arg == 0.0 else nan)
-                pres[i] = pref * (x * (2.0 * x2 - 3.0) * sq + 3.0 * lg)
-                if r <= 0.0:
-                    cs[i] = 0.0
-                else:
-                    q = (mec2 * x2) / (three_amu * mu_e * sq)
-                    cs[i] = math.sqrt(q) if q >= 0.0 else nan
-
-        _NUMBA_KERNEL = kernel
-    return _NUMBA_KERNEL
-
-
-def zerotemp_cgs_numba(rho_cgs: np.ndarray, mu_e: float):
-    """(P, cs) in cgs from the compiled kernel: bit-identical to Phantom's gfortran build."""
+def zerotemp_cgs(rho_cgs: np.ndarray, mu_e: float):
+    """(P [dyn/cm^2], cs [cm/s]) from the compiled kernel: bit-identical to Phantom's gfortran build."""
     rho_cgs = np.ascontiguousarray(rho_cgs, dtype=np.float64)
     pres = np.empty_like(rho_cgs)
     cs = np.empty_like(rho_cgs)
-    _numba_kernel()(rho_cgs, float(mu_e), pres, cs)
+    _zerotemp_cgs(rho_cgs, float(mu_e), pres, cs)
     return pres, cs
-
-
-def _have_numba() -> bool:
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-def zerotemp_cgs(rho_cgs: np.ndarray, mu_e: float, backend: str | None = None):
-    backend = backend or BACKEND
-    if backend == "numba" or (backend == "auto" and _have_numba()):
-        return zerotemp_cgs_numba(rho_cgs, mu_e)
-    return zerotemp_cgs_numpy(rho_cgs, mu_e)
 
 
 @register(25, "zero-temperature degenerate electron gas (white dwarfs)",
