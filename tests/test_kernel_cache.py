@@ -1,0 +1,55 @@
+"""The compiled kernels hit numba's on-disk cache: a second process compiles nothing.
+
+Two fresh processes share one empty ``NUMBA_CACHE_DIR``; each evaluates every family below on a few
+particles through :func:`phantomeos_cli.compute` and prints
+:func:`phantomeos_cli.eos.backend.cache_statistics`.  The first must compile (misses > 0), the second
+must load everything from the cache (misses == 0, hits > 0).  A kernel built at run time (a closure,
+a factory) never reaches the cache and fails this test.
+
+Adding a family is one line in ``FAMILIES``: the keyword arguments of ``compute`` (JSON).
+"""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+FAMILIES = [
+    {"ieos": 12, "rho": [1e-3, 1.0, 0.0], "u": [1e12, 1e14, 1e10], "params": {"mu": 0.6}},
+    {"ieos": 20, "rho": [1e-8, 1e-4, 1e-2], "u": [2e12, 1.3e12, 5e13], "params": {"X": 0.7, "Z": 0.02}},
+    {"ieos": 25, "rho": [1e-3, 1.0, 1e3]},
+]
+
+SCRIPT = """
+import json, sys
+import numpy as np
+from phantomeos_cli import compute
+from phantomeos_cli.eos.backend import cache_statistics
+for case in json.loads(sys.argv[1]):
+    case = dict(case)
+    ieos = case.pop("ieos")
+    rho = np.asarray(case.pop("rho"), dtype=float)
+    if "u" in case:
+        case["u"] = np.asarray(case["u"], dtype=float)
+    res = compute(ieos, rho, **case)
+    assert np.isfinite(res["sound_speed"]).any(), ieos
+print(json.dumps(cache_statistics()))
+"""
+
+
+def _run(cache_dir) -> dict:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
+    out = subprocess.run([sys.executable, "-c", SCRIPT, json.dumps(FAMILIES)], env=env, capture_output=True,
+                         text=True, timeout=600, check=False)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="JIT disabled")
+def test_second_process_loads_every_kernel_from_the_cache(tmp_path):
+    first = _run(tmp_path)
+    assert first["misses"] > 0, first
+    assert any(tmp_path.rglob("*.nbi")), "numba wrote no cache index"
+    second = _run(tmp_path)
+    assert second["misses"] == 0 and second["hits"] > 0, second
