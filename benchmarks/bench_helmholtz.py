@@ -10,6 +10,10 @@ model: the electron free energy f, pressure P_e = din^2 f_d, entropy -ye f_t, f_
 bicubic dpdf, the total pressure at given (rho, T), and T recovered from the exact u (Newton to
 1e-12 so that the interpolation, not Phantom's 1e-4 stopping rule, sets the error).  A log-log plot
 of the median errors goes to benchmarks/results/helmholtz_interp_error.png.
+
+The interpolants f, P_e, s_e, f_tt, dpdf are those of the numpy oracle (tests/oracles/helmholtz.py,
+bit-identical to the kernel, which does not return them separately); P_tot, its timing and T(u) come
+from the compiled kernels the program runs.
 """
 from __future__ import annotations
 
@@ -22,11 +26,12 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE.parent / "tests"))  # the numpy oracle's interpolation layer
 sys.path.insert(0, str(HERE))
 
 from cases_helmholtz import ABAR, MODEL, ZBAR, exact_eos  # noqa: E402
-from phantomeos_cli.eos.helmholtz import interp as hi  # noqa: E402
-from phantomeos_cli.eos.helmholtz.physics import pres_sound  # noqa: E402
+from oracles import helmholtz as hi  # noqa: E402
+from phantomeos_cli.eos.helmholtz.kernels import pres_sound  # noqa: E402
 from phantomeos_cli.eos.helmholtz.model import solve_temperature  # noqa: E402
 
 SHAPES = ((55, 21), (136, 51), (271, 101), (541, 201), (1081, 401))
@@ -57,6 +62,7 @@ def main(argv=None):
         tab = MODEL.table(shape)
         fe = hi.free_energy(tab, T, din)
         dp = hi.cubic(tab, ("dpdf", "dpdfd", "dpdft", "dpdfdt"), T, din)
+        pres_sound(tab, T[:10], rho[:10], ABAR, ZBAR)  # packs the table's cells (once per table)
         t0 = time.perf_counter()
         r = pres_sound(tab, T, rho, ABAR, ZBAR)
         dt = (time.perf_counter() - t0) / n * 1e5 * 1e3

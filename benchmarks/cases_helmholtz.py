@@ -7,9 +7,9 @@ energy of the analytic model at T (radiation + ions + analytic electrons + Coulo
 independently of the package), so the errors reported are those of the whole chain against the
 model: interpolation error + Phantom's stopping tolerance |dT| < 1e-4 T0.  "cold": T0 = T*U(0.7, 1.4);
 "warm": T0 = T (as in a Phantom run, where the previous step's T is the guess).
-compute() runs the numba kernel (_helmholtz_numba.py) when numba imports; set
-phantomeos_cli.eos.helmholtz.model.USE_NUMBA = False to time the numpy reference.  Measured on 2 shared
-cores at 1e6 particles: numpy ~0.17-0.31 M/s (cold/warm), numba ~0.8-1.3 M/s, bit-identical.
+compute() runs the numba kernel (phantomeos_cli/eos/helmholtz/kernels.py), the only path; the numpy
+oracle in tests/oracles/helmholtz.py is bit-identical and ~5x slower.  Measured on 2 shared cores at
+1e6 particles: ~0.8-1.3 M/s (cold/warm).
 """
 from __future__ import annotations
 

@@ -3,7 +3,9 @@ pieces, Phantom's T-from-u iteration and its hard cases.
 
 Everything here runs on a synthetic helm_data.tab written in Phantom's format from an analytic
 free energy (phantomeos_cli.testing.helmholtz_tables); one test reads a real table when
-$PHANTOM_EOS_TABLES holds one.  Phantom's reference data (../shared) has no ieos 15 rows: the
+$PHANTOM_EOS_TABLES holds one.  The interpolation and physics layers are checked on the numpy
+oracle (tests/oracles/helmholtz.py: free_energy, cubic, pres_sound with every component), which the
+kernels that the program runs are held equal to bit for bit.  Phantom's reference data (../shared) has no ieos 15 rows: the
 tables are not in Phantom's repository and were not downloaded when the reference was made.
 """
 import math
@@ -17,9 +19,11 @@ from phantom_reference import have_reference
 from phantomeos_cli import compute
 from phantomeos_cli.eos import tables
 from phantomeos_cli.errors import MissingInputError, ParameterError, StrictModeError, TableNotFoundError
-from phantomeos_cli.eos.helmholtz import interp as hi
+from oracles import helmholtz as hi
+from oracles.helmholtz import pres_sound
+from phantomeos_cli.eos.helmholtz import kernels as hk
 from phantomeos_cli.eos.helmholtz import model as helm
-from phantomeos_cli.eos.helmholtz.physics import abar_zbar, pres_sound
+from phantomeos_cli.eos.helmholtz.physics import abar_zbar
 from phantomeos_cli.eos.helmholtz.table import read_helm_table
 from phantomeos_cli.testing.helmholtz_tables import AnalyticElectronGas, write_helm_table
 from phantomeos_cli.units import Units
@@ -495,10 +499,9 @@ def test_nan_u_runs_thirty_iterations_to_nan(table_dir):
     assert np.all(res.iterations == 30) and res.flags[helm.FLAG_MAXITER] == 2
 
 
-def test_numba_kernel_equals_numpy_reference(table):
-    """The compiled kernel repeats the numpy reference's arithmetic: bit-identical T, P, cs, gamma1,
+def test_kernel_equals_numpy_oracle(table):
+    """The compiled kernel repeats the oracle's arithmetic: bit-identical T, P, cs, gamma1,
     iteration counts and flags, over the whole table, off it, with poor guesses and non-finite u/rho."""
-    pytest.importorskip("numba")
     rng = np.random.default_rng(21)
     n = 20000
     for comp in ((0, 0, .5, .5, 0, 0), (.7, .3, 0, 0, 0, 0)):
@@ -508,11 +511,52 @@ def test_numba_kernel_equals_numpy_reference(table):
         u = helm.energy_from_rhoT(table, rho, np.clip(T, 1e3, 1e13), abar, zbar) * rng.choice([1, 1, 1, .3, 3.], n)
         t0 = T * 10 ** rng.uniform(-1, 1, n)
         u[:20], u[20:40], u[40:60], rho[60:80], t0[80:100] = np.inf, -np.inf, np.nan, np.nan, np.inf
-        a = helm.solve_temperature(table, rho, u, t0, abar, zbar, use_numba=False)
-        b = helm.solve_temperature(table, rho, u, t0, abar, zbar, use_numba=True)
+        a = hi.solve_temperature(table, rho, u, t0, abar, zbar)
+        b = helm.solve_temperature(table, rho, u, t0, abar, zbar)
         for k in a:
             np.testing.assert_array_equal(a[k], b[k], err_msg=k)
         assert a["maxed"].any() and a["hit_limit"].any() and a["converged"].any()
+        # few iterations, and maxiter = 0 (the first Newton step only, no table values returned)
+        for maxiter in (0, 1, 2):
+            a = hi.solve_temperature(table, rho[:2000], u[:2000], t0[:2000], abar, zbar, maxiter=maxiter)
+            b = helm.solve_temperature(table, rho[:2000], u[:2000], t0[:2000], abar, zbar, maxiter=maxiter)
+            for k in a:
+                np.testing.assert_array_equal(a[k], b[k], err_msg=f"{k}, maxiter={maxiter}")
+
+
+def test_pres_sound_kernel_equals_numpy_oracle(table):
+    """The evaluation at given (rho, T) behind energy_from_rhoT: bit-identical P, cs, e, de/dT and
+    Gamma1, in and off the table (both Coulomb branches, Coulomb dropped, extrapolation)."""
+    rng = np.random.default_rng(22)
+    n = 20000
+    rho = 10 ** rng.uniform(-14, 17, n)
+    T = 10 ** rng.uniform(2.5, 13.5, n)
+    for comp in ((0, 0, .5, .5, 0, 0), (.7, .3, 0, 0, 0, 0)):
+        abar, zbar = abar_zbar(comp)
+        a = pres_sound(table, T, rho, abar, zbar, full=True)
+        b = hk.pres_sound(table, T, rho, abar, zbar)
+        assert a["coulomb_dropped"].any() and (a["plasg"] >= 1).any() and (a["plasg"] < 1).any()
+        for k in b:
+            np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+        np.testing.assert_array_equal(helm.energy_from_rhoT(table, rho, T, abar, zbar), a["ener"])
+
+
+@pytest.mark.parametrize("n", [0, 1])
+def test_zero_and_one_particle(table_dir, table, n):
+    abar, zbar = CO
+    rho, T = np.full(n, 1e4), np.full(n, 1e8)
+    u = helm.energy_from_rhoT(table, rho, T, abar, zbar)
+    assert u.shape == (n,)
+    r = helm.solve_temperature(table, rho, u, 1.2 * T, abar, zbar)
+    ref = hi.solve_temperature(table, rho, u, 1.2 * T, abar, zbar)
+    for k in ref:
+        assert r[k].shape == (n,)
+        np.testing.assert_array_equal(r[k], ref[k], err_msg=k)
+    res = compute(15, rho, u=u, temperature=1.2 * T, tables=table_dir)
+    assert res["temperature"].shape == (n,) and res["pressure"].shape == (n,)
+    np.testing.assert_array_equal(res["temperature"], ref["temperature"])
+    if n:
+        assert res.converged.all() and res["temperature"][0] == pytest.approx(1e8, rel=1e-4)
 
 
 # ------------------------------------------------------------------------- real data --------

@@ -1,10 +1,12 @@
-"""numba kernel for ieos 15: Phantom's T-from-u Newton iteration with the biquintic/bicubic Hermite
-table evaluation, one particle at a time.
+"""The kernels of ieos 15, the only run-time path: Phantom's T-from-u Newton iteration with the
+biquintic/bicubic Hermite table evaluation (:func:`solve`), and the evaluation at given (rho, T)
+(:func:`pres_sound`), one particle at a time.
 
-The arithmetic is that of the numpy reference (helmholtz.solve_temperature -> _helmholtz_physics
-.pres_sound -> _helmholtz_interp), operation for operation: no fastmath (so no reassociation and no
-FMA contraction), powers with real exponents, log10, log and sqrt through the C library as gfortran
-calls them.  tests/test_helmholtz.py checks kernel == numpy.
+Phantom's ``eos_helmholtz_compute_pres_sound`` operation for operation: no fastmath (so no
+reassociation and no FMA contraction), powers with real exponents, log10, log and sqrt through the
+C library as gfortran calls them.  A numpy re-statement lives in tests/oracles/helmholtz.py (layers
+free_energy/cubic -> pres_sound -> solve_temperature); tests/test_helmholtz.py holds kernel ==
+oracle bit for bit.
 
 The table values a cell needs are packed per cell (36 free-energy values in Phantom's h5 order, then
 the 16 dpdf values in its h3 order), so that one evaluation reads one contiguous 416-byte block.
@@ -14,11 +16,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
-
 from ... import constants as K
+from ..backend import kernel
 from .physics import (A1, A2, ASOLI3, B1, B2, C1, C2, D1, E1, ESQU, FORTH, KERGAVO, LIGHT2,
-                                 SIONCON, THIRD)
+                      SIONCON, THIRD)
 
 _KB = K.kboltz
 _NA = K.avogadro
@@ -27,7 +28,7 @@ _C = K.c
 _INT_LIMIT = 2147483648.0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline=True)
 def _cell(x, lo, stepi, n):
     """0-based cell: Fortran int() (truncation; nan/inf/huge -> INT_MIN) + 1, clamped to 1..n-1."""
     v = (math.log10(x) - lo) * stepi
@@ -42,7 +43,7 @@ def _cell(x, lo, stepi, n):
     return k - 1
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline=True)
 def _h5(q, c, w0t, w1t, w2t, w0mt, w1mt, w2mt, w0d, w1d, w2d, w0md, w1md, w2md):
     """Phantom's biquintic sum over the 36 corner values of cell c, left to right in its order."""
     return (q[c, 0] * w0d * w0t
@@ -83,7 +84,7 @@ def _h5(q, c, w0t, w1t, w2t, w0mt, w1mt, w2mt, w0d, w1d, w2d, w0md, w1md, w2md):
             + q[c, 35] * w2md * w2mt)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline=True)
 def _h3(q, c, w0t, w1t, w0mt, w1mt, w0d, w1d, w0md, w1md):
     """Phantom's bicubic sum over the 16 corner values of cell c, left to right in its order."""
     return (q[c, 0] * w0d * w0t
@@ -104,7 +105,7 @@ def _h3(q, c, w0t, w1t, w0mt, w1mt, w0d, w1d, w0md, w1md):
             + q[c, 15] * w1md * w1mt)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline=True)
 def _density_terms(d, dd, dd2, ddi, dlo, dstpi, imax, den, abar, zbar):
     """Everything of one evaluation that depends on density only (the same at every Newton step):
     the density cell, its Hermite weights, ion number density and the Coulomb ion spacing."""
@@ -151,10 +152,9 @@ def _density_terms(d, dd, dd2, ddi, dlo, dstpi, imax, den, abar, zbar):
     return (ytot1, ye, deni, xni, dxnidd, xion, din, iat, ddj, si0d, si1d, si2d, si0md, si1md, si2md, dsi0d, dsi1d, dsi2d, dsi0md, dsi1md, dsi2md, x0d, x1d, x0md, x1md, s, lami, inv_lami, lamidd)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@kernel(inline=True)
 def _evaluate(pq, pc, t, dt, dt2, dti, dt2i, tlo, tstpi, jmax, temp, den, abar, zbar, dq):
-    """(pres, sound, ener, denerdt, gam1) at (temp, den): _helmholtz_physics.pres_sound, scalar;
-    dq = _density_terms(den)."""
+    """(pres, sound, ener, denerdt, gam1) at (temp, den), one particle; dq = _density_terms(den)."""
     (ytot1, ye, deni, xni, dxnidd, xion, din, iat, ddj, si0d, si1d, si2d, si0md, si1md, si2md,
      dsi0d, dsi1d, dsi2d, dsi0md, dsi1md, dsi2md, x0d, x1d, x0md, x1md, s_c, lami, inv_lami, lamidd) = dq
     tempi = 1.0 / temp
@@ -295,11 +295,12 @@ def _evaluate(pq, pc, t, dt, dt2, dti, dt2i, tlo, tstpi, jmax, temp, den, abar, 
     return pres, sound, ener, denerdt, gam1
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def solve_kernel(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi, dlo, dstpi, imax, jmax,
                  tempmin, tempmax, rho, u, t0, abar, zbar, maxiter, tol,
                  temp_out, pres_out, sound_out, gam1_out, iters, converged, hit_limit, maxed):
-    """helmholtz.solve_temperature for each particle (rho > 0 and T0 > 0 already checked)."""
+    """model.solve_temperature for each particle (rho > 0 and T0 > 0 already checked): a first Newton
+    step from T0, then up to maxiter more (maxiter < 1: the first step only, no table values)."""
     for p in range(rho.size):
         den = rho[p]
         tg = t0[p]
@@ -316,6 +317,16 @@ def solve_kernel(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi, dlo
             tnew = tempmax
         if tnew < tempmin:
             tnew = tempmin
+        if maxiter < 1:
+            temp_out[p] = tnew
+            pres_out[p] = math.nan
+            sound_out[p] = math.nan
+            gam1_out[p] = math.nan
+            iters[p] = 0
+            converged[p] = False
+            hit_limit[p] = False
+            maxed[p] = False
+            continue
         ok = False
         hit = False
         it = 0
@@ -349,6 +360,26 @@ def solve_kernel(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi, dlo
         maxed[p] = not (ok or hit)
 
 
+@kernel
+def pres_sound_kernel(pq, pc, t, d, dt, dt2, dti, dt2i, dd, dd2, ddi, tlo, tstpi, dlo, dstpi, imax, jmax,
+                      temp, den, abar, zbar, out):
+    """out[p] = (pres, sound, ener, denerdt, gam1) at (temp[p], den[p]) for each particle."""
+    for p in range(den.size):
+        dq = _density_terms(d, dd, dd2, ddi, dlo, dstpi, imax, den[p], abar, zbar)
+        pres, sound, ener, dedt, gam1 = _evaluate(pq, pc, t, dt, dt2, dti, dt2i, tlo, tstpi, jmax, temp[p],
+                                                  den[p], abar, zbar, dq)
+        out[p, 0] = pres
+        out[p, 1] = sound
+        out[p, 2] = ener
+        out[p, 3] = dedt
+        out[p, 4] = gam1
+
+
+def _corners(v):
+    """(imax-1, jmax-1, 4): the values of table v at (i,j), (i+1,j), (i,j+1), (i+1,j+1) of each cell."""
+    return np.stack([v[:-1, :-1], v[1:, :-1], v[:-1, 1:], v[1:, 1:]], axis=-1)
+
+
 def packed_cells(table):
     """(ncell, 36) free-energy and (ncell, 16) dpdf corner values per cell (i, j), cell = i*(jmax-1)+j,
     cached on the table."""
@@ -356,31 +387,42 @@ def packed_cells(table):
     if "pq" not in cache:
         a = table.arrays
         imax, jmax = table.shape
-
-        def corners(name):
-            v = a[name]
-            return np.stack([v[:-1, :-1], v[1:, :-1], v[:-1, 1:], v[1:, 1:]], axis=-1)  # (imax-1, jmax-1, 4)
-
-        q = np.concatenate([corners(nm) for nm in ("f", "ft", "ftt", "fd", "fdd", "fdt", "fddt", "fdtt", "fddtt")],
+        q = np.concatenate([_corners(a[nm]) for nm in ("f", "ft", "ftt", "fd", "fdd", "fdt", "fddt", "fdtt", "fddtt")],
                            axis=-1)
-        c3 = np.concatenate([corners(nm) for nm in ("dpdf", "dpdft", "dpdfd", "dpdfdt")], axis=-1)
+        c3 = np.concatenate([_corners(a[nm]) for nm in ("dpdf", "dpdft", "dpdfd", "dpdfdt")], axis=-1)
         cache["pq"] = np.ascontiguousarray(q.reshape((imax - 1) * (jmax - 1), 36))
         cache["pc"] = np.ascontiguousarray(c3.reshape((imax - 1) * (jmax - 1), 16))
     return cache["pq"], cache["pc"]
 
 
 def solve(table, rho_cgs, u_cgs, t_guess, abar, zbar, maxiter, tol):
-    """Same outputs as helmholtz.solve_temperature's numpy path."""
+    """T, P, cs, gamma1 and the iteration diagnostics for 1-D arrays (see model.solve_temperature)."""
     g = table.grid
     pq, pc = packed_cells(table)
+    rho_cgs = np.ascontiguousarray(rho_cgs, dtype=np.float64)
     n = rho_cgs.shape[0]
     out = {"temperature": np.empty(n), "pres": np.empty(n), "sound": np.empty(n), "gam1": np.empty(n),
            "iterations": np.zeros(n, dtype=np.int64), "converged": np.zeros(n, dtype=bool),
            "hit_limit": np.zeros(n, dtype=bool), "maxed": np.zeros(n, dtype=bool)}
     solve_kernel(pq, pc, g.t, g.d, g.dt, g.dt2, g.dti, g.dt2i, g.dd, g.dd2, g.ddi, g.tlo, g.tstpi, g.dlo, g.dstpi,
                  g.imax, g.jmax, g.tempmin, g.tempmax,
-                 np.ascontiguousarray(rho_cgs, dtype=np.float64), np.ascontiguousarray(u_cgs, dtype=np.float64),
+                 rho_cgs, np.ascontiguousarray(u_cgs, dtype=np.float64),
                  np.ascontiguousarray(t_guess, dtype=np.float64), float(abar), float(zbar), int(maxiter), float(tol),
                  out["temperature"], out["pres"], out["sound"], out["gam1"], out["iterations"], out["converged"],
                  out["hit_limit"], out["maxed"])
     return out
+
+
+def pres_sound(table, temp, den, abar: float, zbar: float) -> dict:
+    """P [erg/cm^3], cs [cm/s], e [erg/g], de/dT, Gamma1 at (den [g/cm^3], temp [K]), arrays of one
+    shape (broadcast).  Callers keep temp > 0 and den > 0 (Phantom stops otherwise)."""
+    temp, den = np.broadcast_arrays(np.asarray(temp, dtype=np.float64), np.asarray(den, dtype=np.float64))
+    shape = den.shape
+    g = table.grid
+    pq, pc = packed_cells(table)
+    res = np.empty((den.size, 5))
+    pres_sound_kernel(pq, pc, g.t, g.d, g.dt, g.dt2, g.dti, g.dt2i, g.dd, g.dd2, g.ddi, g.tlo, g.tstpi, g.dlo,
+                      g.dstpi, g.imax, g.jmax, np.ascontiguousarray(temp).ravel(), np.ascontiguousarray(den).ravel(),
+                      float(abar), float(zbar), res)
+    return {name: np.ascontiguousarray(res[:, k]).reshape(shape)
+            for k, name in enumerate(("pres", "sound", "ener", "denerdt", "gam1"))}

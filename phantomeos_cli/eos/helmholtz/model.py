@@ -23,15 +23,19 @@ Validation: Phantom's eos_helmholtz.f90 built with gfortran (Phantom's flags) an
 written by phantomeos_cli.testing.helmholtz_tables gives bit-identical T, P/rho, cs and iteration
 counts over ~90000 points (5 compositions, cgs and solar units, ideal, degenerate, radiation,
 strong-Coulomb, off-table T and rho, cold/warm/poor guesses, u = +-inf/nan).  This needs the grid
-nodes and the three non-integer powers taken with the C library's pow (see _helmholtz_table,
-_helmholtz_physics.libm_pow): numpy's SIMD pow differs by 1 ulp often enough to move T by up to
-1e-7 in table and by factors off the table, where e(T) is extrapolated and the iteration chaotic.
+nodes and the three non-integer powers taken with the C library's pow (see .table.make_grid; the
+kernel calls libm as gfortran does): numpy's SIMD pow differs by 1 ulp often enough to move T by up
+to 1e-7 in table and by factors off the table, where e(T) is extrapolated and the iteration chaotic.
 Phantom's 'fail to converge' warning also fires when the 30th iteration converges or hits a limit;
 our flag counts only particles that did not.
 
 Composition: module mass fractions xh, xhe, xc, xo, xne, xmg (.in options; default 50/50 C/O);
 init_eos fails unless they sum to 1 within 1e-6 (here: a ParameterError).  mu, gamma, X and Z play
 no part; gamma is not returned by Phantom for ieos 15 (Gamma_1 is in the result's ``extra``).
+
+One path: the numba kernels of :mod:`.kernels` (the iteration and the table evaluation, one
+particle at a time).  The numpy re-statement the tests hold them equal to, bit for bit, is
+tests/oracles/helmholtz.py.
 """
 from __future__ import annotations
 
@@ -39,9 +43,9 @@ import numpy as np
 
 from .. import tables
 from ...errors import MissingInputError, ParameterError
-from .physics import SPECIES_OPTIONS, abar_zbar, mass_fraction_sum, pres_sound
+from . import kernels
+from .physics import SPECIES_OPTIONS, abar_zbar, mass_fraction_sum
 from .table import HelmTable, load_phantom_table
-from ..common import compiled_backend
 from ..registry import EOSState, ParamSpec, register
 
 FILENAME = "helm_data.tab"
@@ -91,85 +95,20 @@ def energy_from_rhoT(table: HelmTable, rho_cgs, temp, abar: float, zbar: float) 
     """Specific internal energy [erg/g] at (rho, T), cgs (Phantom's eos_helmholtz_energy_from_rhoT)."""
     rho_cgs = np.atleast_1d(np.asarray(rho_cgs, dtype=float))
     temp = np.broadcast_to(np.asarray(temp, dtype=float), rho_cgs.shape)
-    return pres_sound(table, temp, rho_cgs, abar, zbar)["ener"]
-
-
-#: use the numba kernel (_helmholtz_numba.py, same arithmetic) when numba imports; numpy otherwise
-USE_NUMBA = True
-
-
-def _numba_solver():
-    """The compiled solver (None when numba cannot be imported: the numpy path)."""
-    mod = compiled_backend("auto", "helmholtz.kernels")
-    return mod.solve if mod is not None else None
+    return kernels.pres_sound(table, temp, rho_cgs, abar, zbar)["ener"]
 
 
 def solve_temperature(table: HelmTable, rho_cgs, u_cgs, t_guess, abar: float, zbar: float,
-                      maxiter: int = MAXITER, tol: float = TOL, use_numba: bool | None = None) -> dict:
-    """Phantom's eos_helmholtz_pres_sound iteration on arrays (all inputs valid: rho > 0, T0 > 0).
+                      maxiter: int = MAXITER, tol: float = TOL) -> dict:
+    """Phantom's eos_helmholtz_pres_sound iteration on 1-D arrays (all inputs valid: rho > 0, T0 > 0),
+    in the compiled kernel (:func:`.kernels.solve`).
 
     Returns T [K] and P [erg/cm^3], cs [cm/s], gam1 from the last table call, iterations, converged
-    (tolerance met), hit_limit (ended on a table limit), maxed (ran out of iterations).
-    ``use_numba`` (default ``USE_NUMBA``): the compiled per-particle kernel, ~10x faster and
-    bit-identical; the numpy code below is the readable reference."""
-    if use_numba is None:
-        use_numba = USE_NUMBA
-    kernel = _numba_solver() if use_numba else None
-    if kernel is not None and maxiter >= 1:
-        return kernel(table, rho_cgs, u_cgs, t_guess, abar, zbar, maxiter, tol)
-    g = table.grid
-    tempmin, tempmax = g.tempmin, g.tempmax
-    n = rho_cgs.shape[0]
-    pres = np.full(n, np.nan)
-    sound = np.full(n, np.nan)
-    gam1 = np.full(n, np.nan)
-    iters = np.zeros(n, dtype=np.int64)
-    converged = np.zeros(n, dtype=bool)
-    hit_limit = np.zeros(n, dtype=bool)
-    maxed = np.zeros(n, dtype=bool)
-
-    with np.errstate(all="ignore"):
-        r0 = pres_sound(table, t_guess, rho_cgs, abar, zbar)
-        tnew = t_guess - (r0["ener"] - u_cgs) / r0["denerdt"]
-        tnew = np.where(tnew > 2.0 * t_guess, 2.0 * t_guess, tnew)
-        tnew = np.where(tnew < 0.5 * t_guess, 0.5 * t_guess, tnew)
-        tnew = np.where(tnew > tempmax, tempmax, tnew)
-        tnew = np.where(tnew < tempmin, tempmin, tnew)
-
-        act = np.arange(n)  # indices of particles still iterating
-        t_act = tnew
-        for it in range(1, maxiter + 1):
-            rho_a = rho_cgs[act]
-            tprev = t_act
-            r = pres_sound(table, tprev, rho_a, abar, zbar)
-            pres[act] = r["pres"]
-            sound[act] = r["sound"]
-            gam1[act] = r["gam1"]
-            iters[act] = it
-            t_next = tprev - (r["ener"] - u_cgs[act]) / r["denerdt"]
-            t_next = np.where(t_next > 2.0 * tprev, 2.0 * tprev, t_next)
-            t_next = np.where(t_next < 0.5 * tprev, 0.5 * tprev, t_next)
-            ok = np.abs(t_next - tprev) < t_guess[act] * tol
-            hi = t_next > tempmax
-            lo = t_next < tempmin
-            t_next = np.where(hi, tempmax, np.where(lo, tempmin, t_next))
-            last = it >= maxiter
-            done = ok | hi | lo | last
-            tnew[act] = t_next
-            converged[act] = ok
-            hit_limit[act] = hi | lo
-            if last:
-                maxed[act] = ~(ok | hi | lo)
-            keep = ~done
-            act = act[keep]
-            t_act = t_next[keep]
-            if act.size == 0:
-                break
-    return {"temperature": tnew, "pres": pres, "sound": sound, "gam1": gam1, "iterations": iters,
-            "converged": converged, "hit_limit": hit_limit, "maxed": maxed}
+    (tolerance met), hit_limit (ended on a table limit), maxed (ran out of iterations)."""
+    return kernels.solve(table, rho_cgs, u_cgs, t_guess, abar, zbar, maxiter, tol)
 
 
-# tolerance: bit-identical to Phantom's gfortran build on this machine (numpy and numba paths);
+# tolerance: bit-identical to Phantom's gfortran build on this machine (kernel and numpy oracle);
 # 1e-12 leaves room for another C library's pow/log10 at well-conditioned points (where e(T) is
 # flat -- strong coupling, off-table density -- 1 ulp in de/dT can move T far more)
 @register(15, "Helmholtz free energy (Timmes & Swesty 2000)", needs=("u", "temperature", "tables"),

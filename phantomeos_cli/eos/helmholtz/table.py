@@ -118,13 +118,6 @@ class HelmTable:
     def shape(self) -> tuple:
         return (self.grid.imax, self.grid.jmax)
 
-    def flat(self, name: str) -> np.ndarray:
-        """Table ``name`` raveled so that cell (i, j) is element i*jmax + j (cached)."""
-        cache = self.__dict__.setdefault("_flat", {})
-        if name not in cache:
-            cache[name] = np.ascontiguousarray(self.arrays[name]).ravel()
-        return cache[name]
-
 
 def table_from_arrays(arrays: dict, shape=(IMAX, JMAX), path=None) -> HelmTable:
     """A table from in-memory arrays {name: (imax, jmax)} (all 21 names), on Phantom's grid of that shape."""
