@@ -21,6 +21,7 @@ import pytest
 
 from phantomeos_cli import compute
 from phantomeos_cli.errors import MissingInputError, ParameterError, TableNotFoundError
+from oracles import mesa as oracle
 from phantomeos_cli.eos.mesa import model as M
 from phantomeos_cli.testing import mesa_tables as mt
 from phantomeos_cli.units import Units
@@ -281,9 +282,7 @@ def test_off_table_is_linear_extrapolation_and_flagged(uniform_dirs):
         _eval(d, le2, lv2, strict=True)
 
 
-def test_numba_kernel_equals_numpy_reference(uniform_dirs, composition_dir):
-    if M._numba_kernel() is None:
-        pytest.skip("numba not installed: only the numpy path exists")
+def test_kernel_equals_numpy_oracle(uniform_dirs, composition_dir):
     rng = np.random.default_rng(8)
     le = rng.uniform(11.0, 17.0, 20000)
     lv = rng.uniform(-2.0, 16.0, 20000)
@@ -292,8 +291,8 @@ def test_numba_kernel_equals_numpy_reference(uniform_dirs, composition_dir):
     u[4:8] = [0.0, -1.0, np.nan, np.inf]
     for d, X, Z in ((uniform_dirs[1][0], 0.7, 0.02), (composition_dir, 0.1, 0.03)):
         tab = M.build_table(d, X, Z)
-        a = M.lookup(tab, rho, u, use_numba=True)
-        b = M.lookup(tab, rho, u, use_numba=False)
+        a = M.lookup(tab, rho, u)
+        b = oracle.lookup(tab, rho, u)
         for k in ("interior", "beyond"):
             assert np.array_equal(a[k][8:], b[k][8:]), k
         for k in ("P", "Pgas", "T", "Gamma1"):
@@ -301,6 +300,24 @@ def test_numba_kernel_equals_numpy_reference(uniform_dirs, composition_dir):
             assert np.array_equal(ok, np.isfinite(a[k])), k
             # same operations in the same order; only libm pow/log10 vs numpy's may differ by an ulp
             assert np.allclose(a[k][ok], b[k][ok], rtol=4e-16, atol=0), k
+
+
+@pytest.mark.parametrize("n", [0, 1])
+def test_zero_and_one_particle(uniform_dirs, n):
+    d, logE, logV = uniform_dirs[1]
+    le, lv = np.full(n, 14.01), np.full(n, 7.03)
+    rho, u = mt.rho_from_logs(lv, le), 10.0 ** le
+    tab = M.build_table(d, 0.7, 0.02)
+    a = M.lookup(tab, rho, u)
+    b = oracle.lookup(tab, rho, u)
+    for k in a:
+        assert a[k].shape == (n,)
+        assert np.allclose(a[k], b[k], rtol=4e-16, atol=0), k
+    r = compute(10, rho, u=u, tables=d, params={"X": 0.7, "Z": 0.02})
+    for q in ("pressure", "sound_speed", "temperature", "gamma", "mu"):
+        assert r[q].shape == (n,) and np.all(np.isfinite(r[q])), q
+    np.testing.assert_array_equal(r["temperature"], a["T"])
+    assert not r.flags
 
 
 def test_invalid_inputs_are_nan_and_flagged(uniform_dirs):

@@ -1,19 +1,21 @@
-"""numba kernel for the ieos 10 table lookup: the same arithmetic as mesa._lookup_chunk, one particle
-at a time (no fastmath, so the operation order and rounding are the numpy version's).
+"""The kernel of the ieos 10 table lookup, the only run-time path: Phantom's getvalue_mesa one
+particle at a time (no fastmath, so the operation order and rounding are Phantom's).
 
-numpy (mesa.py) stays the readable reference; tests/test_mesa.py checks the two agree.
+The numpy re-statement (tests/oracles/mesa.py) is the tests' oracle; tests/test_mesa.py checks the
+two agree.  x/0 follows the numpy error model (inf/NaN) like every kernel: a table with a
+repeated axis value would have raised ZeroDivisionError before; no valid table divides by zero.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numba import njit
+from ..backend import kernel
 
 _INT_MIN = -2147483648.0
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def _cell(x, n):
     t = math.trunc(x) if (x > _INT_MIN - 1.0) and (x < -_INT_MIN) else _INT_MIN  # NaN -> INT_MIN
     i = 1 + int(t)
@@ -24,7 +26,7 @@ def _cell(x, n):
     return i
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def _spline(y0, y1, y2, y3, x0, x1, x2, x3, tt):
     k2 = (y3 - y1) / (x3 - x1)
     k1 = (y2 - y0) / (x2 - x0)
@@ -36,7 +38,7 @@ def _spline(y0, y1, y2, y3, x0, x1, x2, x3, tt):
     return (omt * y1 + tt * y2) + (tt * omt) * (as_ * omt + bs * tt)
 
 
-@njit(cache=True)
+@kernel
 def lookup_kernel(data, logE, logV, rho_cgs, u_cgs, out, interior, beyond):
     """data (ne, nv, 4) logP, logPgas, logT, Gamma1; out (n, 4) <- P, Pgas, T [cgs, K], Gamma1."""
     NE = logE.size

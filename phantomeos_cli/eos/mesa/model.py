@@ -31,9 +31,9 @@ What Phantom does, and what this module reproduces:
 * **Outputs** (eos.f90 case(10)): P = 10^logP / unit_pressure, P/rho, cs = sqrt(Gamma1 P/rho),
   T = 10^logT, gamma = Gamma1, mu = 1/(Pgas/(rho Rg T)) with Rg = 8.31446261815324e7.
 
-Speed: the lookup runs in a numba kernel (_mesa_numba.py, ~4.8 M particles/s, bit-identical to
-Phantom built with gfortran on our synthetic tables) when numba imports; the numpy version here is
-the readable reference (~1.3 M/s; within an ulp of the kernel, tested).
+One path: the lookup runs in the numba kernel of :mod:`.kernels` (~4.8 M particles/s, bit-identical
+to Phantom built with gfortran on our synthetic tables).  A numpy re-statement, within an ulp of the
+kernel (tested), is the tests' oracle: tests/oracles/mesa.py.
 
 Decided behaviours: the 'extrapolating off tables' warning is counted in two disjoint flags
 (beyond the table's range / in its outermost cells), values are Phantom's extrapolated ones.
@@ -50,9 +50,10 @@ from pathlib import Path
 
 import numpy as np
 
+from . import kernels
 from .. import tables
 from ...errors import MissingInputError, ParameterError
-from ..common import X_H, Z_METAL, compiled_backend, sqrt_nowarn
+from ..common import X_H, Z_METAL, sqrt_nowarn
 from ..registry import EOSState, register
 
 #: Phantom's composition grid (get_eos_constants_mesa: repeated addition of dz, dh)
@@ -66,7 +67,6 @@ DATA_EXISTS_QUIRK = True
 RG_MESA = 8.31446261815324e7
 #: 0-based table columns we need: logP, logPgas, logT, Gamma1
 COLUMNS = (1, 2, 3, 10)
-CHUNK = 1 << 16
 
 FLAG_BAD_INPUT = "u <= 0 or rho <= 0 (log10 undefined in Phantom's table lookup); set to NaN"
 FLAG_BEYOND = ("beyond the table's (logE, logV) range: linearly extrapolated, as Phantom does "
@@ -201,10 +201,6 @@ class MesaTable:
     Z: float
     files: tuple  # the four files combined
 
-    @property
-    def flat(self) -> np.ndarray:
-        return self.data.reshape(-1, len(COLUMNS))
-
 
 _combined: dict = {}
 _combined_lock = threading.Lock()
@@ -259,109 +255,18 @@ def find_table_dir(tables_dir=None) -> Path:
 # ---------------------------------------------------------------------------------------------
 # the lookup (getvalue_mesa, eos_cubic_spline_mesa, cubic_spline_mesa)
 # ---------------------------------------------------------------------------------------------
-_INT_MIN = -2147483648.0
-
-
-def _cell_index(x: np.ndarray, n: int) -> np.ndarray:
-    """1 + int(x) clamped to [1, n-1] (1-based).  gfortran's int() of NaN or of |x| >= 2^31 gives
-    INT_MIN on x86-64, which the clamp turns into 1."""
-    t = np.trunc(x)
-    t = np.where((t > _INT_MIN - 1.0) & (t < -_INT_MIN), t, _INT_MIN)
-    i = 1 + t.astype(np.int64)
-    return np.clip(i, 1, n - 1)
-
-
-def _spline(y0, y1, y2, y3, x0, x1, x2, x3, tt):
-    """One cubic_spline_mesa + evaluation: Hermite cubic on [x1, x2] with centred-difference slopes."""
-    k2 = (y3 - y1) / (x3 - x1)
-    k1 = (y2 - y0) / (x2 - x0)
-    h = x2 - x1
-    dy = y2 - y1
-    as_ = k1 * h - dy
-    bs = -(k2 * h) + dy
-    omt = 1.0 - tt
-    return (omt * y1 + tt * y2) + (tt * omt) * (as_ * omt + bs * tt)
-
-
-def _lookup_chunk(tab: MesaTable, loge: np.ndarray, logv: np.ndarray):
-    """(values (n, 4) still logged for P, Pgas, T; interior mask) for one chunk."""
-    logE, logV = tab.logE, tab.logV
-    NE, NV = logE.size, logV.size
-    dE = logE[1] - logE[0]
-    dV = logV[1] - logV[0]
-    ne = _cell_index((loge - logE[0]) / dE, NE)
-    nv = _cell_index((logv - logV[0]) / dV, NV)
-    interior = (ne > 1) & (nv > 1) & (ne < NE - 1) & (nv < NV - 1)
-    out = np.empty((loge.size, len(COLUMNS)))
-    flat = tab.flat
-    i0 = ne - 1  # 0-based E node of the cell's lower corner
-    j0 = nv - 1
-    if np.any(interior):
-        sel = np.flatnonzero(interior) if not np.all(interior) else slice(None)
-        i, j = i0[sel], j0[sel]
-        le, lv = loge[sel], logv[sel]
-        base = i * NV + j
-        xe = [logE[i + a][:, None] for a in (-1, 0, 1, 2)]
-        tte = ((le - logE[i]) / dE)[:, None]
-        yy = []
-        for b in (-1, 0, 1, 2):  # the four V rows
-            ys = [flat[base + a * NV + b] for a in (-1, 0, 1, 2)]
-            yy.append(_spline(*ys, *xe, tte))
-        xv = [logV[j + b][:, None] for b in (-1, 0, 1, 2)]
-        ttv = ((lv - logV[j]) / dV)[:, None]
-        out[sel] = _spline(*yy, *xv, ttv)
-    edge = ~interior
-    if np.any(edge):
-        sel = np.flatnonzero(edge)
-        i, j = i0[sel], j0[sel]
-        de = ((loge[sel] - logE[i]) / dE)[:, None]
-        dv = ((logv[sel] - logV[j]) / dV)[:, None]
-        base = i * NV + j
-        a, b, c, d = flat[base], flat[base + NV], flat[base + 1], flat[base + NV + 1]
-        out[sel] = ((((1.0 - de) * (1.0 - dv)) * a + (de * (1.0 - dv)) * b) + ((1.0 - de) * dv) * c) + (de * dv) * d
-    return out, interior
-
-
-def lookup(tab: MesaTable, rho_cgs: np.ndarray, u_cgs: np.ndarray, use_numba: bool | None = None) -> dict:
-    """P, Pgas, T [cgs, K], Gamma1 and the lookup's diagnostics at (rho, u) in cgs.
-
-    ``use_numba``: the compiled kernel (same arithmetic, ~5x faster) when numba is installed;
-    default ``USE_NUMBA``.  The numpy path below is the reference."""
+def lookup(tab: MesaTable, rho_cgs: np.ndarray, u_cgs: np.ndarray) -> dict:
+    """P, Pgas, T [cgs, K], Gamma1 and the lookup's diagnostics at (rho, u) in cgs, 1-D arrays:
+    getvalue_mesa in the compiled kernel (:func:`.kernels.lookup_kernel`)."""
     rho_cgs = np.ascontiguousarray(rho_cgs, dtype=float)
     u_cgs = np.ascontiguousarray(u_cgs, dtype=float)
     n = rho_cgs.size
-    if use_numba is None:
-        use_numba = USE_NUMBA
-    kernel = _numba_kernel() if use_numba else None
-    if kernel is not None:
-        vals = np.empty((n, len(COLUMNS)))
-        interior = np.empty(n, dtype=bool)
-        beyond = np.empty(n, dtype=bool)
-        kernel(tab.data, tab.logE, tab.logV, rho_cgs, u_cgs, vals, interior, beyond)
-        return {"P": vals[:, 0], "Pgas": vals[:, 1], "T": vals[:, 2], "Gamma1": vals[:, 3],
-                "interior": interior, "beyond": beyond}
     vals = np.empty((n, len(COLUMNS)))
     interior = np.empty(n, dtype=bool)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        loge = np.log10(u_cgs)
-        logv = (20.0 + np.log10(rho_cgs)) - 0.7 * loge
-        for s in range(0, n, CHUNK):
-            e = min(n, s + CHUNK)
-            vals[s:e], interior[s:e] = _lookup_chunk(tab, loge[s:e], logv[s:e])
-        v3 = np.power(10.0, vals[:, :3])
-    beyond = ((loge < tab.logE[0]) | (loge > tab.logE[-1]) | (logv < tab.logV[0]) | (logv > tab.logV[-1]))
-    return {"P": v3[:, 0], "Pgas": v3[:, 1], "T": v3[:, 2], "Gamma1": vals[:, 3].copy(),
+    beyond = np.empty(n, dtype=bool)
+    kernels.lookup_kernel(tab.data, tab.logE, tab.logV, rho_cgs, u_cgs, vals, interior, beyond)
+    return {"P": vals[:, 0], "Pgas": vals[:, 1], "T": vals[:, 2], "Gamma1": vals[:, 3],
             "interior": interior, "beyond": beyond}
-
-
-#: use the numba kernel when numba is importable (numpy otherwise)
-USE_NUMBA = True
-
-
-def _numba_kernel():
-    """The compiled lookup (None when numba cannot be imported: the numpy path)."""
-    mod = compiled_backend("auto", "mesa.kernels")
-    return mod.lookup_kernel if mod is not None else None
 
 
 def _scalar_composition(val, name: str) -> float:
