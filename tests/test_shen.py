@@ -16,6 +16,7 @@ import pytest
 from phantomeos_cli import compute
 from phantomeos_cli.eos import tables
 from phantomeos_cli.errors import MissingInputError, TableNotFoundError
+from oracles import shen as oracle
 from phantomeos_cli.eos.shen import model as shen
 from phantomeos_cli.testing.shen_tables import PolytropePlusIdeal, shen_axes, shen_grid, write_shen_table
 
@@ -200,7 +201,7 @@ def test_reader_phantom_size_uses_phantom_dims(tmp_path):
     tab = shen.load_shen(path)
     assert (tab.nr, tab.nt, tab.ny) == (328, 109, 53)
     assert tab.j0 == 1 and not tab.ybnd and tab.collapsed
-    res, code = shen.lookup(tab, np.array([1.0, 10.0]), np.array([1e-3, 0.3]))
+    res, code = oracle.lookup(tab, np.array([1.0, 10.0]), np.array([1e-3, 0.3]))
     assert np.all(code == 0)
     np.testing.assert_allclose(res["p"], MODEL.pressure(np.array([1e-3, 0.3]), np.array([1.0, 10.0])), rtol=1e-4)
 
@@ -215,9 +216,9 @@ def test_bad_file_is_a_clear_error(tmp_path):
         shen.load_shen(p)
 
 
-@pytest.mark.parametrize("kernel", ["numpy", "numba"])
-def test_matches_scalar_transcription_all_branches(small, kernel):
-    """Vectorised model == scalar port of eos_shen.f90 over every branch (to round-off)."""
+def test_matches_scalar_transcription_all_branches(small):
+    """Kernel == scalar port of eos_shen.f90 over every branch (to round-off), and == the numpy
+    oracle bit for bit."""
     ref = ScalarShen(small / shen.FILENAME)
     rng = np.random.default_rng(7)
     # densities from below the table (low-density extension) to near its top; T in K over the table
@@ -227,7 +228,9 @@ def test_matches_scalar_transcription_all_branches(small, kernel):
     T = 10 ** rng.uniform(-2.5, 1.87, n) * shen.MEVTOK
     rho[:5] = 0.0  # rho = 0: extension with log10(0) = -inf
     T[5:10] = 0.0  # T = 0: first T row, turning point -inf
-    p, cs, code = shen.eos_shen_nl3(_table(small), rho, T, kernel=kernel)
+    p, cs, code = shen.eos_shen_nl3(_table(small), rho, T)
+    for x, y in zip((p, cs, code), oracle.eos_shen_nl3(_table(small), rho, T)):
+        np.testing.assert_array_equal(x, y)
     seen = set()
     for i in range(n):
         try:
@@ -265,8 +268,8 @@ def test_general_y_path_equals_collapsed(small):
     t = 10 ** rng.uniform(-1, 1.8, 500)
     r = 10 ** rng.uniform(-7.9, 0.1, 500)
     for f in ("p", "f", "s"):
-        a, _ = shen.lookup(tab, t, r, (f,))
-        b, _ = shen.lookup(tab, t, r, (f,), force_general=True)
+        a, _ = oracle.lookup(tab, t, r, (f,))
+        b, _ = oracle.lookup(tab, t, r, (f,), force_general=True)
         np.testing.assert_array_equal(a[f], b[f])
 
 
@@ -279,7 +282,7 @@ def _peano_constants():
     nodes = np.array([-1.0, 0.0, 1.0, 2.0])
     C = L = 0.0
     for u in us:
-        w = np.array([shen.cint(*(np.eye(4)[m]), u) for m in range(4)])
+        w = np.array([oracle.cint(*(np.eye(4)[m]), u) for m in range(4)])
         L = max(L, float(np.abs(w).sum()))
         k = (w[:, None] * np.maximum(nodes[:, None] - ts[None, :], 0.0) ** 2 / 2).sum(0) \
             - np.maximum(u - ts, 0.0) ** 2 / 2
@@ -317,7 +320,7 @@ def test_interpolation_error_within_bound_and_shrinks(tmp_path):
         write_shen_table(d, nr=nr, nt=nt, ny=6)
         tab = _table(d)
         n, T, hx, hy = _interior_points(nr, nt, 6, rng, 4000)
-        res, code = shen.lookup(tab, T, n)
+        res, code = oracle.lookup(tab, T, n)
         assert np.all(code == 0)
         exact = MODEL.pressure(n, T)
         err = np.abs(res["p"] - exact)
@@ -395,7 +398,7 @@ def test_real_phantom_table():
 
 
 # ---------------------------------------------------------------------------------------------
-# the compiled kernel against the numpy reference; behaviours learned from compiled Phantom
+# the compiled kernel against the numpy oracle; behaviours learned from compiled Phantom
 # ---------------------------------------------------------------------------------------------
 def _custom_table(tmp, y_axis, jitter=0.0, seed=0):
     """A small table with a chosen Y_p axis (0.05 on a node, inside a cubic cell, in the first cell)
@@ -429,7 +432,7 @@ def _all_branch_inputs(tab, rng, n=4000):
 
 
 @pytest.mark.parametrize("case", ["node", "cubic_y", "linear_y", "jittered_nB"])
-def test_numba_kernel_equals_numpy(tmp_path, case):
+def test_kernel_equals_numpy_oracle(tmp_path, case):
     y_node = np.concatenate([[0.0], np.linspace(0.05, 0.56, 5)])
     y_axis = {"node": y_node, "jittered_nB": y_node, "cubic_y": np.concatenate([[0.0], np.linspace(0.045, 0.56, 5)]),
               "linear_y": np.concatenate([[0.0], np.linspace(0.06, 0.56, 5)])}[case]
@@ -437,12 +440,35 @@ def test_numba_kernel_equals_numpy(tmp_path, case):
     tab = shen.load_shen(path)
     assert tab.collapsed == (case in ("node", "jittered_nB")) and tab.ybnd == (case == "linear_y")
     rho, T = _all_branch_inputs(tab, np.random.default_rng(11))
-    a = shen.eos_shen_nl3(tab, rho, T, kernel="numpy")
-    b = shen.eos_shen_nl3(tab, rho, T, kernel="numba")
+    a = oracle.eos_shen_nl3(tab, rho, T)
+    b = shen.eos_shen_nl3(tab, rho, T)
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x, y)  # NaN == NaN here; bit-identical otherwise
     assert {int(c) for c in np.unique(a[2])} == {shen.OK, shen.BAD_T, shen.BAD_RHO, shen.NO_CELL}
     assert np.count_nonzero(a[2] == shen.OK) > 1000
+
+
+@pytest.mark.parametrize("n", [0, 1])
+def test_zero_and_one_particle(small, n):
+    tab = _table(small)
+    rho, T = np.full(n, 1e-3 * shen.AMU_FM3), np.full(n, 2.0 * shen.MEVTOK)
+    p, cs, code = shen.eos_shen_nl3(tab, rho, T)
+    for x, y in zip((p, cs, code), oracle.eos_shen_nl3(tab, rho, T)):
+        assert x.shape == (n,)
+        np.testing.assert_array_equal(x, y)
+    r = compute(16, rho, u=T, tables=str(small))
+    assert r["pressure"].shape == (n,) and np.all(np.isfinite(r["pressure"])) and not r.flags
+    np.testing.assert_array_equal(r["pressure"], p)
+
+
+def test_log10_is_libm():
+    """The table reader's log10 (a kernel) is libm's, as gfortran's: equal to Python's math.log10
+    (which calls libm) everywhere, -inf at 0 and NaN below (numpy's SIMD log10 can differ by an ulp)."""
+    x = np.concatenate([10 ** np.random.default_rng(1).uniform(-300, 300, 20000),
+                        [0.0, -0.0, -1.0, np.nan, np.inf, -np.inf, 5e-324, 1e-310]])
+    np.testing.assert_array_equal(shen.log10(x), oracle.log10(x))
+    np.testing.assert_array_equal(shen.log10(x.reshape(4, -1)), oracle.log10(x).reshape(4, -1))
+    assert shen.log10(np.empty((0, 3))).shape == (0, 3)
 
 
 def test_nan_temperature_is_flagged_not_zero(small):

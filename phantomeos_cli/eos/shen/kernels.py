@@ -1,46 +1,53 @@
-"""Compiled (numba) per-particle version of :func:`.shen.eos_shen_nl3` (P, cs, lookup code).
+"""The kernels of ieos 16, the only run-time path: eos_shen_NL3 one particle at a time (P, cs, lookup
+code), and libm's log10 for arrays (the table reader's log10 T, log10 n_B).
 
-The same branches, expressions and operation order as the numpy reference in shen.py (cell search,
-Catmull-Rom/linear interpolation of the fixed Y_p slices, the low-density extensions, the
-classical/relativistic sound speeds and the first-failure-wins lookup code); tests/test_shen.py holds
-the two bit-identical.  math.log10 and ``10.0 ** x`` compile to libm calls, as gfortran's do.  What it
-saves: the numpy version gathers 16 table values per field into separate temporaries for every
-lookup (five lookups per particle on the common path); here each lookup is a few dozen loads.
-Compiled once and cached on disk.
+The cell search, Catmull-Rom/linear interpolation of the fixed Y_p slices, the low-density
+extensions, the classical/relativistic sound speeds and the first-failure-wins lookup code follow
+eos_shen.f90 (see :mod:`.model`).  math.log10 and ``10.0 ** x`` compile to libm calls, as gfortran's
+do.  Each lookup is a few dozen loads; the numpy re-statement, which gathers 16 table values per field
+into temporaries for every lookup, is the tests' oracle (tests/oracles/shen.py), held bit-identical
+to this by tests/test_shen.py.  Compiled once and cached on disk.
 """
 from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
-from . import model as S
-
-OK, BAD_T, BAD_RHO, NO_CELL = S.OK, S.BAD_T, S.BAD_RHO, S.NO_CELL
-TUP, TLOW, RUP, RLOW = S.TUP, S.TLOW, S.RUP, S.RLOW
-AMU, AMU_FM3, FM3, FM3_AMU, MEV_FM3 = S.AMU, S.AMU_FM3, S.FM3, S.FM3_AMU, S.MEV_FM3
-MEVTOK, MEVTOERG = S.MEVTOK, S.MEVTOERG
-R_EDGE1, R_EDGE2, R_IDEAL = S.R_EDGE1, S.R_EDGE2, S.R_IDEAL
-LOG_EDGE1_CGS = S.LOG_EDGE1_CGS
-KB, MH, C_LIGHT = S.KB_SHEN, S.MH_SHEN, S.C_LIGHT
-
-_jit = nb.njit(cache=True, nogil=True, error_model="numpy")
+from ..backend import kernel
+from .constants import (AMU, AMU_FM3, BAD_RHO, BAD_T, C_LIGHT, FM3, FM3_AMU, LOG_EDGE1_CGS, MEV_FM3, MEVTOERG,
+                        MEVTOK, NO_CELL, OK, R_EDGE1, R_EDGE2, R_IDEAL, RLOW, RUP, TLOW, TUP)
+from .constants import KB_SHEN as KB
+from .constants import MH_SHEN as MH
 
 
-@_jit
+@kernel
+def _log10_kernel(x, out):
+    for i in range(x.size):
+        out[i] = math.log10(x[i])
+
+
+def log10(x):
+    """libm log10 (gfortran's log10) for an array of any shape: -inf at 0, NaN below."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    out = np.empty(x.shape)
+    _log10_kernel(x.reshape(-1), out.reshape(-1))
+    return out
+
+
+@kernel
 def _cint(v0, v1, v2, v3, u):
     a = ((-v0 + 3.0 * v1) - 3.0 * v2) + v3
     b = ((2.0 * v0 - 5.0 * v1) + 4.0 * v2) - v3
     return (0.5 * ((a * u + b) * u + (-v0 + v2))) * u + v1
 
 
-@_jit
+@kernel
 def _lin(v0, v1, u):
     return (1.0 - u) * v0 + u * v1
 
 
-@_jit
+@kernel
 def _kernel(t_axis, d_axis, dl0, dinv, G, V, mode, j0, rho_cgs, temp_K, p_out, cs_out, code_out):
     """One function, no helper taking an array: numba increfs/decrefs every array argument of a
     call (atomic operations), which cost more than the interpolation when done per lookup.
@@ -250,9 +257,11 @@ def _packed(tab):
 
 
 def eos_shen_nl3(tab, rho_cgs, temp_K):
-    """(P [dyn/cm^2], cs [cm/s], code) for 1-D arrays, as shen.eos_shen_nl3."""
-    rho = np.ascontiguousarray(rho_cgs, dtype=np.float64)
-    T = np.ascontiguousarray(temp_K, dtype=np.float64)
+    """(P [dyn/cm^2], cs [cm/s], code) for arrays (broadcast against each other), as model.eos_shen_nl3."""
+    rho, T = np.broadcast_arrays(np.asarray(rho_cgs, dtype=np.float64), np.asarray(temp_K, dtype=np.float64))
+    shape = rho.shape
+    rho = np.ascontiguousarray(rho).reshape(-1)
+    T = np.ascontiguousarray(T).reshape(-1)
     n = rho.shape[0]
     mode = 0 if tab.collapsed else (1 if tab.ybnd else 2)
     G, V = _packed(tab)
@@ -261,4 +270,4 @@ def eos_shen_nl3(tab, rho_cgs, temp_K):
     dl0 = math.log10(tab.d_axis[0])
     dinv = (tab.nr - 1) / (math.log10(tab.d_axis[-1]) - dl0)
     _kernel(tab.t_axis, tab.d_axis, dl0, dinv, G, V, mode, tab.j0, rho, T, p, cs, code)
-    return p, cs, code
+    return p.reshape(shape), cs.reshape(shape), code.reshape(shape)

@@ -40,9 +40,9 @@ cell, and in the linear first cell), every pressure and sound-speed branch, tabl
 cells, off-table T and densities: P, cs and T bit-identical wherever Phantom has a value, and
 Phantom's "Invalid ..." messages on exactly the particles flagged here (the only difference is the
 NaN-T case above).  The pressure of the ideal-gas continuations, which Phantom computes before its
-sound speed reaches the stdin read, is bit-identical too.  The whole of eos_shen_nl3 has a numpy
-reference and a compiled numba loop (:mod:`._shen_numba`, used for >= NUMBA_MIN particles), held
-bit-identical by the tests.
+sound speed reaches the stdin read, is bit-identical too.  One path: eos_shen_nl3 runs in the numba
+kernel of :mod:`.kernels`, for any number of particles; its numpy re-statement is the tests' oracle
+(tests/oracles/shen.py), held bit-identical to it.
 
 Deviation on purpose: Phantom only reads 328 x 109 x 53 tables.  A file with fewer records (a small
 synthetic test table) is accepted here with its dimensions inferred from the axis values; the
@@ -58,76 +58,17 @@ import numpy as np
 
 from .. import tables
 from ...errors import MissingInputError
-from ..common import compiled_backend
 from ..registry import EOSState, register
+from . import kernels
+from .constants import (AMU, AMU_FM3, BAD_RHO, BAD_T, C_LIGHT, FM3, FM3_AMU, FMTOCM, KB_SHEN, LOG_EDGE1_CGS,  # noqa: F401
+                        MEV_FM3, MEVTOERG, MEVTOK, MH_SHEN, NO_CELL, OK, R_EDGE1, R_EDGE2, R_IDEAL, RLOW, RUP,
+                        TLOW, TUP, YLOW, YP, YUP)
+from .kernels import log10
 
-# -- Phantom's grid and constants (eos_shen.f90) -----------------------------------------------
+# -- Phantom's grid (eos_shen.f90); its constants are in .constants, shared with the kernel ----------
 NR, NT, NY = 328, 109, 53
 FILENAME = "eos_binary_table.dat"
 SUBDIR = "shen"
-YP = 0.05  # eos.f90 case 16 passes yin = 0.05
-
-MEVTOK = 1.1604 * 1.0e10
-AMU = 1.660538921 * 1.0e-24
-FMTOCM = 1.0e-13
-MEVTOERG = 1.60217733 * 1.0e-6
-FM3 = FMTOCM * FMTOCM * FMTOCM  # gfortran folds fmtocm**3 correctly rounded; this product is the same double
-AMU_FM3 = AMU / FM3  # amu/(fmtocm**3): g/cm^3 per fm^-3
-FM3_AMU = FM3 / AMU  # (fmtocm**3)/amu
-MEV_FM3 = MEVTOERG / FM3  # Mevtoerg/(fmtocm**3)
-# bounds of cubic_readeos
-TUP, TLOW, YUP, YLOW, RUP, RLOW = 74.989, 0.0, 0.56, 0.0, 1.496, 0.00000001
-# densities of the low-density extension (constant products, folded by the compiler)
-R_EDGE1 = 1.000001 * 1.0e-8
-R_EDGE2 = 1.000002 * 1.0e-8
-R_IDEAL = 1.0001 * 1.0e-8
-LOG_EDGE1_CGS = None  # set below (log10(1.000001e-8*(amu/fm^3)))
-KB_SHEN = 1.38 * 1.0e-16  # ideal_eos's own kb and mh
-MH_SHEN = 1.67 * 1.0e-24
-C_LIGHT = 3.0e10
-
-
-# -- log10 and 10**x as gfortran computes them (glibc libm) ------------------------------------------
-# numpy's SIMD log10 differs from libm in the last bit for ~2% of inputs.  That would not matter,
-# except that Phantom's low-density extension differentiates the table over dn/n = 1e-6, which turns
-# one ulp into ~1e-9 relative in P.  numba's math.log10 / ** call libm, so they are used when numba
-# is importable (numpy otherwise: the same function to within one ulp).
-_LIBM = None
-
-
-def _libm():
-    global _LIBM
-    if _LIBM is None:
-        try:
-            import math
-
-            import numba
-
-            @numba.vectorize(["float64(float64)"], nopython=True)
-            def _l10(x):
-                return math.log10(x)
-
-            @numba.vectorize(["float64(float64)"], nopython=True)
-            def _p10(x):
-                return 10.0 ** x
-
-            _LIBM = (_l10, _p10)
-        except Exception:  # pragma: no cover - numba absent
-            _LIBM = (np.log10, lambda x: np.power(10.0, x))
-    return _LIBM
-
-
-def log10(x):
-    """libm log10 (gfortran's log10) for arrays."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return _libm()[0](np.asarray(x, dtype=float))
-
-
-def pow10(x):
-    """libm pow(10, x) (gfortran's 10**x with a real exponent) for arrays."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        return _libm()[1](np.asarray(x, dtype=float))
-
 
 _REC = np.dtype([("m1", "<i4"), ("v", "<f8", (6,)), ("m2", "<i4")])
 _COLS = ("t", "y", "d", "f", "p", "s")
@@ -259,236 +200,12 @@ def find_table(tables_dir=None) -> Path:
 
 
 # ------------------------------------------------------------------------------------------------
-# interpolation (cubic_interpolator, Cint, linear_interpolator_one_d)
+# eos_shen_NL3 (cubic_readeos, the low-density extension, sound_speed_comb): the kernel
 # ------------------------------------------------------------------------------------------------
-def cint(v0, v1, v2, v3, u):
-    """Phantom's Cint (Catmull-Rom), its operation order kept."""
-    a = ((-v0 + 3.0 * v1) - 3.0 * v2) + v3
-    b = ((2.0 * v0 - 5.0 * v1) + 4.0 * v2) - v3
-    return (0.5 * ((a * u + b) * u + (-v0 + v2))) * u + v1
-
-
-def lin(v0, v1, u):
-    """Phantom's linear_interpolator_one_d."""
-    return (1.0 - u) * v0 + u * v1
-
-
-OK, BAD_T, BAD_RHO, NO_CELL = 0, 1, 3, 4
-
-
-def _interp(tab: ShenTable, V: np.ndarray, i0, k0, grho, gtem, gye, force_general=False):
-    """cubic_interpolator for cells (i0, k0) (0-based) at the fixed Y_p cell of the table."""
-    nt, nr = tab.nt, tab.nr
-    flat = V.reshape(-1)
-    rbnd = (k0 == 0) | (k0 == nr - 2)
-    tbnd = (i0 == 0) | (i0 == nt - 2)
-    kk = [np.clip(k0 + d, 0, nr - 1) for d in (-1, 0, 1, 2)]
-    ii = [np.clip(i0 + d, 0, nt - 1) for d in (-1, 0, 1, 2)]
-    if tab.collapsed and not force_general:
-        slots = [1]
-    else:
-        slots = [1, 2] if tab.ybnd else [0, 1, 2, 3]
-    tvals = {}
-    for s in slots:
-        r = []
-        for i in ii:
-            base = (s * nt + i) * nr
-            v = [flat[base + k] for k in kk]
-            r.append(np.where(rbnd, lin(v[1], v[2], grho), cint(v[0], v[1], v[2], v[3], grho)))
-        tvals[s] = np.where(tbnd, lin(r[1], r[2], gtem), cint(r[0], r[1], r[2], r[3], gtem))
-    if len(slots) == 1:
-        return tvals[1]
-    if tab.ybnd:
-        return lin(tvals[1], tvals[2], gye)
-    return cint(tvals[0], tvals[1], tvals[2], tvals[3], gye)
-
-
-def lookup(tab: ShenTable, tin, rin, fields=("p",), force_general=False):
-    """cubic_readeos at (T [MeV], Y_p = 0.05, n_B [fm^-3]) for arrays.
-
-    Returns ({field: array}, code) with code OK, BAD_T, BAD_RHO or NO_CELL per point (values NaN
-    where code != OK).  ``fields`` from p, f, s, e (e = F + T S)."""
-    tin = np.asarray(tin, dtype=float)
-    rin = np.broadcast_to(np.asarray(rin, dtype=float), tin.shape)
-    code = np.full(tin.shape, OK, dtype=np.int8)
-    bad_t = (tin >= TUP) | (tin < TLOW)
-    code[bad_t] = BAD_T
-    # Y_p = 0.05 always passes Phantom's proton-fraction check
-    bad_r = ~bad_t & ((rin >= RUP) | (rin < RLOW))
-    code[bad_r] = BAD_RHO
-    i0 = np.searchsorted(tab.t_axis, tin, side="right") - 1
-    k0 = np.searchsorted(tab.d_axis, rin, side="right") - 1
-    no_cell = (i0 < 0) | (i0 > tab.nt - 2) | (k0 < 0) | (k0 > tab.nr - 2) | (tab.j0 < 0)
-    code[(code == OK) & no_cell] = NO_CELL
-    good = code == OK
-    out = {f: np.full(tin.shape, np.nan) for f in fields}
-    if not np.any(good):
-        return out, code
-    t, r = tin[good], rin[good]
-    i0, k0 = i0[good], k0[good]
-    nr, nt = tab.nr, tab.nt
-    c0 = (1 * nt + i0) * nr + k0  # cell (kff, iff, jff)
-    D2 = tab.D2.reshape(-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        grho = (log10(r) - D2[c0]) / (D2[c0 + 1] - D2[c0])
-        Tf, T2 = tab.T.reshape(-1), tab.T2.reshape(-1)
-        first = i0 == 0
-        gtem = np.where(first, (t - Tf[c0]) / (Tf[c0 + nr] - Tf[c0]),
-                        (log10(t) - T2[c0]) / (T2[c0 + nr] - T2[c0]))
-    gye = tab.gye.reshape(-1)[i0 * nr + k0]
-    need = set(fields)
-    vals = {}
-    for name, arr in (("p", tab.P), ("f", tab.F), ("s", tab.S)):
-        if name in need or ("e" in need and name in "fs"):
-            vals[name] = _interp(tab, arr, i0, k0, grho, gtem, gye, force_general)
-    if "e" in need:
-        vals["e"] = vals["f"] + t * vals["s"]
-    for f in fields:
-        out[f][good] = vals[f]
-    return out, code
-
-
-# ------------------------------------------------------------------------------------------------
-# eos_shen_NL3 and its helpers
-# ------------------------------------------------------------------------------------------------
-class _Codes:
-    """Worst lookup code per particle (any failure poisons the particle)."""
-
-    def __init__(self, n):
-        self.code = np.zeros(n, dtype=np.int8)
-
-    def add(self, sel, code):
-        idx = np.flatnonzero(sel) if sel.dtype == bool else sel
-        cur = self.code[idx]
-        self.code[idx] = np.where(cur == OK, code, cur)
-
-
-def _ideal_eos(tab, rin, tin, force_general=False):
-    """ideal_eos: ideal gas with the mu that matches the table at n_B = 1.0001e-8 fm^-3."""
-    res, code = lookup(tab, tin, np.full(tin.shape, R_IDEAL), ("p",), force_general)
-    pre = res["p"]
-    mu = (((R_IDEAL * AMU_FM3) * KB_SHEN) * (tin * MEVTOK)) / (((pre * MEVTOERG) / FM3) * MH_SHEN)
-    rin_tmp = rin * AMU_FM3
-    tin_tmp = tin * MEVTOK
-    pre_tmp = ((rin_tmp * KB_SHEN) * tin_tmp) / (mu * MH_SHEN)
-    return pre_tmp / MEV_FM3, code
-
-
-def _sound_speed_clas(tab, rin, tin, force_general=False):
-    rin_r1 = rin * 1.0001
-    a, ca = lookup(tab, tin, rin, ("p",), force_general)
-    b, cb = lookup(tab, tin, rin_r1, ("p",), force_general)
-    pa = (a["p"] * MEVTOERG) / FM3
-    pb = (b["p"] * MEVTOERG) / FM3
-    par = (pa - pb) / (rin * AMU_FM3 - rin_r1 * AMU_FM3)
-    return np.sqrt(np.abs(par)), np.maximum(ca, cb)
-
-
-def _sound_speed_rel(tab, rin, tin, force_general=False):
-    rin_r1 = rin * 1.0001
-    a, ca = lookup(tab, tin, rin, ("p", "e"), force_general)
-    b, cb = lookup(tab, tin, rin_r1, ("p", "e"), force_general)
-    pa = (a["p"] * MEVTOERG) / FM3
-    pb = (b["p"] * MEVTOERG) / FM3
-    ea = (a["e"] * MEVTOERG) / AMU
-    eb = (b["e"] * MEVTOERG) / AMU
-    c2 = C_LIGHT * C_LIGHT
-    e = (rin * AMU_FM3) * (c2 + ea)
-    e_r1 = (rin_r1 * AMU_FM3) * (c2 + eb)
-    par = (pa - pb) / (e - e_r1)
-    return np.sqrt(np.abs(c2 * par)), np.maximum(ca, cb)
-
-
-# below this many particles "auto" uses the numpy reference (no compile/cache load for a handful)
-NUMBA_MIN = 256
-
-
-def _numba_module(kernel: str):
-    """The compiled module for kernel 'numba'/'auto' (None: the numpy reference)."""
-    return compiled_backend(kernel, "shen.kernels")
-
-
-def eos_shen_nl3(tab: ShenTable, rho_cgs, temp_K, force_general=False, kernel: str = "auto"):
-    """eos_shen_NL3(rin_cgs, tin_cgs, 0.05): (P [dyn/cm^2], cs [cm/s], code) for arrays.
-
-    ``kernel``: 'numpy' (the readable reference below), 'numba' (compiled per-particle loop,
-    bit-identical, :mod:`._shen_numba`) or 'auto' (numba when importable and at least NUMBA_MIN
-    particles).  ``force_general`` (the full Y_p interpolation even where it collapses) is numpy-only."""
-    nbk = None if force_general else _numba_module(kernel)
-    rho_cgs = np.asarray(rho_cgs, dtype=float)
-    if nbk is not None and rho_cgs.ndim == 1 and (kernel == "numba" or rho_cgs.shape[0] >= NUMBA_MIN):
-        t = np.broadcast_to(np.asarray(temp_K, dtype=float), rho_cgs.shape)
-        return nbk.eos_shen_nl3(tab, rho_cgs, t)
-    return eos_shen_nl3_numpy(tab, rho_cgs, temp_K, force_general)
-
-
-def eos_shen_nl3_numpy(tab: ShenTable, rho_cgs, temp_K, force_general=False):
-    """The numpy reference of :func:`eos_shen_nl3`."""
-    rho_cgs = np.asarray(rho_cgs, dtype=float)
-    temp_K = np.asarray(temp_K, dtype=float)
-    n = rho_cgs.shape[0]
-    codes = _Codes(n)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        rin = rho_cgs / AMU_FM3
-        tin = temp_K / MEVTOK
-        p = np.zeros(n)
-        inside = rin > 1.0e-8
-        if np.any(inside):
-            res, c = lookup(tab, tin[inside], rin[inside], ("p",), force_general)
-            p[inside] = res["p"]
-            codes.add(inside, c)
-        low = rin <= 1.0e-8  # NaN is neither: p stays 0 (and the sound speed fails)
-        if np.any(low):
-            il = np.flatnonzero(low)
-            rl, tl = rin[il], tin[il]
-            logr = log10(rl * AMU_FM3)
-            tp = (log10(tl) + 2.373) / 0.331 + 2
-            c1 = (logr < tp) & (LOG_EDGE1_CGS < tp)
-            c2 = ~c1 & (logr < tp)
-            c3 = ~c1 & ~c2
-            if np.any(c1):
-                t1 = tl[c1]
-                a, ca = lookup(tab, t1, np.full(t1.shape, R_EDGE1), ("p",), force_general)
-                b, cb = lookup(tab, t1, np.full(t1.shape, R_EDGE2), ("p",), force_general)
-                dp = (a["p"] - b["p"]) / (R_EDGE1 - R_EDGE2)
-                p[il[c1]] = a["p"] + (rl[c1] - R_EDGE1) * dp
-                codes.add(il[c1], np.maximum(ca, cb))
-            if np.any(c2):
-                t2, tp2 = tl[c2], tp[c2]
-                x = pow10(tp2)
-                pa, ca = _ideal_eos(tab, x * FM3_AMU, t2, force_general)
-                pb, _ = _ideal_eos(tab, (x * FM3_AMU) * 1.000001, t2, force_general)  # same lookup
-                dp = (pb - pa) / ((x * 1.000001) - x) * 0.9
-                p[il[c2]] = pa - (x - rl[c2] * AMU_FM3) * dp
-                codes.add(il[c2], ca)
-            if np.any(c3):
-                pc, cc = _ideal_eos(tab, rl[c3], tl[c3], force_general)
-                p[il[c3]] = pc
-                codes.add(il[c3], cc)
-        # sound_speed_comb (its turning point has no +2)
-        cs = np.full(n, np.nan)
-        tp0 = (log10(tin) + 2.373) / 0.331
-        rel = rin > 1.0e-1
-        clas = ~rel & (log10(rin * AMU_FM3) > tp0)
-        clas_tp = ~rel & ~clas
-        if np.any(rel):
-            cs[rel], c = _sound_speed_rel(tab, rin[rel], tin[rel], force_general)
-            codes.add(rel, c)
-        if np.any(clas):
-            cs[clas], c = _sound_speed_clas(tab, rin[clas], tin[clas], force_general)
-            codes.add(clas, c)
-        if np.any(clas_tp):
-            r_tp = pow10(tp0[clas_tp]) * FM3_AMU
-            cs[clas_tp], c = _sound_speed_clas(tab, r_tp, tin[clas_tp], force_general)
-            codes.add(clas_tp, c)
-        p_cgs = (p * MEVTOERG) / FM3
-    bad = codes.code != OK
-    p_cgs[bad] = np.nan
-    cs[bad] = np.nan
-    return p_cgs, cs, codes.code
-
-
-LOG_EDGE1_CGS = __import__("math").log10(R_EDGE1 * AMU_FM3)  # libm, as gfortran
+def eos_shen_nl3(tab: ShenTable, rho_cgs, temp_K):
+    """eos_shen_NL3(rin_cgs, tin_cgs, 0.05): (P [dyn/cm^2], cs [cm/s], code) for arrays (broadcast),
+    in the compiled kernel (:func:`.kernels.eos_shen_nl3`); code OK, BAD_T, BAD_RHO or NO_CELL."""
+    return kernels.eos_shen_nl3(tab, rho_cgs, temp_K)
 
 
 def get_table(tables_dir=None) -> ShenTable:
