@@ -1,6 +1,7 @@
 """ieos 16 and 24: interpolation error against the analytic model as the synthetic grid is refined,
-and throughput at the finest grid; then numpy reference vs compiled numba kernel on the benchmark
-cases' tables (full-size Shen 328x109x53, Lombardi 100x200), with a bit-identity check.  Prints
+and throughput at the finest grid; then the numpy oracle (tests/oracles, not on the run-time path)
+vs the compiled kernel on the benchmark cases' tables (full-size Shen 328x109x53, Lombardi 100x200),
+with a bit-identity check.  Prints
 tables and saves a log-log plot to benchmarks/results/.
 
     python benchmarks/bench_tabulated_small.py [--n 100000] [--kernel-n 1000000]
@@ -61,10 +62,14 @@ def lombardi_levels(tmp, rng, n):
 
 
 def kernel_speeds(n, rng):
-    """particles/s of the numpy reference and the numba kernel (one warm call each, then timed)."""
+    """particles/s of the numpy oracle (tests/oracles) and the kernel (one warm call each, then timed)."""
     import sys
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    here = Path(__file__).resolve().parent
+    sys.path.insert(0, str(here))
+    sys.path.insert(0, str(here.parent / "tests"))
     import cases_tabulated_small as C
+    from oracles import shen as shen_oracle
+    from oracles import stamatellos as stamatellos_oracle
     from phantomeos_cli.eos.stamatellos import model as stamatellos
 
     rows = []
@@ -74,26 +79,26 @@ def kernel_speeds(n, rng):
         if ieos == 16:
             tab = shen.get_table(kw["tables"])
             rho_cgs, T = kw["rho"], kw["u"]  # cgs units: u carries T [K]
-
-            def run(kernel):
-                return shen.eos_shen_nl3(tab, rho_cgs, T, kernel=kernel)[:2]
+            impls = {"numpy": lambda: shen_oracle.eos_shen_nl3(tab, rho_cgs, T)[:2],
+                     "kernel": lambda: shen.eos_shen_nl3(tab, rho_cgs, T)[:2]}
         else:
             tab = stamatellos.get_table(tables_dir=kw["tables"])
 
-            def run(kernel):
-                r = stamatellos.getopac_opdep(tab, kw["u"], kw["rho"], kernel=kernel)
+            def pick(r):
                 return r["T"], r["mu"]
+            impls = {"numpy": lambda: pick(stamatellos_oracle.getopac_opdep(tab, kw["u"], kw["rho"])),
+                     "kernel": lambda: pick(stamatellos.getopac_opdep(tab, kw["u"], kw["rho"]))}
         out = {}
-        for kernel in ("numpy", "numba"):
-            run(kernel)
+        for name, run in impls.items():
+            run()
             t0 = time.perf_counter()
-            out[kernel] = run(kernel)
-            out[kernel + "_ps"] = n / (time.perf_counter() - t0)
-        same = all(np.array_equal(x, y, equal_nan=True) for x, y in zip(out["numpy"], out["numba"]))
+            out[name] = run()
+            out[name + "_ps"] = n / (time.perf_counter() - t0)
+        same = all(np.array_equal(x, y, equal_nan=True) for x, y in zip(out["numpy"], out["kernel"]))
         t0 = time.perf_counter()
         compute(ieos, **kw)
         full = n / (time.perf_counter() - t0)
-        rows.append((case["label"][:46], out["numpy_ps"], out["numba_ps"], full, same))
+        rows.append((case["label"][:46], out["numpy_ps"], out["kernel_ps"], full, same))
     return rows
 
 
@@ -103,8 +108,8 @@ def main():
     ap.add_argument("--kernel-n", type=int, default=1000000)
     a = ap.parse_args()
     rng = np.random.default_rng(42)
-    print(f"numpy reference vs numba kernel, n = {a.kernel_n} (particles/s; compute() = the whole model)")
-    print(f"{'case':>46} {'numpy':>10} {'numba':>10} {'compute()':>10} {'identical':>9}")
+    print(f"numpy oracle (tests/oracles) vs the kernel, n = {a.kernel_n} (particles/s; compute() = the whole model)")
+    print(f"{'case':>46} {'oracle':>10} {'kernel':>10} {'compute()':>10} {'identical':>9}")
     for label, p_np, p_nb, p_all, same in kernel_speeds(a.kernel_n, rng):
         print(f"{label:>46} {p_np:10.3e} {p_nb:10.3e} {p_all:10.3e} {str(same):>9}")
     rng = np.random.default_rng(42)

@@ -12,6 +12,8 @@ import pytest
 from phantomeos_cli import compute, constants
 from phantomeos_cli.eos import tables
 from phantomeos_cli.errors import MissingInputError, TableNotFoundError
+from oracles import stamatellos as oracle
+from phantomeos_cli.eos.stamatellos import kernels as stk
 from phantomeos_cli.eos.stamatellos import model as st
 from phantomeos_cli.testing.lombardi_tables import PowerLawGas, lombardi_grid, write_lombardi_table
 from phantomeos_cli.units import Units
@@ -109,17 +111,22 @@ def test_search_table_equals_phantom_bisection():
         arr = np.sort(rng.uniform(0, 10, n))
         arr[n // 2] = arr[n // 2 - 1]  # a duplicate
         x = np.concatenate([rng.uniform(-2, 12, 300), arr, [np.nan, -np.inf, np.inf]])
-        ours = st.search_table(arr, x) + 1
+        ours = oracle.search_table(arr, x) + 1
         ref = [search_scalar(list(arr), n, v) for v in x]
         np.testing.assert_array_equal(ours, ref)
         assert ours.min() >= 1 and ours.max() <= max(n - 1, 1)
+        # the kernel's bisection (along the density column of a (n, 1, 1) table)
+        col = np.ascontiguousarray(arr.reshape(n, 1, 1))
+        np.testing.assert_array_equal([stk._bisect(col, 0, 0, n, v, True) + 1 for v in x], ref)
     # row-wise search on a non-monotonic 2-D array (the result is whatever bisection gives)
     A = rng.uniform(0, 1, (6, 9))
     rows = rng.integers(0, 6, 400)
     x = rng.uniform(-0.2, 1.2, 400)
-    ours = st.search_table(A, x, rows=rows) + 1
+    ours = oracle.search_table(A, x, rows=rows) + 1
     ref = [search_scalar(list(A[r]), 9, v) for r, v in zip(rows, x)]
     np.testing.assert_array_equal(ours, ref)
+    A3 = np.ascontiguousarray(A[:, :, None])
+    np.testing.assert_array_equal([stk._bisect(A3, r, 0, 9, v, False) + 1 for r, v in zip(rows, x)], ref)
 
 
 def test_matches_scalar_transcription_including_off_table(small):
@@ -162,11 +169,11 @@ def _bound_T(tab, rho, u):
     of T ~ u^p (p < 1) is largest at the cell's low u; T_rhorho sampled on 17 points, x1.05)."""
     p = 1.0 / (1.0 + MODEL.beta)
     R = tab.rho
-    irho = st.search_table(R, rho)
+    irho = oracle.search_table(R, rho)
     U = tab.data[:, :, 2]
     eu = np.zeros_like(rho)
     for row in (irho, irho + 1):
-        iu = st.search_table(U, u, rows=row)
+        iu = oracle.search_table(U, u, rows=row)
         ulo, uhi = U[row, iu], U[row, iu + 1]
         A = MODEL.temperature(R[row], 1.0)  # T = A u^p
         tuu = np.abs(A * p * (p - 1) * ulo ** (p - 2))
@@ -196,7 +203,7 @@ def test_interpolation_error_within_bound_and_shrinks(tmp_path):
         bound = _bound_T(tab, rho, u) + 1e-12 * T
         assert np.all(errT <= bound), f"level {level}: worst err/bound {np.max(errT / bound):.3g}"
         # mu depends on rho only: linear-in-rho error <= drho^2/8 * a_mu/(rho_lo^2 ln 10)
-        irho = st.search_table(tab.rho, rho)
+        irho = oracle.search_table(tab.rho, rho)
         r0, r1 = tab.rho[irho], tab.rho[irho + 1]
         bmu = (r1 - r0) ** 2 / 8 * MODEL.a_mu / (r0 * r0 * math.log(10)) + 1e-13
         assert np.all(np.abs(res["mu"] - MODEL.mu(rho)) <= bmu)
@@ -239,15 +246,15 @@ def test_minus_zero_u_passes_like_phantom(small):
     rho = np.array([1e-10, 1e-10])
     r = compute(24, rho, u=np.array([-0.0, 0.0]), tables=str(small))
     assert st.FLAG_U_NEGATIVE not in r.flags and r.flags[st.FLAG_U_ZERO] == 2
-    ref = st.getopac_opdep(tab, np.zeros(2), rho, kernel="numpy")
+    ref = oracle.getopac_opdep(tab, np.zeros(2), rho)
     np.testing.assert_array_equal(r["temperature"], ref["T"])
     np.testing.assert_allclose(r["pressure"], constants.kb_on_mh * rho * ref["T"] / ref["mu"], rtol=1e-15)
     assert np.isnan(r["sound_speed"][0]) and r["sound_speed"][1] == np.inf
 
 
-def test_numba_kernel_equals_numpy(tmp_path):
-    """The compiled lookup is bit-identical to the numpy reference: in range, off the table on
-    every side, at table nodes (the search's equality shortcut), +-0, NaN, inf."""
+def test_kernel_equals_numpy_oracle(tmp_path):
+    """The compiled lookups are bit-identical to the numpy oracle: in range, off the table on
+    every side, at table nodes (the search's equality shortcut), +-0, NaN, inf; getintenerg too."""
     for k, kw in enumerate(({"nx": 25, "ny": 31}, {"nx": 7, "ny": 9, "logrho": (-20, -4), "logT": (1, 3.5)})):
         d = tmp_path / f"t{k}"
         write_lombardi_table(d, **kw)
@@ -263,21 +270,44 @@ def test_numba_kernel_equals_numpy(tmp_path):
         j = rng.integers(0, tab.ny, 300)
         rho = np.concatenate([rho, D[i, 0, 0], D[i, 0, 0] * 1.5, [1e-10] * 5, [np.nan]])
         u = np.concatenate([u, D[i, j, 2], D[i, j, 2], [0.0, -0.0, -1.0, np.nan, np.inf], [1e10]])
-        a = st.getopac_opdep(tab, u, rho, kernel="numpy")
-        b = st.getopac_opdep(tab, u, rho, kernel="numba")
+        a = oracle.getopac_opdep(tab, u, rho)
+        b = st.getopac_opdep(tab, u, rho)
         for q in ("T", "mu", "kappa_bar", "kappa_part"):
             np.testing.assert_array_equal(a[q], b[q])
+        assert a["flags"].keys() == b["flags"].keys()
         for f in a["flags"]:
             np.testing.assert_array_equal(a["flags"][f], b["flags"][f])
         assert all(np.any(v) for v in a["flags"].values())
+        # the inverse lookup, in and off the table, at T nodes, 0, NaN, inf
+        T = np.concatenate([10 ** rng.uniform(np.log10(D[:, :, 1].min()) - 1, np.log10(D[:, :, 1].max()) + 1,
+                                              rho.size - 306), D[i, j, 1], [0.0, -0.0, -1.0, np.nan, np.inf, 10.0]])
+        np.testing.assert_array_equal(oracle.getintenerg_opdep(tab, T, rho), st.getintenerg_opdep(tab, T, rho))
         if k == 0:  # repeated u values in a row: the kernel falls back to Phantom's bisection
             tab2 = st.LombardiTable(tab.nx, tab.ny, D.copy())
             tab2.data[3, 5:9, 2] = tab2.data[3, 5, 2]
             tab2.data[4, 0, 2] = 0.0
-            a = st.getopac_opdep(tab2, u, rho, kernel="numpy")
-            b = st.getopac_opdep(tab2, u, rho, kernel="numba")
+            a = oracle.getopac_opdep(tab2, u, rho)
+            b = st.getopac_opdep(tab2, u, rho)
             for q in ("T", "mu", "kappa_bar", "kappa_part"):
                 np.testing.assert_array_equal(a[q], b[q])
+
+
+@pytest.mark.parametrize("n", [0, 1])
+def test_zero_and_one_particle(small, n):
+    tab = _tab(small)
+    rho, u = np.full(n, 1e-10), np.full(n, 1e11)
+    a = oracle.getopac_opdep(tab, u, rho)
+    b = st.getopac_opdep(tab, u, rho)
+    for q in ("T", "mu", "kappa_bar", "kappa_part"):
+        assert b[q].shape == (n,)
+        np.testing.assert_array_equal(a[q], b[q])
+    for f in a["flags"]:
+        assert b["flags"][f].shape == (n,) and not b["flags"][f].any()
+    T = np.full(n, 100.0)
+    np.testing.assert_array_equal(st.getintenerg_opdep(tab, T, rho), oracle.getintenerg_opdep(tab, T, rho))
+    r = compute(24, rho, u=u, tables=str(small))
+    assert r["pressure"].shape == (n,) and np.all(np.isfinite(r["sound_speed"])) and not r.flags
+    np.testing.assert_array_equal(r["temperature"], a["T"])
 
 
 def test_getintenerg_round_trip(small):

@@ -1,24 +1,23 @@
-"""Compiled (numba) per-particle version of :func:`.stamatellos.getopac_opdep`.
+"""The kernels of ieos 24, the only run-time path: getopac_opdep (:func:`getopac`) and its inverse
+getintenerg_opdep (:func:`getintenerg`), one particle at a time.
 
-Same steps and the same expressions, in the same order, as the numpy reference (the bisection of
-Phantom's search_table with its equality shortcut, the slope/intercept interpolations in u on the two
-bracketing density rows, then in rho); tests/test_stamatellos.py holds the two bit-identical.  What it
-saves: the numpy bisection runs ~log2(n) masked passes over all particles per search (three searches),
-and every interpolation builds its own gathered temporaries; here each particle is done in registers.
-Compiled once and cached on disk.
+Phantom's steps and expressions, in its order: the bisection of search_table with its equality
+shortcut, the slope/intercept interpolations in u (or T) on the two bracketing density rows, then in
+rho.  The numpy re-statement is the tests' oracle (tests/oracles/stamatellos.py); it runs ~log2(n)
+masked passes over all particles per search and builds gathered temporaries for every
+interpolation, where this keeps each particle in registers.  tests/test_stamatellos.py holds the two
+bit-identical.  Compiled once and cached on disk.
 """
 from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
+from ..backend import kernel
 
-_jit = nb.njit(cache=True, nogil=True, error_model="numpy")
 
-
-@_jit
+@kernel
 def _bisect(D, row, col, n, x, along_rho):
     """search_table on D[:, 0, 0] (along_rho) or on D[row, :, col]; 0-based."""
     left = 0
@@ -36,7 +35,7 @@ def _bisect(D, row, col, n, x, along_rho):
             left = mid
 
 
-@_jit
+@kernel
 def getopac(D, fast, lu0, luinv, u, rho, T, mu, kbar, kpart, irho_out):
     """Fill T, mu, kappa_bar, kappa_part and the density index for every particle.
 
@@ -128,3 +127,35 @@ def interpolate(data: np.ndarray, u, rho):
     fast, lu0, luinv = _guess(data)
     getopac(data, fast, lu0, luinv, u, rho, T, mu, kb, kp, irho)
     return T, mu, kb, kp, irho
+
+
+@kernel
+def getintenerg(D, T, rho, u):
+    """u[n] from (T[n], rho[n]): getintenerg_opdep, with Phantom's bisection on the T column of rows
+    irho and irho+1 (no guess: the inverse lookup is not on the per-step path)."""
+    nx, ny = D.shape[0], D.shape[1]
+    for n in range(T.shape[0]):
+        ti, ri = T[n], rho[n]
+        irho = _bisect(D, 0, 0, nx, ri, True)
+        it1 = _bisect(D, irho, 1, ny, ti, False)
+        it2 = _bisect(D, irho + 1, 1, ny, ti, False)
+        m = (D[irho, it1, 2] - D[irho, it1 + 1, 2]) / (D[irho, it1, 1] - D[irho, it1 + 1, 1])
+        c = D[irho, it1 + 1, 2] - m * D[irho, it1 + 1, 1]
+        u1 = m * ti + c
+        m = (D[irho + 1, it2, 2] - D[irho + 1, it2 + 1, 2]) / (D[irho + 1, it2, 1] - D[irho + 1, it2 + 1, 1])
+        c = D[irho + 1, it2 + 1, 2] - m * D[irho + 1, it2 + 1, 1]
+        u2 = m * ti + c
+        r0 = D[irho, 0, 0]
+        r1 = D[irho + 1, 0, 0]
+        m = (u2 - u1) / (r1 - r0)
+        c = u2 - m * r1
+        u[n] = m * ri + c
+
+
+def intenerg(data: np.ndarray, T, rho):
+    """u for 1-D arrays T [K], rho (cgs)."""
+    T = np.ascontiguousarray(T, dtype=np.float64)
+    rho = np.ascontiguousarray(rho, dtype=np.float64)
+    u = np.empty(T.shape[0])
+    getintenerg(np.ascontiguousarray(data), T, rho, u)
+    return u
