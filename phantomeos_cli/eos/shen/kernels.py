@@ -23,8 +23,18 @@ from .constants import MH_SHEN as MH
 
 @kernel
 def _log10_kernel(x, out):
+    # libm's values at 0 (-inf) and below (NaN) spelled out, so that NUMBA_DISABLE_JIT=1 (Python's
+    # math.log10 raises there) can still read Shen's table, whose T axis starts at 0
     for i in range(x.size):
-        out[i] = math.log10(x[i])
+        v = x[i]
+        if v > 0.0:
+            out[i] = math.log10(v)
+        elif v == 0.0:
+            out[i] = -math.inf
+        elif v != v:
+            out[i] = v
+        else:
+            out[i] = math.nan
 
 
 def log10(x):
