@@ -28,6 +28,7 @@ class EOSResult(dict):
 
     ieos: int
     units: Units
+    density: np.ndarray
     params: Params
     flags: dict
     flag_masks: dict
@@ -159,9 +160,9 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *, extra_wa
     non-finite rho or u is flagged; rho < 0 gives NaN outputs and a flag; rho = 0 is flagged (Phantom's
     value kept where finite); any other non-finite output is flagged as such, so that every NaN or inf
     in a result is counted under some reason."""
-    rho = state.rho
-    n = rho.shape[0]
     raw = model.func(state, p)
+    rho = state.rho if state.rho is not None else np.asarray(raw["density"], dtype=np.float64)
+    n = rho.shape[0]
     out = EOSResult()
     masks = {k: np.asarray(v, dtype=bool) for k, v in (raw.get("flags") or {}).items()}
     for q in qs:
@@ -213,6 +214,7 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *, extra_wa
     out.extra = {k: v for k, v in raw.items()
                  if k not in QUANTITY_DIMENSIONS and k not in ("ponrho", "pressure", "flags", "iterations", "converged",
                                                                "warnings", "density")}
+    out.density = rho
     out.warnings = list(extra_warnings) + list(raw.get("warnings") or ())
     out.flag_masks = {k: m for k, m in masks.items() if m.any()}
     out.flags = {k: int(np.count_nonzero(m)) for k, m in out.flag_masks.items()}
@@ -223,8 +225,10 @@ def state_slice(state: EOSState, a: int, b: int) -> EOSState:
     """The particles [a, b) of a state (sinks, units and the rest shared)."""
     def cut(x):
         return None if x is None else x[a:b]
-    return EOSState(rho=state.rho[a:b], units=state.units, quantities=state.quantities, u=cut(state.u),
-                    xyz=cut(state.xyz), sinks=state.sinks, temperature=cut(state.temperature), extra=state.extra)
+    return EOSState(rho=cut(state.rho), units=state.units, quantities=state.quantities, u=cut(state.u),
+                    xyz=cut(state.xyz), sinks=state.sinks, temperature=cut(state.temperature), extra=state.extra,
+                    h=cut(state.h), itype=cut(state.itype), massoftype=state.massoftype, hfact=state.hfact,
+                    x=cut(state.x), y=cut(state.y), z=cut(state.z))
 
 
 def params_slice(p: Params, n: int, a: int, b: int) -> Params:
@@ -246,6 +250,7 @@ def merge_results(parts: list, model: EOSModel, units: Units, p: Params) -> EOSR
         return None if any(v is None for v in vals) else np.concatenate(vals)
 
     out.iterations, out.converged = cat("iterations"), cat("converged")
+    out.density = cat("density")
     out.extra = {k: np.concatenate([r.extra[k] for r in parts]) if np.ndim(parts[0].extra[k]) else parts[0].extra[k]
                  for k in parts[0].extra}
     warnings: list = []

@@ -73,7 +73,8 @@ class ChunkResult:
     rows: np.ndarray  # positions within the chunk of the gas rows (0-based)
     index: np.ndarray  # their 1-based positions in the file
     density: np.ndarray
-    mass: np.ndarray
+    itype: np.ndarray | None  # their types (None: all type 1)
+    massoftype: np.ndarray
     result: EOSResult
     stored: dict  # {quantity: stored values of the gas rows} for the comparison
     seconds: dict  # {'read': s, 'density': s, 'eos': s} spent on this chunk
@@ -81,6 +82,35 @@ class ChunkResult:
     @property
     def n(self) -> int:
         return int(self.index.shape[0])
+
+    @property
+    def mass(self) -> np.ndarray:
+        """Particle masses of the gas rows, code units."""
+        if self.itype is None:
+            return np.full(self.n, self.massoftype[0])
+        return self.massoftype[np.asarray(self.itype, dtype=np.int64) - 1]
+
+
+def check_types(dump: Dump, itype: np.ndarray | None) -> None:
+    """One-line errors for particle types the header has no (positive) mass for, checked with a
+    count per type (cheap: no per-particle mass array is formed)."""
+    _, mot = check_density_header(dump)
+    if itype is None or itype.size == 0:
+        bad = [] if mot[0] > 0 else [1]
+        if bad and itype is None:
+            raise DumpReadError(f"{dump.path}: header massoftype is 0 for particle type(s) 1, so rho = m (hfact/h)^3 "
+                                f"would be 0; the header is corrupt or incomplete (re-copy or re-convert the dump)")
+        return
+    lo, hi = int(itype.min()), int(itype.max())
+    if lo < 1 or hi > mot.size:
+        raise DumpReadError(f"{dump.path}: header massoftype has {mot.size} types but the particles have types "
+                            f"{', '.join(str(int(t)) for t in np.unique(itype))}; the dump is corrupt")
+    present = np.flatnonzero(np.bincount(np.asarray(itype, dtype=np.int64), minlength=hi + 1)[1:]) + 1
+    massless = [int(t) for t in present if mot[t - 1] <= 0]
+    if massless:
+        raise DumpReadError(f"{dump.path}: header massoftype is 0 for particle type(s) "
+                            f"{', '.join(map(str, massless))}, so rho = m (hfact/h)^3 would be 0; "
+                            f"the header is corrupt or incomplete (re-copy or re-convert the dump)")
 
 
 def gas_rows(itype: np.ndarray | None, h: np.ndarray) -> np.ndarray:
@@ -304,43 +334,57 @@ class Plan:
 
     def evaluate(self, chunk: Chunk) -> ChunkResult:
         """EOS values for the gas rows of ``chunk``."""
+        from .api import evaluate
+        from .eos.registry import EOSState
+        from .eos.tables import run_directories
+
         t0 = time.perf_counter()
         c = chunk.columns
         h = c["h"]
         itype = c.get("itype")
         rows = np.flatnonzero(gas_rows(itype, h))
         n = rows.size
-        hfact, _ = check_density_header(self.dump)
+        hfact, mot = check_density_header(self.dump)
         it = None if itype is None else itype[rows]
-        pmass = particle_mass(self.dump, it, n)
+        check_types(self.dump, it)
         hr = h[rows]
-        rho = rho_from_h(pmass, hfact, hr)
-        if self.dust_columns:
-            total = np.zeros(n)
-            for name in self.dust_columns:
-                total = total + np.asarray(c[name][rows], dtype=np.float64)
-            rho = rho * (1.0 - total)
         bad_h = ~np.isfinite(hr)
-        if bad_h.any():
-            rho[bad_h] = np.nan
-        t1 = time.perf_counter()
-        kw = {}
-        if self.u_mode == "column":
-            kw["u"] = np.asarray(c["u"][rows], dtype=np.float64)
-        elif self.u_mode == "zero":
-            kw["u"] = np.zeros(n)
-        if self.use_xyz:
-            kw["xyz"] = np.column_stack([np.asarray(c[k][rows], dtype=np.float64) for k in "xyz"])
-        if self.sinks is not None:
-            kw["sinks"] = self.sinks
-        if self.use_temperature:
-            kw["temperature"] = np.asarray(c["temperature"][rows], dtype=np.float64)
-        from .eos.tables import run_directories
 
+        def col(name):
+            return np.ascontiguousarray(c[name][rows], dtype=np.float64)
+
+        state = EOSState(rho=None, units=self.dump.units, quantities=frozenset(self.quantities))
+        if self.model.from_h and not self.dust_columns:
+            # rho is formed in the model's compiled pass, fused with the EOS
+            state.h, state.itype, state.massoftype, state.hfact = hr, it, mot, hfact
+        else:
+            rho = rho_from_h(mot[np.asarray(it, dtype=np.int64) - 1] if it is not None else mot[0], hfact, hr)
+            if self.dust_columns:
+                total = np.zeros(n)
+                for name in self.dust_columns:
+                    total = total + col(name)
+                rho = rho * (1.0 - total)
+            if bad_h.any():
+                rho[bad_h] = np.nan
+            state.rho = rho
+        t1 = time.perf_counter()
+        if self.u_mode == "column":
+            state.u = col("u")
+        elif self.u_mode == "zero":
+            state.u = np.zeros(n)
+        if self.use_xyz:
+            if self.model.from_h:
+                state.x, state.y, state.z = col("x"), col("y"), col("z")
+            else:
+                state.xyz = np.column_stack([c[k][rows] for k in "xyz"]).astype(np.float64, copy=False)
+        state.sinks = self.sinks
+        if self.use_temperature:
+            state.temperature = col("temperature")
+        if self.tables is not None:
+            state.extra["tables"] = self.tables
         try:
             with run_directories([self.dump.path.parent]):
-                res = compute(self.ieos, rho, units=self.dump.units, quantities=self.quantities, tables=self.tables,
-                              strict=False, resolved=self.params, threads=1, **kw)
+                res = evaluate(self.model, state, self.params, self.quantities)
         except PhantomEOSError as exc:
             raise _named(exc, self.dump) from None
         if bad_h.any():
@@ -353,8 +397,8 @@ class Plan:
                                   f"these particles)")
         t2 = time.perf_counter()
         stored = {q: np.asarray(c[q][rows], dtype=np.float64) for q in self.stored_columns if q in res}
-        return ChunkResult(start=chunk.start, stop=chunk.stop, rows=rows, index=chunk.index[rows], density=rho,
-                           mass=pmass, result=res, stored=stored,
+        return ChunkResult(start=chunk.start, stop=chunk.stop, rows=rows, index=chunk.index[rows],
+                           density=res.density, itype=it, massoftype=mot, result=res, stored=stored,
                            seconds={"read": 0.0, "density": t1 - t0, "eos": t2 - t1})
 
     def evaluate_range(self, bounds: tuple[int, int]) -> ChunkResult:
@@ -382,6 +426,7 @@ def _reflag(res: EOSResult, reason: str, mask: np.ndarray) -> None:
     masks[reason] = mask
     for arr in res.values():
         arr[mask] = np.nan
+    res.density = np.where(mask, np.nan, res.density)
     res.flag_masks = {k: m for k, m in masks.items() if m.any()}
     res.flags = {k: int(np.count_nonzero(m)) for k, m in res.flag_masks.items()}
 
@@ -482,7 +527,7 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
     warns += [w for w in res.warnings if w not in warns]
     cat = (lambda name: np.concatenate([getattr(p, name) for p in parts])) if len(parts) > 1 \
         else (lambda name: getattr(parts[0], name))
-    dr = DumpResult(dump=pl.dump, ieos=pl.ieos, model=pl.model, result=res, density=cat("density"),
+    dr = DumpResult(dump=pl.dump, ieos=pl.ieos, model=pl.model, result=res, density=res.density,
                     index=cat("index"), infile_path=pl.infile_path, warnings=warns, mass=cat("mass"))
     if pl.stored_columns:
         from .analysis import stored

@@ -57,20 +57,3 @@ def sqrt_nowarn(x):
     """sqrt giving nan for negative arguments without a RuntimeWarning (Fortran semantics)."""
     with np.errstate(invalid="ignore"):
         return np.sqrt(x)
-
-
-def compiled_backend(choice: str, module: str, option: str = "kernel"):
-    """The numba kernel module ``phantomeos_cli.eos.<module>`` for ``choice`` 'numba' or 'auto', or None
-    for 'numpy' (the readable reference) and for 'auto' when numba cannot be imported."""
-    import importlib
-
-    if choice not in ("numpy", "numba", "auto"):
-        raise ValueError(f"{option} must be 'numpy', 'numba' or 'auto', got {choice!r}")
-    if choice == "numpy":
-        return None
-    try:
-        return importlib.import_module(f"{__package__}.{module}")
-    except ImportError:  # numba missing: the numpy reference
-        if choice == "numba":
-            raise
-        return None

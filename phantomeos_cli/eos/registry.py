@@ -75,9 +75,17 @@ class ParamSpec:
 
 @dataclass
 class EOSState:
-    """Inputs handed to a model function.  Arrays are float64, shape (N,) or (N, 3) for xyz."""
+    """Inputs handed to a model function.  Arrays are float64, shape (N,) or (N, 3) for xyz.
 
-    rho: np.ndarray
+    Density comes one of two ways.  Either ``rho`` is given (compute()), or ``rho`` is None and the
+    dump's own ``h`` (float32 as stored), ``itype`` (None: all type 1), ``massoftype`` and ``hfact``
+    are given, for models registered with ``from_h=True``: they form rho = massoftype(itype)
+    (hfact/|h|)^3 themselves in the same compiled pass as the EOS (bit for bit as
+    :func:`phantomeos_cli.pipeline.rho_from_h`) and return it as ``density``.  Positions come as
+    ``xyz`` (N, 3) or as separate ``x``, ``y``, ``z`` columns (:meth:`positions` gives either).
+    """
+
+    rho: np.ndarray | None
     units: Units
     quantities: frozenset
     u: np.ndarray | None = None
@@ -85,6 +93,25 @@ class EOSState:
     sinks: np.ndarray | None = None  # (nsink, 4): x, y, z, m in code units
     temperature: np.ndarray | None = None  # initial guess / state temperature [K]; None: own guess
     extra: dict = field(default_factory=dict)  # e.g. tables directory, per-particle composition
+    h: np.ndarray | None = None
+    itype: np.ndarray | None = None
+    massoftype: np.ndarray | None = None
+    hfact: float | None = None
+    x: np.ndarray | None = None
+    y: np.ndarray | None = None
+    z: np.ndarray | None = None
+
+    @property
+    def n(self) -> int:
+        return int((self.rho if self.rho is not None else self.h).shape[0])
+
+    def positions(self) -> tuple:
+        """(x, y, z) 1-D arrays (views of ``xyz`` when that is what was given), or None."""
+        if self.x is not None:
+            return self.x, self.y, self.z
+        if self.xyz is None:
+            return None
+        return self.xyz[:, 0], self.xyz[:, 1], self.xyz[:, 2]
 
 
 @dataclass(frozen=True)
@@ -114,6 +141,8 @@ class EOSModel:
     temperature_range: tuple | None = None
     #: the Phantom routine the model follows
     phantom_routine: str = ""
+    #: the model forms rho from h itself, fused with the EOS (see :class:`EOSState`)
+    from_h: bool = False
 
     def param_names(self) -> list[str]:
         return [p.name for p in self.parameters]
@@ -133,7 +162,8 @@ _LOADED = False
 def register(ieos: int, name: str, *, needs=("rho",), optional=(), yields=("pressure", "sound_speed"),
              parameters=(), description: str = "", iterative: bool = False, tolerance: float = 1e-13,
              centre: str | None = None, geometry: str | None = None, floor: str | None = None,
-             tables: str = "", temperature_range: tuple | None = None, phantom_routine: str = ""):
+             tables: str = "", temperature_range: tuple | None = None, phantom_routine: str = "",
+             from_h: bool = False):
     """Decorator adding a model function to the registry under ``ieos``; every keyword is a field
     of :class:`EOSModel` (what the CLI, checks, plots and docs know about the EOS)."""
     if centre is not None and centre not in CENTRES:
@@ -155,7 +185,7 @@ def register(ieos: int, name: str, *, needs=("rho",), optional=(), yields=("pres
         _REGISTRY[ieos] = EOSModel(ieos, name, func, frozenset(needs) | {"rho"}, frozenset(optional),
                                    frozenset(yields), tuple(parameters), description or (func.__doc__ or "").strip(),
                                    iterative, tolerance, centre, geometry, floor, tables, temperature_range,
-                                   phantom_routine or f"eos.f90: equationofstate case({ieos})")
+                                   phantom_routine or f"eos.f90: equationofstate case({ieos})", from_h)
         return func
 
     return deco
