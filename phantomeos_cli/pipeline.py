@@ -539,3 +539,119 @@ def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quant
         if dr.stored:
             dr.attrs["stored_comparison"] = stored.to_json(dr.stored)
     return dr
+
+
+@dataclass
+class DumpSummary:
+    """What a streamed recompute leaves besides its output file: counts, statistics, timings."""
+
+    dump: Path
+    out: Path | None
+    ieos: int
+    eos_name: str
+    n_rows: int  # particles in the file
+    n: int  # rows evaluated (gas and boundary, h > 0)
+    flags: dict  # {reason: count}
+    flag_ranges: dict  # {reason: (first index, last index)} (1-based dump positions)
+    warnings: list
+    stored: dict
+    stats: dict  # {quantity: RunningStats}
+    seconds: dict  # {'read', 'density', 'eos' (summed over threads), 'write', 'total' (wall)}
+    time: float  # the dump's time, code units
+    params: Params
+    units: object = None  # the dump's Units
+    tags: dict = field(default_factory=dict)  # --format phantom: {quantity: array tag written}
+
+    @property
+    def particles_per_second(self) -> float:
+        t = self.seconds.get("total", 0.0)
+        return self.n / t if t > 0 else float("nan")
+
+    def profile_line(self) -> str:
+        s = self.seconds
+        return (f"{self.dump.name}: read {s['read']:.3f} s, density {s['density']:.3f} s, EOS {s['eos']:.3f} s "
+                f"(thread-seconds), write {s['write']:.3f} s, total {s['total']:.3f} s wall; "
+                f"{self.particles_per_second:.3g} particles/s")
+
+
+def recompute_to_file(dump, out=None, *, fmt: str = "h5", system: str = "code", infile=None,
+                      overrides: Mapping | None = None, quantities: Iterable[str] | None = None, tables=None,
+                      strict: bool = False, chunk: int = DEFAULT_CHUNK, threads: int | None = None,
+                      stats: Iterable[str] = ("temperature",), with_median: bool = False,
+                      progress: Callable[[int], None] | None = None, extra_attrs: Mapping | None = None,
+                      plan_: Plan | None = None) -> DumpSummary:
+    """Recompute ``dump`` and stream the result into ``out`` (default: DUMP.eos.h5 / DUMP.eos beside it),
+    chunk by chunk: memory is bounded by ``chunk`` x (threads + 1) rows whatever the dump's size.
+
+    ``fmt``: 'h5' or 'phantom' (a copy of the native dump with the columns added); ``stats``: quantities
+    to keep :class:`~phantomeos_cli.analysis.stats.RunningStats` of (``with_median`` for medians);
+    ``progress``: called with the number of file rows done after each chunk.  Other arguments as
+    :func:`plan`.  The output is written atomically; on any error (Ctrl-C included) nothing is left.
+    """
+    from .analysis.stats import RunningStats
+    from .analysis.stored import StoredComparison, to_json
+    from .io.write_h5 import SUFFIXES, H5Writer, output_path_for, result_attrs
+    from .io.write_native import NativeWriter
+
+    t_start = time.perf_counter()
+    pl = plan_ or plan(dump, infile=infile, overrides=overrides, quantities=quantities, tables=tables,
+                       strict=strict)
+    d = pl.dump
+    if fmt not in SUFFIXES:
+        raise ParameterError(f"--format {fmt!r}: choose h5 or phantom")
+    target = Path(out) if out is not None else output_path_for(d.path, None, False, SUFFIXES[fmt])
+    inputs = [d.path, pl.infile_path]
+    if fmt == "h5":
+        writer = H5Writer(target, d, system=system, inputs=inputs, expected_rows=d.n_rows,
+                          n_columns=len(pl.quantities) + 1)
+    else:
+        writer = NativeWriter(target, d, pl.quantities, system=system, inputs=[pl.infile_path])
+    keep = [q for q in stats if q == "density" or q in pl.quantities]
+    acc = {q: RunningStats(with_median=with_median) for q in keep}
+    stored = StoredComparison()
+    flags: dict = {}
+    ranges: dict = {}
+    warns = list(pl.warnings)
+    secs = {"read": 0.0, "density": 0.0, "eos": 0.0, "write": 0.0}
+    n = 0
+    with writer as w:
+        for cr in pl.results(chunk, threads):
+            for k in ("read", "density", "eos"):
+                secs[k] += cr.seconds[k]
+            t0 = time.perf_counter()
+            if fmt == "h5":
+                w.write(cr.result, cr.density, cr.index)
+            else:
+                w.write(cr.result, cr.index)
+            secs["write"] += time.perf_counter() - t0
+            n += cr.n
+            res = cr.result
+            for reason, mask in res.flag_masks.items():
+                flags[reason] = flags.get(reason, 0) + int(np.count_nonzero(mask))
+                idx = cr.index[mask]
+                lo, hi = int(idx.min()), int(idx.max())
+                a, b = ranges.get(reason, (lo, hi))
+                ranges[reason] = (min(a, lo), max(b, hi))
+            warns += [x for x in res.warnings if x not in warns]
+            if acc:
+                mass = cr.mass
+                for q, st in acc.items():
+                    st.update(cr.density if q == "density" else res[q], mass)
+            if cr.stored:
+                stored.update(cr.stored, res, cr.index)
+            if progress is not None:
+                progress(cr.stop)
+        rep = stored.report()
+        attrs = dict(extra_attrs or {})
+        if rep:
+            attrs["stored_comparison"] = to_json(rep)
+        if fmt == "h5":
+            w.finish(result_attrs(ieos=pl.ieos, model=pl.model, dump=d, infile_path=pl.infile_path,
+                                  params=pl.params, system=system, flags=flags, warnings=warns, extra=attrs))
+    if n == 0:
+        warns.append(f"{d.path.name}: no gas particles (itype 1 or 3 with h > 0): the output holds no rows")
+    secs["total"] = time.perf_counter() - t_start
+    return DumpSummary(dump=d.path, out=target, ieos=pl.ieos, eos_name=pl.model.name, n_rows=d.n_rows, n=n,
+                       flags=flags, flag_ranges=ranges, warnings=warns, stored=rep, stats=acc, seconds=secs,
+                       time=float(d.header.get("time", np.nan)), params=pl.params, units=d.units,
+                       tags=getattr(writer, "tags", {}))

@@ -69,7 +69,7 @@ def test_batch_over_folder_and_quantities(run):
     res = CliRunner().invoke(cli, ["recompute", str(run), "-o", str(out), "-q", "temperature"])
     assert res.exit_code == 0, res.output
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["cbdisc_00000.eos.h5", "disc_00000.eos.h5", "star_00000.eos.h5"]
+    assert names == ["cbdisc_00000.eos.h5", "disc_00000.eos.h5", "phantom-eos-run.csv", "star_00000.eos.h5"]
     with h5py.File(out / "star_00000.eos.h5") as f:
         assert "temperature" in f and "pressure" not in f and f.attrs["ieos"] == 2
 
@@ -115,9 +115,9 @@ def test_failed_write_leaves_no_partial_file(run, monkeypatch):
     def boom(*a, **k):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(output, "columns_for_output", boom)
-    with pytest.raises(RuntimeError):
-        CliRunner().invoke(cli, ["recompute", str(run / "disc_00000")], catch_exceptions=False)
+    monkeypatch.setattr(output, "_columns", boom)
+    res = CliRunner().invoke(cli, ["recompute", str(run / "disc_00000")], catch_exceptions=False)
+    assert res.exit_code == 1 and "disk full" in res.output and len(res.output.strip().splitlines()) == 1
     assert not list(run.glob("*.eos.h5")) and not list(run.glob(".*.tmp"))
 
 
@@ -167,4 +167,5 @@ def test_batch_goes_on_past_a_bad_dump(run):
     res = CliRunner().invoke(cli, ["recompute", str(run), "-o", str(out)])
     assert res.exit_code == 1 and "Traceback" not in res.output
     assert "1 of 4 dumps failed (broken_00001)" in res.output and "broken_00001" in res.output
-    assert sorted(p.name for p in out.iterdir()) == ["cbdisc_00000.eos.h5", "disc_00000.eos.h5", "star_00000.eos.h5"]
+    assert sorted(p.name for p in out.iterdir()) == ["cbdisc_00000.eos.h5", "disc_00000.eos.h5", "phantom-eos-run.csv",
+                                                     "star_00000.eos.h5"]

@@ -124,7 +124,7 @@ def test_failed_phantom_write_leaves_nothing(tmp_path, monkeypatch):
     def boom(*a, **k):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(op, "_record", boom)
+    monkeypatch.setattr(op, "_write_segments", boom)
     res = CliRunner().invoke(cli, ["recompute", str(src), "--format", "phantom"])
     assert res.exit_code != 0 and "No space" in res.output
     assert not list(tmp_path.glob("*.eos")) and not list(tmp_path.glob(".*.tmp"))
@@ -138,4 +138,5 @@ def test_h5_stays_default_and_batch_phantom(tmp_path):
     out = tmp_path / "out"
     res = CliRunner().invoke(cli, ["recompute", str(tmp_path), "--format", "phantom", "-o", str(out)])
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == ["disc_00000.eos", "star_00000.eos"]
+    assert sorted(p.name for p in out.iterdir()) == ["disc_00000.eos", "disc_00000.eos.json", "phantom-eos-run.csv",
+                                                     "star_00000.eos", "star_00000.eos.json"]

@@ -16,7 +16,8 @@ from .plot import plot
 from .recompute import recompute
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(context_settings={"help_option_names": ["-h", "--help"]},
+             epilog="Add --debug to any command to see the traceback of an internal error.")
 @click.version_option(package_name="phantom-eos", prog_name="phantom-eos")
 def cli():
     """Recompute pressure, temperature and sound speed from Phantom dumps, with the run's own EOS.
@@ -38,8 +39,57 @@ for _command in (recompute, info, list_eos, plot, check):
     cli.add_command(_command)
 
 
-def main():  # console-script entry point
-    cli(prog_name="phantom-eos")
+def main(argv=None) -> None:
+    """Console-script entry point, with the one top-level guard: an exception nobody expected
+    becomes one line ('internal error, please report', the exception's type and message) and exit
+    status 1; ``--debug`` (anywhere on the command line, or PHANTOM_EOS_DEBUG=1) shows the traceback.
+    A closed pipe (``| head``) ends quietly."""
+    import os
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args or os.environ.get("PHANTOM_EOS_DEBUG", "") not in ("", "0")
+    args = [a for a in args if a != "--debug"]
+    try:
+        cli.main(args=args, prog_name="phantom-eos", standalone_mode=False)
+    except click.exceptions.Abort:
+        click.echo("Aborted!", err=True)
+        sys.exit(130)
+    except click.ClickException as exc:
+        exc.show()
+        sys.exit(exc.exit_code)
+    except click.exceptions.Exit as exc:
+        sys.exit(exc.exit_code)
+    except BrokenPipeError:
+        _quiet_exit()
+    except KeyboardInterrupt:
+        from ..io.atomic import remove_live_temporaries
+
+        remove_live_temporaries()
+        click.echo("interrupted; no partial files remain", err=True)
+        sys.exit(130)
+    except SystemExit:
+        raise
+    except BaseException as exc:  # noqa: BLE001 - the one place where anything unexpected is caught
+        from ..io.atomic import remove_live_temporaries
+
+        remove_live_temporaries()
+        if debug:
+            raise
+        text = " ".join(str(exc).split())[:300]
+        click.echo(f"Error: internal error, please report: {type(exc).__name__}: {text} "
+                   f"(rerun with --debug for the traceback)", err=True)
+        sys.exit(1)
+
+
+def _quiet_exit() -> None:
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except OSError:
+        pass
+    sys.exit(0)
 
 
 if __name__ == "__main__":

@@ -48,6 +48,51 @@ def _check_infile(ctx, param, value):
     return value
 
 
+def echo(text: str, err: bool = False) -> None:
+    """click.echo that survives a closed pipe (``phantom-eos ... | head -1``): once stdout or stderr
+    is gone, further output to it is dropped and the work goes on."""
+    stream = "stderr" if err else "stdout"
+    if stream in _CLOSED:
+        return
+    try:
+        click.echo(text, err=err)
+    except BrokenPipeError:
+        _CLOSED.add(stream)
+        import os
+        import sys
+
+        try:  # point the descriptor at /dev/null so Python's exit flush does not fail again
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, (sys.stderr if err else sys.stdout).fileno())
+        except OSError:
+            pass
+
+
+_CLOSED: set = set()
+
+
+def run_options(func):
+    """Options of commands that work through many dumps or large ones."""
+    func = click.option("--profile", is_flag=True,
+                        help="Print a line per dump: seconds in read, density, EOS, write, and particles/s.")(func)
+    func = click.option("--quiet", is_flag=True,
+                        help="No progress bar and no per-dump lines (warnings, errors and the final count remain).")(func)
+    func = click.option("--chunk", type=click.IntRange(min=1), default=None, metavar="ROWS",
+                        help="Rows read and evaluated at a time (default 262144): memory is bounded by "
+                             "chunk x (threads + 1) x ~100 bytes per worker.")(func)
+    func = click.option("--threads", type=click.IntRange(min=1), default=None, metavar="N",
+                        help="Threads per process for the EOS kernels (default: $PHANTOM_EOS_THREADS, else the "
+                             "cores available; results are identical for any N).")(func)
+    func = click.option("--scheduler", default=None, metavar="ADDRESS",
+                        help="Send the dumps to a dask.distributed scheduler (tcp://HOST:PORT), or 'local' for a "
+                             "cluster on this machine (pip install 'phantom-eos[dask]'). Workers read the dumps "
+                             "and write the outputs on shared storage.")(func)
+    func = click.option("-j", "--jobs", type=click.IntRange(min=1), default=None, metavar="N",
+                        help="Worker processes, one dump each (default: the cores available). -j 1 runs in this "
+                             "process.")(func)
+    return func
+
+
 def ieos_where(predicate) -> str:
     """'10, 15, 16, 24': the registered ieos whose model satisfies ``predicate``."""
     from ..eos import all_models

@@ -1,17 +1,19 @@
-"""``phantom-eos recompute``: P, T and cs for each dump, written beside it (or to -o)."""
+"""``phantom-eos recompute``: P, T and cs for each dump or run folder, written beside them (or to -o)."""
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import click
 
-from .options import QUANTITY_CHOICES, expand_dumps, library_errors, parameter_options
+from .options import QUANTITY_CHOICES, echo, library_errors, parameter_options, run_options
 
 
 @click.command()
 @click.argument("dumps", nargs=-1, required=True, type=click.Path())
 @click.option("-o", "--output", type=click.Path(), default=None,
-              help="Output file (one dump) or folder (several). Default: DUMP.eos.h5 beside each dump.")
+              help="Output file (one dump), or folder (several dumps, or a path ending in /; created if "
+                   "needed). Default: DUMP.eos.h5 beside each dump.")
 @click.option("-q", "--quantities", default=None, metavar="LIST",
               help="Comma-separated subset of: " + ", ".join(QUANTITY_CHOICES) + " (default: all the EOS yields).")
 @click.option("--units", "units_system", type=click.Choice(["code", "cgs"]), default="code", show_default=True,
@@ -20,74 +22,117 @@ from .options import QUANTITY_CHOICES, expand_dumps, library_errors, parameter_o
               help="h5: DUMP.eos.h5 with the EOS columns only. phantom: DUMP.eos, a copy of the native dump "
                    "with pressure, cs, temperature (...) added as particle arrays, for splash or sarracen "
                    "(code units).")
+@click.option("--force", is_flag=True, help="Redo outputs that are up to date (by default they are skipped).")
+@click.option("--no-history", is_flag=True,
+              help="Do not write the run summary phantom-eos-run.csv (T, P, cs statistics per dump).")
+@run_options
 @parameter_options
 @library_errors
-def recompute(dumps, output, quantities, units_system, fmt, infile, set_, tables, strict):
-    """Recompute the EOS for each DUMP (files, or folders of dumps) and write DUMP.eos.h5 (or DUMP.eos).
+def recompute(dumps, output, quantities, units_system, fmt, force, no_history, jobs, scheduler, threads, chunk,
+              quiet, profile, infile, set_, tables, strict):
+    """Recompute the EOS for each DUMP (files, or run folders of dumps) and write DUMP.eos.h5 (or DUMP.eos).
 
     Each output holds density, pressure, sound_speed, temperature (and gamma, mu where the EOS
     yields them), one row per gas or boundary particle in dump order, with 'index' (1-based
     position in the dump) and every parameter used, with its source. Input dumps are never
     modified; outputs are written atomically.
+
+    \b
+    A run folder: every dump in it (prefix_NNNNN, native or .h5; the native one when both exist),
+    oldest first, on -j worker processes (or a dask cluster, --scheduler), resumably: an output
+    that records the same dump, .in file, version and options is skipped (--force redoes it).
+    Ctrl-C or SIGTERM stop cleanly (no partial files); rerun to finish. A dump that fails does not
+    stop the others; the run ends with one line per failure and exit status 1. The run's thermal
+    history, one row per dump, goes to phantom-eos-run.csv in the run (or -o) folder.
+
+    \b
+    Examples:
+      phantom-eos recompute disc_00100                 # disc_00100.eos.h5
+      phantom-eos recompute run/ -j 2                  # every dump of run/, 2 processes
+      phantom-eos recompute run/ -o eos/ --scheduler tcp://head:8786
     """
-    from ..errors import PhantomEOSError
+    from ..batch import recompute_run
     from ..params import parse_set_options
 
     overrides = parse_set_options(set_)
     qs = [q.strip() for q in quantities.split(",") if q.strip()] if quantities else None
-    files = expand_dumps(dumps)
-    many = len(files) > 1
-    if many and output and Path(output).exists() and not Path(output).is_dir():
-        raise click.ClickException(f"{output}: several dumps need an output folder, not a file")
-    if many and output:
-        Path(output).mkdir(parents=True, exist_ok=True)
-    failed = []
-    for f in files:
-        if not many:
-            _recompute_one(f, output, many, fmt, units_system, infile, overrides, qs, tables, strict)
-            continue
-        try:  # a batch goes on past a bad dump, and says so at the end
-            _recompute_one(f, output, many, fmt, units_system, infile, overrides, qs, tables, strict)
-        except PhantomEOSError as exc:
-            failed.append(f.name)
-            click.echo(f"error: {exc}", err=True)
-    if failed:
-        raise click.ClickException(f"{len(failed)} of {len(files)} dumps failed ({', '.join(failed[:5])}"
-                                   f"{', ...' if len(failed) > 5 else ''}); the others were written")
+    options = {"infile": infile, "overrides": overrides, "quantities": qs, "system": units_system, "fmt": fmt,
+               "tables": tables, "strict": strict, "chunk": chunk, "threads": threads}
+    files = [Path(d) for d in dumps]
+    bar = _Progress(quiet)
+    report = recompute_run(files, output, jobs=jobs, scheduler=scheduler, force=force, history=not no_history,
+                           on_result=lambda r: bar.result(r, profile), on_start=bar.start, **options)
+    bar.close()
+    for text, count in report.warnings.items():
+        echo(f"warning: {text}" + (f" ({count} dumps)" if count > 1 else ""), err=True)
+    single = report.total == 1
+    if report.failed and single and not report.interrupted:
+        raise click.ClickException(report.failed[0][1])  # one dump: its error is the one line
+    if not single or report.interrupted:
+        parts = [f"{len(report.done)} recomputed", f"{len(report.skipped)} up to date (skipped; --force redoes them)"]
+        if report.failed:
+            parts.append(f"{len(report.failed)} failed")
+        rate = f"; {report.particles / report.seconds:.3g} particles/s" if report.seconds > 0 and report.particles else ""
+        echo(f"{report.total} dump(s): {', '.join(parts)}{rate}"
+             + (f"; run summary: {report.history}" if report.history else ""), err=bool(quiet))
+    if report.interrupted:
+        echo(f"stopped by {report.interrupted}: {len(report.done) + len(report.skipped)} dump(s) done, "
+             f"{report.left} left; no partial files remain; rerun the same command to finish", err=True)
+        sys.exit(130 if report.interrupted == "SIGINT" else 143)
+    for name, error in report.failed:
+        echo(f"error: {error}", err=True)
+    if report.failed:
+        names = ", ".join(n for n, _ in report.failed[:5]) + (", ..." if len(report.failed) > 5 else "")
+        raise click.ClickException(f"{len(report.failed)} of {report.total} dumps failed ({names}); the others "
+                                   f"were written")
 
 
-def _recompute_one(f, output, many, fmt, units_system, infile, overrides, qs, tables, strict):
-    """Recompute one dump, write it, report warnings and the summary line."""
-    from ..io.write_h5 import SUFFIXES, output_path_for, write_h5
-    from ..io.write_native import write_phantom_dump
-    from ..pipeline import recompute_dump
-    from ..analysis.stored import summary_line as stored_summary_line
+class _Progress:
+    """A progress bar on a terminal (dumps done/total, particles/s, ETA), plain lines otherwise."""
 
-    dr = recompute_dump(f, infile=infile, overrides=overrides, quantities=qs, tables=tables, strict=strict)
-    target = output_path_for(f, Path(output) if output else None, many, SUFFIXES[fmt])
-    if fmt == "phantom":
-        out, tags = write_phantom_dump(dr, target, system=units_system)
-        renamed = {q: t for q, t in tags.items() if t.endswith("_eos")}
-        if renamed:
-            click.echo(f"note: {f.name}: the dump already stores {', '.join(t[:-4] for t in renamed.values())}; "
-                       f"recomputed values written as {', '.join(renamed.values())}", err=True)
-    else:
-        out = write_h5(dr, target, system=units_system)
-    for w in dr.warnings:
-        click.echo(f"warning: {f.name}: {w}", err=True)
-    for reason, count in dr.result.flags.items():
-        click.echo(f"warning: {f.name}: {count} particle(s): {reason}", err=True)
-    click.echo(_summary_line(dr, out))
-    line = stored_summary_line(dr.stored)
-    if line:
-        click.echo(f"{f.name}: {line}")
+    def __init__(self, quiet: bool):
+        self.quiet = quiet
+        self.bar = None
+        self.tty = sys.stderr.isatty() and not quiet
 
+    def start(self, total: int) -> None:
+        if self.tty and total > 1:
+            from tqdm import tqdm
 
-def _summary_line(dr, out) -> str:
-    import numpy as np
+            self.bar = tqdm(total=total, unit="dump", dynamic_ncols=True, file=sys.stderr,
+                            bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} dumps [{elapsed}<{remaining}{postfix}]")
+            self.particles = 0
 
-    parts = [f"{dr.dump.path.name}: ieos {dr.ieos} ({dr.model.name}), {dr.density.size} particles -> {out}"]
-    t = dr.result.get("temperature")
-    if t is not None and np.isfinite(t).any():
-        parts.append(f"T {np.nanmin(t):.4g}..{np.nanmax(t):.4g} K")
-    return "; ".join(parts)
+    def result(self, r: dict, profile: bool) -> None:
+        name = Path(r["dump"]).name
+        if r["status"] == "done":
+            for q, tag in (r.get("tags") or {}).items():
+                if tag.endswith("_eos"):
+                    self._line(f"note: {name}: the dump already stores {tag[:-4]}; recomputed values written as "
+                               f"{tag}", err=True)
+            for reason, count in (r.get("flags") or {}).items():
+                self._line(f"warning: {name}: {count} particle(s): {reason}", err=True)
+            if not self.quiet:
+                self._line(r["summary_line"])
+                if r.get("stored_line"):
+                    self._line(f"{name}: {r['stored_line']}")
+            if profile:
+                self._line(r["profile"], err=True)
+        elif r["status"] == "skipped" and not self.quiet:
+            self._line(f"{name}: up to date, skipped ({r['out']})")
+        if self.bar is not None:
+            self.particles += r.get("n", 0)
+            el = self.bar.format_dict.get("elapsed") or 0
+            if el > 0:
+                self.bar.set_postfix_str(f"{self.particles / el:.3g} particles/s", refresh=False)
+            self.bar.update(1)
+
+    def _line(self, text: str, err: bool = False) -> None:
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stderr if err else sys.stdout)
+        else:
+            echo(text, err=err)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()

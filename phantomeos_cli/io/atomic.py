@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
+import shutil
+import stat
 import tempfile
 from pathlib import Path
 
@@ -58,18 +61,93 @@ def _run_file_kind(path: Path) -> str | None:
 
 
 
+#: temporary files of ours being written in this process (removed on any exit path we see)
+_LIVE: set = set()
+#: our temporary files are named .<target>.<random>.tmp; left behind only by SIGKILL or a crash
+TMP_PATTERN = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")
+STALE_SECONDS = 24 * 3600
+
+
+def live_temporaries() -> list:
+    """Temporary files being written right now (a signal handler removes them before exiting)."""
+    return sorted(_LIVE)
+
+
+def remove_live_temporaries() -> None:
+    for t in list(_LIVE):
+        try:
+            os.unlink(t)
+        except OSError:
+            pass
+        _LIVE.discard(t)
+
+
+def remove_stale_temporaries(folder, now: float | None = None) -> list:
+    """Remove temporary files of our naming older than a day in ``folder`` (what a SIGKILL leaves);
+    returns their names, so the caller can say so."""
+    import time
+
+    now = time.time() if now is None else now
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for e in entries:
+        if TMP_PATTERN.match(e.name) and e.is_file(follow_symlinks=False):
+            try:
+                if now - e.stat(follow_symlinks=False).st_mtime > STALE_SECONDS:
+                    os.unlink(e.path)
+                    removed.append(e.name)
+            except OSError:
+                pass
+    return removed
+
+
+def check_target(out_path: Path, option: str = "-o") -> None:
+    """Refuse targets that are not a regular file or a new path: a directory, FIFO, socket or device
+    (``-o /dev/null`` as root would otherwise be replaced by a regular file)."""
+    try:
+        st = os.stat(out_path)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise OutputError(f"{out_path}: cannot use as output ({exc.strerror or exc}); choose another {option}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise OutputError(f"{out_path}: is a folder; give a file name, or end the path with / to write into it")
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
+                else "a device" if (stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)) else "not a regular file")
+        raise OutputError(f"{out_path}: is {kind}; outputs replace only regular files; choose another {option}")
+
+
+def check_free_space(out_path, nbytes: int, option: str = "-o") -> None:
+    """A one-line error when the output's folder cannot hold ``nbytes`` (where the free space is known)."""
+    parent = Path(out_path).parent if str(Path(out_path).parent) else Path(".")
+    try:
+        free = shutil.disk_usage(parent).free
+    except OSError:
+        return
+    need = int(nbytes * 1.05) + (1 << 16)  # HDF5 metadata and a margin
+    if free < need:
+        raise OutputError(f"{out_path}: needs about {need / 1e6:.3g} MB but {parent} has {free / 1e6:.3g} MB free; "
+                          f"free some space or choose another {option}")
+
+
 @contextlib.contextmanager
 def atomic_output(out_path, inputs=(), *, option: str = "-o"):
     """Context manager for writing ``out_path`` atomically; yields the temporary path to write.
 
-    Same rules as :func:`write_h5`: never over one of ``inputs`` (paths), the folder must exist
-    and have write bits; the temporary file sits in the same folder and is renamed onto
-    ``out_path`` on success, removed on any error.
+    Never over one of ``inputs`` (paths), a run's .in file or another dump, nor over anything that
+    is not a regular file; the folder must exist and have write bits; the temporary file sits in
+    the same folder and is renamed onto ``out_path`` on success, removed on any error (Ctrl-C and,
+    through the CLI's handler, SIGTERM included).
     """
     out_path = Path(out_path)
     for src in inputs:
         if src is not None and (_same_file(out_path, Path(src)) or out_path.resolve() == Path(src).resolve()):
             raise OutputError(f"{out_path}: refusing to overwrite an input ({Path(src).name}); choose another {option}")
+    check_target(out_path, option)
     kind = _run_file_kind(out_path)
     if kind:
         raise OutputError(f"{out_path}: refusing to overwrite {kind}; choose another {option}")
@@ -82,11 +160,12 @@ def atomic_output(out_path, inputs=(), *, option: str = "-o"):
         fd, tmp = tempfile.mkstemp(prefix="." + out_path.name + ".", suffix=".tmp", dir=parent)
     except OSError as exc:
         raise OutputError(f"{out_path}: cannot write in {parent} ({exc.strerror}); choose another {option}") from None
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the mode open() would
+    _LIVE.add(tmp)
     try:
+        os.close(fd)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the mode open() would
         yield Path(tmp)
         os.replace(tmp, out_path)
     except BaseException:
@@ -95,3 +174,5 @@ def atomic_output(out_path, inputs=(), *, option: str = "-o"):
         except OSError:
             pass
         raise
+    finally:
+        _LIVE.discard(tmp)
