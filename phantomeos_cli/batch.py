@@ -133,7 +133,9 @@ def provenance(dump: Path, infile_path, options: Mapping) -> dict:
 def _stored_provenance(out: Path, fmt: str) -> dict | None:
     try:
         if fmt == "phantom":
-            return json.loads(sidecar_path(out).read_text())
+            side = json.loads(sidecar_path(out).read_text())
+            side.pop("history", None)
+            return side
         import h5py
 
         with h5py.File(out, "r") as f:
@@ -186,15 +188,14 @@ def process_dump(task: Mapping) -> dict:
                               chunk=int(opt.get("chunk") or 0) or None or _default_chunk(),
                               threads=opt.get("threads"), stats=tuple(HISTORY_QUANTITIES) if opt.get("history", True)
                               else ("temperature",), with_median=bool(opt.get("history", True)),
-                              extra_attrs=attrs, plan_=pl)
+                              extra_attrs=attrs, plan_=pl,
+                              summary_attrs=lambda s: {"history_row": json.dumps(history_row(s), sort_keys=True)})
         row = history_row(s)
-        if opt.get("fmt") == "phantom":
+        if opt.get("fmt") == "phantom":  # the copy has no attributes: what it was made from goes beside it
             from .io.atomic import atomic_output
 
             with atomic_output(sidecar_path(out), [dump]) as tmp:
                 Path(tmp).write_text(json.dumps({**prov, "history": row}, sort_keys=True))
-        else:
-            _append_history_attr(out, row)
         from .analysis.stored import summary_line as stored_line
 
         res.update(status="done", warnings=s.warnings, history=row, n=s.n, flags=s.flags,
@@ -218,15 +219,6 @@ def _default_chunk() -> int:
     from .pipeline import DEFAULT_CHUNK
 
     return DEFAULT_CHUNK
-
-
-def _append_history_attr(out: Path, row: dict) -> None:
-    """Keep the history row in the output (so a resumed run can rebuild the CSV without recomputing).
-    The file was just renamed into place: the attribute is added in a copy-free reopen."""
-    import h5py
-
-    with h5py.File(out, "r+") as f:
-        f.attrs["history_row"] = json.dumps(row, sort_keys=True)
 
 
 def _history_from_output(out: Path, fmt: str) -> dict | None:

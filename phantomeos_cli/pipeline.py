@@ -579,14 +579,16 @@ def recompute_to_file(dump, out=None, *, fmt: str = "h5", system: str = "code", 
                       strict: bool = False, chunk: int = DEFAULT_CHUNK, threads: int | None = None,
                       stats: Iterable[str] = ("temperature",), with_median: bool = False,
                       progress: Callable[[int], None] | None = None, extra_attrs: Mapping | None = None,
+                      summary_attrs: Callable[[DumpSummary], Mapping] | None = None,
                       plan_: Plan | None = None) -> DumpSummary:
     """Recompute ``dump`` and stream the result into ``out`` (default: DUMP.eos.h5 / DUMP.eos beside it),
     chunk by chunk: memory is bounded by ``chunk`` x (threads + 1) rows whatever the dump's size.
 
     ``fmt``: 'h5' or 'phantom' (a copy of the native dump with the columns added); ``stats``: quantities
     to keep :class:`~phantomeos_cli.analysis.stats.RunningStats` of (``with_median`` for medians);
-    ``progress``: called with the number of file rows done after each chunk.  Other arguments as
-    :func:`plan`.  The output is written atomically; on any error (Ctrl-C included) nothing is left.
+    ``progress``: called with the number of file rows done after each chunk; ``summary_attrs``: called
+    with the summary before the file is closed, for more root attributes (the run history row).
+    Other arguments as :func:`plan`.  The output is written atomically; on any error (Ctrl-C included) nothing is left.
     """
     from .analysis.stats import RunningStats
     from .analysis.stored import StoredComparison, to_json
@@ -642,16 +644,20 @@ def recompute_to_file(dump, out=None, *, fmt: str = "h5", system: str = "code", 
             if progress is not None:
                 progress(cr.stop)
         rep = stored.report()
+        if n == 0:
+            warns.append(f"{d.path.name}: no gas particles (itype 1 or 3 with h > 0): the output holds no rows")
+        secs["total"] = time.perf_counter() - t_start
+        summary = DumpSummary(dump=d.path, out=target, ieos=pl.ieos, eos_name=pl.model.name, n_rows=d.n_rows, n=n,
+                              flags=flags, flag_ranges=ranges, warnings=warns, stored=rep, stats=acc, seconds=secs,
+                              time=float(d.header.get("time", np.nan)), params=pl.params, units=d.units,
+                              tags=getattr(writer, "tags", {}))
         attrs = dict(extra_attrs or {})
         if rep:
             attrs["stored_comparison"] = to_json(rep)
+        if summary_attrs is not None:
+            attrs.update(summary_attrs(summary))
         if fmt == "h5":
             w.finish(result_attrs(ieos=pl.ieos, model=pl.model, dump=d, infile_path=pl.infile_path,
                                   params=pl.params, system=system, flags=flags, warnings=warns, extra=attrs))
-    if n == 0:
-        warns.append(f"{d.path.name}: no gas particles (itype 1 or 3 with h > 0): the output holds no rows")
     secs["total"] = time.perf_counter() - t_start
-    return DumpSummary(dump=d.path, out=target, ieos=pl.ieos, eos_name=pl.model.name, n_rows=d.n_rows, n=n,
-                       flags=flags, flag_ranges=ranges, warnings=warns, stored=rep, stats=acc, seconds=secs,
-                       time=float(d.header.get("time", np.nan)), params=pl.params, units=d.units,
-                       tags=getattr(writer, "tags", {}))
+    return summary
