@@ -215,6 +215,16 @@ def read_hdf5_dump(path, columns=None) -> Dump:
             raise DumpReadError(f"{path}: particles/h holds {hds.dtype} values, not reals; the file is corrupt "
                                 f"(re-convert the dump with phantom2hdf5)")
         n_file = hds.shape[0]
+        try:
+            n_header = int(header.get("nparttot_i8", header.get("nparttot", n_file)))
+        except (TypeError, ValueError, OverflowError):
+            n_header = n_file
+        if n_header != n_file:
+            nb = int(header.get("nblocks", 1) or 1)
+            why = (f" (phantom2hdf5 converts only the first of the {nb} MPI blocks of a multi-block dump)"
+                   if nb > 1 else "")
+            raise DumpReadError(f"{path}: particles/h holds {n_file} particles but the header says nparttot = "
+                                f"{n_header}{why}; recompute from the native dump")
         datasets = {k: (v.shape, v.dtype) for k, v in pgroup.items() if isinstance(v, h5py.Dataset)}
         if datasets["xyz"][0] != (n_file, 3):
             raise DumpReadError(f"{path}: particles/xyz has shape {datasets['xyz'][0]}, expected ({n_file}, 3)")
