@@ -1,0 +1,144 @@
+"""Write a large native Phantom dump (any N) with only the columns an EOS needs, in bounded memory.
+
+    python benchmarks/make_big_dump.py OUT_DIR --n 100000000 [--ieos 2] [--blocks 1]
+
+The file has Phantom's native layout (capture pattern, identifier, the 8 header types, block headers,
+tagged arrays; gfortran subrecords for records over 2 GiB, MPI blocks with ``--blocks``): h (real*4)
+and, by ieos, u (ieos 2, 12) or x, y, z (ieos 3), as real*8.  Values are random but physical: a
+power-law density, u in [1, 2].  Written chunk by chunk; the run's .in file beside it.  Used by
+bench_scale.py.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+from phantomeos_cli.io.native import MAX_SUBRECORD  # noqa: E402
+
+E = "<"
+
+
+def _rec(fh, payload: bytes) -> None:
+    m = np.array([len(payload)], dtype=E + "i4").tobytes()
+    fh.write(m + payload + m)
+
+
+def _header(fh, values: dict) -> None:
+    """The 8 header types (default int, i1, i2, i4, i8, default real, r4, r8) with our keys."""
+    kinds = {"i4": [], "r8": []}
+    for k, v in values.items():
+        kinds["i4" if isinstance(v, int) else "r8"].append((k, v))
+    order = ["i4d", "i1", "i2", "i4", "i8", "r8d", "r4", "r8"]
+    for t in order:
+        items = kinds["i4"] if t == "i4d" else kinds["r8"] if t == "r8d" else []
+        _rec(fh, np.array([len(items)], dtype=E + "i4").tobytes())
+        if items:
+            _rec(fh, b"".join(k.ljust(16).encode() for k, _ in items))
+            dt = E + ("i4" if t == "i4d" else "f8")
+            _rec(fh, np.array([v for _, v in items], dtype=dt).tobytes())
+
+
+def _big_record(fh, n: int, dtype: str, fill, chunk: int) -> None:
+    """A record of n values written chunk by chunk, split in subrecords past gfortran's limit."""
+    total = n * np.dtype(dtype).itemsize
+    left, first = total, True
+    pos = 0  # values written
+    buf = b""
+    while True:
+        sub = min(left, MAX_SUBRECORD)
+        more = left > sub
+        fh.write(np.array([-sub if more else sub], dtype=E + "i4").tobytes())
+        need = sub
+        while need:
+            if not buf:
+                k = min(chunk, n - pos)
+                buf = np.ascontiguousarray(fill(pos, k), dtype=E + dtype[-2:]).tobytes()
+                pos += k
+            take = buf[:need]
+            fh.write(take)
+            buf = buf[len(take):]
+            need -= len(take)
+        fh.write(np.array([sub if first else -sub], dtype=E + "i4").tobytes())
+        left -= sub
+        first = False
+        if not more:
+            break
+
+
+def make(out_dir: Path, n: int, ieos: int = 2, blocks: int = 1, seed: int = 1, chunk: int = 1 << 22) -> Path:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"big{ieos}_{n}_00000"
+    if path.exists():
+        return path
+    hfact, mtot = 1.2, 1.0
+    header = {"nparttot": n, "ntypes": 8, "npartoftype": n, "nblocks": blocks, "ieos": ieos, "isink": 0,
+              "time": 0.0, "hfact": hfact, "massoftype": mtot / n, "gamma": 5.0 / 3.0, "RK2": 1.5 * 2.5e-3,
+              "polyk2": 0.0, "qfacdisc": 0.25, "qfacdisc2": 0.75, "cs_min": 0.0,
+              "udist": 1.496e13, "umass": 1.9891e33, "utime": 5.0226e6}
+    cols = [("h", "f4")] + ([("u", "f8")] if ieos in (2, 12, 20) else []) + \
+        ([("x", "f8"), ("y", "f8"), ("z", "f8")] if ieos in (3, 6, 7, 13, 14) else [])
+    rng = np.random.default_rng(seed)
+    del rng
+    m = mtot / n
+
+    def fill(name):
+        def f(start, k):
+            r = np.random.default_rng([seed, start])
+            if name == "h":  # rho = m (hfact/h)^3 spanning decades
+                rho = 10.0 ** r.uniform(-12, -2, k)
+                return (hfact * (m / rho) ** (1.0 / 3.0)).astype(np.float32)
+            if name == "u":
+                return r.uniform(1.0, 2.0, k)
+            rr = 10.0 ** r.uniform(-1, 2, k)
+            phi = r.uniform(0, 2 * math.pi, k)
+            return {"x": rr * np.cos(phi), "y": rr * np.sin(phi), "z": r.uniform(-0.05, 0.05, k)}[name]
+        return f
+
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "wb") as fh:
+        _rec(fh, np.array([60769], E + "i4").tobytes() + np.array([60878.0], E + "f8").tobytes()
+             + np.array([60878, 1, 690706], E + "i4").tobytes())
+        _rec(fh, b"FT:Phantom:phantom-eos benchmark dump (hydro)".ljust(100))
+        _header(fh, header)
+        _rec(fh, np.array([2 * blocks], E + "i4").tobytes())
+        per = [n // blocks + (1 if i < n % blocks else 0) for i in range(blocks)]
+        start = 0
+        for nb in per:
+            n4 = sum(1 for _, t in cols if t == "f4")
+            n8 = sum(1 for _, t in cols if t == "f8")
+            nums = np.zeros(8, dtype=E + "i4")
+            nums[6], nums[7] = n4, n8
+            _rec(fh, np.array([nb], E + "i8").tobytes() + nums.tobytes())
+            _rec(fh, np.array([0], E + "i8").tobytes() + np.zeros(8, E + "i4").tobytes())
+            for t in ("f4", "f8"):
+                for name, tt in cols:
+                    if tt != t:
+                        continue
+                    _rec(fh, name.ljust(16).encode())
+                    f = fill(name)
+                    _big_record(fh, nb, E + t, lambda a, k, f=f, s=start: f(s + a, k), chunk)
+            start += nb
+    tmp.rename(path)
+    (out_dir / f"big{ieos}_{n}.in").write_text(f"ieos = {ieos}\nmu = 2.381\n")
+    return path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("out_dir", type=Path)
+    ap.add_argument("--n", type=int, default=10_000_000)
+    ap.add_argument("--ieos", type=int, default=2)
+    ap.add_argument("--blocks", type=int, default=1)
+    a = ap.parse_args()
+    print(make(a.out_dir, a.n, a.ieos, a.blocks))
+
+
+if __name__ == "__main__":
+    main()
