@@ -83,7 +83,7 @@ def find_dumps(folder) -> RunDumps:
 
 # ----------------------------------------------------------------------------------- provenance
 #: options that change the values written (anything else, e.g. threads or chunk, does not)
-VALUE_OPTIONS = ("overrides", "quantities", "system", "fmt", "tables", "strict")
+VALUE_OPTIONS = ("overrides", "quantities", "system", "fmt", "tables", "strict", "select")
 
 
 def header_hash(path: Path) -> str:
@@ -177,7 +177,7 @@ def process_dump(task: Mapping) -> dict:
     t0 = time.perf_counter()
     try:
         pl = plan(dump, infile=opt.get("infile"), overrides=opt.get("overrides"), quantities=opt.get("quantities"),
-                  tables=opt.get("tables"), strict=bool(opt.get("strict")))
+                  tables=opt.get("tables"), strict=bool(opt.get("strict")), select=opt.get("select"))
         prov = provenance(dump, pl.infile_path, opt)
         if not opt.get("force") and up_to_date(out, opt.get("fmt", "h5"), prov):
             res["status"] = "skipped"

@@ -313,6 +313,16 @@ class Plan:
     stored_columns: list  # stored EOS columns to compare with (pressure, temperature)
     tables: object = None
     strict: bool = False
+    selection: object = None  # a phantomeos_cli.selection.Selection, or None: every gas particle
+    sinks_all: np.ndarray | None = None  # sinks for the selection's r_sinkN
+
+    @property
+    def selection_columns(self) -> list[str]:
+        """Columns read first, to decide which rows are evaluated (h and itype, and the selection's)."""
+        cols = ["h"] + (["itype"] if "itype" in self.dump.source.dtypes else [])
+        if self.selection is not None:
+            cols += sorted(c for c in self.selection.columns if c in self.dump.source.dtypes)
+        return list(dict.fromkeys(cols))
 
     @property
     def columns(self) -> list[str]:
@@ -329,11 +339,16 @@ class Plan:
         cols += self.dust_columns + self.stored_columns
         return list(dict.fromkeys(cols))
 
-    def read(self, start: int, stop: int) -> Chunk:
-        return next(self.dump.chunks(self.columns, stop - start, start, stop))
+    def read(self, start: int, stop: int, have: dict | None = None) -> Chunk:
+        """Rows [start, stop) of the plan's columns (``have``: columns already read for those rows)."""
+        have = have or {}
+        rest = [c for c in self.columns if c not in have]
+        chunk = next(self.dump.chunks(rest, stop - start, start, stop))
+        chunk.columns.update({k: v for k, v in have.items() if k in self.columns})
+        return chunk
 
-    def evaluate(self, chunk: Chunk) -> ChunkResult:
-        """EOS values for the gas rows of ``chunk``."""
+    def evaluate(self, chunk: Chunk, keep: np.ndarray | None = None) -> ChunkResult:
+        """EOS values for the gas rows of ``chunk`` (and of those, the ones ``keep`` marks)."""
         from .api import evaluate
         from .eos.registry import EOSState
         from .eos.tables import run_directories
@@ -342,7 +357,8 @@ class Plan:
         c = chunk.columns
         h = c["h"]
         itype = c.get("itype")
-        rows = np.flatnonzero(gas_rows(itype, h))
+        gas = gas_rows(itype, h)
+        rows = np.flatnonzero(gas if keep is None else gas & keep)
         n = rows.size
         hfact, mot = check_density_header(self.dump)
         it = None if itype is None else itype[rows]
@@ -401,13 +417,46 @@ class Plan:
                            density=res.density, itype=it, massoftype=mot, result=res, stored=stored,
                            seconds={"read": 0.0, "density": t1 - t0, "eos": t2 - t1})
 
+    def select(self, start: int, stop: int) -> tuple[int, int, np.ndarray | None, dict]:
+        """(first, stop, keep, columns): the part of rows [start, stop) holding selected gas rows,
+        which of its rows they are, and the columns read for it; only the selection's own columns
+        (and h, itype) are read for this (first == stop: nothing selected, no EOS input is read)."""
+        if self.selection is None:
+            return start, stop, None, {}
+        c = next(self.dump.chunks(self.selection_columns, stop - start, start, stop))
+        keep = gas_rows(c.columns.get("itype"), c.columns["h"]) & self.selection.mask(
+            c.columns, c.index, self.sinks_all, self.dump.massoftype(), self.dump.units.udist)
+        hit = np.flatnonzero(keep)
+        if hit.size == 0:
+            return start, start, keep[:0], {}
+        a, b = int(hit[0]), int(hit[-1]) + 1
+        return start + a, start + b, keep[a:b], {k: v[a:b] for k, v in c.columns.items()}
+
     def evaluate_range(self, bounds: tuple[int, int]) -> ChunkResult:
         t0 = time.perf_counter()
-        chunk = self.read(*bounds)
+        a, b, keep, have = self.select(*bounds)
+        if a == b:
+            return self._empty(a)
+        chunk = self.read(a, b, have)
         t1 = time.perf_counter()
-        out = self.evaluate(chunk)
+        out = self.evaluate(chunk, keep)
         out.seconds["read"] = t1 - t0
         return out
+
+    def _empty(self, at: int) -> ChunkResult:
+        """A chunk where nothing is selected: no rows, nothing read but the selection's columns."""
+        from .api import EOSResult
+
+        res = EOSResult({q: np.empty(0) for q in self.quantities})
+        res.flags, res.flag_masks, res.warnings, res.extra = {}, {}, [], {}
+        res.iterations = np.empty(0, dtype=np.int64) if self.model.iterative else None
+        res.converged = np.empty(0, dtype=bool) if self.model.iterative else None
+        res.density, res.ieos, res.units, res.params, res.model = (np.empty(0), self.ieos, self.dump.units,
+                                                                    self.params, self.model)
+        empty = np.empty(0, dtype=np.int64)
+        return ChunkResult(start=at, stop=at, rows=empty, index=empty, density=np.empty(0), itype=None,
+                           massoftype=self.dump.massoftype(), result=res, stored={},
+                           seconds={"read": 0.0, "density": 0.0, "eos": 0.0})
 
     def ranges(self, chunk: int = DEFAULT_CHUNK) -> list[tuple[int, int]]:
         chunk = max(int(chunk), 1)
@@ -432,13 +481,15 @@ def _reflag(res: EOSResult, reason: str, mask: np.ndarray) -> None:
 
 
 def plan(dump, *, infile=None, overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
-         tables=None, strict: bool = False, compare_stored: bool = True) -> Plan:
+         tables=None, strict: bool = False, compare_stored: bool = True, select=None) -> Plan:
     """Decide, once, how ``dump`` (a :class:`Dump` or a path) is evaluated.
 
     ``infile``: path of the run's .in file, a parsed dict, False to ignore any, or None to find it by
     Phantom's naming beside the dump.  ``overrides``: {name: value} (``--set``), including ``ieos``.
     ``compare_stored``: compare with the pressure/temperature the dump stores, if any.  Only the
     columns the EOS needs are read (h, itype, and u, positions, dustfrac, stored T when used).
+    ``select``: a selection (text, or a :class:`~phantomeos_cli.selection.Selection`): its columns
+    are read first, chunk by chunk, and the EOS inputs only where it keeps rows.
     """
     if not isinstance(dump, Dump):
         dump = read_dump(dump)
@@ -501,34 +552,52 @@ def plan(dump, *, infile=None, overrides: Mapping | None = None, quantities: Ite
     from .analysis.stored import STORED_QUANTITIES
 
     stored_cols = [q for q in STORED_QUANTITIES if compare_stored and q in quantities and dump.has(q)]
-    return Plan(dump=dump, ieos=ieos, model=model, params=params, quantities=quantities, infile_path=infile_path,
-                warnings=warns + list(params.warnings), u_mode=u_mode, use_xyz=use_xyz, sinks=sinks,
-                use_temperature=use_temperature, dust_columns=dust, stored_columns=stored_cols, tables=tables,
-                strict=strict)
+    selection = None
+    if select is not None:
+        from .selection import Selection, parse
+
+        selection = select if isinstance(select, Selection) else parse(select)
+        try:
+            selection.check(set(dump.source.dtypes), dump.nsink, str(dump.path), dump.units.udist)
+        except PhantomEOSError as exc:
+            raise _named(exc, dump) from None
+    pl = Plan(dump=dump, ieos=ieos, model=model, params=params, quantities=quantities, infile_path=infile_path,
+              warnings=warns + list(params.warnings), u_mode=u_mode, use_xyz=use_xyz, sinks=sinks,
+              use_temperature=use_temperature, dust_columns=dust, stored_columns=stored_cols, tables=tables,
+              strict=strict, selection=selection)
+    if selection is not None and selection.sinks_needed():
+        pl.sinks_all = dump.sink_array()
+    return pl
 
 
 def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
                    tables=None, strict: bool = False, compare_stored: bool = True, chunk: int = DEFAULT_CHUNK,
-                   threads: int | None = None) -> DumpResult:
+                   threads: int | None = None, select=None) -> DumpResult:
     """EOS values for the gas particles of ``dump`` (a :class:`Dump` or a path), as whole arrays.
 
     Arguments as for :func:`plan`; ``chunk`` rows are evaluated at a time on ``threads`` threads (the
     arrays are the same for any choice).  For dumps too large to hold, use :func:`recompute_to_file`.
     """
     pl = plan(dump, infile=infile, overrides=overrides, quantities=quantities, tables=tables, strict=strict,
-              compare_stored=compare_stored)
+              compare_stored=compare_stored, select=select)
     parts = list(pl.results(chunk, threads))
     parts = [p for p in parts if p.n] or parts[:1]
-    if not parts or sum(p.n for p in parts) == 0:
+    if (not parts or sum(p.n for p in parts) == 0) and pl.selection is None:
         raise DumpReadError(f"{pl.dump.path}: no gas particles (itype 1 or 3 with h > 0) to compute an EOS for")
+    if not parts:
+        parts = [pl._empty(0)]
     res = merge_results([p.result for p in parts], pl.model, pl.dump.units, pl.params) if len(parts) > 1 \
         else parts[0].result
     warns = list(pl.warnings)
     warns += [w for w in res.warnings if w not in warns]
     cat = (lambda name: np.concatenate([getattr(p, name) for p in parts])) if len(parts) > 1 \
         else (lambda name: getattr(parts[0], name))
+    if pl.selection is not None and res.density.size == 0:
+        warns.append(f"the selection {pl.selection.text!r} matches no gas particle of {pl.dump.path.name}")
     dr = DumpResult(dump=pl.dump, ieos=pl.ieos, model=pl.model, result=res, density=res.density,
                     index=cat("index"), infile_path=pl.infile_path, warnings=warns, mass=cat("mass"))
+    if pl.selection is not None:
+        dr.attrs["selection"] = pl.selection.text
     if pl.stored_columns:
         from .analysis import stored
 
@@ -580,7 +649,7 @@ def recompute_to_file(dump, out=None, *, fmt: str = "h5", system: str = "code", 
                       stats: Iterable[str] = ("temperature",), with_median: bool = False,
                       progress: Callable[[int], None] | None = None, extra_attrs: Mapping | None = None,
                       summary_attrs: Callable[[DumpSummary], Mapping] | None = None,
-                      plan_: Plan | None = None) -> DumpSummary:
+                      plan_: Plan | None = None, select=None) -> DumpSummary:
     """Recompute ``dump`` and stream the result into ``out`` (default: DUMP.eos.h5 / DUMP.eos beside it),
     chunk by chunk: memory is bounded by ``chunk`` x (threads + 1) rows whatever the dump's size.
 
@@ -597,7 +666,7 @@ def recompute_to_file(dump, out=None, *, fmt: str = "h5", system: str = "code", 
 
     t_start = time.perf_counter()
     pl = plan_ or plan(dump, infile=infile, overrides=overrides, quantities=quantities, tables=tables,
-                       strict=strict)
+                       strict=strict, select=select)
     d = pl.dump
     if fmt not in SUFFIXES:
         raise ParameterError(f"--format {fmt!r}: choose h5 or phantom")
@@ -645,13 +714,17 @@ def recompute_to_file(dump, out=None, *, fmt: str = "h5", system: str = "code", 
                 progress(cr.stop)
         rep = stored.report()
         if n == 0:
-            warns.append(f"{d.path.name}: no gas particles (itype 1 or 3 with h > 0): the output holds no rows")
+            warns.append(f"the selection {pl.selection.text!r} matches no gas particle: the output holds no rows"
+                         if pl.selection is not None else
+                         f"{d.path.name}: no gas particles (itype 1 or 3 with h > 0): the output holds no rows")
         secs["total"] = time.perf_counter() - t_start
         summary = DumpSummary(dump=d.path, out=target, ieos=pl.ieos, eos_name=pl.model.name, n_rows=d.n_rows, n=n,
                               flags=flags, flag_ranges=ranges, warnings=warns, stored=rep, stats=acc, seconds=secs,
                               time=float(d.header.get("time", np.nan)), params=pl.params, units=d.units,
                               tags=getattr(writer, "tags", {}))
         attrs = dict(extra_attrs or {})
+        if pl.selection is not None:
+            attrs["selection"] = pl.selection.text
         if rep:
             attrs["stored_comparison"] = to_json(rep)
         if summary_attrs is not None:

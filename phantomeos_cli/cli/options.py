@@ -93,6 +93,27 @@ def run_options(func):
     return func
 
 
+def selection_options(func):
+    """--select and --box, the same in every command that reads particles."""
+    func = click.option("--box", default=None, metavar="XMIN,XMAX,YMIN,YMAX[,ZMIN,ZMAX]",
+                        help="Only particles in this box (code units, or with a length unit: -10au,10au,...); "
+                             "combined with --select.")(func)
+    func = click.option("--select", "select", default=None, metavar="EXPR",
+                        help="Only particles where EXPR holds, e.g. 'R < 10 au', 'abs(z) < 0.1*R', 'r_sink1 < 0.5', "
+                             "'itype == 1', 'index in 1000:2000'. Names: the dump's columns, index, R, r, m, "
+                             "r_sinkN, R_sinkN; functions abs sqrt log10 log exp min max. Only the selection's "
+                             "columns are read for every particle; EOS inputs only where it keeps rows.")(func)
+    return func
+
+
+def selection_text(select: str | None, box: str | None) -> str | None:
+    """The combined selection as text (parsed here, so a bad one is a one-line usage error)."""
+    from ..selection import combine
+
+    sel = combine(select, box)
+    return sel.text if sel is not None else None
+
+
 def ieos_where(predicate) -> str:
     """'10, 15, 16, 24': the registered ieos whose model satisfies ``predicate``."""
     from ..eos import all_models

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import click
 
-from .options import QUANTITY_CHOICES, echo, library_errors, parameter_options, run_options
+from .options import (QUANTITY_CHOICES, echo, library_errors, parameter_options, run_options, selection_options,
+                      selection_text)
 
 
 @click.command()
@@ -25,11 +26,12 @@ from .options import QUANTITY_CHOICES, echo, library_errors, parameter_options, 
 @click.option("--force", is_flag=True, help="Redo outputs that are up to date (by default they are skipped).")
 @click.option("--no-history", is_flag=True,
               help="Do not write the run summary phantom-eos-run.csv (T, P, cs statistics per dump).")
+@selection_options
 @run_options
 @parameter_options
 @library_errors
-def recompute(dumps, output, quantities, units_system, fmt, force, no_history, jobs, scheduler, threads, chunk,
-              quiet, profile, infile, set_, tables, strict):
+def recompute(dumps, output, quantities, units_system, fmt, force, no_history, select, box, jobs, scheduler,
+              threads, chunk, quiet, profile, infile, set_, tables, strict):
     """Recompute the EOS for each DUMP (files, or run folders of dumps) and write DUMP.eos.h5 (or DUMP.eos).
 
     Each output holds density, pressure, sound_speed, temperature (and gamma, mu where the EOS
@@ -50,6 +52,7 @@ def recompute(dumps, output, quantities, units_system, fmt, force, no_history, j
       phantom-eos recompute disc_00100                 # disc_00100.eos.h5
       phantom-eos recompute run/ -j 2                  # every dump of run/, 2 processes
       phantom-eos recompute run/ -o eos/ --scheduler tcp://head:8786
+      phantom-eos recompute disc_00100 --select 'R < 10 au and abs(z) < 0.1*R'
     """
     from ..batch import recompute_run
     from ..params import parse_set_options
@@ -57,7 +60,8 @@ def recompute(dumps, output, quantities, units_system, fmt, force, no_history, j
     overrides = parse_set_options(set_)
     qs = [q.strip() for q in quantities.split(",") if q.strip()] if quantities else None
     options = {"infile": infile, "overrides": overrides, "quantities": qs, "system": units_system, "fmt": fmt,
-               "tables": tables, "strict": strict, "chunk": chunk, "threads": threads}
+               "tables": tables, "strict": strict, "chunk": chunk, "threads": threads,
+               "select": selection_text(select, box)}
     files = [Path(d) for d in dumps]
     bar = _Progress(quiet)
     report = recompute_run(files, output, jobs=jobs, scheduler=scheduler, force=force, history=not no_history,

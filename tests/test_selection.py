@@ -1,0 +1,164 @@
+"""Selections (issue 14): --select/--box parsed safely, the same rows as filtering a full recompute
+(bit for bit) on native, HDF5 and multi-block dumps, empty selections valid, bad expressions one line,
+and only the selection's columns read where it keeps nothing."""
+import shutil
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from phantomeos_cli.cli import cli
+from phantomeos_cli.errors import ParameterError
+from phantomeos_cli.io import native
+from phantomeos_cli.pipeline import recompute_dump, recompute_to_file
+from phantomeos_cli.selection import box_expression, parse
+
+SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"
+DATA = Path(__file__).resolve().parent / "data"
+AU = 1.496e13
+
+
+def _expected_mask(full, expr_fn):
+    d = full.dump
+    rows = np.searchsorted(d.index, full.index)
+    cols = {c: np.asarray(d.column(c), dtype=np.float64)[rows] for c in ("x", "y", "z") if d.has(c)}
+    return expr_fn(cols, full.index, d)
+
+
+CASES = [
+    ("R < 10", lambda c, i, d: np.hypot(c["x"], c["y"]) < 10),
+    ("abs(z) < 0.1*R", lambda c, i, d: np.abs(c["z"]) < 0.1 * np.hypot(c["x"], c["y"])),
+    ("index in 1000:2000", lambda c, i, d: (i >= 1000) & (i < 2000)),
+    ("1 < r < 30 and not x > 0", lambda c, i, d: (np.sqrt(c["x"] ** 2 + c["y"] ** 2 + c["z"] ** 2) > 1)
+     & (np.sqrt(c["x"] ** 2 + c["y"] ** 2 + c["z"] ** 2) < 30) & ~(c["x"] > 0)),
+    ("r_sink1 < 5", lambda c, i, d: np.sqrt((c["x"] - d.sinks["x"][0]) ** 2 + (c["y"] - d.sinks["y"][0]) ** 2
+                                            + (c["z"] - d.sinks["z"][0]) ** 2) < 5),
+]
+
+
+@pytest.mark.parametrize("expr,fn", CASES, ids=[c[0] for c in CASES])
+@pytest.mark.parametrize("dump", [SAMPLES / "disc_00000", DATA / "mpidisc_ieos3" / "disc_00002"],
+                         ids=["native", "mpi4"])
+def test_selection_equals_filtered_full_recompute(dump, expr, fn):
+    full = recompute_dump(dump)
+    sel = recompute_dump(dump, select=expr, chunk=257)
+    want = _expected_mask(full, fn)
+    assert want.any() and not want.all()
+    np.testing.assert_array_equal(sel.index, full.index[want])
+    np.testing.assert_array_equal(sel.density, full.density[want])
+    for q in full.result:
+        np.testing.assert_array_equal(sel.result[q], full.result[q][want], err_msg=q)
+    assert sel.attrs["selection"] == expr
+
+
+def test_selection_on_hdf5_twin(tmp_path):
+    from test_batch import _h5_twin
+
+    twin = _h5_twin(SAMPLES / "star_00000", tmp_path / "star_00000.h5")
+    shutil.copy(SAMPLES / "star.in", tmp_path / "star.in")
+    full = recompute_dump(twin)
+    sel = recompute_dump(twin, select="r < 0.5 and index in 10:2000")
+    d = full.dump
+    r = np.sqrt(sum(np.asarray(d.column(c), dtype=float) ** 2 for c in "xyz"))
+    want = (r < 0.5) & (full.index >= 10) & (full.index < 2000)
+    np.testing.assert_array_equal(sel.result["temperature"], full.result["temperature"][want])
+
+
+def test_units_in_expressions():
+    full = recompute_dump(SAMPLES / "disc_00000")
+    a = recompute_dump(SAMPLES / "disc_00000", select="R < 10 au")
+    b = recompute_dump(SAMPLES / "disc_00000", select=f"R < {10 * AU / full.dump.units.udist!r}")
+    np.testing.assert_array_equal(a.index, b.index)
+    c = recompute_dump(SAMPLES / "disc_00000", select="R < 1.496e14 cm")
+    np.testing.assert_array_equal(a.index, c.index)
+
+
+def test_box_shorthand():
+    assert box_expression("0,1,-2,2") == "(0) <= x < (1) and (-2) <= y < (2)"
+    full = recompute_dump(SAMPLES / "disc_00000")
+    sel = recompute_dump(SAMPLES / "disc_00000", select=box_expression("-10,10,0,10au,-1,1"))
+    d = full.dump
+    x, y, z = (np.asarray(d.column(c), dtype=float) for c in "xyz")
+    want = (x >= -10) & (x < 10) & (y >= 0) & (y < 10) & (z >= -1) & (z < 1)
+    np.testing.assert_array_equal(sel.index, full.index[want])
+
+
+def test_nothing_selected_gives_an_empty_valid_output(tmp_path):
+    s = recompute_to_file(SAMPLES / "disc_00000", tmp_path / "e.h5", select="R > 1e9")
+    assert s.n == 0 and any("matches no gas particle" in w for w in s.warnings)
+    with h5py.File(tmp_path / "e.h5", "r") as f:
+        assert f["pressure"].shape == (0,) and f.attrs["selection"] == "R > 1e9"
+
+
+@pytest.mark.parametrize("expr,match", [
+    ("__import__('os').system('true')", "not allowed"),
+    ("R <", "not a valid expression"),
+    ("Rr < 1", "unknown column 'Rr'"),
+    ("x.real > 0", "not allowed"),
+    ("x[0] > 1", "not allowed"),
+    ("R + 1", "not a condition"),
+    ("r_sink3 < 1", "sink 3 but the dump has 1"),
+    ("'a' < x", "text is not allowed"),
+])
+def test_bad_expressions_are_one_line_errors(expr, match):
+    with pytest.raises(ParameterError, match=match) as info:
+        recompute_dump(SAMPLES / "disc_00000", select=expr)
+    assert "\n" not in str(info.value)
+
+
+def test_units_need_physical_units(tmp_path):
+    with pytest.raises(ParameterError, match="units of 1"):
+        _units_of_one(tmp_path)
+
+
+def _units_of_one(tmp_path):
+    import pandas as pd
+    import sarracen
+
+    df = pd.DataFrame({"x": [0.1, 0.2], "y": [0.0, 0.0], "z": [0.0, 0.0], "h": np.array([0.1, 0.1], np.float32),
+                       "u": [1.0, 1.0]})
+    params = {"massoftype": 1e-3, "hfact": 1.2, "ieos": np.int32(2), "gamma": 1.4, "RK2": 0.0, "udist": 1.0,
+              "umass": 1.0, "utime": 1.0, "umagfd": 1.0}
+    sarracen.write_phantom(str(tmp_path / "u1_00000"), sarracen.SarracenDataFrame(df, params=params))
+    recompute_dump(tmp_path / "u1_00000", infile=False, select="r < 1 au")
+
+
+def test_only_selection_columns_are_read_where_nothing_is_selected(monkeypatch, tmp_path):
+    """index in 1:100 on a 2000-particle, 4-block dump with chunks of 100: the EOS inputs (x, y, z for
+    ieos 3) are read for the first chunk only; every other chunk reads h only."""
+    dump = DATA / "mpidisc_ieos3" / "disc_00000"
+    reads = []
+    real = native.read_array
+
+    def spy(layout, rec, start=0, stop=None):
+        if rec.n > 1:  # particle arrays (the sink block, read at open, has one row)
+            reads.append((rec.tag, start, rec.n if stop is None else stop))
+        return real(layout, rec, start, stop)
+
+    monkeypatch.setattr(native, "read_array", spy)
+    res = recompute_dump(dump, select="index in 1:100", chunk=100, threads=1)
+    assert res.index.tolist() == list(range(1, 100))
+    eos_reads = [r for r in reads if r[0] in ("x", "y", "z")]
+    assert eos_reads and all(stop <= 100 for _, _, stop in eos_reads)
+    assert {t for t, _, _ in reads} == {"h", "x", "y", "z"}
+
+
+def test_cli_select_and_box(tmp_path):
+    shutil.copy(SAMPLES / "disc_00000", tmp_path / "disc_00000")
+    shutil.copy(SAMPLES / "disc.in", tmp_path / "disc.in")
+    res = CliRunner().invoke(cli, ["recompute", str(tmp_path / "disc_00000"), "--select", "R < 10 au", "--box",
+                                   "0,100,0,100"])
+    assert res.exit_code == 0, res.output
+    with h5py.File(tmp_path / "disc_00000.eos.h5", "r") as f:
+        x = f["index"][()]
+        assert 0 < x.size < 3000 and "R < 10 au" in f.attrs["selection"] and "<= x <" in f.attrs["selection"]
+    bad = CliRunner().invoke(cli, ["recompute", str(tmp_path / "disc_00000"), "--select", "open('x')"])
+    assert bad.exit_code != 0 and "not allowed" in bad.output and len(bad.output.strip().splitlines()) == 1
+
+
+def test_parse_names_and_columns():
+    s = parse("abs(z) < 0.1*R and itype == 1 and r_sink2 < 3")
+    assert s.names == {"z", "R", "itype", "r_sink2"} and s.columns == {"x", "y", "z", "itype"}
+    assert s.sinks_needed() == 2
