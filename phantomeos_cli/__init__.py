@@ -23,10 +23,14 @@ def read_dump(path, **kwargs):
     return _read(path, **kwargs)
 
 
-def recompute(dump, **kwargs):
-    """Recompute the EOS for a dump; see :func:`phantomeos_cli.pipeline.recompute_dump`."""
-    from .pipeline import recompute_dump
+def recompute(dump, *, lazy: bool = False, **kwargs):
+    """Recompute the EOS for a dump (a path or a :class:`~phantomeos_cli.io.dump.Dump`); see
+    :func:`phantomeos_cli.pipeline.recompute_dump`.  ``lazy=True``: a
+    :class:`~phantomeos_cli.pipeline.LazyDumpResult` that computes each quantity on first access."""
+    from .pipeline import LazyDumpResult, recompute_dump
 
+    if lazy:
+        return LazyDumpResult(dump, **kwargs)
     return recompute_dump(dump, **kwargs)
 
 

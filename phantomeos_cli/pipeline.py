@@ -734,3 +734,58 @@ def recompute_to_file(dump, out=None, *, fmt: str = "h5", system: str = "code", 
                                   params=pl.params, system=system, flags=flags, warnings=warns, extra=attrs))
     secs["total"] = time.perf_counter() - t_start
     return summary
+
+
+class LazyDumpResult(Mapping):
+    """EOS outputs of a dump, each computed on first access (``recompute(dump, lazy=True)``).
+
+    Asking for one quantity evaluates that quantity alone (the model is told which quantities are
+    wanted); for an iterative EOS (registry ``iterative``), whose outputs all come from the same
+    solve, the first access computes every output together and the rest are reused.  ``density``
+    and ``index`` come with the first evaluation.  Keyword arguments are those of
+    :func:`recompute_dump`."""
+
+    def __init__(self, dump, **kwargs):
+        kwargs.pop("quantities", None)
+        self._plan_kw = kwargs
+        self._plan = plan(dump, **{k: v for k, v in kwargs.items() if k not in ("chunk", "threads")})
+        self._values: dict = {}
+        self.evaluations: list = []  # the quantity sets evaluated, in order (what laziness saved)
+        self._last = None
+
+    @property
+    def model(self):
+        return self._plan.model
+
+    def __iter__(self):
+        return iter(self._plan.quantities)
+
+    def __len__(self) -> int:
+        return len(self._plan.quantities)
+
+    def __getitem__(self, q: str):
+        from .quantities import canonical_name
+
+        name = canonical_name(q) or q
+        if name not in self._plan.quantities:
+            raise KeyError(q)
+        if name not in self._values:
+            qs = tuple(self._plan.quantities) if self.model.iterative else (name,)
+            dr = recompute_dump(self._plan.dump, quantities=qs, **self._plan_kw)
+            self.evaluations.append(qs)
+            self._values.update(dr.result)
+            self._last = dr
+        return self._values[name]
+
+    def _ensure(self):
+        if self._last is None:
+            self[next(iter(self._plan.quantities))]
+        return self._last
+
+    @property
+    def density(self) -> np.ndarray:
+        return self._ensure().density
+
+    @property
+    def index(self) -> np.ndarray:
+        return self._ensure().index

@@ -162,3 +162,45 @@ def test_parse_names_and_columns():
     s = parse("abs(z) < 0.1*R and itype == 1 and r_sink2 < 3")
     assert s.names == {"z", "R", "itype", "r_sink2"} and s.columns == {"x", "y", "z", "itype"}
     assert s.sinks_needed() == 2
+
+
+def test_lazy_quantities_compute_only_what_is_asked(monkeypatch):
+    import dataclasses
+
+    import phantomeos_cli as pe
+    from phantomeos_cli.eos import registry
+
+    seen = []
+    m2 = registry.get_model(2)
+
+    def spy(state, p):
+        seen.append(set(state.quantities))
+        return m2.func(state, p)
+
+    monkeypatch.setitem(registry._REGISTRY, 2, dataclasses.replace(m2, func=spy))
+    lazy = pe.recompute(SAMPLES / "star_00000", lazy=True)
+    t = lazy["temperature"]
+    assert seen == [{"temperature"}] and lazy.evaluations == [("temperature",)]
+    full = pe.recompute(SAMPLES / "star_00000")
+    np.testing.assert_array_equal(t, full.result["temperature"])
+    lazy["T"]  # cached: no new evaluation
+    assert lazy.evaluations == [("temperature",)]
+    np.testing.assert_array_equal(lazy["pressure"], full.result["pressure"])
+    assert lazy.evaluations == [("temperature",), ("pressure",)]
+
+
+def test_lazy_iterative_eos_computes_its_outputs_together(tmp_path):
+    import phantomeos_cli as pe
+
+    from phantom_reference import DUMPS
+
+    src = DUMPS / "star_ieos12" / "star_00000"
+    if not src.exists():
+        pytest.skip("../shared/dumps/star_ieos12 not present")
+    shutil.copy(src, tmp_path / "star_00000")
+    shutil.copy(src.with_name("star.in"), tmp_path / "star.in")
+    lazy = pe.recompute(tmp_path / "star_00000", lazy=True)
+    lazy["temperature"]
+    lazy["pressure"]
+    lazy["gamma"]
+    assert len(lazy.evaluations) == 1 and set(lazy.evaluations[0]) >= {"pressure", "temperature", "gamma"}
