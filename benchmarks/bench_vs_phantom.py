@@ -1,0 +1,233 @@
+"""Side by side with Phantom: its own equationofstate loop and phantomeos_cli.compute() on identical inputs,
+in the same run, interleaved; prints a table (ns/particle, min and median) and the worst relative difference.
+
+    python benchmarks/bench_vs_phantom.py --driver /path/to/eosdrv [--n 1000000] [--sets 3] [--ieos 2 3 12]
+    PHANTOM_EOS_DRIVER=/path/to/eosdrv python benchmarks/bench_vs_phantom.py --markdown
+
+The driver is ../shared/phantom_driver (a small Fortran program of ours linked against Phantom's objects:
+build it with ../shared/phantom_driver/build.sh, outside the project).  Without one the script says so
+and exits 0.  Cases are the project's benchmark cases (benchmarks/cases_*.py) whose parameters the driver
+can set (polyk, polyk2, gamma, qfacdisc, mu, X, Z, isink, irecomb, cs_min, sinks) and whose units are
+Phantom's set_units(dist, mass, G=1); ieos 12 and 20 also run warm (temperature guess 1.01 x converged T).
+Columns: Phantom (the driver's loop), ours with 1 and 2 threads (compute(threads=...)), and the numpy floor
+(a pass reading the same inputs and writing P, cs, T: rho*u, sqrt(u), u*c into preallocated arrays).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
+
+import phantomeos_cli as pe  # noqa: E402
+from phantomeos_cli import constants  # noqa: E402
+
+DRIVER_PARAMS = {"polyk": "polyk", "polyk2": "polyk2", "gamma": "gamma", "qfacdisc": "qfacdisc", "mu": "gmw",
+                 "X": "X_in", "Z": "Z_in", "isink": "isink", "irecomb": "irecomb", "cs_min": "cs_min"}
+
+
+def _cases(n: int, only=None) -> list:
+    from bench_eos import load_case_modules
+
+    rng = np.random.default_rng(12345)
+    out = []
+    for mod in load_case_modules():
+        for c in mod.cases(n, rng):
+            if only and c["ieos"] not in only:
+                continue
+            kw = c["kwargs"]
+            params = dict(kw.get("params") or {})
+            if any(k not in DRIVER_PARAMS for k in params):
+                continue
+            units = _units(kw)
+            g1 = np.sqrt(units["udist"] ** 3 / (constants.gg * units["umass"]))
+            if abs(g1 / units["utime"] - 1) > 1e-6:
+                continue  # not set_units(dist, mass, G=1): the driver could not reproduce the units
+            out.append(c)
+    return out
+
+
+def _units(kw: dict) -> dict:
+    u = kw.get("units")
+    if u is None:
+        return {"udist": 1.0, "umass": 1.0, "utime": 1.0}
+    if hasattr(u, "udist"):
+        return {"udist": u.udist, "umass": u.umass, "utime": u.utime}
+    return dict(u)
+
+
+def _write_input(path: Path, kw: dict, tin) -> int:
+    rho = np.asarray(kw["rho"], dtype=np.float64)
+    n = rho.size
+    xyz = np.asarray(kw.get("xyz") if kw.get("xyz") is not None else np.zeros((n, 3)), dtype=np.float64)
+    u = np.asarray(kw.get("u") if kw.get("u") is not None else np.zeros(n), dtype=np.float64)
+    t = np.asarray(tin if tin is not None else np.full(n, -1.0), dtype=np.float64)
+    with open(path, "wb") as fh:
+        fh.write(np.int64(n).tobytes())
+        for a in (rho, xyz[:, 0], xyz[:, 1], xyz[:, 2], u, t):
+            fh.write(np.ascontiguousarray(a).tobytes())
+    return n
+
+
+def _namelist(path: Path, case: dict, infile: Path, outfile: Path, nrep: int) -> None:
+    kw = case["kwargs"]
+    units = _units(kw)
+    lines = [f"ieos = {case['ieos']}", f"udist = {units['udist']!r}", f"umass = {units['umass']!r}",
+             f"infile = '{infile}'", f"outfile = '{outfile}'", f"nrep = {nrep}", "mode = 0"]
+    for k, v in (kw.get("params") or {}).items():
+        lines.append(f"{DRIVER_PARAMS[k]} = {float(v)!r}" if not isinstance(v, (int, np.integer)) or k not in
+                     ("isink", "irecomb") else f"{DRIVER_PARAMS[k]} = {int(v)}")
+    sinks = kw.get("sinks")
+    if sinks is not None and len(sinks):
+        s = np.asarray(sinks, dtype=float)
+        lines.append(f"nsink = {len(s)}")
+        for i, row in enumerate(s, 1):
+            lines.append(f"sinks(1:4,{i}) = " + ", ".join(repr(float(x)) for x in row[:4]))
+    path.write_text("&cfg\n" + ",\n".join(lines) + "\n/\n")
+
+
+def _phantom(driver: str, nml: Path) -> list:
+    res = subprocess.run([driver, str(nml)], capture_output=True, text=True, timeout=3600)
+    if res.returncode != 0:
+        raise RuntimeError(f"driver failed: {res.stdout[-400:]} {res.stderr[-400:]}")
+    return [float(line.split()[2]) for line in res.stdout.splitlines() if line.startswith("TIME")]
+
+
+def _validated(driver: str, case: dict, tmp: Path, tin=None) -> tuple[dict, object]:
+    """The case without the particles where Phantom stops with a fatal error (mode 1 of the driver
+    prints FAILIDX i; the particle is dropped and the pass resumes there), as the throughput data did."""
+    kw = dict(case["kwargs"])
+    keep = np.ones(np.asarray(kw["rho"]).size, dtype=bool)
+    start = 1
+    for _ in range(100000):
+        sub = {k: (np.asarray(v)[keep] if k in ("rho", "u", "xyz", "temperature") and v is not None else v)
+               for k, v in kw.items()}
+        infile, nml = tmp / "val.bin", tmp / "val.nml"
+        _write_input(infile, sub, None if tin is None else np.asarray(tin)[keep])
+        _namelist(nml, {**case, "kwargs": sub}, infile, Path("none"), 1)
+        nml.write_text(nml.read_text().replace("mode = 0", f"mode = 1,\nistart = {start}"))
+        res = subprocess.run([driver, str(nml)], capture_output=True, text=True, timeout=3600)
+        fail = [int(line.split()[1]) for line in res.stdout.splitlines() if line.startswith("FAILIDX")]
+        if not fail:
+            break
+        i = fail[0]  # 1-based among the kept particles
+        keep[np.flatnonzero(keep)[i - 1]] = False
+        start = i
+    dropped = int((~keep).sum())
+    out = {k: (np.asarray(v)[keep] if k in ("rho", "u", "xyz", "temperature") and v is not None else v)
+           for k, v in kw.items()}
+    return {**case, "kwargs": out, "dropped": dropped}, (None if tin is None else np.asarray(tin)[keep])
+
+
+def _ours(case: dict, tin, threads: int, reps: int) -> tuple[list, object]:
+    kw = dict(case["kwargs"])
+    if tin is not None:
+        kw["temperature"] = tin
+    pe.compute(case["ieos"], **kw, threads=threads)  # warm the kernels and tables
+    times, res = [], None
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        res = pe.compute(case["ieos"], **kw, threads=threads)
+        times.append(time.perf_counter() - t0)
+    return times, res
+
+
+def _floor(case: dict, reps: int) -> list:
+    kw = case["kwargs"]
+    rho = np.asarray(kw["rho"], dtype=np.float64)
+    u = np.asarray(kw.get("u") if kw.get("u") is not None else rho, dtype=np.float64)
+    p, cs, t = np.empty_like(rho), np.empty_like(rho), np.empty_like(rho)
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        np.multiply(rho, u, out=p)
+        np.sqrt(u, out=cs)
+        np.multiply(u, 2.0, out=t)
+        times.append(time.perf_counter() - t0)
+    return times
+
+
+def _worst(ours, ref) -> float:
+    ok = np.isfinite(ref) & np.isfinite(ours) & (ref != 0)
+    return float(np.max(np.abs(ours[ok] / ref[ok] - 1))) if ok.any() else float("nan")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--driver", default=os.environ.get("PHANTOM_EOS_DRIVER"))
+    ap.add_argument("--n", type=int, nargs="+", default=[1_000_000])
+    ap.add_argument("--sets", type=int, default=3, help="interleaved sets (each: Phantom, ours x2, floor)")
+    ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--ieos", type=int, nargs="*")
+    ap.add_argument("--markdown", action="store_true")
+    a = ap.parse_args()
+    if not a.driver or not Path(a.driver).is_file():
+        print("# no Phantom driver given (--driver or $PHANTOM_EOS_DRIVER): build ../shared/phantom_driver with its "
+              "build.sh outside the project; nothing to compare")
+        return
+    load0 = os.getloadavg()[0]
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for n in a.n:
+            for case0 in _cases(n, a.ieos):
+                state_t = case0["kwargs"].get("temperature")  # a state temperature (ieos 21) goes in as tempi
+                variants = [("cold", None if state_t is None else np.asarray(state_t, dtype=float))]
+                if case0["ieos"] in (12, 20):
+                    _, conv = _ours(case0, None, 1, 1)
+                    variants.append(("warm", 1.01 * np.asarray(conv["temperature"])))
+                for variant, tin in variants:
+                    case = case0
+                    if case0["ieos"] == 20:  # Phantom stops on some inputs: leave them out, as throughput.csv did
+                        case, tin = _validated(a.driver, case0, tmp, tin)
+                    infile, outfile, nml = tmp / "in.bin", tmp / "out.bin", tmp / "cfg.nml"
+                    _write_input(infile, case["kwargs"], tin)
+                    _namelist(nml, case, infile, outfile, a.reps)
+                    ph, o1, o2, fl = [], [], [], []
+                    res = None
+                    for _ in range(a.sets):
+                        ph += _phantom(a.driver, nml)
+                        t1, res = _ours(case, tin, 1, a.reps)
+                        o1 += t1
+                        o2 += _ours(case, tin, 2, a.reps)[0]
+                        fl += _floor(case, a.reps)
+                    out = np.fromfile(outfile, dtype=np.float64).reshape(3, -1)
+                    rho = np.asarray(case["kwargs"]["rho"], dtype=float)
+                    err = max(_worst(np.asarray(res["pressure"]), out[0] * rho),
+                              _worst(np.asarray(res["sound_speed"]), out[1]),
+                              _worst(np.asarray(res["temperature"]), out[2]) if "temperature" in res else 0.0)
+                    n_used = rho.size
+                    ns = lambda ts: (1e9 * min(ts) / n_used, 1e9 * statistics.median(ts) / n_used)  # noqa: E731
+                    label = case["label"] + (f" ({case['dropped']} Phantom-fatal dropped)" if case.get("dropped") else "")
+                    rows.append((case["ieos"], label, variant, n_used, ns(ph), ns(o1), ns(o2), ns(fl), err))
+    load1 = os.getloadavg()[0]
+    head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, "
+            f"load {load0:.2f} -> {load1:.2f}; {a.sets} interleaved sets x {a.reps} repeats; ns/particle min/median")
+    cols = ["ieos", "case", "", "N", "Phantom", "ours 1 thr", "ours 2 thr", "numpy floor", "Phantom/ours(1)",
+            "worst rel diff"]
+    if a.markdown:
+        print(head + "\n")
+        print("| " + " | ".join(cols) + " |")
+        print("|" + "---|" * len(cols))
+    else:
+        print("# " + head)
+        print("  ".join(f"{c:>12}" for c in cols))
+    for ieos, label, variant, n, ph, o1, o2, fl, err in rows:
+        cells = [str(ieos), label, variant, f"{n:.0e}", f"{ph[0]:.1f}/{ph[1]:.1f}", f"{o1[0]:.1f}/{o1[1]:.1f}",
+                 f"{o2[0]:.1f}/{o2[1]:.1f}", f"{fl[0]:.2f}/{fl[1]:.2f}", f"{ph[1] / o1[1]:.2f}x", f"{err:.2g}"]
+        print(("| " + " | ".join(cells) + " |") if a.markdown else "  ".join(f"{c:>12}" for c in cells))
+
+
+if __name__ == "__main__":
+    main()
