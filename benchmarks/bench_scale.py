@@ -1,0 +1,134 @@
+"""Scale: a streamed `phantom-eos recompute` against N, end to end, in fresh processes; prints a table.
+
+    python benchmarks/bench_scale.py [--n 1000000 10000000 100000000] [--ieos 2] [--dir /tmp/bigdumps]
+
+For each N: a native dump with only the columns the EOS needs (benchmarks/make_big_dump.py; kept in --dir),
+then, each in its own process, interleaved and repeated:
+* the floor: reading the EOS's columns (np.fromfile at the records' offsets) and writing the same number of
+  float64 output datasets with h5py, nothing computed;
+* `phantom-eos recompute DUMP --profile` with 1 and 2 threads: wall time, its split (read, density, EOS in
+  thread-seconds; write), and peak memory: the child's max RSS minus the RSS of a process that imported
+  the same modules and loaded the kernels (the interpreter's share).
+Columns: N, floor s, recompute s (1 thread, 2 threads), ratio to the floor, peak MB above the
+interpreter, the split.  Quote with the date, machine and load printed in the header.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
+
+from make_big_dump import make  # noqa: E402
+
+PY = sys.executable
+
+BASELINE = r"""
+import resource, json, numpy as np, h5py
+import phantomeos_cli.cli, phantomeos_cli.batch, phantomeos_cli.pipeline
+from phantomeos_cli.analysis.stats import RunningStats
+RunningStats().update(np.ones(10))
+import phantomeos_cli as pe
+pe.compute({ieos}, np.ones(10), u=np.ones(10), xyz=np.ones((10, 3)), params={{"gamma": 5/3, "polyk": 1e-3}})
+print(json.dumps({{"maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}}))
+"""
+
+FLOOR = r"""
+import resource, json, time, numpy as np, h5py, sys
+from phantomeos_cli.io.native import scan, particle_columns, read_array
+t0 = time.perf_counter()
+lay = scan(sys.argv[1]); cols = particle_columns(lay)
+arrs = {{name: read_array(lay, pieces[0][1]) for name, pieces in cols.items()}}
+n = len(arrs["h"])
+with h5py.File(sys.argv[2], "w") as f:
+    for q in range({nout}):
+        f.create_dataset(f"q{{q}}", data=np.asarray(arrs["h"], dtype=np.float64))
+t = time.perf_counter() - t0
+print(json.dumps({{"seconds": t, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}}))
+"""
+
+RUN = r"""
+import resource, json, sys, time
+from phantomeos_cli.cli import main
+t0 = time.perf_counter()
+try:
+    main(sys.argv[1:])
+except SystemExit as e:
+    if e.code: raise
+print(json.dumps({"seconds": time.perf_counter() - t0, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+"""
+
+
+def _child(code: str, *args) -> tuple[dict, str]:
+    res = subprocess.run([PY, "-c", code, *map(str, args)], capture_output=True, text=True, check=True)
+    last = res.stdout.strip().splitlines()[-1]
+    return json.loads(last), res.stdout + res.stderr
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, nargs="+", default=[1_000_000, 10_000_000])
+    ap.add_argument("--ieos", type=int, default=2)
+    ap.add_argument("--dir", type=Path, default=Path("/tmp/phantom-eos-bigdumps"))
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--markdown", action="store_true")
+    a = ap.parse_args()
+    load0 = os.getloadavg()[0]
+    base, _ = _child(BASELINE.format(ieos=a.ieos))
+    rows = []
+    for n in a.n:
+        dump = make(a.dir, n, a.ieos)
+        out = a.dir / "out.h5"
+        nout = 4  # density, pressure, sound_speed, temperature
+        floor, runs = [], {1: [], 2: []}
+        split = {}
+        for _ in range(a.repeats):
+            f, _ = _child(FLOOR.format(nout=nout + 1), dump, out)
+            floor.append(f["seconds"])
+            for th in (1, 2):
+                r, text = _child(RUN, "recompute", dump, "-o", out, "--force", "--quiet", "--profile", "-j", "1",
+                                 "--threads", th, "--no-history")
+                runs[th].append((r["seconds"], r["maxrss_kb"]))
+                m = re.search(r"read ([\d.]+) s, density ([\d.]+) s, EOS ([\d.]+) s .*write ([\d.]+) s", text)
+                if m:
+                    split[th] = tuple(float(x) for x in m.groups())
+        out.unlink(missing_ok=True)
+        fl = statistics.median(floor)
+        t1 = statistics.median(t for t, _ in runs[1])
+        t2 = statistics.median(t for t, _ in runs[2])
+        peak = max(kb for th in runs for _, kb in runs[th]) - base["maxrss_kb"]
+        rows.append((n, fl, t1, t2, t1 / fl, t2 / fl, peak / 1024, split.get(1), split.get(2)))
+    load1 = os.getloadavg()[0]
+    head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load {load0:.2f} -> "
+            f"{load1:.2f}; ieos {a.ieos}; medians of {a.repeats} fresh processes; interpreter baseline "
+            f"{base['maxrss_kb'] / 1024:.0f} MB")
+    cols = ["N", "floor s", "recompute 1 thr s", "recompute 2 thr s", "ratio 1 thr", "ratio 2 thr",
+            "peak MB above interpreter", "split 1 thr (read/density/EOS/write s)"]
+    fmt_split = lambda s: "/".join(f"{x:.3f}" for x in s) if s else "-"  # noqa: E731
+    lines = [[f"{n:.0e}", f"{fl:.3f}", f"{t1:.3f}", f"{t2:.3f}", f"{r1:.2f}", f"{r2:.2f}", f"{pk:.0f}", fmt_split(s1)]
+             for n, fl, t1, t2, r1, r2, pk, s1, _ in rows]
+    if a.markdown:
+        print(head + "\n")
+        print("| " + " | ".join(cols) + " |")
+        print("|" + "---|" * len(cols))
+        for line in lines:
+            print("| " + " | ".join(line) + " |")
+    else:
+        print("# " + head)
+        print("  ".join(f"{c:>14}" for c in cols))
+        for line in lines:
+            print("  ".join(f"{c:>14}" for c in line))
+
+
+if __name__ == "__main__":
+    main()
