@@ -1,4 +1,6 @@
-"""phantom-eos sanity check (phantomeos_cli.analysis.check and `phantom-eos check`), on copies of the sample dumps."""
+"""phantom-eos check (phantomeos_cli.analysis.check and `phantom-eos check`): crafted dumps where each
+check must fail and must pass, the JSON schema, every exit status."""
+import json
 import shutil
 from pathlib import Path
 
@@ -6,14 +8,18 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from phantomeos_cli.analysis.check import EXIT_HARD, EXIT_OK, EXIT_WARN_STRICT, check_dump
+from phantomeos_cli.analysis import check as chk
+from phantomeos_cli.analysis.stats import MEDIAN_RTOL
 from phantomeos_cli.cli import cli
 from phantomeos_cli.constants import Rg
-from phantomeos_cli.pipeline import recompute_dump
+from phantomeos_cli.io.dump import Dump
 from phantomeos_cli.io.read import read_dump
+from phantomeos_cli.units import Units
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "dumps"
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+YEAR_S = 365.25 * 86400.0  # unyt's yr (Julian)
 
 
 @pytest.fixture
@@ -24,184 +30,389 @@ def run(tmp_path):
     return tmp_path
 
 
+def _variant(dump, name=None, header=None, sinks=None, **cols):
+    """An in-memory copy of ``dump`` with header keys, sinks or columns replaced (the file is untouched)."""
+    merged = {k: np.asarray(dump.column(k)) for k in dump.columns}
+    merged.update({k: np.asarray(v) for k, v in cols.items()})
+    hdr = dict(dump.header)
+    hdr.update(header or {})
+    path = dump.path if name is None else dump.path.with_name(name)
+    return Dump(path, dump.format, hdr, Units.from_header(hdr), columns=merged, index=dump.index,
+                sinks=dump.sinks if sinks is None else sinks)
+
+
 def _disc_T(dump, mu=2.381):
     """ieos 3 by hand: T = (udist/utime)^2/Rg mu polyk r^(-2q), polyk = 2/3 RK2 from the header."""
     h = dump.header
     uv = h["udist"] / h["utime"]
-    polyk = 2.0 / 3.0 * h["RK2"]
-    xyz = np.column_stack([dump.column(c) for c in "xyz"]).astype(float)
-    r2 = (xyz ** 2).sum(axis=1)
-    cs2 = polyk * r2 ** (-h["qfacdisc"])
+    xyz = dump.xyz()
+    cs2 = 2.0 / 3.0 * h["RK2"] * (xyz ** 2).sum(axis=1) ** (-h["qfacdisc"])
     return uv * uv / Rg * mu * cs2, cs2
 
 
-def _with_columns(dump, **cols):
-    """A copy of ``dump`` with some columns replaced or added (full length, dump order)."""
-    return dump.with_columns(**cols)
-
-
-def _bad_star(run, n_bad=4):
+def _write_bad_star(run, n_bad=4, name="bad_00000"):
     """A star dump file where the first n_bad particles have u < 0 (Phantom stops; we give NaN)."""
     import sarracen
 
     sdf = sarracen.read_phantom(str(run / "star_00000"))
     sdf.loc[sdf.index[:n_bad], "u"] = -1.0
-    sarracen.write_phantom(str(run / "bad_00000"), sdf)
-    shutil.copy(run / "star.in", run / "bad.in")
-    return run / "bad_00000"
+    sarracen.write_phantom(str(run / name), sdf)
+    shutil.copy(run / "star.in", run / f"{name.rsplit('_', 1)[0]}.in")
+    return run / name
 
 
-def test_disc_numbers_match_independent_formula(run):
-    rep = check_dump(recompute_dump(run / "disc_00000"))
-    T, cs2 = _disc_T(read_dump(run / "disc_00000"))
-    t = rep.quantities["temperature"]
-    assert (t.min, t.median, t.max) == pytest.approx((T.min(), np.median(T), T.max()), rel=1e-12)
-    assert t.units == "K" and t.n == 3000
-    for q in rep.quantities.values():
-        assert (q.n_nan, q.n_posinf, q.n_neginf, q.n_negative, q.n_zero) == (0, 0, 0, 0, 0)
-    cs = rep.quantities["sound_speed"]
-    assert cs.max == pytest.approx(np.sqrt(cs2.max()), rel=1e-12)
-    assert rep.cs_min == 0.0 and rep.n_floor == 0
-    assert rep.verdict == "OK" and rep.reasons == [] and rep.exit_status(strict=True) == EXIT_OK
+def _status(rep):
+    return {c.name: c.status for c in rep.checks}
+
+
+def test_disc_passes_with_numbers_by_hand(run):
+    rep = chk.check_dump(run / "disc_00000")
+    dump = read_dump(run / "disc_00000")
+    T, cs2 = _disc_T(dump)
+    t = rep.statistics["temperature"]
+    assert (t["min"], t["max"]) == pytest.approx((T.min(), T.max()), rel=1e-12)
+    assert t["median"] == pytest.approx(np.median(T), rel=2 * MEDIAN_RTOL)
+    assert t["n"] == 3000 and t["units"] == "K"
+    assert rep.status == "pass" and rep.exit_status() == chk.EXIT_OK and rep.exit_status(strict=True) == 0
+    st = _status(rep)
+    assert st["finite"] == st["negative"] == st["temperature"] == st["law"] == st["needs"] == "pass"
+    assert st["stored"] == "n/a"
+    law = rep.check("law").numbers
+    assert law["centre"] == "the origin" and law["max_rel_deviation"] <= chk.LAW_RTOL
+    assert law["n_floor"] == 0 and law["floor_fraction"] == 0.0
+    # d ln cs / d ln R by hand: a least-squares fit of ln sqrt(cs2) against ln R
+    R = np.hypot(dump.xyz()[:, 0], dump.xyz()[:, 1])
+    assert law["slope_dlncs_dlnR"] == pytest.approx(np.polyfit(np.log(R), 0.5 * np.log(cs2), 1)[0], rel=1e-9)
+    assert law["expected_slope"] == -dump.header["qfacdisc"]
     line = rep.summary_line()
-    assert line.startswith("disc_00000: OK") and "ieos 3" in line and f"{T.max():.4g} K" in line
+    assert line.startswith("disc_00000: PASS") and "ieos 3" in line and "t = 0 yr" in line
 
 
-def test_cgs_statistics(run):
-    dr = recompute_dump(run / "star_00000")
-    code, cgs = check_dump(dr), check_dump(dr, system="cgs")
-    h = dr.dump.header
-    unit_p = h["umass"] / (h["udist"] * h["utime"] ** 2)
-    assert cgs.quantities["pressure"].max == pytest.approx(code.quantities["pressure"].max * unit_p, rel=1e-14)
-    assert cgs.quantities["pressure"].units == "dyn/cm^2"
-    assert cgs.quantities["temperature"].median == code.quantities["temperature"].median
+def test_time_reported_in_code_and_physical_units(run):
+    dump = read_dump(run / "disc_00000")
+    rep = chk.check_dump(_variant(dump, header={"time": 2.0}))
+    assert rep.time["code"] == 2.0 and rep.time["unit"] == "yr"
+    assert rep.time["seconds"] == pytest.approx(2.0 * dump.header["utime"], rel=1e-15)
+    assert rep.time["value"] == pytest.approx(2.0 * dump.header["utime"] / YEAR_S, rel=1e-12)
+    assert f"t = {2.0 * dump.header['utime'] / YEAR_S:.4g} yr (2 in code units)" in rep.summary_line()
+    star = chk.check_dump(run / "star_00000")
+    assert star.time["unit"] == "hr"  # utime = 1594 s
 
 
-def test_cs_min_floor_counted(run):
-    dr = recompute_dump(run / "disc_00000", overrides={"cs_min": 0.02})
-    rep = check_dump(dr)
-    _, cs2 = _disc_T(dr.dump)
-    expected = int(np.count_nonzero(cs2 <= 0.02 * 0.02))
-    assert 0 < expected < 3000
-    assert rep.cs_min == 0.02 and rep.n_floor == expected
-    assert rep.quantities["sound_speed"].min == pytest.approx(0.02, rel=1e-15)
-    assert rep.verdict == "OK"  # a floor in use is reported, not a problem
-    assert any(f"{expected} particle(s)" in x and "cs_min floor" in x for x in rep.detail_lines())
-    star = check_dump(recompute_dump(run / "star_00000"))
-    assert star.n_floor is None and star.cs_min is None  # ieos 2 has no cs_min floor
-
-
-def test_nan_particles_counted_and_hard(run):
+def test_nan_fails_and_flagged_particles_located(run):
     dump = read_dump(run / "star_00000")
     u = np.array(dump.column("u"), dtype=float)
     bad = np.array([3, 100, 2999])
     u[bad] = -1.0
-    dump = _with_columns(dump, u=u)
-    rep = check_dump(recompute_dump(dump))
-    t = rep.quantities["temperature"]
-    assert t.n_nan == 3 and rep.quantities["pressure"].n_nan == 3
-    # statistics over the finite particles, by hand: ieos 2, T = uv^2/Rg mu (gamma-1) u
-    h = dump.header
-    uv = h["udist"] / h["utime"]
-    good = np.delete(u, bad)
-    T = uv * uv / Rg * 0.6 * (h["gamma"] - 1) * good
-    assert (t.min, t.median, t.max) == pytest.approx((T.min(), np.median(T), T.max()), rel=1e-12)
-    assert sum(rep.flags.values()) == 3
-    assert rep.verdict == "WARN" and any("3 NaN" in r and "temperature" in r for r in rep.hard)
-    assert rep.exit_status(strict=False) == EXIT_OK and rep.exit_status(strict=True) == EXIT_HARD
+    rep = chk.check_dump(_variant(dump, u=u))
+    assert rep.check("finite").status == "fail" and "3 NaN temperature" in rep.check("finite").message
+    assert rep.statistics["temperature"]["n_nan"] == 3
+    fl = rep.check("flagged")
+    assert fl.status == "warn" and fl.numbers["total"] == 3
+    (reason, where), = fl.numbers["reasons"].items()
+    assert (where["index_min"], where["index_max"]) == (bad.min() + 1, bad.max() + 1)
+    r = np.linalg.norm(dump.xyz()[bad], axis=1)
+    assert (where["radius_min"], where["radius_max"]) == pytest.approx((r.min(), r.max()), rel=1e-14)
+    assert rep.status == "fail" and rep.exit_status() == chk.EXIT_FAILED
 
 
-def test_inf_on_centre_is_hard(run):
+def test_inf_on_the_centre_fails(run):
     dump = read_dump(run / "disc_00000")
-    cols = {}
+    cols = {c: np.array(dump.column(c), dtype=float) for c in "xyz"}
     for c in "xyz":
-        cols[c] = np.array(dump.column(c), dtype=float)
         cols[c][7] = 0.0
-    dump = _with_columns(dump, **cols)
-    rep = check_dump(recompute_dump(dump))
-    assert rep.quantities["temperature"].n_posinf == 1 and rep.quantities["sound_speed"].n_posinf == 1
-    assert rep.quantities["temperature"].n_nan == 0
-    assert any("+inf temperature" in r for r in rep.hard) and rep.exit_status(True) == EXIT_HARD
+    rep = chk.check_dump(_variant(dump, **cols))
+    assert rep.statistics["temperature"]["n_posinf"] == 1
+    assert rep.check("finite").status == "fail" and "+inf" in rep.check("finite").message
+    fl = rep.check("flagged").numbers["reasons"]
+    assert [v["index_min"] for v in fl.values()] == [8]
 
 
-def test_negative_values_warn(run):
-    dr = recompute_dump(run / "star_00000")
-    dr.result["pressure"][:5] *= -1
-    rep = check_dump(dr)
-    assert rep.quantities["pressure"].n_negative == 5
-    assert rep.verdict == "WARN" and "5 negative pressure" in rep.reasons and not rep.hard
-    assert rep.exit_status(False) == EXIT_OK and rep.exit_status(True) == EXIT_WARN_STRICT
+def test_negative_values_fail(run, monkeypatch):
+    from phantomeos_cli import pipeline
+
+    original = pipeline.Plan.evaluate
+
+    def negated(self, chunk):
+        out = original(self, chunk)
+        out.result["sound_speed"][:5] *= -1
+        return out
+
+    monkeypatch.setattr(pipeline.Plan, "evaluate", negated)
+    rep = chk.check_dump(run / "star_00000")
+    neg = rep.check("negative")
+    assert neg.status == "fail" and neg.numbers["sound_speed"] == 5 and "5 negative sound_speed" in neg.message
 
 
-def test_stored_temperature_compared(run):
+def test_temperature_range(run):
     dump = read_dump(run / "disc_00000")
     T, _ = _disc_T(dump)
-    stored = T.copy()
-    stored[[1, 2, 3]] *= 1.05  # three particles 5 % off; the rest agree to rounding
-    dr = recompute_dump(_with_columns(dump, temperature=stored))
-    rep = check_dump(dr)
-    r = rep.stored["temperature"]
-    assert r["n_over"] == 3 and r["n_compared"] == 3000
-    assert r["max_rel_diff"] == pytest.approx(0.05 / 1.05, rel=1e-9)  # |T - 1.05 T| / (1.05 T)
-    assert r["worst_index"] in (2, 3, 4)
-    assert rep.verdict == "WARN" and any(x.startswith("stored temperature differs") for x in rep.reasons)
-    # check_dump compares by itself when the DumpResult carries no comparison
-    dr.stored = {}
-    assert check_dump(dr).stored["temperature"]["n_over"] == 3
-    ok = check_dump(recompute_dump(_with_columns(dump, temperature=T * (1 + 1e-9))))
-    assert ok.verdict == "OK" and ok.stored["temperature"]["max_rel_diff"] < 1e-8
+    rep = chk.check_dump(run / "disc_00000", tmax=100.0)
+    t = rep.check("temperature")
+    assert t.status == "fail" and t.numbers["n_above"] == int(np.count_nonzero(T > 100.0)) > 0
+    assert t.numbers["tmin"] == 2.7 and t.numbers["tmax"] == 100.0  # the other bound stays the family's
+    assert rep.exit_status() == chk.EXIT_FAILED
+    low = chk.check_dump(run / "disc_00000", tmin=40.0).check("temperature")
+    assert low.status == "fail" and low.numbers["n_below"] == int(np.count_nonzero(T < 40.0))
+    ok = chk.check_dump(run / "disc_00000").check("temperature")
+    assert ok.status == "pass" and (ok.numbers["tmin"], ok.numbers["tmax"]) == (2.7, 1e10)
+    # a run in cm/g/s with T = 4e-3 K: implausible, fails with the family's default range
+    cold = _variant(dump, header={"udist": 1e10, "umass": 1e30, "utime": 1e7})
+    c = chk.check_dump(cold).check("temperature")
+    assert c.status == "fail" and c.numbers["n_below"] == 3000
+
+
+def test_every_temperature_bearing_model_has_a_range():
+    from phantomeos_cli.eos import all_models
+
+    for ieos, m in all_models().items():
+        r = m.temperature_range
+        if r is not None:
+            assert "temperature" in m.yields and 0 < r[0] < r[1], ieos
+    assert all_models()[2].temperature_range == (2.7, 1e10)
+    for none in (9, 11, 23, 25):  # T means nothing (cold NS, T = 0, no T)
+        assert all_models()[none].temperature_range is None
+
+
+def test_units_of_one_warn_and_skip_the_range(run):
+    dump = read_dump(run / "star_00000")
+    rep = chk.check_dump(_variant(dump, header={"udist": 1.0, "umass": 1.0, "utime": 1.0}))
+    st = _status(rep)
+    assert st["units"] == "warn" and "only meaningful with physical units" in rep.check("units").message
+    assert st["temperature"] == "n/a"
+    assert rep.status == "warn" and rep.exit_status() == 0 and rep.exit_status(strict=True) == chk.EXIT_FAILED
+    assert rep.time["unit"] is None and "(code units)" in rep.time_text
+
+
+def test_law_fails_when_cs_leaves_the_prescribed_law(run, monkeypatch):
+    from phantomeos_cli.eos import get_model
+
+    func = get_model(3).func
+    original = func.prescribed_cs2
+
+    def off(xyz, sinks, p):
+        cs2 = original(xyz, sinks, p)
+        cs2[10] *= 1.0 + 1e-6
+        return cs2
+
+    monkeypatch.setattr(func, "prescribed_cs2", off)
+    law = chk.check_dump(run / "disc_00000").check("law")
+    assert law.status == "fail" and law.numbers["worst_index"] == 11
+    assert law.numbers["max_rel_deviation"] == pytest.approx(0.5e-6, rel=1e-3)
+
+
+def test_law_floor_fraction_warns(run):
+    dump = read_dump(run / "disc_00000")
+    _, cs2 = _disc_T(dump)
+    cs_min = float(np.sqrt(np.quantile(cs2, 0.4)))
+    law = chk.check_dump(run / "disc_00000", overrides={"cs_min": cs_min}).check("law")
+    expected = int(np.count_nonzero(cs2 <= cs_min * cs_min))
+    assert law.numbers["n_floor"] == expected and law.numbers["floor_fraction"] == pytest.approx(expected / 3000)
+    assert law.status == "warn" and "cs_min floor" in law.message
+    small = chk.check_dump(run / "disc_00000", overrides={"cs_min": float(np.sqrt(cs2.min())) * 1.01}).check("law")
+    assert 0 < small.numbers["n_floor"] < 0.25 * 3000 and small.status == "pass"
+
+
+def test_law_about_sink_isink_and_offset_gas(run):
+    """ieos 6 crafted from the disc sample: the disc moved to x = 4 around sink 1, a second sink at x = -8."""
+    dump = read_dump(run / "disc_00000")
+    x = np.asarray(dump.column("x"), dtype=float) + 4.0
+    sinks = {k: np.array([v[0], v[0]]) for k, v in dump.sinks.items()}
+    sinks["x"] = np.array([4.0, -8.0])
+    sinks["m"] = np.array([1.0, 0.5])
+    six = _variant(dump, header={"ieos": 6, "isink": 1}, sinks=sinks, x=x)
+    rep = chk.check_dump(six, overrides={"ieos": 6})
+    law = rep.check("law")
+    assert law.status == "pass" and law.numbers["centre"] == "sink 1" and law.numbers["centre_xyz"][0] == 4.0
+    assert law.numbers["correlation"] < -0.999
+    # the same gas evaluated as ieos 3 (about the origin): the law still holds there, but the gas is
+    # centred 4 au away: a warning
+    three = chk.check_dump(six, overrides={"ieos": 3}).check("law")
+    assert three.status == "warn" and "not centred" in three.message
+    assert three.numbers["gas_com_offset"] == pytest.approx(4.0, abs=0.3)
+
+
+@pytest.mark.skipif(not (SHARED / "disc_ieos6_isink1" / "disc_00002").exists(), reason="needs ../shared/dumps")
+def test_law_on_the_shared_ieos6_dump():
+    rep = chk.check_dump(SHARED / "disc_ieos6_isink1" / "disc_00002")
+    law = rep.check("law")
+    assert law.status == "pass" and law.numbers["centre"] == "sink 1"
+    assert law.numbers["slope_dlncs_dlnR"] == pytest.approx(-0.35, abs=0.01) and law.numbers["correlation"] < -0.999
+    assert rep.n_gas == 1994
+
+
+def test_stored_values_compared(run):
+    dump = read_dump(run / "disc_00000")
+    T, _ = _disc_T(dump)
+    off = T.copy()
+    off[[1, 2, 3]] *= 1.05
+    bad = chk.check_dump(_variant(dump, temperature=off)).check("stored")
+    assert bad.status == "fail" and bad.numbers["temperature"]["n_over"] == 3
+    assert bad.numbers["temperature"]["max_rel_diff"] == pytest.approx(0.05 / 1.05, rel=1e-9)
+    good = chk.check_dump(_variant(dump, temperature=T * (1 + 1e-9))).check("stored")
+    assert good.status == "pass" and good.numbers["temperature"]["max_rel_diff"] < 1e-8
+    assert chk.check_dump(dump).check("stored").status == "n/a"
 
 
 @pytest.mark.skipif(not (SHARED / "star_ieos12" / "star_00002").exists(), reason="needs ../shared/dumps")
 def test_real_dump_with_stored_values():
-    rep = check_dump(recompute_dump(SHARED / "star_ieos12" / "star_00002"))
-    assert set(rep.stored) == {"pressure", "temperature"}
-    assert 0 < rep.stored["temperature"]["max_rel_diff"] < 1e-2  # Phantom's mid-step values (stored.py)
-    assert rep.verdict == "OK"
+    rep = chk.check_dump(SHARED / "star_ieos12" / "star_00002")
+    st = rep.check("stored")
+    assert st.status == "pass" and set(st.numbers) == {"pressure", "temperature"}
+    assert 0 < st.numbers["temperature"]["max_rel_diff"] < 1e-2
+    assert rep.status == "pass"
 
 
-def test_pipeline_warning_is_a_reason(run):
+def test_header_vs_infile(run):
+    # ieos is the one EOS setting both the header and the .in carry (the other parameters are header-only)
+    text = (run / "disc.in").read_text()
+    (run / "disc.in").write_text(text.replace("ieos =            3", "ieos =            2"))
+    rep = chk.check_dump(run / "disc_00000")
+    hv = rep.check("header_vs_infile")
+    assert hv.status == "warn" and hv.numbers["ieos"] == {"header": 3, "infile": "2", "used": 2}
+    assert rep.ieos == 2 and "disc.in wins" in hv.message
+    assert rep.check("notes") is None  # the pipeline's own warning about it is not repeated
+    (run / "disc.in").write_text(text)
+    assert chk.check_dump(run / "disc_00000").check("header_vs_infile").status == "pass"
+    (run / "disc.in").unlink()
+    assert chk.check_dump(run / "disc_00000").check("header_vs_infile").status == "n/a"
+
+
+def test_needs(run):
     (run / "star.in").unlink()
-    rep = check_dump(recompute_dump(run / "star_00000"))
-    assert rep.verdict == "WARN" and any("no .in file" in r for r in rep.reasons)
-    assert rep.exit_status(True) == EXIT_WARN_STRICT
+    nd = chk.check_dump(run / "star_00000").check("needs")
+    assert nd.status == "warn" and "no .in file" in nd.message
+    dump = read_dump(run / "cbdisc_00000")
+    one = {k: np.asarray(v)[:1] for k, v in dump.sinks.items()}
+    rep = chk.check_dump(_variant(dump, sinks=one))
+    assert rep.check("needs").status == "warn" and "1 sink(s) where the EOS uses 2" in rep.check("needs").message
+    assert chk.check_dump(run / "cbdisc_00000").check("needs").status == "pass"
 
 
-def test_cli_check_folder(run):
+def test_run_level_jump(run):
+    dump = read_dump(run / "disc_00000")
+    a = _variant(dump, name="disc_00000", header={"time": 0.0})
+    b = _variant(dump, name="disc_00001", header={"time": 1.0})
+    c = _variant(dump, name="disc_00002", header={"time": 2.0, "RK2": dump.header["RK2"] * 20.0})
+    reps = chk.check_run([c, a, b])  # any order: compared in time order
+    jumps = {r.dump.name: r.check("jump") for r in reps}
+    assert jumps["disc_00000"].status == "n/a"
+    assert jumps["disc_00001"].status == "pass" and jumps["disc_00001"].numbers["ratios"]["median"] == 1.0
+    j = jumps["disc_00002"]
+    assert j.status == "warn" and j.numbers["previous"] == "disc_00001"
+    assert j.numbers["ratios"]["max"] == pytest.approx(20.0, rel=1e-12) and "x20" in j.message
+    # under the factor: no warning
+    assert chk.check_run([a, c], jump_factor=25.0)[1].check("jump").status == "pass"
+
+
+# ----------------------------------------------------------------------------------------- JSON schema
+def _validate(value, schema, where="$"):
+    """A validator for the subset of JSON Schema docs/check-schema-v1.json uses."""
+    types = schema.get("type")
+    if types is not None:
+        types = [types] if isinstance(types, str) else types
+        py = {"object": dict, "array": list, "string": str, "integer": int, "number": (int, float),
+              "boolean": bool, "null": type(None)}
+        ok = any(isinstance(value, py[t]) and not (t in ("integer", "number") and isinstance(value, bool))
+                 for t in types)
+        assert ok, f"{where}: {value!r} is not {types}"
+    if "enum" in schema:
+        assert value in schema["enum"], f"{where}: {value!r} not in {schema['enum']}"
+    if "const" in schema:
+        assert value == schema["const"], f"{where}: {value!r} != {schema['const']!r}"
+    if isinstance(value, dict):
+        for k in schema.get("required", []):
+            assert k in value, f"{where}: missing {k}"
+        props = schema.get("properties", {})
+        for k, v in value.items():
+            if k in props:
+                _validate(v, props[k], f"{where}.{k}")
+            elif schema.get("additionalProperties") is False:
+                raise AssertionError(f"{where}: unexpected key {k}")
+            elif isinstance(schema.get("additionalProperties"), dict):
+                _validate(v, schema["additionalProperties"], f"{where}.{k}")
+    if isinstance(value, list) and "items" in schema:
+        for i, v in enumerate(value):
+            _validate(v, schema["items"], f"{where}[{i}]")
+
+
+def test_json_output_follows_the_documented_schema(run):
+    _write_bad_star(run)
+    (run / "junk_00001").write_bytes(b"not a dump")
+    res = CliRunner().invoke(cli, ["check", "--json", str(run)])
+    assert res.exit_code == chk.EXIT_UNREADABLE
+    doc = json.loads(res.output)
+    schema = json.loads((DOCS / "check-schema-v1.json").read_text())
+    _validate(doc, schema)
+    assert doc["schema"] == "phantom-eos-check" and doc["schema_version"] == chk.SCHEMA_VERSION == 1
+    by_name = {d["name"]: d for d in doc["dumps"]}
+    assert set(by_name) == {"bad_00000", "cbdisc_00000", "disc_00000", "star_00000", "junk_00001"}
+    assert by_name["junk_00001"]["status"] == "error" and by_name["junk_00001"]["error"]
+    assert by_name["bad_00000"]["status"] == "fail"
+    finite = next(c for c in by_name["bad_00000"]["checks"] if c["name"] == "finite")
+    assert finite["numbers"]["temperature"]["NaN"] == 4
+    assert by_name["disc_00000"]["time"] == {"code": 0.0, "seconds": 0.0, "value": 0.0, "unit": "yr"}
+    # the schema file is the one docs/check.md describes, with the same version
+    assert f"version {chk.SCHEMA_VERSION}" in (DOCS / "check.md").read_text()
+    # the validator itself rejects a wrong document
+    with pytest.raises(AssertionError):
+        _validate({**doc, "schema_version": "1"}, schema)
+
+
+# ------------------------------------------------------------------------------------------ exit status
+def test_exit_status_pass_and_fail(run):
     res = CliRunner().invoke(cli, ["check", str(run)])
-    assert res.exit_code == 0, res.output
+    assert res.exit_code == chk.EXIT_OK, res.output
     lines = res.output.splitlines()
     assert [x.split(":")[0] for x in lines[:3]] == ["cbdisc_00000", "disc_00000", "star_00000"]
-    assert all(": OK" in x for x in lines[:3])
-    assert "verdict: OK" in res.output and "cs_min floor" in res.output
+    assert all(": PASS" in x for x in lines[:3]) and "[pass] law" in res.output
     brief = CliRunner().invoke(cli, ["check", "--brief", str(run)])
     assert brief.exit_code == 0 and len(brief.output.splitlines()) == 3
+    bad = _write_bad_star(run)
+    res = CliRunner().invoke(cli, ["check", "--brief", str(bad), str(run / "disc_00000")])
+    assert res.exit_code == chk.EXIT_FAILED and res.output.startswith("bad_00000: FAIL") and "4 NaN" in res.output
+    res = CliRunner().invoke(cli, ["check", "--brief", str(run / "disc_00000"), "--tmax", "50"])
+    assert res.exit_code == chk.EXIT_FAILED and "temperature fail" in res.output
 
 
-def test_cli_check_exit_status(run):
-    bad = _bad_star(run)
-    res = CliRunner().invoke(cli, ["check", str(bad), str(run / "disc_00000")])
-    assert res.exit_code == 0, res.output
-    assert res.output.splitlines()[0].startswith("bad_00000: WARN") and "4 NaN" in res.output
-    res = CliRunner().invoke(cli, ["check", "--strict", str(bad), str(run / "disc_00000")])
-    assert res.exit_code == EXIT_HARD
+def test_exit_status_strict_counts_warnings(run):
     (run / "star.in").unlink()
-    res = CliRunner().invoke(cli, ["check", "--strict", str(run / "star_00000")])
-    assert res.exit_code == EXIT_WARN_STRICT and "no .in file" in res.output
-    assert CliRunner().invoke(cli, ["check", str(run / "star_00000")]).exit_code == 0
+    res = CliRunner().invoke(cli, ["check", "--brief", str(run / "star_00000")])
+    assert res.exit_code == 0 and "WARN" in res.output
+    res = CliRunner().invoke(cli, ["check", "--brief", "--strict", str(run / "star_00000")])
+    assert res.exit_code == chk.EXIT_FAILED
 
 
-def test_cli_check_errors_one_line_and_batch_continues(run):
+@pytest.mark.parametrize("args", [["check", "{run}/disc_00000", "--set", "mu"], ["check"],
+                                  ["check", "{run}/disc_00000", "--tmin", "abc"], ["check", "{run}/empty"],
+                                  ["check", "{run}/disc_00000", "--jump-factor", "1"]])
+def test_exit_status_usage_errors(run, args):
+    (run / "empty").mkdir()
+    res = CliRunner().invoke(cli, [a.format(run=run) for a in args])
+    assert res.exit_code == chk.EXIT_USAGE, res.output
+    assert "Traceback" not in res.output
+
+
+def test_exit_status_unreadable_wins_over_failed(run):
+    bad = _write_bad_star(run)
     (run / "junk_00001").write_bytes(b"not a dump at all")
-    res = CliRunner().invoke(cli, ["check", str(run / "missing_00000"), str(run / "junk_00001"),
-                                   str(run / "disc_00000"), "--brief"])
-    assert res.exit_code == EXIT_HARD
+    res = CliRunner().invoke(cli, ["check", "--brief", str(run / "missing_00000"), str(run / "junk_00001"),
+                                   str(bad), str(run / "disc_00000")])
+    assert res.exit_code == chk.EXIT_UNREADABLE
     assert "Traceback" not in res.output
     lines = res.output.splitlines()
-    assert len(lines) == 3
+    assert len(lines) == 4
     assert lines[0].startswith("missing_00000: ERROR") and "no such file" in lines[0]
     assert lines[1].startswith("junk_00001: ERROR")
-    assert lines[2].startswith("disc_00000: OK")
-    res = CliRunner().invoke(cli, ["check", str(run / "disc_00000"), "--set", "mu"])
-    assert res.exit_code != 0 and "Traceback" not in res.output
-    assert len([x for x in res.output.splitlines() if x.strip()]) == 1
+    assert lines[2].startswith("bad_00000: FAIL") and lines[3].startswith("disc_00000: PASS")
+    # an EOS that cannot be evaluated (ieos 6 without sinks) is 'could not be evaluated' too
+    res = CliRunner().invoke(cli, ["check", "--brief", str(run / "star_00000"), "--set", "ieos=6"])
+    assert res.exit_code == chk.EXIT_UNREADABLE and "ERROR" in res.output
+
+
+def test_help_documents_the_exit_statuses():
+    res = CliRunner().invoke(cli, ["check", "--help"])
+    assert res.exit_code == 0
+    for code in ("0  every check passed", "1  a check failed", "2  usage error", "3  a dump could not be read"):
+        assert code in res.output
+    assert "--json" in res.output and "--tmin" in res.output and "--strict" in res.output

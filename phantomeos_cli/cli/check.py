@@ -4,56 +4,81 @@ from __future__ import annotations
 
 import click
 
-from .options import expand_dumps, library_errors, parameter_options
+from .options import expand_dumps, parameter_options
+
+
+def _runs(files) -> list[list]:
+    """Dumps grouped into runs: same folder and prefix (disc_00000, disc_00001 -> one run), in order."""
+    runs: dict = {}
+    for f in files:
+        runs.setdefault((f.parent, f.name.rsplit("_", 1)[0]), []).append(f)
+    return list(runs.values())
 
 
 @click.command()
 @click.argument("dumps", nargs=-1, required=True, type=click.Path())
-@click.option("--units", "units_system", type=click.Choice(["code", "cgs"]), default="code", show_default=True,
-              help="Units of the reported min/median/max (temperature is always K).")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print the report as JSON (schema phantom-eos-check, version in 'schema_version'; "
+                   "docs/check.md) instead of text.")
+@click.option("--tmin", type=float, default=None, metavar="K",
+              help="Lowest plausible temperature [K]. Default: the EOS family's (e.g. 2.7 K for ideal gas).")
+@click.option("--tmax", type=float, default=None, metavar="K",
+              help="Highest plausible temperature [K]. Default: the EOS family's (e.g. 1e10 K for ideal gas).")
+@click.option("--jump-factor", type=click.FloatRange(min=1.0, min_open=True), default=10.0, show_default=True,
+              help="Run level: warn when a T statistic changes by this factor between consecutive dumps.")
 @click.option("--brief", is_flag=True, help="Only the one-line summary per dump.")
 @parameter_options
-@library_errors
-def check(dumps, units_system, brief, infile, set_, tables, strict):
+def check(dumps, as_json, tmin, tmax, jump_factor, brief, infile, set_, tables, strict):
     """Sanity-check the recomputed temperatures, pressures and sound speeds of each DUMP.
 
-    DUMPS are files or folders of dumps. Prints one summary line per dump (OK, or WARN with the
-    reasons), then the details: NaN/inf/negative/zero counts and min/median/max of each
-    quantity, particles at the EOS's floor (cs_min of the locally isothermal discs), flagged particles and, when
-    the dump stores pressure or temperature, the worst relative difference stored vs recomputed.
+    DUMPS are files or folders of dumps (a folder is a run: dumps with the same prefix are
+    compared in time order). Per dump: a status per check and the numbers behind it, and the
+    dump's time in code and physical units. Checks: finite (NaN/inf), negative, flagged
+    particles (counts, index and radius ranges), temperature within [tmin, tmax], units (T needs
+    physical units), law (locally isothermal EOS: cs against the prescribed law about the EOS's
+    centre, the cs_min floor), stored vs recomputed P and T, header vs .in, the EOS's needs, and
+    over a run the jumps of the T statistics. docs/check.md gives every threshold.
 
     \b
-    Exit status: 0 when every dump is OK or only has warnings; 1 when a dump cannot be read or
-    computed. With --strict: 1 also for NaN or inf in the outputs, 3 for other warnings.
+    Exit status:
+      0  every check passed (warnings allowed)
+      1  a check failed: NaN/inf, negative T or cs, T outside [tmin, tmax], stored vs
+         recomputed beyond tolerance, cs off the prescribed law (with --strict: also warnings)
+      2  usage error (bad option or argument)
+      3  a dump could not be read or evaluated (wins over 1)
     """
-    from ..analysis.check import EXIT_HARD, check_dump
+    import json
+
+    from ..analysis.check import check_run, exit_status, to_json
     from ..errors import PhantomEOSError
     from ..params import parse_set_options
-    from ..pipeline import recompute_dump
 
-    overrides = parse_set_options(set_)
-    files = expand_dumps(dumps)
-    reports, status = [], 0
-    for f in files:
-        try:
-            dr = recompute_dump(f, infile=infile, overrides=overrides, tables=tables, strict=False)
-        except (PhantomEOSError, OSError) as exc:
-            msg = str(exc) if isinstance(exc, PhantomEOSError) else f"{exc.filename or f}: {exc.strerror or exc}"
-            click.echo(f"{f.name}: ERROR  {msg}")
-            status = max(status, EXIT_HARD)
-            continue
-        rep = check_dump(dr, system=units_system)
-        reports.append(rep)
-        click.echo(rep.summary_line())
-        code = rep.exit_status(strict)
-        status = EXIT_HARD if EXIT_HARD in (status, code) else max(status, code)
-    if not brief:
+    try:
+        overrides = parse_set_options(set_)
+    except PhantomEOSError as exc:
+        raise click.UsageError(str(exc)) from None
+    try:
+        files = expand_dumps(dumps)
+    except click.ClickException as exc:
+        raise click.UsageError(exc.message) from None
+    reports = []
+    for run in _runs(files):
+        reports += check_run(run, jump_factor=jump_factor, infile=infile, overrides=overrides, tables=tables,
+                             tmin=tmin, tmax=tmax)
+    status = exit_status(reports, strict)
+    if as_json:
+        click.echo(json.dumps(to_json(reports, strict), indent=1, allow_nan=False))
+    else:
         for rep in reports:
-            click.echo("")
-            click.echo("\n".join(rep.detail_lines()))
+            click.echo(rep.summary_line())
+        if not brief:
+            for rep in reports:
+                click.echo("")
+                click.echo("\n".join(rep.detail_lines()))
     if status:
         click.get_current_context().exit(status)
 
+
 for p in check.params:  # the shared --strict means something else for a check
     if p.name == "strict":
-        p.help = "Non-zero exit for problems: 1 for NaN or inf in the outputs, 3 for other warnings."
+        p.help = "Count warnings as failures (exit 1)."

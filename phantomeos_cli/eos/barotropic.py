@@ -160,7 +160,7 @@ def branch_index(rho: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
 
 @register(8, "barotropic (star formation)", yields=("pressure", "sound_speed", "temperature", "gamma"),
           parameters=(POLYK, POLYK2, DRHOCRIT0, RHOCRIT0, RHOCRIT1, RHOCRIT2, RHOCRIT3, RHOCRIT4,
-                      GAMMA1, GAMMA2, GAMMA3, GAMMA4, MU))
+                      GAMMA1, GAMMA2, GAMMA3, GAMMA4, MU), temperature_range=(2.7, 1e10))
 def barotropic(state: EOSState, p) -> dict:
     """eos.f90 case(8): get_eos_barotropic after init_eos_barotropic."""
     s = barotropic_setup(p, state.units.unit_density)

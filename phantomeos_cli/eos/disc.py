@@ -38,7 +38,7 @@ def _r2_from(xyz: np.ndarray, cx: float = 0.0, cy: float = 0.0, cz: float = 0.0)
     return dx * dx + dy * dy + dz * dz
 
 
-_DISC = dict(geometry="disc", floor="cs_min")
+_DISC = dict(geometry="disc", floor="cs_min", temperature_range=(2.7, 1e10))
 
 
 @register(3, "locally isothermal disc (about the origin)", needs=("xyz",), yields=_YIELDS, parameters=_PARAMS,
@@ -121,3 +121,55 @@ def farris_binary(state: EOSState, p) -> dict:
     if k == 1:
         out["warnings"] = ["ieos=14 with one sink: Phantom uses a zero-mass second sink at the origin; so do we"]
     return out
+
+
+# -- the prescribed laws, as pure functions of position (checks and plots compare the recomputed values
+# with them, and draw them as lines): cs^2 before the cs_min floor, code units.  They restate the
+# formulas above independently of the model functions (which stay the compiled path's reference).
+
+def _sink_rows(sinks) -> np.ndarray:
+    return np.zeros((0, 4)) if sinks is None else np.asarray(sinks, dtype=float).reshape(-1, 4)
+
+
+def prescribed_cs2_origin(xyz, sinks, p) -> np.ndarray:
+    """ieos 3: cs^2 = polyk r^(-2q), r spherical from the origin."""
+    with np.errstate(divide="ignore", over="ignore"):
+        return p.polyk * np.power(_r2_from(np.asarray(xyz, dtype=float)), -p.qfacdisc)
+
+
+def prescribed_cs2_sink(xyz, sinks, p) -> np.ndarray:
+    """ieos 6: cs^2 = polyk r^(-2q), r spherical from sink isink."""
+    s = _sink_rows(sinks)
+    c = s[effective_isink(p.isink, s.shape[0]) - 1, :3]
+    with np.errstate(divide="ignore", over="ignore"):
+        return p.polyk * np.power(_r2_from(np.asarray(xyz, dtype=float), *c), -p.qfacdisc)
+
+
+def _farris_cs2(xyz, s: np.ndarray, p) -> np.ndarray:
+    xyz = np.asarray(xyz, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        mass_r = sum((m / np.sqrt(_r2_from(xyz, x, y, z)) for x, y, z, m in s), np.zeros(xyz.shape[0]))
+        return p.polyk * (mass_r / s[:, 3].sum()) ** (2 * p.qfacdisc)
+
+
+def prescribed_cs2_farris_all(xyz, sinks, p) -> np.ndarray:
+    """ieos 13: cs^2 = polyk (sum m_i/r_i / sum m_i)^(2q) over every sink."""
+    return _farris_cs2(xyz, _sink_rows(sinks), p)
+
+
+def prescribed_cs2_farris_binary(xyz, sinks, p) -> np.ndarray:
+    """ieos 14: as ieos 13 over sinks 1 and 2 (a missing second sink: zero mass at the origin)."""
+    s = np.zeros((2, 4))
+    rows = _sink_rows(sinks)[:2]
+    s[:rows.shape[0]] = rows
+    return _farris_cs2(xyz, s, p)
+
+
+locally_isothermal.prescribed_cs2 = prescribed_cs2_origin
+locally_isothermal.law_text = r"$c_s^2 = K\,r^{-2q}$, r from the origin"
+locally_isothermal_sink.prescribed_cs2 = prescribed_cs2_sink
+locally_isothermal_sink.law_text = r"$c_s^2 = K\,r^{-2q}$, r from sink isink"
+farris_nsinks.prescribed_cs2 = prescribed_cs2_farris_all
+farris_nsinks.law_text = r"$c_s^2 = K\,(\sum m_i/r_i\,/\sum m_i)^{2q}$, all sinks"
+farris_binary.prescribed_cs2 = prescribed_cs2_farris_binary
+farris_binary.law_text = r"$c_s^2 = K\,(\sum m_i/r_i\,/\sum m_i)^{2q}$, sinks 1 and 2"

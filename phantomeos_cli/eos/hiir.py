@@ -95,7 +95,7 @@ HII_STORED_T = ParamSpec(
 
 @register(21, "HII region two-temperature, isothermal (ionised iff stored T == 1e4 K)",
           needs=("temperature",), yields=("pressure", "sound_speed", "temperature"),
-          parameters=(POLYK, MU, HII_STORED_T))
+          parameters=(POLYK, MU, HII_STORED_T), temperature_range=(2.7, 1e10))
 def hiir_isothermal(state: EOSState, p) -> dict:
     """eos.f90 case(21): get_eos_HIIR_iso.
 
@@ -135,7 +135,7 @@ def hiir_isothermal(state: EOSState, p) -> dict:
 
 
 @register(22, "HII region two-temperature, adiabatic (ionised iff u == uIon)", needs=("u",),
-          yields=("pressure", "sound_speed", "temperature"), parameters=(GAMMA, MU, UION))
+          yields=("pressure", "sound_speed", "temperature"), parameters=(GAMMA, MU, UION), temperature_range=(2.7, 1e10))
 def hiir_adiabatic(state: EOSState, p) -> dict:
     """eos.f90 case(22): get_eos_HIIR_adiab (with u; Phantom segfaults without)."""
     if state.u is None:  # compute() already checks needs; kept for direct calls

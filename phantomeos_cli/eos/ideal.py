@@ -42,7 +42,8 @@ def _ideal(state: EOSState, p) -> dict:
     return out
 
 
-_KW = dict(optional=("u",), yields=("pressure", "sound_speed", "temperature"), parameters=(GAMMA, _POLYK_OPT, MU))
+_KW = dict(optional=("u",), yields=("pressure", "sound_speed", "temperature"), parameters=(GAMMA, _POLYK_OPT, MU),
+           temperature_range=(2.7, 1e10))
 ideal_gas = register(2, "ideal gas (adiabatic) / polytrope", **_KW)(_ideal)
 
 

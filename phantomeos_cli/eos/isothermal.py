@@ -10,7 +10,7 @@ from .common import GAMMA, MU, POLYK, sqrt_nowarn, temperature_from_ponrho
 from .registry import EOSState, register
 
 
-@register(1, "isothermal", yields=("pressure", "sound_speed", "temperature"), parameters=(POLYK, MU))
+@register(1, "isothermal", yields=("pressure", "sound_speed", "temperature"), parameters=(POLYK, MU), temperature_range=(2.7, 1e10))
 def isothermal(state: EOSState, p) -> dict:
     """P/rho = polyk; cs = sqrt(polyk); T = temperature_coef mu polyk (case 1)."""
     n = state.rho.shape[0]
@@ -21,7 +21,8 @@ def isothermal(state: EOSState, p) -> dict:
     return out
 
 
-@register(4, "GR isothermal", yields=("pressure", "sound_speed", "temperature"), parameters=(POLYK, GAMMA, MU))
+@register(4, "GR isothermal", yields=("pressure", "sound_speed", "temperature"), parameters=(POLYK, GAMMA, MU),
+          temperature_range=(2.7, 1e13))
 def gr_isothermal(state: EOSState, p) -> dict:
     """u = polyk held constant: P/rho = (gamma-1) polyk; cs = sqrt(P/rho / (1 + polyk)) (case 4).
 

@@ -77,7 +77,8 @@ def _max_nan_propagating(a, b):
 @register(7, "vertically stratified locally isothermal disc", needs=("xyz",),
           yields=("pressure", "sound_speed", "temperature"),
           parameters=(POLYK, POLYK2, QFACDISC, QFACDISC2, ISTRAT, ALPHA_Z, BETA_Z, Z0, CS_MIN, MU),
-          centre="origin", geometry="disc", floor="cs_min", phantom_routine="eos_stratified.f90: get_eos_stratified")
+          centre="origin", geometry="disc", floor="cs_min", phantom_routine="eos_stratified.f90: get_eos_stratified",
+          temperature_range=(2.7, 1e10))
 def stratified(state: EOSState, p) -> dict:
     """eos.f90 case(7): get_eos_stratified, then the cs_min floor."""
     xyz = state.xyz
@@ -90,3 +91,15 @@ def stratified(state: EOSState, p) -> dict:
     if "temperature" in state.quantities:
         out["temperature"] = temperature_from_ponrho(ponrho, p.mu, state.units)
     return out
+
+
+def prescribed_cs2(xyz, sinks, p) -> np.ndarray:
+    """The prescribed law as a function of position (cs^2 before the cs_min floor), for checks and plots."""
+    xyz = np.asarray(xyz, dtype=float)
+    return stratified_cs2(xyz[:, 0], xyz[:, 1], xyz[:, 2], istrat=p.istrat, polyk=p.polyk, polyk2=p.polyk2,
+                          qfacdisc=p.qfacdisc, qfacdisc2=p.qfacdisc2, alpha_z=p.alpha_z, beta_z=p.beta_z,
+                          z0=p.z0)[0]
+
+
+stratified.prescribed_cs2 = prescribed_cs2
+stratified.law_text = r"stratified $c_s^2(R, z)$, mid-plane $K\,R^{-2q}$"

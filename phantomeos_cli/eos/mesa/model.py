@@ -288,7 +288,7 @@ def check_composition(X: float, Z: float) -> None:
 
 
 @register(10, "MESA tabulated EOS (gas + radiation + ionisation)", needs=("u", "tables"),
-          yields=("pressure", "sound_speed", "temperature", "gamma", "mu"), parameters=(X_H, Z_METAL),
+          yields=("pressure", "sound_speed", "temperature", "gamma", "mu"), parameters=(X_H, Z_METAL), temperature_range=(2.7, 1e10),
           tolerance=1e-14)  # a one-off developer check against Phantom's own routines gave <= 6e-16 (not part of the repo)
 def mesa_eos(state: EOSState, p) -> dict:
     """eos.f90 case(10): P, T, Gamma1 from the MESA (rho, u) tables at composition (X, Z)."""

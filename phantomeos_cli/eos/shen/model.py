@@ -213,7 +213,8 @@ def get_table(tables_dir=None) -> ShenTable:
 
 
 @register(16, "Shen (2012) NL3 nuclear EOS (neutron stars; table; u slot holds T [K])",
-          optional=("u", "tables"), yields=("pressure", "sound_speed", "temperature"), tolerance=1e-12)
+          optional=("u", "tables"), yields=("pressure", "sound_speed", "temperature"), tolerance=1e-12,
+          temperature_range=(2.7, 8.7e11))
 def shen_nl3(state: EOSState, p) -> dict:
     """eos.f90 case(16): P and cs from the Shen NL3 table at Y_p = 0.05, with T [K] = eni."""
     rho = state.rho

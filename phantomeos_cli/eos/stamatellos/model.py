@@ -183,7 +183,8 @@ def getintenerg_opdep(tab: LombardiTable, T, rho_cgs) -> np.ndarray:
 
 
 @register(24, "Stamatellos/Lombardi tabulated EOS with opacities (table)", needs=("u",), optional=("tables",),
-          yields=("pressure", "sound_speed", "temperature", "mu"), parameters=(EOS_FILE,), tolerance=1e-13)
+          yields=("pressure", "sound_speed", "temperature", "mu"), parameters=(EOS_FILE,), tolerance=1e-13,
+          temperature_range=(2.7, 1e10))
 def stamatellos(state: EOSState, p) -> dict:
     """eos.f90 case(24): T, mu, opacities from the (rho, u) table; P = kB rho T/(mu m_H)."""
     tab = get_table(p.eos_file, state.extra.get("tables"))
