@@ -3,9 +3,9 @@ the factor from code units to it.
 
 Conversions go through :mod:`unyt` from the cgs factors of :mod:`phantomeos_cli.units` (udist,
 utime, unit_density, ... as Phantom's ``set_units`` derives them), so a length in au is
-``x * udist / au_in_cm`` with unyt's (IAU) au.  Phantom's own au (1.496e13 cm) and solar radius
-(6.9595e10 cm) differ from the IAU values by 1.4e-5 and 6.5e-4: a disc set up with R_in = 1
-(Phantom au) is shown at 1.0000142 au.
+``x * udist / au_in_cm`` with unyt's au (1.4959787075e13 cm) and solar radius (6.955e10 cm).  Phantom's
+own au (1.496e13 cm) and solar radius (6.9595e10 cm) differ from them by 1.4e-5 and 6.5e-4: a disc set up
+with R_in = 1 (Phantom au) is shown at 1.0000142 au.
 
 Choices (one per dump, the same for every dump of a run since they depend on the header only):
 

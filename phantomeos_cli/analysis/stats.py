@@ -159,6 +159,29 @@ class RunningStats:
         b = int(np.searchsorted(np.cumsum(self._pos), k, side="right"))
         return float(np.clip(_bin_centre(b), self.min, self.max))
 
+    def quantile(self, q: float) -> float:
+        """The ``q`` quantile (0..1) of the finite values, from the same histogram as :attr:`median`
+        (the centre of the bin holding rank floor(q (n - 1)), within :data:`MEDIAN_RTOL`)."""
+        nf = self.n_finite
+        if nf == 0:
+            return math.nan
+        if self.min == self.max:
+            return self.min
+        if not self.with_median:
+            return math.nan
+        k = int(math.floor(min(max(float(q), 0.0), 1.0) * (nf - 1)))
+        nneg = int(self._neg.sum())
+        if k < nneg:
+            c = np.cumsum(self._neg[::-1])
+            b = _NBINS - 1 - int(np.searchsorted(c, k, side="right"))
+            return float(np.clip(-_bin_centre(b), self.min, self.max))
+        k -= nneg
+        if k < self.n_zero:
+            return 0.0
+        k -= self.n_zero
+        b = int(np.searchsorted(np.cumsum(self._pos), k, side="right"))
+        return float(np.clip(_bin_centre(b), self.min, self.max))
+
     def as_dict(self) -> dict:
         """JSON-ready numbers (NaN/inf as None)."""
         def clean(x):

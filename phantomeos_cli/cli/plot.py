@@ -1,55 +1,89 @@
-"""``phantom-eos plot``: a PNG of a recomputed quantity (a thin wrapper over :mod:`phantomeos_cli.analysis.plots`)."""
+"""``phantom-eos plot``: PNGs of recomputed quantities (a thin wrapper over :mod:`phantomeos_cli.analysis.plots`)."""
 from __future__ import annotations
+
+import re
 
 import click
 
-from .options import RegistryHelpOption, library_errors, parameter_options
+from .options import expand_dumps, library_errors, parameter_options
 
 PLOT_QUANTITY_CHOICES = ("temperature", "pressure", "sound_speed", "density")
+KIND_CHOICES = ("profile", "hist", "phase", "map", "history")
+
+
+def _size(ctx, param, value):
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", value or "")
+    if not m or not (16 <= int(m.group(1)) <= 10000 and 16 <= int(m.group(2)) <= 10000):
+        raise click.BadParameter(f"{value!r}: give WIDTHxHEIGHT in pixels, e.g. 800x550")
+    return int(m.group(1)), int(m.group(2))
 
 
 @click.command()
-@click.argument("dump", type=click.Path())
+@click.argument("dumps", nargs=-1, required=True, type=click.Path())
+@click.option("--kind", type=click.Choice(KIND_CHOICES), default="profile", show_default=True,
+              help="profile: against radius from the EOS's centre, binned median and 16-84 band, the prescribed "
+                   "law of locally isothermal EOS, sinks marked; hist: histogram; phase: mass-weighted "
+                   "density-T (or -P) diagram; map: SPH cross-section through the centre (sarracen); history: "
+                   "T statistics against time over the dumps of a run.")
 @click.option("-q", "--quantity", type=click.Choice(PLOT_QUANTITY_CHOICES), default="temperature",
-              show_default=True, help="What to plot (density is the gas density the EOS used).")
-@click.option("--kind", type=click.Choice(["profile", "hist"]), default="profile", show_default=True,
-              help="profile: against radius, binned median, 16-84 percentile band and the particles; "
-                   "hist: histogram of the values.")
+              show_default=True, help="What to plot (density is the gas density the EOS used; phase: T or P).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), default=None,
-              help="PNG file to write. Default: DUMP.QUANTITY.KIND.png beside the dump.")
-@click.option("--units", "units_system", type=click.Choice(["code", "cgs"]), default="code", show_default=True,
-              help="Units of the axes (temperature is always K).")
-@click.option("--radius", "geometry", type=click.Choice(["spherical", "cylindrical"]), default=None,
-              cls=RegistryHelpOption, predicate=lambda m: m.geometry == "disc",
-              help_template="Radius for profiles, from the origin. Default: cylindrical R for discs (dumps with "
-                            "sinks, or ieos {ieos}), spherical r otherwise.")
+              help="PNG file to write. Default: DUMP.QUANTITY.KIND.png beside the dump (history: PREFIX.temperature."
+                   "history.png). Only with one dump, or with --kind history.")
+@click.option("--data", type=click.Path(dir_okay=False), default=None,
+              help="Also write the numbers drawn as CSV (bin edges and statistics, histogram counts, phase cells, "
+                   "map pixels, or the T statistics per dump).")
+@click.option("--units", "units_system", type=click.Choice(["physical", "cgs", "code"]), default="physical",
+              show_default=True, help="physical: au for discs, solar radii for stars, yr/d/h, g/cm^3, dyn/cm^2, "
+                                      "km/s (code units for a dump in units of 1); cgs; code. T is always K.")
+@click.option("--centre", default=None, metavar="x,y,z|sinkN|com",
+              help="Centre of profiles and maps. Default: the EOS's own (the origin, sink isink, the sinks' centre "
+                   "of mass for ieos 13/14). com: the sinks' centre of mass (the gas's without sinks).")
+@click.option("--axis", type=click.Choice(["x", "y", "z", "R", "r"]), default=None,
+              help="Profile axis: cylindrical R or spherical r about the centre, or a coordinate. Default: R for "
+                   "discs, x (y, z) for shock tubes, r otherwise.")
+@click.option("--column", is_flag=True, help="map: the density-weighted column average along z instead of a slice.")
+@click.option("--size", default="800x550", show_default=True, callback=_size, metavar="WxH",
+              help="PNG size in pixels.")
+@click.option("--dpi", type=click.IntRange(10, 600), default=100, show_default=True, help="PNG resolution.")
 @parameter_options
 @library_errors
-def plot(dump, quantity, kind, output, units_system, geometry, infile, set_, tables, strict):
-    """Plot the recomputed QUANTITY of DUMP as a PNG (profile against radius, or histogram).
+def plot(dumps, kind, quantity, output, data, units_system, centre, axis, column, size, dpi, infile, set_, tables,
+         strict):
+    """Plot the recomputed QUANTITY of each DUMP (or of the dumps in a folder) as a PNG.
 
-    Axes are logarithmic where the values span a factor 10 or more (1st to 99th percentile)
-    and are all positive. Particles with NaN or infinite values are left out and counted in
-    the title. The PNG is written atomically and never over an input.
+    Titles name the dump, its time (physical units where the dump has them), ieos and the EOS;
+    axes say their units and are logarithmic where the values span a factor 10 or more; a
+    near-constant quantity is shown with its value, never an axis offset. Particles with NaN or
+    infinite values are left out and counted in the title. PNG and CSV files are written
+    atomically and never over an input.
 
     \b
     Examples:
       phantom-eos plot disc_00100                       # disc_00100.temperature.profile.png
-      phantom-eos plot star_00010 -q pressure --units cgs --kind hist -o P.png
+      phantom-eos plot disc_00100 --kind map --data T.csv
+      phantom-eos plot star_00010 -q pressure --kind phase -o P.png
+      phantom-eos plot run/ --kind history              # run/disc.temperature.history.png
     """
-    from ..params import parse_set_options
-    from ..pipeline import recompute_dump
     from ..analysis.plots import plot as make_plot
+    from ..params import parse_set_options
 
     overrides = parse_set_options(set_)
-    qs = None if quantity == "density" else [quantity]
-    dr = recompute_dump(dump, infile=infile, overrides=overrides, quantities=qs, tables=tables, strict=strict)
-    out, info = make_plot(dr, output, kind=kind, quantity=quantity, system=units_system, geometry=geometry)
-    name = dr.dump.path.name
-    for w in dr.warnings:
-        click.echo(f"warning: {name}: {w}", err=True)
-    for reason, count in dr.result.flags.items():
-        click.echo(f"warning: {name}: {count} particle(s): {reason}", err=True)
-    what = f"{quantity} against {info['geometry']} radius" if kind == "profile" else f"histogram of {quantity}"
-    ex = ", ".join(f"{v} {k}" for k, v in info["excluded"].items()) or "none"
-    click.echo(f"{name}: {what}, {info['n_shown']} particles shown (excluded: {ex}) -> {out}")
+    files = expand_dumps(dumps)
+    common = dict(kind=kind, quantity=quantity, system=units_system, centre=centre, axis=axis, size=size, dpi=dpi,
+                  column=column, infile=infile, overrides=overrides, tables=tables)
+    if kind == "history":
+        out, info = make_plot(files, output, data=data, **common)
+        click.echo(f"T statistics of {info['n_dumps']} dump(s) against time [{info['time_unit']}] -> {out}"
+                   + (f"; data -> {info['data_path']}" if info.get("data_path") else ""))
+        return
+    if len(files) > 1 and (output or data):
+        raise click.UsageError("-o and --data name one file: give one dump (or --kind history)")
+    for f in files:
+        out, info = make_plot(f, output, data=data, **common)
+        ex = ", ".join(f"{v} {k}" for k, v in info["excluded"].items()) or "none"
+        what = {"profile": f"{quantity} against {info.get('axis')} about {info.get('centre')}",
+                "hist": f"histogram of {quantity}", "phase": f"density-{quantity} phase diagram",
+                "map": f"{quantity} map"}[kind]
+        click.echo(f"{f.name}: {what}, {info['n_shown']} particles shown (excluded: {ex}) -> {out}"
+                   + (f"; data -> {info['data_path']}" if info.get("data_path") else ""))
