@@ -133,8 +133,8 @@ def test_negative_values_fail(run, monkeypatch):
 
     original = pipeline.Plan.evaluate
 
-    def negated(self, chunk):
-        out = original(self, chunk)
+    def negated(self, chunk, keep=None):
+        out = original(self, chunk, keep)
         out.result["sound_speed"][:5] *= -1
         return out
 

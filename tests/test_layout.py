@@ -71,7 +71,8 @@ def test_the_runtime_never_imports_the_oracles():
         assert "oracles" not in re.findall(r"^\s*(?:from|import)\s+([\w.]+)", text, re.M), f
 
 
-IEOS_LIST = re.compile(r"\{\s*3\s*,\s*6\s*,\s*7|\(\s*3\s*,\s*6\s*,\s*7|ieos\s+in\s+\(|ieos\)?\s*(?:==|in)\s*[\[{(]?\d")
+IEOS_LIST = re.compile(r"\{\s*3\s*,\s*6\s*,\s*7|\(\s*3\s*,\s*6\s*,\s*7|\bieos\s+in\s+[\[{(]"
+                       r"|(?<!len\()\b(?:\w+\.)?ieos\)?\s*(?:==|!=)\s*\d")
 
 
 @pytest.mark.parametrize("sub", ["analysis", "cli", "io"])
