@@ -227,6 +227,20 @@ def box_expression(spec: str) -> str:
     return " and ".join(f"({parts[2 * i]}) <= {a} < ({parts[2 * i + 1]})" for i, a in enumerate(axes))
 
 
+def box_window(spec: str, udist: float = 1.0) -> tuple:
+    """The (xmin, xmax, ymin, ymax) of a --box in code units (``udist``: the dump's length unit, cm)."""
+    box_expression(spec)  # the same one-line errors
+    out = []
+    for p in [p.strip() for p in str(spec).split(",")][:4]:
+        m = re.fullmatch(r"([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*([A-Za-z]*)", p)
+        unit = m.group(2).lower()
+        if unit and udist == 1.0:
+            raise ParameterError(f"--box {spec!r} gives a length unit but the dump is in units of 1 (udist = 1): "
+                                 f"give plain numbers in code units")
+        out.append(float(m.group(1)) * (LENGTH_UNITS[unit] / udist if unit else 1.0))
+    return tuple(out)
+
+
 def combine(select: str | None, box: str | None) -> Selection | None:
     """The selection of ``--select`` and ``--box`` together (both must hold), or None."""
     texts = [t for t in ((f"({select})" if select else None), (box_expression(box) if box else None)) if t]

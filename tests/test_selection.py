@@ -204,3 +204,46 @@ def test_lazy_iterative_eos_computes_its_outputs_together(tmp_path):
     lazy["pressure"]
     lazy["gamma"]
     assert len(lazy.evaluations) == 1 and set(lazy.evaluations[0]) >= {"pressure", "temperature", "gamma"}
+
+
+def test_map_evaluates_only_the_window_and_says_how_many(tmp_path, monkeypatch):
+    """plot --kind map: the window's particles and those within 2h of it are the only ones given to the
+    EOS (counted by a spy on the model), and the title/CLI line say how many of the dump's were used."""
+    import dataclasses
+
+    from phantomeos_cli.analysis.plots import plot
+    from phantomeos_cli.eos import registry
+
+    evaluated = []
+    m3 = registry.get_model(3)
+
+    def spy(state, p):
+        evaluated.append(state.n)
+        return m3.func(state, p)
+
+    monkeypatch.setitem(registry._REGISTRY, 3, dataclasses.replace(m3, func=spy))
+    png, info = plot(SAMPLES / "disc_00000", tmp_path / "m.png", kind="map", window=(0.0, 10.0, 0.0, 10.0),
+                     size=(300, 240), dpi=50)
+    from phantomeos_cli.io.read import read_dump
+
+    d = read_dump(SAMPLES / "disc_00000")
+    x, y, h = (np.asarray(d.column(c), dtype=float) for c in ("x", "y", "h"))
+    want = (x >= -2 * h) & (x <= 10 + 2 * h) & (y >= -2 * h) & (y <= 10 + 2 * h)
+    assert sum(evaluated) == info["n_evaluated"] == int(want.sum()) < 3000 and info["n_gas"] == 3000
+    res = CliRunner().invoke(cli, ["plot", str(SAMPLES / "disc_00000"), "--kind", "map", "--box", "0,10au,0,10au",
+                                   "-o", str(tmp_path / "m2.png"), "--size", "300x240", "--dpi", "50"])
+    assert res.exit_code == 0, res.output
+    assert f"of 3000 (EOS evaluated for the {int(want.sum())} within 2h of the window)" in res.output
+
+
+def test_check_and_plot_take_the_same_selection(tmp_path):
+    res = CliRunner().invoke(cli, ["check", str(SAMPLES / "disc_00000"), "--select", "R < 10 au", "--json"])
+    assert res.exit_code == 0, res.output
+    import json
+
+    doc = json.loads(res.output)
+    n_sel = int(recompute_dump(SAMPLES / "disc_00000", select="R < 10 au").index.size)
+    assert doc["dumps"][0]["n_gas"] == n_sel
+    out = CliRunner().invoke(cli, ["plot", str(SAMPLES / "disc_00000"), "--kind", "hist", "--select", "R < 10 au",
+                                   "-o", str(tmp_path / "h.png"), "--size", "300x240", "--dpi", "50"])
+    assert out.exit_code == 0 and f"{n_sel} particles shown" in out.output

@@ -461,10 +461,12 @@ def _needs_check(pl, sinks) -> Check:
 
 
 def check_dump(dump, *, infile=None, overrides=None, tables=None, tmin: float | None = None,
-               tmax: float | None = None, chunk: int | None = None, threads: int | None = None) -> DumpCheck:
+               tmax: float | None = None, chunk: int | None = None, threads: int | None = None,
+               select=None) -> DumpCheck:
     """Check one dump (a path or a :class:`~phantomeos_cli.io.dump.Dump`).  Read or evaluation errors
     are returned in :attr:`DumpCheck.error` (status 'error'), not raised.  ``tmin``/``tmax`` [K]
-    replace the registry's plausible range for the EOS (either alone keeps the other bound)."""
+    replace the registry's plausible range for the EOS (either alone keeps the other bound);
+    ``select``: check only the particles a selection keeps (see :mod:`phantomeos_cli.selection`)."""
     from ..errors import PhantomEOSError
     from ..pipeline import DEFAULT_CHUNK, plan
     from ..quantities import QUANTITY_DIMENSIONS
@@ -475,7 +477,7 @@ def check_dump(dump, *, infile=None, overrides=None, tables=None, tmin: float | 
     path = Path(getattr(dump, "path", dump))
     rep = DumpCheck(dump=path)
     try:
-        pl = plan(dump, infile=infile, overrides=overrides, tables=tables, strict=False)
+        pl = plan(dump, infile=infile, overrides=overrides, tables=tables, strict=False, select=select)
         sinks = pl.dump.sink_array()
         centre = eos_centre(pl.model, pl.params, sinks)
         t_range = pl.model.temperature_range

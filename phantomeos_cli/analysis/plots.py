@@ -83,30 +83,65 @@ class Gathered:
         return int(self.mass.shape[0])
 
 
-def _plan(dump, quantities, infile=None, overrides=None, tables=None):
+def _plan(dump, quantities, infile=None, overrides=None, tables=None, select=None):
     from ..pipeline import plan
 
-    return plan(dump, infile=infile, overrides=overrides, quantities=quantities, tables=tables, strict=False)
+    return plan(dump, infile=infile, overrides=overrides, quantities=quantities, tables=tables, strict=False,
+                select=select)
+
+
+def window_selection(window, select=None) -> str:
+    """The selection of the particles that contribute to a map window: inside it or within 2h of it
+    (the kernel's support), and ``select`` if given."""
+    x0, x1, y0, y1 = (float(v) for v in window)
+    text = (f"x >= {x0!r} - 2*h and x <= {x1!r} + 2*h and y >= {y0!r} - 2*h and y <= {y1!r} + 2*h")
+    return f"({select}) and {text}" if select else text
+
+
+def _positions(dump, select=None, infile=None, overrides=None, tables=None, limit: int = 1_000_000):
+    """(plan, xyz, mass, n_gas): positions and masses of the gas rows (a deterministic every-k-th
+    subsample of at most ``limit``, enough for percentiles), read without evaluating the EOS."""
+    from ..pipeline import DEFAULT_CHUNK, gas_rows
+
+    pl = _plan(dump, None, infile, overrides, tables, select)
+    cols = list(dict.fromkeys(pl.selection_columns + ["x", "y", "z"]))
+    step = max(1, -(-pl.dump.n_rows // limit))
+    xyz, mass, n_gas = [], [], 0
+    mot = pl.dump.massoftype()
+    for c in pl.dump.chunks(cols, DEFAULT_CHUNK):
+        keep = gas_rows(c.columns.get("itype"), c.columns["h"])
+        if pl.selection is not None:
+            keep &= pl.selection.mask(c.columns, c.index, pl.sinks_all, mot, pl.dump.units.udist)
+        rows = np.flatnonzero(keep)
+        n_gas += rows.size
+        rows = rows[(c.start + rows) % step == 0]
+        xyz.append(np.column_stack([np.asarray(c.columns[k], dtype=np.float64)[rows] for k in "xyz"]))
+        it = c.columns.get("itype")
+        mass.append(mot[np.asarray(it, dtype=np.int64)[rows] - 1] if it is not None else np.full(rows.size, mot[0]))
+    return pl, (np.concatenate(xyz) if xyz else np.zeros((0, 3))), (np.concatenate(mass) if mass else np.zeros(0)), n_gas
 
 
 def gather(dump, quantity: str = "temperature", *, infile=None, overrides=None, tables=None, centre=None,
            with_h: bool = False, window=None, chunk: int | None = None, threads: int | None = None,
-           also=()) -> Gathered:
+           also=(), select=None) -> Gathered:
     """Evaluate ``dump`` chunk by chunk and keep the gas rows' positions, ``quantity`` (and ``also``),
-    density and mass; with ``window`` ((xmin, xmax, ymin, ymax) code units) only the particles within
-    2h of it (for maps), with h."""
+    density and mass; ``select``: only the particles a selection keeps; with ``window`` ((xmin, xmax,
+    ymin, ymax) code units) only the particles within 2h of it (for maps), with h: the EOS is
+    evaluated for those alone."""
     from ..pipeline import DEFAULT_CHUNK
     from .geometry import eos_centre, parse_centre
 
     q = canonical_quantity(quantity)
     wanted = [x for x in dict.fromkeys([q, *map(canonical_quantity, also)]) if x != "density"]
-    pl = _plan(dump, None, infile, overrides, tables)
+    if window is not None:
+        select = window_selection(window, select)
+    pl = _plan(dump, None, infile, overrides, tables, select)
     missing = [x for x in wanted if x not in pl.model.yields]
     if missing:
         yields = ", ".join(sorted(set(pl.model.yields) & set(PLOT_QUANTITIES)) + ["density"])
         raise UnsupportedEOSError(f"ieos={pl.ieos} ({pl.model.name}) gives no {missing[0]} for {pl.dump.path.name}; "
                                   f"choose -q from {yields}")
-    pl = _plan(pl.dump, tuple(wanted) or None, infile, overrides, tables)
+    pl = _plan(pl.dump, tuple(wanted) or None, infile, overrides, tables, pl.selection)
     sinks = pl.dump.sink_array()
     parts = {k: [] for k in ("xyz", "mass", "h", *wanted, "density")}
     flags: dict = {}
@@ -136,7 +171,8 @@ def gather(dump, quantity: str = "temperature", *, infile=None, overrides=None, 
     if cat["mass"].size == 0 and window is None:
         from ..errors import DumpReadError
 
-        raise DumpReadError(f"{pl.dump.path}: no gas particles (itype 1 or 3 with h > 0) to plot")
+        what = f"that the selection {pl.selection.text!r} keeps" if pl.selection is not None else "(itype 1 or 3 with h > 0)"
+        raise DumpReadError(f"{pl.dump.path}: no gas particles {what} to plot")
     own = eos_centre(pl.model, pl.params, sinks)
     gas_com = None
     if cat["mass"].size and cat["mass"].sum() > 0:
@@ -533,11 +569,13 @@ def map_window(xyz: np.ndarray, centre, axis_hint: str | None = None) -> tuple:
 
 def map_figure(dump, quantity: str = "temperature", *, system: str = "physical", centre=None, column: bool = False,
                pixels: int = 300, size=DEFAULT_SIZE, dpi: int = DEFAULT_DPI, infile=None, overrides=None,
-               tables=None, chunk=None):
+               tables=None, chunk=None, window=None, select=None):
     """(Figure, info): a cross-section through the centre (z = centre z, x-y plane), or with
     ``column`` the density-weighted column average along z, of ``quantity``, rendered with
     sarracen's SPH interpolation from the particles within 2h of the window.  Pixels whose kernel
-    coverage (the interpolated sum of m/rho W) is under 0.1 are left blank."""
+    coverage (the interpolated sum of m/rho W) is under 0.1 are left blank.  The window (``window``:
+    (xmin, xmax, ymin, ymax) code units; default: 99.9 % of the gas about the centre) is found from the
+    positions alone; the EOS is then evaluated only for the particles within 2h of it."""
     import pandas as pd
     import sarracen
     import sarracen.interpolate as interp
@@ -545,13 +583,24 @@ def map_figure(dump, quantity: str = "temperature", *, system: str = "physical",
 
     from .geometry import default_axis
 
+    from .geometry import parse_centre
+
     q = canonical_quantity(quantity)
-    coarse = gather(dump, q, infile=infile, overrides=overrides, tables=tables, centre=centre, chunk=chunk)
-    ax_hint = default_axis(coarse.model, coarse.xyz, coarse.centre.position, coarse.dump.header)
-    win = map_window(coarse.xyz, coarse.centre.position, ax_hint)
-    g = gather(coarse.dump, q, infile=infile, overrides=overrides, tables=tables, centre=centre, window=win,
-               chunk=chunk)
-    del coarse
+    pos_plan, xyz, mass, n_gas = _positions(dump, select, infile, overrides, tables)
+    gas_com = ((xyz * mass[:, None]).sum(axis=0) / mass.sum()) if mass.size and mass.sum() > 0 else None
+    cen = parse_centre(centre, pos_plan.model, pos_plan.params, pos_plan.dump.sink_array(), gas_com=gas_com)
+    if window is None:
+        ax_hint = default_axis(pos_plan.model, xyz, cen.position, pos_plan.dump.header)
+        win = map_window(xyz, cen.position, ax_hint) if len(xyz) else (-1.0, 1.0, -1.0, 1.0)
+    elif isinstance(window, str):  # a --box, perhaps with length units
+        from ..selection import box_window
+
+        win = box_window(window, pos_plan.dump.units.udist)
+    else:
+        win = tuple(float(v) for v in window)
+    del xyz, mass
+    g = gather(pos_plan.dump, q, infile=infile, overrides=overrides, tables=tables, centre=centre, window=win,
+               chunk=chunk, select=select)
     unit = _unit_for(g, PLOT_QUANTITIES[q][0], system)
     length = _length(g, system)
     good = np.isfinite(g.values[q]) & np.isfinite(g.h) & (g.h > 0)
@@ -613,7 +662,8 @@ def map_figure(dump, quantity: str = "temperature", *, system: str = "physical",
     _plain_axis(ax.yaxis)
     n_shown = int(good.sum())
     ax.set_title(_title(g, f"{PLOT_QUANTITIES[q][2]}, {what}", system) + "\n"
-                 + f"{n_shown} particles within 2h of the window rendered (sarracen); blank: no particle"
+                 + f"{n_shown} of the dump's {n_gas} gas particles (within 2h of the window) evaluated and rendered "
+                 f"(sarracen); blank: no particle"
                  + (f"; excluded: {', '.join(f'{v} {k}' for k, v in excluded.items())}" if excluded else ""),
                  fontsize=9)
     for i, s in enumerate(g.sinks, start=1):
@@ -630,7 +680,8 @@ def map_figure(dump, quantity: str = "temperature", *, system: str = "physical",
     ys = np.linspace(ext[2], ext[3], ny + 1)
     xc, yc = 0.5 * (xs[:-1] + xs[1:]), 0.5 * (ys[:-1] + ys[1:])
     XX, YY = np.meshgrid(xc, yc)
-    info = {"kind": "map", "quantity": q, "n_shown": n_shown, "excluded": excluded, "window_code": win,
+    info = {"kind": "map", "quantity": q, "n_shown": n_shown, "n_evaluated": int(g.values[q].size), "n_gas": n_gas,
+            "excluded": excluded, "window_code": win,
             "pixels": (nx, ny), "column": column, "image": img, "unit": unit.name, "x_unit": length.name,
             "data": {"x": XX.ravel(), "y": YY.ravel(), "value": img.ravel()}, "log_c": bool(log_c)}
     return fig, info
@@ -763,7 +814,7 @@ def _inputs(g) -> list:
 
 def plot(dump, out_path=None, *, kind: str = "profile", quantity: str = "temperature", system: str = "physical",
          centre=None, axis=None, data=None, size=DEFAULT_SIZE, dpi: int = DEFAULT_DPI, column: bool = False,
-         infile=None, overrides=None, tables=None, chunk=None) -> tuple[Path, dict]:
+         infile=None, overrides=None, tables=None, chunk=None, select=None, window=None) -> tuple[Path, dict]:
     """Make and write one plot of one dump (``kind`` other than history) or of a run (``history``:
     ``dump`` is a list of dumps); returns (PNG path, info).  Default path: DUMP.<quantity>.<kind>.png;
     ``data``: a CSV path for the numbers drawn."""
@@ -781,14 +832,14 @@ def plot(dump, out_path=None, *, kind: str = "profile", quantity: str = "tempera
         head = [f"T statistics [K] of {info['n_dumps']} dumps against time ({info['time_unit']})"]
     elif kind == "map":
         fig, info = map_figure(dump, q, system=system, centre=centre, column=column, size=size, dpi=dpi,
-                               chunk=chunk, **common)
+                               chunk=chunk, window=window, select=select, **common)
         p = Path(getattr(dump, "path", dump))
         out = Path(out_path) if out_path is not None else default_plot_path(p, q, kind)
         inputs = [p]
         head = [f"{p.name}: {q} map [{info['unit']}], pixel centres x, y [{info['x_unit']}]; nan: no particle"]
     else:
         g = gather(dump, q, centre=centre, chunk=chunk, also=("temperature",) if kind == "phase" and q == "density"
-                   else (), **common)
+                   else (), select=select, **common)
         if kind == "profile":
             fig, info = profile_figure(g, q, system=system, axis=axis, size=size, dpi=dpi)
             head = [f"{g.dump.path.name}: {q} [{info['y_unit']}] binned in {info['axis']} [{info['x_unit']}] "

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .options import expand_dumps, parameter_options
+from .options import expand_dumps, parameter_options, selection_options, selection_text
 
 
 def _runs(files) -> list[list]:
@@ -27,8 +27,9 @@ def _runs(files) -> list[list]:
 @click.option("--jump-factor", type=click.FloatRange(min=1.0, min_open=True), default=10.0, show_default=True,
               help="Run level: warn when a T statistic changes by this factor between consecutive dumps.")
 @click.option("--brief", is_flag=True, help="Only the one-line summary per dump.")
+@selection_options
 @parameter_options
-def check(dumps, as_json, tmin, tmax, jump_factor, brief, infile, set_, tables, strict):
+def check(dumps, as_json, tmin, tmax, jump_factor, brief, select, box, infile, set_, tables, strict):
     """Sanity-check the recomputed temperatures, pressures and sound speeds of each DUMP.
 
     DUMPS are files or folders of dumps (a folder is a run: dumps with the same prefix are
@@ -55,6 +56,7 @@ def check(dumps, as_json, tmin, tmax, jump_factor, brief, infile, set_, tables, 
 
     try:
         overrides = parse_set_options(set_)
+        sel = selection_text(select, box)
     except PhantomEOSError as exc:
         raise click.UsageError(str(exc)) from None
     try:
@@ -64,7 +66,7 @@ def check(dumps, as_json, tmin, tmax, jump_factor, brief, infile, set_, tables, 
     reports = []
     for run in _runs(files):
         reports += check_run(run, jump_factor=jump_factor, infile=infile, overrides=overrides, tables=tables,
-                             tmin=tmin, tmax=tmax)
+                             select=sel, tmin=tmin, tmax=tmax)
     status = exit_status(reports, strict)
     if as_json:
         click.echo(json.dumps(to_json(reports, strict), indent=1, allow_nan=False))

@@ -5,7 +5,7 @@ import re
 
 import click
 
-from .options import expand_dumps, library_errors, parameter_options
+from .options import expand_dumps, library_errors, parameter_options, selection_options, selection_text
 
 PLOT_QUANTITY_CHOICES = ("temperature", "pressure", "sound_speed", "density")
 KIND_CHOICES = ("profile", "hist", "phase", "map", "history")
@@ -46,10 +46,11 @@ def _size(ctx, param, value):
 @click.option("--size", default="800x550", show_default=True, callback=_size, metavar="WxH",
               help="PNG size in pixels.")
 @click.option("--dpi", type=click.IntRange(10, 600), default=100, show_default=True, help="PNG resolution.")
+@selection_options
 @parameter_options
 @library_errors
-def plot(dumps, kind, quantity, output, data, units_system, centre, axis, column, size, dpi, infile, set_, tables,
-         strict):
+def plot(dumps, kind, quantity, output, data, units_system, centre, axis, column, size, dpi, select, box, infile,
+         set_, tables, strict):
     """Plot the recomputed QUANTITY of each DUMP (or of the dumps in a folder) as a PNG.
 
     Titles name the dump, its time (physical units where the dump has them), ieos and the EOS;
@@ -64,14 +65,23 @@ def plot(dumps, kind, quantity, output, data, units_system, centre, axis, column
       phantom-eos plot disc_00100 --kind map --data T.csv
       phantom-eos plot star_00010 -q pressure --kind phase -o P.png
       phantom-eos plot run/ --kind history              # run/disc.temperature.history.png
+      phantom-eos plot disc_00100 --kind map --box -10au,10au,-10au,10au   # the EOS of that window only
+
+    \b
+    --select/--box choose the particles plotted; for --kind map, --box gives the window (x, y) and the
+    EOS is evaluated only for the particles within 2h of it (the title says how many).
     """
     from ..analysis.plots import plot as make_plot
     from ..params import parse_set_options
 
+    from ..selection import box_expression
+
     overrides = parse_set_options(set_)
     files = expand_dumps(dumps)
+    window = box_expression(box) and box if (kind == "map" and box) else None  # checked here, resolved per dump
+    sel = selection_text(select, None if window is not None else box)
     common = dict(kind=kind, quantity=quantity, system=units_system, centre=centre, axis=axis, size=size, dpi=dpi,
-                  column=column, infile=infile, overrides=overrides, tables=tables)
+                  column=column, infile=infile, overrides=overrides, tables=tables, select=sel, window=window)
     if kind == "history":
         out, info = make_plot(files, output, data=data, **common)
         click.echo(f"T statistics of {info['n_dumps']} dump(s) against time [{info['time_unit']}] -> {out}"
@@ -85,5 +95,7 @@ def plot(dumps, kind, quantity, output, data, units_system, centre, axis, column
         what = {"profile": f"{quantity} against {info.get('axis')} about {info.get('centre')}",
                 "hist": f"histogram of {quantity}", "phase": f"density-{quantity} phase diagram",
                 "map": f"{quantity} map"}[kind]
-        click.echo(f"{f.name}: {what}, {info['n_shown']} particles shown (excluded: {ex}) -> {out}"
+        used = (f" of {info['n_gas']} (EOS evaluated for the {info['n_evaluated']} within 2h of the window)"
+                if kind == "map" else "")
+        click.echo(f"{f.name}: {what}, {info['n_shown']} particles shown{used} (excluded: {ex}) -> {out}"
                    + (f"; data -> {info['data_path']}" if info.get("data_path") else ""))
