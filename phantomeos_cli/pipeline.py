@@ -257,17 +257,19 @@ def _header_vs_infile(model: EOSModel, dump: Dump, infile: Mapping, params: Para
 
 
 def _header_keys_missing(model: EOSModel, dump: Dump, params: Params, warnings: list) -> None:
-    """Warn when a parameter Phantom reads from the dump header is absent there and took its default.
+    """Warn when a parameter Phantom reads from the dump header is absent there and took its default
+    (unless an input the dump has makes it unused: ParamSpec.unused_with).
 
     Phantom writes some keys only for the ieos the run used (istrat, alpha_z, beta_z, z0: ieos 7 only),
-    so re-reading a dump with another ieos (from the .in or --set) meets headers without them.  For
-    ieos 7 Phantom's read_dump then stops ('error extracting necessary information from file header':
-    read_headeropts_eos keeps the status of its last extract, z0); we go on with the defaults, and say so."""
-    missing = [s.name for s in model.parameters
-               if s.header_key and s.header_key not in dump.header and params.sources.get(s.name) == "default"]
+    so re-reading a dump with another ieos (from the .in or --set) meets headers without them; where
+    Phantom then stops, the ParamSpec says so (missing_header_note); we go on with the defaults."""
+    specs = [s for s in model.parameters
+             if s.header_key and s.header_key not in dump.header and params.sources.get(s.name) == "default"
+             and not (s.unused_with and dump.has(s.unused_with))]
+    missing = [s.name for s in specs]
     if missing:
-        stop = (" (Phantom's read_dump stops on such a dump for ieos 7)"
-                if model.ieos == 7 and "z0" in missing else "")
+        notes = "; ".join(s.missing_header_note for s in specs if s.missing_header_note)
+        stop = f" ({notes})" if notes else ""
         warnings.append(f"{', '.join(missing)}: not in the dump header{stop}; using Phantom's defaults "
                         f"({', '.join(f'{n}={params.values[n]!r}' for n in missing)}); give them with --set")
 

@@ -12,7 +12,7 @@ from .registry import EOSState, ParamSpec, register
 
 _TINY = np.finfo(np.float64).tiny
 #: with u stored polyk plays no part, so it is optional (a default of 0 keeps resolution quiet)
-_POLYK_OPT = ParamSpec(POLYK.name, 0.0, POLYK.doc + "; used only when u is absent", header_key="RK2",
+_POLYK_OPT = ParamSpec(POLYK.name, 0.0, POLYK.doc + "; used only when u is absent", header_key="RK2", unused_with="u",
                        header_transform=POLYK.header_transform)
 
 FLAG_U_NEGATIVE = "u < 0 (Phantom stops: 'utherm < 0'); set to NaN"

@@ -67,6 +67,11 @@ class ParamSpec:
     #: other names users may give it: Phantom's Fortran variable name where it differs
     #: (``gmw`` for mu, ``X_in``/``Z_in`` for X/Z); the .in name is always accepted too
     aliases: tuple = ()
+    #: an input whose presence makes the parameter unused (e.g. 'u' for polyk of ieos 2: no warning
+    #: when the header lacks it but the dump stores u)
+    unused_with: str | None = None
+    #: what Phantom does when the header lacks this key (said in the warning), e.g. that it stops
+    missing_header_note: str = ""
 
     def names(self) -> tuple:
         """Every name that refers to this parameter: its own, the .in option, the aliases."""

@@ -44,7 +44,9 @@ ISTRAT = ParamSpec("istrat", 0, "vertical prescription: 1 = Dartois et al. (2003
 ALPHA_Z = ParamSpec("alpha_z", 3.01, "height of the MAPS transition in units of zq (header 'alpha_z')",
                     header_key="alpha_z")
 BETA_Z = ParamSpec("beta_z", 0.42, "flaring index of zq = z0 R^beta_z (header 'beta_z')", header_key="beta_z")
-Z0 = ParamSpec("z0", 1.0, "zq at R = 1 code unit (header 'z0')", header_key="z0")
+Z0 = ParamSpec("z0", 1.0, "zq at R = 1 code unit (header 'z0')", header_key="z0",
+               missing_header_note="Phantom's read_dump stops on such a dump for ieos 7 (read_headeropts_eos "
+                                   "keeps the status of its last extract, z0)")
 
 #: pi as Phantom's eos_stratified defines it, 4 atan(1)
 _PI = 4.0 * math.atan(1.0)
