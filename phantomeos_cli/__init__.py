@@ -6,7 +6,10 @@ Python API::
     res = pe.compute(3, rho, xyz=xyz, params={"polyk": 2.5e-3, "qfacdisc": 0.25, "mu": 2.381},
                      units={"udist": 1.496e13, "umass": 1.9891e33, "utime": 5.0227e6})
     dump = pe.read_dump("disc_00100")
-    out = pe.recompute(dump)             # EOSResult for the dump's gas particles
+    dr = pe.recompute(dump)              # DumpResult for the dump's gas particles (a path works too)
+    dr.to_frame()                        # pandas DataFrame labelled as sarracen labels the rows
+    dr.with_units()["pressure"]          # unyt arrays (pip install 'phantom-eos[units]')
+    sdf = pe.add_columns("disc_00100")   # sarracen's DataFrame with P, cs, T added
 """
 from __future__ import annotations
 
@@ -23,15 +26,69 @@ def read_dump(path, **kwargs):
     return _read(path, **kwargs)
 
 
-def recompute(dump, *, lazy: bool = False, **kwargs):
-    """Recompute the EOS for a dump (a path or a :class:`~phantomeos_cli.io.dump.Dump`); see
-    :func:`phantomeos_cli.pipeline.recompute_dump`.  ``lazy=True``: a
-    :class:`~phantomeos_cli.pipeline.LazyDumpResult` that computes each quantity on first access."""
+def recompute(dump, *, lazy: bool = False, sinks=None, path=None, **kwargs):
+    """Recompute the EOS for a dump: a path, a :class:`~phantomeos_cli.io.dump.Dump`, or a sarracen
+    DataFrame (``sarracen.read_phantom(path)``: the gas frame, or its ``[gas, sinks]`` list); see
+    :func:`phantomeos_cli.pipeline.recompute_dump` for the keywords.
+
+    A DataFrame's header is its ``params``; its row labels + 1 are the ``index`` (so
+    ``result.to_frame()`` joins back onto it).  ``sinks``: sarracen's sink frame when the gas frame
+    is given alone; ``path``: the dump the frame was read from, to find its .in file as for a path
+    (or give ``infile=``).  ``lazy=True``: a :class:`~phantomeos_cli.pipeline.LazyDumpResult` that
+    computes each quantity on first access."""
+    from .errors import MissingInputError
+    from .io.frames import FORMAT, as_dump
     from .pipeline import LazyDumpResult, recompute_dump
 
-    if lazy:
-        return LazyDumpResult(dump, **kwargs)
-    return recompute_dump(dump, **kwargs)
+    dump, kwargs["infile"] = as_dump(dump, kwargs.get("infile"), sinks=sinks, path=path)
+    try:
+        if lazy:
+            return LazyDumpResult(dump, **kwargs)
+        return recompute_dump(dump, **kwargs)
+    except MissingInputError as exc:
+        if dump.format == FORMAT and not dump.nsink and "sink" in str(exc):
+            raise MissingInputError(f"{exc}; the DataFrame came without its sinks: pass sarracen's "
+                                    f"[gas, sinks] list, or sinks=SINKS_FRAME") from None
+        raise
 
 
-__all__ = ["compute", "read_dump", "recompute", "EOSResult", "PhantomEOSError", "__version__"]
+def add_columns(sdf, quantities=None, *, names: str = "short", system: str = "code", sinks=None, path=None,
+                **kwargs):
+    """``sdf`` with the recomputed EOS columns added, as sarracen users write ``sdf['P'] = ...``.
+
+    ``sdf``: a sarracen DataFrame (or sarracen's ``[gas, sinks]`` list, which is returned as a list), or
+    a dump path (read with ``sarracen.read_phantom``; for dumps written in MPI blocks its labels are
+    replaced by the file positions).  ``quantities``: the outputs to add (default: every one the EOS
+    yields; ``'density'`` adds the gas density the EOS used); ``names``: ``'short'`` (rho, P, cs, T) or
+    ``'long'`` (density, pressure, sound_speed, temperature); ``system``: ``'code'`` (as the dump's own
+    columns) or ``'cgs'``.  Rows without an EOS value (dust, h <= 0) get NaN.  A copy is returned; other
+    keywords are those of :func:`recompute`.
+
+    Example::
+
+        sdf = pe.add_columns("sample_dumps/disc_00000")
+        sdf[["x", "y", "P", "cs", "T"]]
+    """
+    from .io.frames import is_frame, join_result, read_frames
+
+    qs = None
+    if quantities is not None:
+        qs = [quantities] if isinstance(quantities, str) else list(quantities)
+        eos_qs = [q for q in qs if q not in ("density", "rho")]
+        kwargs["quantities"] = eos_qs or None
+    if is_frame(sdf):
+        dr = recompute(sdf, sinks=sinks, path=path, **kwargs)
+        frames = sdf
+    else:
+        if sinks is not None or path is not None:
+            from .errors import ParameterError
+
+            raise ParameterError("sinks= and path= are for DataFrames; a dump path carries its own")
+        frames = read_frames(sdf)
+        dr = recompute(sdf, **kwargs)
+        if isinstance(frames, list):
+            frames = frames[0]
+    return join_result(frames, dr, quantities=qs, names=names, system=system)
+
+
+__all__ = ["compute", "read_dump", "recompute", "add_columns", "EOSResult", "PhantomEOSError", "__version__"]

@@ -48,6 +48,14 @@ class EOSResult(dict):
 
         return code_unit_text(QUANTITY_DIMENSIONS[canonical_name(quantity) or quantity])
 
+    def with_units(self, system: str = "cgs") -> dict:
+        """{name: unyt array} of density and every output, in ``system`` 'cgs' (the factors of the
+        HDF5 output's ``unit_cgs``) or 'code' (a registry with the dump's code_length/mass/time);
+        needs unyt (``pip install 'phantom-eos[units]'``).  See :mod:`phantomeos_cli.unitful`."""
+        from .unitful import with_units
+
+        return with_units(self, system=system)
+
 
 def default_quantities(model: EOSModel) -> tuple:
     return tuple(q for q in QUANTITY_DIMENSIONS if q in model.yields)

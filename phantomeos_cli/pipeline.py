@@ -28,8 +28,8 @@ from .api import EOSResult, compute, merge_results, normalise_quantities
 from .errors import DumpReadError, MissingInputError, ParameterError, PhantomEOSError
 from .eos.registry import EOSModel, as_ieos, get_model
 from .io.dump import IBOUNDARY, IGAS, Chunk, Dump
+from .io.frames import NO_PATH, as_dump
 from .io.infile import infile_for_dump, read_infile
-from .io.read import read_dump
 from .params import Params, resolve
 
 #: rows per chunk: large enough that per-chunk overhead is small (~0.1 ms against ~1 ms of work
@@ -62,6 +62,22 @@ class DumpResult:
     @property
     def params(self) -> Params:
         return self.result.params
+
+    def to_frame(self, *, names: str = "short", system: str = "code", density: bool = True,
+                 diagnostics: bool = False):
+        """A pandas DataFrame, one row per evaluated particle, labelled ``index - 1`` as sarracen labels
+        the dump's rows (``sdf.join(dr.to_frame())``); columns rho, P, cs, T, ... (``names='long'``: the
+        HDF5 dataset names) in ``system`` 'code' or 'cgs' units; see :func:`phantomeos_cli.io.frames.result_columns`."""
+        from .io.frames import result_frame
+
+        return result_frame(self, names=names, system=system, density=density, diagnostics=diagnostics)
+
+    def with_units(self, system: str = "cgs") -> dict:
+        """{name: unyt array} of density and every output (optional dependency unyt); see
+        :func:`phantomeos_cli.unitful.with_units`."""
+        from .unitful import with_units
+
+        return with_units(self.result, self.density, self.dump.units, system=system)
 
 
 @dataclass
@@ -482,7 +498,7 @@ def _reflag(res: EOSResult, reason: str, mask: np.ndarray) -> None:
 
 def plan(dump, *, infile=None, overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
          tables=None, strict: bool = False, compare_stored: bool = True, select=None) -> Plan:
-    """Decide, once, how ``dump`` (a :class:`Dump` or a path) is evaluated.
+    """Decide, once, how ``dump`` (a :class:`Dump`, a path or a sarracen DataFrame) is evaluated.
 
     ``infile``: path of the run's .in file, a parsed dict, False to ignore any, or None to find it by
     Phantom's naming beside the dump.  ``overrides``: {name: value} (``--set``), including ``ieos``.
@@ -491,8 +507,7 @@ def plan(dump, *, infile=None, overrides: Mapping | None = None, quantities: Ite
     ``select``: a selection (text, or a :class:`~phantomeos_cli.selection.Selection`): its columns
     are read first, chunk by chunk, and the EOS inputs only where it keeps rows.
     """
-    if not isinstance(dump, Dump):
-        dump = read_dump(dump)
+    dump, infile = as_dump(dump, infile)  # a path is read, a sarracen DataFrame converted (io/frames.py)
     overrides = dict(overrides or {})
     warns: list[str] = list(dump.warnings)
     infile_path, infile_dict = _infile(dump, infile, warns)
@@ -670,6 +685,8 @@ def recompute_to_file(dump, out=None, *, fmt: str = "h5", system: str = "code", 
     d = pl.dump
     if fmt not in SUFFIXES:
         raise ParameterError(f"--format {fmt!r}: choose h5 or phantom")
+    if out is None and d.path == NO_PATH:
+        raise ParameterError("a DataFrame given without path= has no file to write the output beside; give out=")
     target = Path(out) if out is not None else output_path_for(d.path, None, False, SUFFIXES[fmt])
     inputs = [d.path, pl.infile_path]
     if fmt == "h5":
