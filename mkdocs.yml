@@ -23,6 +23,8 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - The output file: output.md
+  - Checking a run: check.md
+  - Plots: plots.md
   - Equations of state:
       - Every ieos: eos_reference.md
   - Validation: validation.md
