@@ -479,7 +479,11 @@ def _run_processes(tasks: list, nworkers: int, take: Callable) -> None:
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    ctx = mp.get_context("spawn")  # no fork of a threaded process; numba loads its cache per worker
+    # forkserver: workers are forked from a clean server process (never from this one, which may run
+    # threads: the progress bar's), and that server has imported the pipeline already, so a worker
+    # starts in milliseconds instead of re-importing numpy, h5py and numba
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["phantomeos_cli.pipeline", "phantomeos_cli.batch", "h5py", "phantomeos_cli.warmup"])
     pool = ProcessPoolExecutor(max_workers=nworkers, mp_context=ctx, initializer=_worker_init)
     pending = {}
     it = iter(tasks)
