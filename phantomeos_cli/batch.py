@@ -245,10 +245,12 @@ def summary_line(s) -> str:
 
 def history_row(s) -> dict:
     """The run-summary row of one dump (see :data:`HISTORY_QUANTITIES`)."""
-    from .analysis.timeunits import physical_time
+    from .analysis.display import time_unit
 
-    tval, tunit = physical_time(s.time, s.units.utime) if math.isfinite(s.time) else (math.nan, "")
+    tu = time_unit(s.units)  # the unit plots and checks show times in, chosen from utime for the whole run
+    tval, tunit = (s.time * tu.factor if math.isfinite(s.time) else math.nan), tu.name
     row = {"dump": s.dump.name, "time_code": _jsonable(s.time), "time": _jsonable(tval), "time_unit": tunit,
+           "udist": float(s.units.udist), "umass": float(s.units.umass), "utime": float(s.units.utime),
            "ieos": s.ieos, "n": s.n}
     n_flagged = sum(s.flags.values())
     for q, short in HISTORY_QUANTITIES.items():
@@ -264,11 +266,15 @@ def history_row(s) -> dict:
         row[f"{short}_mean_mw"] = d["mean_mass_weighted"]
         row[f"{short}_n_nonfinite"] = st.n_nonfinite
         row[f"{short}_n_flagged"] = n_flagged
+        if short == "T":
+            row["T_p16"] = _jsonable(st.quantile(0.16)) if st.n_finite else None
+            row["T_p84"] = _jsonable(st.quantile(0.84)) if st.n_finite else None
     return row
 
 
-HISTORY_COLUMNS = (["dump", "time_code", "time", "time_unit", "ieos", "n"]
-                   + [f"{short}_{k}" for short in HISTORY_QUANTITIES.values() for k in HISTORY_STATS])
+HISTORY_COLUMNS = (["dump", "time_code", "time", "time_unit", "udist", "umass", "utime", "ieos", "n"]
+                   + [f"{short}_{k}" for short in HISTORY_QUANTITIES.values() for k in HISTORY_STATS]
+                   + ["T_p16", "T_p84"])
 
 
 def write_history(path: Path, rows: Iterable[dict]) -> None:

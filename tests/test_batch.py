@@ -138,7 +138,7 @@ def test_parallel_equals_serial_and_history(tmp_path):
     assert r["n"] == t.size and r["T_min"] == t.min() and r["T_max"] == t.max()
     assert r["T_median"] == pytest.approx(np.sort(t)[(t.size - 1) // 2], rel=2 ** -9)
     assert r["T_mean_mw"] == pytest.approx(np.sum(m * t) / np.sum(m), rel=1e-12)
-    assert r["time_unit"] == "day" and r["time_code"] == 0.0
+    assert r["time_unit"] == "hr" and r["time_code"] == 0.0
 
 
 def test_plain_lines_quiet_and_warnings_said_once(tmp_path):
@@ -232,3 +232,20 @@ def test_phantom_format_batches_resume_too(tmp_path):
     again = recompute_run([run], jobs=1, fmt="phantom")
     assert again.skipped == ["star_00000", "star_00001"]
     assert len(read_history(run / HISTORY_NAME)) == 2
+
+
+def test_history_plot_from_the_run_summary_equals_recomputing(tmp_path):
+    from phantomeos_cli.analysis.plots import history_table
+
+    run = _run_folder(tmp_path, 3)
+    recompute_run([run], jobs=1)
+    from_csv = history_table([run / HISTORY_NAME])["rows"]
+    computed = history_table(sorted(run.glob("star_0000?")))["rows"]
+    assert [r["dump"] for r in from_csv] == [r["dump"] for r in computed]
+    for a, b in zip(from_csv, computed):
+        for k in ("min", "p16", "median", "p84", "max", "mean_mass_weighted", "time", "n"):
+            assert a[k] == b[k], k
+    assert from_csv[0]["units"].utime == computed[0]["units"].utime
+    res = CliRunner().invoke(cli, ["plot", str(run / HISTORY_NAME), "--kind", "history", "-o", str(tmp_path / "h.png"),
+                                   "--size", "300x240", "--dpi", "50"])
+    assert res.exit_code == 0 and "[hr]" in res.output

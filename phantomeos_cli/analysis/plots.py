@@ -688,11 +688,37 @@ def map_figure(dump, quantity: str = "temperature", *, system: str = "physical",
 
 
 # --------------------------------------------------------------------------------------------- history
+def history_from_summary(path) -> dict:
+    """The same table from a run summary CSV written by ``phantom-eos recompute RUN_DIR``
+    (phantom-eos-run.csv): nothing is recomputed."""
+    from ..batch import read_history
+    from ..units import Units
+
+    rows = []
+    units = None
+    for r in read_history(Path(path)):
+        u = Units(float(r.get("udist") or 1.0), float(r.get("umass") or 1.0), float(r.get("utime") or 1.0))
+        units = units or u
+        nan = math.nan
+        rows.append({"dump": r["dump"], "time": r["time_code"] if r["time_code"] is not None else nan, "n": r["n"],
+                     "n_finite": r["n"] - (r.get("T_n_nonfinite") or 0),
+                     **{k: (r.get(c) if r.get(c) is not None else nan) for k, c in
+                        (("min", "T_min"), ("p16", "T_p16"), ("median", "T_median"), ("p84", "T_p84"),
+                         ("max", "T_max"), ("mean_mass_weighted", "T_mean_mw"))},
+                     "ieos": r["ieos"], "eos": f"ieos {r['ieos']}", "units": u})
+    rows.sort(key=lambda r: (r["time"], r["dump"]))
+    return {"rows": rows, "units": units}
+
+
 def history_table(dumps, *, infile=None, overrides=None, tables=None, chunk=None, threads=None) -> dict:
     """T statistics of each dump (computed chunk by chunk): time (code), n, min, p16, median, p84, max,
-    mass-weighted mean; rows sorted by time."""
+    mass-weighted mean; rows sorted by time.  A run summary CSV (phantom-eos-run.csv) given as the only
+    'dump' is read instead of recomputing."""
     from ..pipeline import DEFAULT_CHUNK
     from .stats import RunningStats
+
+    if len(dumps) == 1 and str(getattr(dumps[0], "path", dumps[0])).endswith(".csv"):
+        return history_from_summary(dumps[0])
 
     rows = []
     units = None
