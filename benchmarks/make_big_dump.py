@@ -88,16 +88,21 @@ def make(out_dir: Path, n: int, ieos: int = 2, blocks: int = 1, seed: int = 1, c
     del rng
     m = mtot / n
 
+    disc = any(c == "x" for c, _ in cols)
+
     def fill(name):
         def f(start, k):
             r = np.random.default_rng([seed, start])
+            if name == "h" and disc:  # a disc: rho = 1e-4 R^-2.25 at the particle's own radius (h ~ R^0.75)
+                rr = 10.0 ** np.random.default_rng([seed, start, 7]).uniform(-1, 2, k)
+                return (hfact * (m / (1e-4 * rr ** -2.25)) ** (1.0 / 3.0)).astype(np.float32)
             if name == "h":  # rho = m (hfact/h)^3 spanning decades
                 rho = 10.0 ** r.uniform(-12, -2, k)
                 return (hfact * (m / rho) ** (1.0 / 3.0)).astype(np.float32)
             if name == "u":
                 return r.uniform(1.0, 2.0, k)
-            rr = 10.0 ** r.uniform(-1, 2, k)
-            phi = r.uniform(0, 2 * math.pi, k)
+            rr = 10.0 ** np.random.default_rng([seed, start, 7]).uniform(-1, 2, k)  # the radius h was made for
+            phi = np.random.default_rng([seed, start, 8]).uniform(0, 2 * math.pi, k)
             return {"x": rr * np.cos(phi), "y": rr * np.sin(phi), "z": r.uniform(-0.05, 0.05, k)}[name]
         return f
 
