@@ -106,7 +106,8 @@ def test_quickstart_is_three_lines_and_gives_p_cs_t(tmp_path):
 
 def test_every_python_block_of_the_docs_is_a_tested_snippet():
     """A Python block on a page is an include of docs/snippets/*.py, each of which a test runs."""
-    tested = {"docs/snippets/" + n for n in ("quickstart.py", "join.py", "batch.py", "read_output.py")}
+    tested = {"docs/snippets/" + n for n in ("quickstart.py", "join.py", "batch.py", "read_output.py",
+                                             "slurm_cluster.py")}
     used = set()
     for page in DOCS.glob("*.md"):
         for lang, body in _blocks(page):
@@ -188,3 +189,21 @@ def test_mkdocs_build_strict(tmp_path):
     assert "add_columns" in (site / "api.html").read_text()
     tutorial = (site / "getting-started.html").read_text()
     assert "pe.add_columns" in tutorial and "--8&lt;--" not in tutorial
+
+
+def test_slurm_snippet_builds_the_job_script_it_describes():
+    """docs/batch.md's SLURM cluster: the dask-jobqueue calls are real (the cluster object is made
+    and its job script checked; no job is submitted)."""
+    pytest.importorskip("dask_jobqueue")
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("slurm_cluster", DOCS / "snippets" / "slurm_cluster.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    cluster = mod.make_cluster(host="127.0.0.1", dashboard_address=None)
+    try:
+        script = cluster.job_script()
+        assert "#SBATCH --account=myproject" in script and "--nthreads 1" in script
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:") and cluster.scheduler_address in script
+    finally:
+        cluster.close()
