@@ -160,7 +160,10 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *, extra_wa
     non-finite rho or u is flagged; rho < 0 gives NaN outputs and a flag; rho = 0 is flagged (Phantom's
     value kept where finite); any other non-finite output is flagged as such, so that every NaN or inf
     in a result is counted under some reason."""
-    raw = model.func(state, p)
+    # numpy's overflow/invalid warnings are not printed (two lines of file:line noise per chunk on the
+    # command line): every non-finite value they announce is flagged below, with a reason
+    with np.errstate(all="ignore"):
+        raw = model.func(state, p)
     rho = state.rho if state.rho is not None else np.asarray(raw["density"], dtype=np.float64)
     n = rho.shape[0]
     out = EOSResult()

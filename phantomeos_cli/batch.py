@@ -37,7 +37,8 @@ from pathlib import Path
 from typing import Callable, Iterable, Mapping
 
 from . import __version__
-from .errors import OutputError, ParameterError, PhantomEOSError
+from .errors import OutputError, ParameterError, PhantomEOSError, one_line
+from .io.atomic import Interrupted, clear_stop, raise_if_stopped, request_stop  # noqa: F401 - Interrupted re-exported
 
 HISTORY_NAME = "phantom-eos-run.csv"
 #: Phantom's dump names: a prefix, an underscore, digits; ``.h5`` for phantom2hdf5 twins
@@ -90,8 +91,10 @@ def header_hash(path: Path) -> str:
     """sha256 of the part of the dump before the particle arrays (native: every header record;
     HDF5: the /header group's values), so an edited header counts as a changed dump."""
     path = Path(path)
+    from .io.read import open_regular
+
     h = hashlib.sha256()
-    with open(path, "rb") as fh:
+    with open_regular(path) as fh:
         magic = fh.read(8)
     if magic.startswith(b"\x89HDF\r\n\x1a\n"):
         from .io.hdf5 import _open, h5_errors
@@ -106,7 +109,7 @@ def header_hash(path: Path) -> str:
     from .io.native import scan
 
     layout = scan(path)
-    with open(path, "rb") as fh:
+    with open_regular(path) as fh:
         h.update(fh.read(layout.nblocks_offset))
     return h.hexdigest()
 
@@ -114,8 +117,11 @@ def header_hash(path: Path) -> str:
 def _file_hash(path) -> str | None:
     if path is None:
         return None
+    from .io.read import open_regular
+
     try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        with open_regular(path, "parameter (.in)") as fh:
+            return hashlib.sha256(fh.read()).hexdigest()
     except OSError:
         return None
 
@@ -192,24 +198,38 @@ def process_dump(task: Mapping) -> dict:
                               summary_attrs=lambda s: {"history_row": json.dumps(history_row(s), sort_keys=True)})
         row = history_row(s)
         if opt.get("fmt") == "phantom":  # the copy has no attributes: what it was made from goes beside it
-            from .io.atomic import atomic_output
+            from .io.atomic import write_file_atomically
 
-            with atomic_output(sidecar_path(out), [dump]) as tmp:
-                Path(tmp).write_text(json.dumps({**prov, "history": row}, sort_keys=True))
+            try:
+                write_file_atomically(sidecar_path(out), json.dumps({**prov, "history": row}, sort_keys=True).encode(),
+                                      [dump])
+            except BaseException:  # a copy without its record is no output: the dump failed, leave nothing
+                try:
+                    os.unlink(out)
+                except OSError:
+                    pass
+                raise
         from .analysis.stored import summary_line as stored_line
 
         res.update(status="done", warnings=s.warnings, history=row, n=s.n, flags=s.flags,
                    summary_line=summary_line(s), profile=s.profile_line(), stored_line=stored_line(s.stored),
                    tags=s.tags)
     except PhantomEOSError as exc:
-        res["error"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        res["error"] = one_line(str(exc) if str(exc) else f"{dump}: {type(exc).__name__}")
     except MemoryError:
-        res["error"] = (f"{dump}: out of memory while recomputing (the dump needs more memory than is free; "
-                        f"use a smaller --chunk or fewer -j)")
+        res["error"] = one_line(f"{dump}: out of memory while recomputing (the dump needs more memory than is free; "
+                                f"use a smaller --chunk or fewer --threads, and in a batch fewer -j)")
     except OSError as exc:
-        res["error"] = f"{getattr(exc, 'filename', None) or dump}: {exc.strerror or exc}"
+        # not one of ours (those are PhantomEOSErrors): say which file and which stage
+        where = getattr(exc, "filename", None)
+        stage = "writing" if where is not None and Path(where) == out else "reading or writing"
+        res["error"] = one_line(f"{dump}: {stage} {where or 'a file'} failed: {exc.strerror or exc}")
     except Exception as exc:  # noqa: BLE001 - one bad dump must never stop a batch
-        res["error"] = f"{dump}: internal error, please report: {type(exc).__name__}: {exc}"
+        res["error"] = one_line(f"{dump}: internal error, please report: {type(exc).__name__}: {exc}")
+        if os.environ.get("PHANTOM_EOS_DEBUG", "") not in ("", "0"):
+            import traceback
+
+            traceback.print_exc()
     finally:
         res["seconds"] = time.perf_counter() - t0
     return res
@@ -236,7 +256,8 @@ def _history_from_output(out: Path, fmt: str) -> dict | None:
 
 def summary_line(s) -> str:
     """One line per dump: name, ieos, particles, output, temperature range."""
-    parts = [f"{s.dump.name}: ieos {s.ieos} ({s.eos_name}), {s.n} particles -> {s.out}"]
+    left = f" of {s.n_rows} (the others are not gas, or have h <= 0)" if s.n_rows != s.n else ""
+    parts = [f"{s.dump.name}: ieos {s.ieos} ({s.eos_name}), {s.n}{left} particles -> {s.out}"]
     t = s.stats.get("temperature")
     if t is not None and t.n_finite:
         parts.append(f"T {t.min:.4g}..{t.max:.4g} K")
@@ -273,7 +294,7 @@ HISTORY_COLUMNS = (["dump", "time_code", "time", "time_unit", "ieos", "n"]
 
 def write_history(path: Path, rows: Iterable[dict]) -> None:
     """The run summary CSV, atomically (rows in dump order, numbers with 17 significant digits)."""
-    from .io.atomic import atomic_output
+    from .io.atomic import write_file_atomically
 
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -281,8 +302,7 @@ def write_history(path: Path, rows: Iterable[dict]) -> None:
     for r in rows:
         w.writerow(["" if r.get(c) is None else (repr(float(r[c])) if isinstance(r[c], float) else r[c])
                     for c in HISTORY_COLUMNS])
-    with atomic_output(path, [], option="the run folder") as tmp:
-        Path(tmp).write_text(buf.getvalue())
+    write_file_atomically(path, buf.getvalue().encode(), [], option="the run folder")
 
 
 def read_history(path: Path) -> list[dict]:
@@ -322,14 +342,6 @@ class RunReport:
         return self.total - len(self.done) - len(self.skipped) - len(self.failed)
 
 
-class Interrupted(BaseException):
-    """Raised in the main process by the SIGINT/SIGTERM handler of :func:`recompute_run`."""
-
-    def __init__(self, signame: str):
-        super().__init__(signame)
-        self.signame = signame
-
-
 def _generic_warning(text: str, dump: Path) -> str:
     return text.replace(str(dump), "DUMP").replace(dump.name, "DUMP")
 
@@ -345,6 +357,10 @@ def _worker_init() -> None:
 
     signal.signal(signal.SIGTERM, on_term)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if os.environ.get("PHANTOM_EOS_DEBUG", "") in ("", "0"):
+        from .cli.main import install_unraisable_hook
+
+        install_unraisable_hook()
 
 
 def recompute_run(paths, output=None, *, jobs: int | None = None, scheduler: str | None = None,
@@ -424,10 +440,14 @@ def recompute_run(paths, output=None, *, jobs: int | None = None, scheduler: str
         if res.get("history") is not None:
             rows[name] = res["history"]
             if report.history is not None:
-                write_history(report.history, [rows[Path(t["dump"]).name] for t in tasks
-                                               if Path(t["dump"]).name in rows])
+                try:
+                    write_history(report.history, [rows[Path(t["dump"]).name] for t in tasks
+                                                   if Path(t["dump"]).name in rows])
+                except PhantomEOSError as exc:  # a full disk: the outputs matter more than their summary
+                    report.warnings[f"run summary not updated: {one_line(str(exc))}"] = 1
         if on_result is not None:
             on_result(res)
+        raise_if_stopped()  # a stop whose exception was swallowed (e.g. raised inside a __del__)
 
     if on_start is not None:
         on_start(len(tasks))
@@ -435,6 +455,7 @@ def recompute_run(paths, output=None, *, jobs: int | None = None, scheduler: str
     if nworkers < 1:
         raise ParameterError(f"-j {jobs}: give a number of worker processes >= 1")
     nworkers = min(nworkers, max(len(tasks), 1))
+    clear_stop()
     old = _install_handlers()
     try:
         if scheduler:
@@ -448,23 +469,28 @@ def recompute_run(paths, output=None, *, jobs: int | None = None, scheduler: str
         report.interrupted = exc.signame
     finally:
         _restore_handlers(old)
-        from .io.atomic import remove_live_temporaries
+        from .io.atomic import remove_live_temporaries, stop_requested
 
         remove_live_temporaries()
+        report.interrupted = report.interrupted or stop_requested()
+        clear_stop()
     report.seconds = time.perf_counter() - t0
     return report
 
 
 def _install_handlers():
-    """SIGINT and SIGTERM raise :class:`Interrupted` in the main thread (so every ``finally`` and
-    atomic write cleans up); returns the old handlers."""
+    """SIGINT and SIGTERM note a stop (see :mod:`phantomeos_cli.io.atomic`): the run raises
+    :class:`Interrupted` at its next safe point, so every ``finally`` and atomic write cleans up; a
+    second signal raises at once.  Returns the old handlers."""
     import threading
 
     if threading.current_thread() is not threading.main_thread():
         return None
 
     def handler(signum, frame):
-        raise Interrupted("SIGINT" if signum == signal.SIGINT else "SIGTERM")
+        name = "SIGINT" if signum == signal.SIGINT else "SIGTERM"
+        if request_stop(name) > 1:  # a second signal: stop at once (the entry point then exits hard)
+            raise Interrupted(name)
 
     return {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
 
@@ -489,7 +515,8 @@ def _run_processes(tasks: list, nworkers: int, take: Callable) -> None:
             if len(pending) >= nworkers:
                 break
         while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            done, _ = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+            raise_if_stopped()
             for f in done:
                 t = pending.pop(f)
                 try:
@@ -534,17 +561,27 @@ def _run_dask(tasks: list, scheduler: str, take: Callable) -> None:
         except (OSError, TimeoutError) as exc:
             raise ParameterError(f"--scheduler {scheduler}: cannot connect ({exc}); start a dask scheduler there "
                                  f"or use --scheduler local") from None
+    futures = []
     try:
         futures = [client.submit(process_dump, t, pure=False, key=f"phantom-eos-{i}-{Path(t['dump']).name}")
                    for i, t in enumerate(tasks)]
-        for f in as_completed(futures):
-            try:
-                take(f.result())
-            except Interrupted:
-                raise
-            except Exception as exc:  # noqa: BLE001 - a lost worker
-                take({"dump": "?", "status": "failed", "warnings": [], "history": None,
-                      "error": f"a dask task failed ({type(exc).__name__}: {exc})"})
+        names = {f.key: t["dump"] for f, t in zip(futures, tasks)}
+        ac = as_completed(futures)
+        while not ac.is_empty():
+            batch = ac.next_batch(block=False)
+            raise_if_stopped()
+            if not batch:
+                time.sleep(0.1)
+                continue
+            for f in batch:
+                try:
+                    take(f.result())
+                except Interrupted:
+                    raise
+                except Exception as exc:  # noqa: BLE001 - a lost worker
+                    dump = names.get(f.key, "?")
+                    take({"dump": dump, "status": "failed", "warnings": [], "history": None,
+                          "error": one_line(f"{dump}: the dask task failed ({type(exc).__name__}: {exc})")})
     except BaseException:
         client.cancel(futures)
         raise

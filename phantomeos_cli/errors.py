@@ -9,6 +9,18 @@ unreadable or not dumps (as unyt's and numpy's errors subclass ValueError), so
 """
 from __future__ import annotations
 
+import re
+
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+
+
+def one_line(text: str) -> str:
+    """``text`` as one printable line: control characters (a newline in a file name, a multi-line
+    library message) written as escapes (``\\n``), so an error is always one line and the name in
+    it is unambiguous."""
+    named = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
+    return _CONTROL.sub(lambda m: named.get(m.group(), f"\\x{ord(m.group()):02x}"), str(text))
+
 
 class PhantomEOSError(Exception):
     """Base class: a user-facing, one-line error."""

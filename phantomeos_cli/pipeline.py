@@ -601,7 +601,7 @@ def recompute_to_file(dump, out=None, *, fmt: str = "h5", system: str = "code", 
     d = pl.dump
     if fmt not in SUFFIXES:
         raise ParameterError(f"--format {fmt!r}: choose h5 or phantom")
-    target = Path(out) if out is not None else output_path_for(d.path, None, False, SUFFIXES[fmt])
+    target = output_path_for(d.path, out, False, SUFFIXES[fmt])  # out ending in '/' (or a folder): out/NAME
     inputs = [d.path, pl.infile_path]
     if fmt == "h5":
         writer = H5Writer(target, d, system=system, inputs=inputs, expected_rows=d.n_rows,

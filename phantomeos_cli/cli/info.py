@@ -5,7 +5,7 @@ from pathlib import Path
 
 import click
 
-from .options import library_errors, parameter_options
+from .options import echo, library_errors, parameter_options
 
 
 @click.command()
@@ -41,24 +41,24 @@ def info(dump, infile, set_, tables, strict):
     u = d.units
     itype = d.itype()
     n_gas = int(np.count_nonzero(gas_mask(d)))
-    click.echo(f"dump:      {d.path} ({d.format}; {d.file_identifier.strip()})")
-    click.echo(f"time:      {d.header.get('time', float('nan'))}")
+    echo(f"dump:      {d.path} ({d.format}; {d.file_identifier.strip()})")
+    echo(f"time:      {d.header.get('time', float('nan'))}")
     types = ", ".join(f"itype {t}: {int(np.count_nonzero(itype == t))}" for t in np.unique(itype))
-    click.echo(f"particles: {d.n} active ({types}); {n_gas} get EOS values")
-    click.echo(f"sinks:     {d.nsink}")
+    echo(f"particles: {d.n} active ({types}); {n_gas} get EOS values")
+    echo(f"sinks:     {d.nsink}")
     for i, row in enumerate(sink_rows, 1):
-        click.echo(f"  sink {i}: x={row[0]:.6g} y={row[1]:.6g} z={row[2]:.6g} m={row[3]:.6g}")
-    click.echo(f"units:     udist={u.udist:.6g} cm  umass={u.umass:.6g} g  utime={u.utime:.6g} s")
-    click.echo(f"           density {u.unit_density:.6g} g/cm^3, pressure {u.unit_pressure:.6g} dyn/cm^2, "
+        echo(f"  sink {i}: x={row[0]:.6g} y={row[1]:.6g} z={row[2]:.6g} m={row[3]:.6g}")
+    echo(f"units:     udist={u.udist:.6g} cm  umass={u.umass:.6g} g  utime={u.utime:.6g} s")
+    echo(f"           density {u.unit_density:.6g} g/cm^3, pressure {u.unit_pressure:.6g} dyn/cm^2, "
                f"velocity {u.unit_velocity:.6g} cm/s, specific energy {u.unit_ergg:.6g} erg/g")
-    click.echo(f"columns:   {', '.join(d.columns)}")
-    click.echo(f"infile:    {inpath or 'none found (give --infile)'}")
-    click.echo(f"ieos:      {ieos} ({model.name}); header says {d.header.get('ieos')}, .in says {indict.get('ieos')}")
+    echo(f"columns:   {', '.join(d.columns)}")
+    echo(f"infile:    {inpath or 'none found (give --infile)'}")
+    echo(f"ieos:      {ieos} ({model.name}); header says {d.header.get('ieos')}, .in says {indict.get('ieos')}")
     for w in warns:
-        click.echo(f"warning:   {w}")
-    click.echo("parameters:")
+        echo(f"warning:   {w}")
+    echo("parameters:")
     for spec in model.parameters:
-        click.echo(f"  {spec.name:<10} = {p.values[spec.name]!r:<24} [{p.sources[spec.name]}]  {spec.doc}")
+        echo(f"  {spec.name:<10} = {p.values[spec.name]!r:<24} [{p.sources[spec.name]}]  {spec.doc}")
     missing = []
     if "u" in model.needs and not d.has("u"):
         missing.append("u (not stored in this dump)")
@@ -69,7 +69,7 @@ def info(dump, infile, set_, tables, strict):
 
         with run_directories([d.path.parent]):
             where = search_bases(tables)
-        click.echo(f"tables:    looked for in {', '.join(map(str, where))} (each as the folder itself, or a Phantom "
+        echo(f"tables:    looked for in {', '.join(map(str, where))} (each as the folder itself, or a Phantom "
                    f"checkout / data/eos); set with --tables DIR or $PHANTOM_EOS_TABLES")
-    click.echo(f"needs:     {', '.join(sorted(model.needs))}" + (f"; still missing: {', '.join(missing)}" if missing else ""))
-    click.echo(f"yields:    {', '.join(sorted(model.yields))}")
+    echo(f"needs:     {', '.join(sorted(model.needs))}" + (f"; still missing: {', '.join(missing)}" if missing else ""))
+    echo(f"yields:    {', '.join(sorted(model.yields))}")

@@ -39,46 +39,143 @@ for _command in (recompute, info, list_eos, plot, check):
     cli.add_command(_command)
 
 
-def main(argv=None) -> None:
+def main(argv=None) -> int:
     """Console-script entry point, with the one top-level guard: an exception nobody expected
     becomes one line ('internal error, please report', the exception's type and message) and exit
     status 1; ``--debug`` (anywhere on the command line, or PHANTOM_EOS_DEBUG=1) shows the traceback.
-    A closed pipe (``| head``) ends quietly."""
+    A closed pipe (``| head``) ends quietly.  SIGINT and SIGTERM stop any command cleanly (no
+    temporary file left; exit 130 / 143).  The exit status a command sets (``check``: 1 or 3) is
+    the process's exit status."""
     import os
+
+    from ..errors import one_line
+    from ..io.atomic import Interrupted, remove_live_temporaries, signals_seen
 
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args or os.environ.get("PHANTOM_EOS_DEBUG", "") not in ("", "0")
     args = [a for a in args if a != "--debug"]
+    if debug:
+        os.environ["PHANTOM_EOS_DEBUG"] = "1"  # worker processes and process_dump show tracebacks too
+    else:
+        install_unraisable_hook()
+    old = _install_stop_handlers()
     try:
-        cli.main(args=args, prog_name="phantom-eos", standalone_mode=False)
+        try:
+            rc = cli.main(args=args, prog_name="phantom-eos", standalone_mode=False)
+        except SystemExit as exc:
+            rc = exc.code
+        # without standalone mode click returns the status of ctx.exit(N) (check's 1 and 3) instead of exiting
+        rc = rc if isinstance(rc, int) else (0 if rc is None else 1)
+        if signals_seen():
+            _hard_exit(rc or 130)
+        sys.exit(rc)
     except click.exceptions.Abort:
-        click.echo("Aborted!", err=True)
+        _say("Aborted!")
         sys.exit(130)
+    except click.exceptions.UsageError as exc:
+        try:
+            exc.show()
+        except OSError:
+            pass
+        sys.exit(exc.exit_code)
     except click.ClickException as exc:
-        exc.show()
+        _say(f"Error: {one_line(exc.format_message())}")
         sys.exit(exc.exit_code)
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
     except BrokenPipeError:
         _quiet_exit()
-    except KeyboardInterrupt:
-        from ..io.atomic import remove_live_temporaries
-
+    except (KeyboardInterrupt, Interrupted) as exc:
         remove_live_temporaries()
-        click.echo("interrupted; no partial files remain", err=True)
-        sys.exit(130)
+        name = exc.signame if isinstance(exc, Interrupted) else "SIGINT"
+        _say(f"interrupted ({name}); no partial files remain")
+        _hard_exit(143 if name == "SIGTERM" else 130)
     except SystemExit:
         raise
     except BaseException as exc:  # noqa: BLE001 - the one place where anything unexpected is caught
-        from ..io.atomic import remove_live_temporaries
-
         remove_live_temporaries()
         if debug:
             raise
-        text = " ".join(str(exc).split())[:300]
-        click.echo(f"Error: internal error, please report: {type(exc).__name__}: {text} "
-                   f"(rerun with --debug for the traceback)", err=True)
+        text = one_line(" ".join(str(exc).split())[:300])
+        _say(f"Error: internal error, please report: {type(exc).__name__}: {text} "
+             f"(rerun with --debug for the traceback)")
         sys.exit(1)
+    finally:
+        _restore(old)
+
+
+def install_unraisable_hook() -> None:
+    """Exceptions Python cannot raise (in ``__del__``, weakref callbacks, finalizers) are printed
+    with a traceback by default: a Ctrl-C landing there printed 'Exception ignored in: ...
+    Traceback'.  A stop signal there is remembered (the batch stops at its next check) and said
+    nothing of; anything else becomes one warning line."""
+    from ..io.atomic import Interrupted, request_stop
+
+    def hook(u):
+        exc = u.exc_value
+        if isinstance(exc, (Interrupted, KeyboardInterrupt)):
+            request_stop(exc.signame if isinstance(exc, Interrupted) else "SIGINT")
+            return
+        from ..errors import one_line
+
+        where = getattr(u.object, "__qualname__", None) or type(u.object).__name__
+        _say(f"warning: an error was ignored in {where} ({type(exc).__name__}: {one_line(str(exc))[:200]}); "
+             f"please report it (--debug shows the traceback)")
+
+    sys.unraisablehook = hook
+
+
+def _hard_exit(code: int) -> None:
+    """Exit now, after a signal: flush what was printed and leave without joining threads.  An
+    exception raised by a signal handler at an arbitrary point can leave a lock held or a pool
+    thread unregistered (the process then waits forever at exit); everything of ours is already
+    cleaned up."""
+    import os
+
+    from ..io.atomic import remove_live_temporaries
+
+    remove_live_temporaries()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # noqa: BLE001 - a closed pipe
+            pass
+    os._exit(code)
+
+
+def _say(text: str) -> None:
+    """One line on stderr; nothing if stderr is gone."""
+    try:
+        click.echo(text, err=True)
+    except OSError:
+        pass
+
+
+def _install_stop_handlers():
+    """SIGINT and SIGTERM raise :class:`~phantomeos_cli.io.atomic.Interrupted` in the main thread
+    for every command (the batch installs its own for its run), so atomic writes remove their
+    temporary files; the stop is also remembered, in case the exception is swallowed where it lands."""
+    import signal
+    import threading
+
+    from ..io.atomic import Interrupted, request_stop
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum, frame):
+        name = "SIGINT" if signum == signal.SIGINT else "SIGTERM"
+        request_stop(name)
+        raise Interrupted(name)
+
+    return {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+
+
+def _restore(old) -> None:
+    import signal
+
+    for s, h in (old or {}).items():
+        signal.signal(s, h)
 
 
 def _quiet_exit() -> None:

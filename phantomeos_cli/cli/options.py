@@ -15,22 +15,37 @@ _DUMP_NAME = re.compile(r"^.+_\d+(\.h5)?$")
 
 
 def library_errors(func):
-    """Turn library and I/O errors into click errors (one line, exit 1)."""
+    """Turn library and I/O errors into click errors (one line naming the file, exit 1).  A closed
+    pipe is left to the entry point, which ends quietly (it was 'Error: : Broken pipe')."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        from ..errors import PhantomEOSError
+        from ..errors import PhantomEOSError, one_line
 
         try:
             return func(*args, **kwargs)
+        except BrokenPipeError:
+            raise
         except PhantomEOSError as exc:
-            raise click.ClickException(str(exc)) from None
+            raise click.ClickException(one_line(str(exc))) from None
         except OSError as exc:
-            raise click.ClickException(f"{exc.filename or ''}: {exc.strerror or exc}") from None
+            where = exc.filename or _named_inputs(kwargs) or "a file"
+            raise click.ClickException(one_line(f"{where}: {exc.strerror or exc}")) from None
         except MemoryError:
-            raise click.ClickException("out of memory; process fewer dumps at once or ask for fewer --quantities") from None
+            names = _named_inputs(kwargs)
+            several = len(kwargs.get("dumps") or ()) > 1
+            hint = ("process fewer dumps at once (-j) or use a smaller --chunk" if several
+                    else "free some memory, or use a smaller --chunk where the command has one")
+            raise click.ClickException(one_line(f"{names or 'phantom-eos'}: out of memory; {hint}")) from None
 
     return wrapper
+
+
+def _named_inputs(kwargs) -> str:
+    """The dump(s) a command was given, for errors that carry no file name."""
+    dumps = kwargs.get("dumps") or ((kwargs["dump"],) if kwargs.get("dump") else ())
+    names = [str(d) for d in dumps]
+    return ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
 
 
 def _check_tables_dir(ctx, param, value):
@@ -42,20 +57,32 @@ def _check_tables_dir(ctx, param, value):
 
 
 def _check_infile(ctx, param, value):
-    """--infile must be a file: a one-line error (click's own check printed the usage block)."""
+    """--infile must be a regular file: a one-line error (click's own check printed the usage block;
+    a FIFO hung in open())."""
     if value is not None and Path(value).is_dir():
         raise click.ClickException(f"--infile {value}: is a folder; give the run's .in file (e.g. {Path(value) / 'disc.in'})")
+    if value is not None and Path(value).exists():  # a missing one is read_infile's to report
+        from ..errors import PhantomEOSError, one_line
+        from ..io.read import check_regular_file
+
+        try:
+            check_regular_file(Path(value), "parameter (.in)")
+        except PhantomEOSError as exc:
+            raise click.ClickException(one_line(f"--infile {exc}")) from None
     return value
 
 
 def echo(text: str, err: bool = False) -> None:
     """click.echo that survives a closed pipe (``phantom-eos ... | head -1``): once stdout or stderr
-    is gone, further output to it is dropped and the work goes on."""
+    is gone, further output to it is dropped and the work goes on.  ``text`` is one line: control
+    characters in it (a newline in a file name) are printed as escapes."""
+    from ..errors import one_line
+
     stream = "stderr" if err else "stdout"
     if stream in _CLOSED:
         return
     try:
-        click.echo(text, err=err)
+        click.echo(one_line(text), err=err)
     except BrokenPipeError:
         _CLOSED.add(stream)
         import os

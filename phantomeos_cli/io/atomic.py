@@ -11,7 +11,6 @@ import os
 import re
 import shutil
 import stat
-import tempfile
 from pathlib import Path
 
 from ..errors import OutputError
@@ -63,9 +62,54 @@ def _run_file_kind(path: Path) -> str | None:
 
 #: temporary files of ours being written in this process (removed on any exit path we see)
 _LIVE: set = set()
-#: our temporary files are named .<target>.<random>.tmp; left behind only by SIGKILL or a crash
+#: our temporary files are named .<target>.<8 random characters>.tmp; left behind only by SIGKILL or a crash
 TMP_PATTERN = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")
 STALE_SECONDS = 24 * 3600
+
+
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM, raised in the main thread by the CLI's and the batch's handlers (a
+    BaseException, so that every ``finally`` and atomic write cleans up on the way out)."""
+
+    def __init__(self, signame: str):
+        super().__init__(signame)
+        self.signame = signame
+
+
+#: stop signals received (their names), kept until the run that asked for them has stopped.  The
+#: batch's handlers only note the first signal (no exception raised at an arbitrary point: that
+#: left a lock of concurrent.futures held, or a new pool thread unregistered, and the process hung
+#: at exit; and Python ignores exceptions raised inside ``__del__`` and weakref callbacks, so a
+#: Ctrl-C landing in h5py's WeakValueDictionary was lost); the work stops at its next check
+#: (:func:`raise_if_stopped`: every chunk written, every dump done, every 0.25 s of waiting).
+_STOP: list = []
+#: every stop signal this process received (never cleared: the entry point exits hard after one)
+_SEEN: list = []
+
+
+def request_stop(signame: str) -> int:
+    """Note a stop signal; returns how many have come (a second one may stop at once)."""
+    _STOP.append(signame)
+    _SEEN.append(signame)
+    return len(_STOP)
+
+
+def signals_seen() -> list:
+    return list(_SEEN)
+
+
+def stop_requested() -> str | None:
+    return _STOP[0] if _STOP else None
+
+
+def clear_stop() -> None:
+    _STOP.clear()
+
+
+def raise_if_stopped() -> None:
+    """Raise :class:`Interrupted` at a safe point if a stop signal has come."""
+    if _STOP:
+        raise Interrupted(_STOP[0])
 
 
 def live_temporaries() -> list:
@@ -84,7 +128,7 @@ def remove_live_temporaries() -> None:
 
 def remove_stale_temporaries(folder, now: float | None = None) -> list:
     """Remove temporary files of our naming older than a day in ``folder`` (what a SIGKILL leaves);
-    returns their names, so the caller can say so."""
+    returns their names, so the caller can say so.  Younger ones may belong to a run still going."""
     import time
 
     now = time.time() if now is None else now
@@ -104,21 +148,35 @@ def remove_stale_temporaries(folder, now: float | None = None) -> list:
     return removed
 
 
-def check_target(out_path: Path, option: str = "-o") -> None:
+def _kind(mode: int) -> str:
+    return ("a FIFO (named pipe)" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
+            else "a device" if (stat.S_ISCHR(mode) or stat.S_ISBLK(mode)) else "not a regular file")
+
+
+def check_target(out_path, option: str = "-o") -> None:
     """Refuse targets that are not a regular file or a new path: a directory, FIFO, socket or device
-    (``-o /dev/null`` as root would otherwise be replaced by a regular file)."""
+    (``-o /dev/null`` as root would otherwise be replaced by a regular file), and paths ending in a
+    separator (a folder: the caller turns those into folder/NAME)."""
+    text = os.fspath(out_path)
+    if text.endswith(("/", os.sep)):
+        raise OutputError(f"{text}: ends with '/', so it names a folder; give a file name, or let the command "
+                          f"write into the folder (recompute: -o FOLDER/)")
     try:
         st = os.stat(out_path)
     except FileNotFoundError:
         return
     except OSError as exc:
-        raise OutputError(f"{out_path}: cannot use as output ({exc.strerror or exc}); choose another {option}") from None
+        raise OutputError(f"{out_path}: cannot use as output ({exc.strerror or exc}); "
+                          f"choose another {option}") from None
     if stat.S_ISDIR(st.st_mode):
         raise OutputError(f"{out_path}: is a folder; give a file name, or end the path with / to write into it")
     if not stat.S_ISREG(st.st_mode):
-        kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
-                else "a device" if (stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)) else "not a regular file")
-        raise OutputError(f"{out_path}: is {kind}; outputs replace only regular files; choose another {option}")
+        raise OutputError(f"{out_path}: is {_kind(st.st_mode)}; outputs replace only regular files; "
+                          f"choose another {option}")
+
+
+#: bytes added to every free-space estimate (HDF5 superblock, object headers, attributes)
+SPACE_MARGIN = 1 << 16
 
 
 def check_free_space(out_path, nbytes: int, option: str = "-o") -> None:
@@ -128,10 +186,54 @@ def check_free_space(out_path, nbytes: int, option: str = "-o") -> None:
         free = shutil.disk_usage(parent).free
     except OSError:
         return
-    need = int(nbytes * 1.05) + (1 << 16)  # HDF5 metadata and a margin
+    need = int(nbytes * 1.05) + SPACE_MARGIN
     if free < need:
         raise OutputError(f"{out_path}: needs about {need / 1e6:.3g} MB but {parent} has {free / 1e6:.3g} MB free; "
                           f"free some space or choose another {option}")
+
+
+def reserve_space(fd: int, nbytes: int, out_path, option: str = "-o") -> bool:
+    """Allocate ``nbytes`` for the open temporary file ``fd`` now (posix_fallocate), so that a disk
+    that fills up while we write fails here, in one line, and not half-way through a write; returns
+    False where the file system cannot reserve space (nothing is then promised)."""
+    if nbytes <= 0 or not hasattr(os, "posix_fallocate"):
+        return False
+    try:
+        os.posix_fallocate(fd, 0, int(nbytes))
+    except OSError as exc:
+        import errno
+
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+            raise OutputError(f"{out_path}: cannot reserve {nbytes / 1e6:.3g} MB ({exc.strerror}); free some space "
+                              f"or choose another {option}") from None
+        return False  # EOPNOTSUPP, EINVAL...: this file system does not preallocate
+    return True
+
+
+def _new_temporary(out_path: Path, parent: Path, option: str) -> str:
+    """Create our temporary file for ``out_path`` (mode as open() would give), registered as live
+    *before* it exists, so that a signal arriving at any moment finds it."""
+    import secrets
+    import string
+
+    alphabet = string.ascii_letters + string.digits
+    umask = os.umask(0)
+    os.umask(umask)
+    for _ in range(100):
+        tmp = str(parent / f".{out_path.name}.{''.join(secrets.choice(alphabet) for _ in range(8))}.tmp")
+        _LIVE.add(tmp)
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666 & ~umask)
+        except FileExistsError:
+            _LIVE.discard(tmp)
+            continue
+        except OSError as exc:
+            _LIVE.discard(tmp)
+            raise OutputError(f"{out_path}: cannot write in {parent} ({exc.strerror}); "
+                              f"choose another {option}") from None
+        os.close(fd)
+        return tmp
+    raise OutputError(f"{out_path}: cannot create a temporary file in {parent}; choose another {option}")
 
 
 @contextlib.contextmanager
@@ -139,15 +241,15 @@ def atomic_output(out_path, inputs=(), *, option: str = "-o"):
     """Context manager for writing ``out_path`` atomically; yields the temporary path to write.
 
     Never over one of ``inputs`` (paths), a run's .in file or another dump, nor over anything that
-    is not a regular file; the folder must exist and have write bits; the temporary file sits in
-    the same folder and is renamed onto ``out_path`` on success, removed on any error (Ctrl-C and,
-    through the CLI's handler, SIGTERM included).
+    is not a regular file (checked again just before the rename); the folder must exist and have
+    write bits; the temporary file sits in the same folder and is renamed onto ``out_path`` on
+    success, removed on any error (Ctrl-C and, through the CLI's handler, SIGTERM included).
     """
+    check_target(out_path, option)
     out_path = Path(out_path)
     for src in inputs:
         if src is not None and (_same_file(out_path, Path(src)) or out_path.resolve() == Path(src).resolve()):
             raise OutputError(f"{out_path}: refusing to overwrite an input ({Path(src).name}); choose another {option}")
-    check_target(out_path, option)
     kind = _run_file_kind(out_path)
     if kind:
         raise OutputError(f"{out_path}: refusing to overwrite {kind}; choose another {option}")
@@ -156,18 +258,15 @@ def atomic_output(out_path, inputs=(), *, option: str = "-o"):
         raise OutputError(f"{out_path}: output folder {parent} does not exist; create it or choose another {option}")
     if parent.stat().st_mode & 0o222 == 0:
         raise OutputError(f"{out_path}: folder {parent} is read-only; write elsewhere with {option}")
+    tmp = _new_temporary(out_path, parent, option)
     try:
-        fd, tmp = tempfile.mkstemp(prefix="." + out_path.name + ".", suffix=".tmp", dir=parent)
-    except OSError as exc:
-        raise OutputError(f"{out_path}: cannot write in {parent} ({exc.strerror}); choose another {option}") from None
-    _LIVE.add(tmp)
-    try:
-        os.close(fd)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the mode open() would
         yield Path(tmp)
-        os.replace(tmp, out_path)
+        check_target(out_path, option)  # a FIFO or device put there meanwhile is still never replaced
+        try:
+            os.replace(tmp, out_path)
+        except OSError as exc:
+            raise OutputError(f"{out_path}: cannot rename the finished temporary file onto it ({exc.strerror}); "
+                              f"choose another {option}") from None
     except BaseException:
         try:
             os.unlink(tmp)
@@ -176,3 +275,15 @@ def atomic_output(out_path, inputs=(), *, option: str = "-o"):
         raise
     finally:
         _LIVE.discard(tmp)
+
+
+def write_file_atomically(out_path, data: bytes, inputs=(), *, option: str = "-o") -> None:
+    """Small outputs (sidecars, the run history) in one go, atomically; a failed write (disk full)
+    is one :class:`OutputError` line naming ``out_path``, not the temporary file."""
+    with atomic_output(out_path, inputs, option=option) as tmp:
+        try:
+            with open(tmp, "wb") as fh:
+                fh.write(data)
+        except OSError as exc:
+            raise OutputError(f"{out_path}: cannot write ({exc.strerror or exc}); check the free space, or choose "
+                              f"another {option}") from None

@@ -53,6 +53,9 @@ def h5_errors(path: Path, what: str):
 def _open(path: Path):
     import h5py
 
+    from .read import check_regular_file
+
+    check_regular_file(Path(path))  # libhdf5 opens by name: a FIFO would block in open()
     try:
         return h5py.File(path, "r")
     except OSError as exc:
@@ -80,7 +83,10 @@ def read_header_group(group) -> dict:
     import h5py
 
     raw = {}
-    for key, ds in group.items():
+    for key in group.keys():
+        # group[key], not group.items(): items() maps an entry whose object header is corrupt to
+        # None, which silently dropped that header value (a corrupt 'gamma' became the default)
+        ds = group[key]
         if isinstance(ds, h5py.Dataset):
             raw[key] = _scalar(ds[()])
     header = dict(raw)

@@ -45,15 +45,23 @@ def _strip_comment(line: str) -> str:
 
 
 def read_infile(path) -> dict:
-    """Parse a .in file; a one-line error if it is missing or unreadable."""
+    """Parse a .in file; a one-line error if it is missing, unreadable or not a regular file (a
+    FIFO given as --infile hung in open())."""
+    from .read import open_regular
+
     path = Path(path)
     try:
-        text = path.read_text(errors="replace")
+        with open_regular(path, "parameter (.in)", InfileError) as fh:
+            raw = fh.read()
     except FileNotFoundError:
         raise InfileError(f"{path}: parameter file not found; give the run's .in file with --infile") from None
+    except InfileError as exc:
+        if "no such file" in str(exc):
+            raise InfileError(f"{path}: parameter file not found; give the run's .in file with --infile") from None
+        raise
     except OSError as exc:
-        raise InfileError(f"{path}: cannot read parameter file ({exc.strerror})") from None
-    return parse_infile_text(text, str(path))
+        raise InfileError(f"{path}: cannot read parameter file ({exc.strerror or exc})") from None
+    return parse_infile_text(raw.decode("utf-8", errors="replace"), str(path))
 
 
 def infile_for_dump(dump_path) -> Path | None:
@@ -70,6 +78,9 @@ def infile_for_dump(dump_path) -> Path | None:
     candidates.append(p.with_name(stem + ".in"))
     for c in candidates:
         if c.is_file():
+            return c
+    for c in candidates:  # a FIFO or device of that name: read_infile refuses it in one line
+        if c.exists() and not c.is_dir():
             return c
     return None
 

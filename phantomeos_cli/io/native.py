@@ -199,28 +199,14 @@ def _unique(tag: str, seen: dict | set) -> str:
     return new
 
 
-def _check_regular(path: Path) -> int:
-    """The file's size; a one-line error for anything that is not a regular file (a FIFO would
-    block forever in open())."""
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        raise DumpReadError(f"{path}: no such file; check the path (a dump such as disc_00100)") from None
-    except OSError as exc:
-        raise DumpReadError(f"{path}: cannot open ({exc.strerror or exc})") from None
-    import stat
-
-    if not stat.S_ISREG(st.st_mode):
-        raise DumpReadError(f"{path}: not a regular file (a directory, FIFO, socket or device); give a dump file")
-    return st.st_size
-
-
 def scan(path) -> NativeLayout:
     """Map a native dump: header values, and the type, length and byte segments of every array of
     every MPI block."""
     path = Path(path)
-    size = _check_regular(path)
-    with open(path, "rb") as fh:
+    from .read import open_regular
+
+    with open_regular(path) as fh:
+        size = os.fstat(fh.fileno()).st_size
         head = fh.read(4)
         endian = None
         for e in ("<", ">"):
@@ -380,8 +366,10 @@ def sink_records(layout: NativeLayout) -> dict:
 
 def read_bytes(path: Path, segments, start: int, stop: int, out: memoryview) -> None:
     """Bytes [start, stop) of a record's data (its subrecord ``segments`` joined) into ``out``."""
+    from .read import open_regular
+
     pos = 0
-    with open(path, "rb") as fh:
+    with open_regular(path) as fh:
         for off, n in segments:
             a, b = max(start, pos), min(stop, pos + n)
             if a < b:
@@ -415,6 +403,15 @@ class NativeSource(RowSource):
         self.dtypes = {name: pieces[0][1].dtype.newbyteorder("=") for name, pieces in self.columns.items()}
 
     def read(self, name: str, start: int, stop: int) -> np.ndarray:
+        try:
+            return self._read(name, start, stop)
+        except DumpReadError:
+            raise
+        except OSError as exc:  # EIO, a file removed or shrunk meanwhile...: which file, which rows
+            raise DumpReadError(f"{self.layout.path}: cannot read {name} (rows {start + 1}..{stop}): "
+                                f"{exc.strerror or exc}") from None
+
+    def _read(self, name: str, start: int, stop: int) -> np.ndarray:
         pieces = self.columns[name]
         stop = min(stop, self.n_rows)
         if len(pieces) == 1:

@@ -10,35 +10,60 @@ from ..errors import DumpReadError
 from .dump import HDF5_MAGIC, Dump
 
 
-def check_regular_file(path: Path, what: str = "dump") -> None:
+def _kind(mode: int) -> str:
+    return ("a FIFO (named pipe)" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
+            else "a device" if (stat.S_ISCHR(mode) or stat.S_ISBLK(mode)) else "not a regular file")
+
+
+def check_regular_file(path: Path, what: str = "dump", error=DumpReadError) -> None:
     """A one-line error unless ``path`` is an existing regular file: a FIFO would block forever in
     open(), a device or socket is never a dump.  Checked with stat, before anything opens it."""
     try:
         st = os.stat(path)
     except FileNotFoundError:
-        raise DumpReadError(f"{path}: no such file; check the path (a {what} such as disc_00100)") from None
+        example = "disc_00100" if what == "dump" else "disc.in"
+        raise error(f"{path}: no such file; check the path (a {what} such as {example})") from None
     except OSError as exc:
-        raise DumpReadError(f"{path}: cannot open ({exc.strerror or exc})") from None
+        raise error(f"{path}: cannot open ({exc.strerror or exc})") from None
     if stat.S_ISDIR(st.st_mode):
-        raise DumpReadError(f"{path}: is a directory, not a {what} file")
+        raise error(f"{path}: is a directory, not a {what} file")
     if not stat.S_ISREG(st.st_mode):
-        kind = ("a FIFO (named pipe)" if stat.S_ISFIFO(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
-                else "a device" if (stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)) else "not a regular file")
-        raise DumpReadError(f"{path}: is {kind}, not a {what} file; give the {what} itself")
+        raise error(f"{path}: is {_kind(st.st_mode)}, not a {what} file; give the {what} itself")
+
+
+def open_regular(path, what: str = "dump", error=DumpReadError):
+    """``open(path, 'rb')`` that cannot hang: refused up front unless a regular file, then opened
+    without blocking (O_NONBLOCK: a FIFO put there after the check does not wait for a writer) and
+    checked again on the open descriptor."""
+    path = Path(path)
+    check_regular_file(path, what, error)
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    except FileNotFoundError:
+        raise error(f"{path}: no such file (removed while being read?)") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot open ({exc.strerror or exc})") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise error(f"{path}: is {_kind(st.st_mode)}, not a {what} file; give the {what} itself")
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
 
 
 def detect_format(path: Path) -> str:
     """'hdf5' or 'phantom' from the file's first bytes; a one-line error otherwise."""
-    check_regular_file(path)
     try:
-        with open(path, "rb") as fh:
+        with open_regular(path) as fh:
             head = fh.read(8)
-    except FileNotFoundError:
-        raise DumpReadError(f"{path}: no such file; check the path (a dump such as disc_00100)") from None
-    except IsADirectoryError:
-        raise DumpReadError(f"{path}: is a directory, not a dump file") from None
     except OSError as exc:
-        raise DumpReadError(f"{path}: cannot open ({exc.strerror})") from None
+        if isinstance(exc, DumpReadError):
+            raise
+        raise DumpReadError(f"{path}: cannot read ({exc.strerror or exc})") from None
     if head.startswith(HDF5_MAGIC):
         return "hdf5"
     if len(head) < 8:

@@ -14,6 +14,7 @@ memory for one chunk only, whatever the dump's size.
 """
 from __future__ import annotations
 
+import io
 import json
 import os
 from pathlib import Path
@@ -24,7 +25,7 @@ from .. import __version__
 from ..errors import OutputError
 from ..quantities import QUANTITY_DIMENSIONS
 from ..units import Units, dataset_units
-from .atomic import atomic_output, check_free_space
+from .atomic import SPACE_MARGIN, atomic_output, check_free_space, raise_if_stopped, reserve_space
 
 #: dimensions of known extra outputs (anything else is written as dimensionless)
 EXTRA_DIMENSIONS = {"kappa_bar": "opacity", "kappa_part": "opacity"}
@@ -83,15 +84,163 @@ def columns_for_output(dr, system: str = "code") -> dict:
     return _columns(dr.result, dr.density, dr.dump.units, system)
 
 
+class GuardedFile(io.RawIOBase):
+    """The temporary file an HDF5 output is written to, handed to h5py as a Python file object
+    (h5py's 'fileobj' driver).  libhdf5 does not survive a failed write: after 'No space left on
+    device' its close fails and the process segfaults on exit (h5py issue 914, a libhdf5 bug), so
+    every write error is caught here and never reaches libhdf5: the first one is kept
+    (:attr:`failed`), the bytes of that and every later write are held in memory (so reads of them
+    stay consistent), and the writer stops at its next check and removes the file.  Exceptions
+    raised by signal handlers while libhdf5 is calling us (Ctrl-C, SIGTERM) are held the same way
+    (:attr:`pending`) and raised by the writer once libhdf5 has returned."""
+
+    def __init__(self, path):
+        super().__init__()
+        self.path = str(path)
+        self.fd = os.open(self.path, os.O_RDWR | getattr(os, "O_CLOEXEC", 0))
+        self.pos = 0
+        self.size = 0  # logical end of file (what libhdf5 sees), preallocated space aside
+        self.failed = None  # the first OSError of a write
+        self.pending = None  # a BaseException raised by a signal handler inside a callback
+        self._held = []  # (offset, bytes) written after a failure, newest last
+
+    # --- io.RawIOBase
+    def readable(self):
+        return True
+
+    def writable(self):
+        return True
+
+    def seekable(self):
+        return True
+
+    def _guarded(self, func, *args):
+        while True:
+            try:
+                return func(*args)
+            except OSError:
+                raise
+            except BaseException as exc:  # noqa: BLE001 - a signal handler's exception; redo the (idempotent) call
+                if self.pending is None:
+                    self.pending = exc
+
+    def seek(self, offset, whence=0):
+        def go():
+            if whence == 0:
+                self.pos = offset
+            elif whence == 1:
+                self.pos += offset
+            else:
+                self.pos = self.size + offset
+            return self.pos
+        return self._guarded(go)
+
+    def tell(self):
+        return self.pos
+
+    def _pread_into(self, view, at):
+        got = 0
+        while got < len(view):
+            n = os.preadv(self.fd, [view[got:]], at + got)
+            if n <= 0:
+                break
+            got += n
+        return got
+
+    def readinto(self, b):
+        view = memoryview(b).cast("B")
+        at = self.pos
+
+        def go():
+            n = min(len(view), max(self.size - at, 0))
+            try:
+                got = self._pread_into(view[:n], at)
+            except OSError as exc:
+                self.failed = self.failed or exc
+                got = 0
+            view[got:] = bytes(len(view) - got)  # past the end reads as zeros, as libhdf5's own driver does
+            for off, data in self._held:  # bytes held after a failed write win
+                a, z = max(off, at), min(off + len(data), at + len(view))
+                if a < z:
+                    view[a - at:z - at] = data[a - off:z - off]
+            self.pos = at + len(view)
+            return len(view)
+        return self._guarded(go)
+
+    def write(self, b):
+        data = memoryview(b).cast("B")
+        at = self.pos
+
+        def go():
+            if self.failed is None:
+                done = 0
+                try:
+                    while done < len(data):
+                        n = os.pwrite(self.fd, data[done:], at + done)
+                        if n <= 0:
+                            raise OSError(28, "No space left on device")
+                        done += n
+                except OSError as exc:
+                    self.failed = exc
+            if self.failed is not None:
+                self._held.append((at, bytes(data)))
+            self.pos = at + len(data)
+            self.size = max(self.size, self.pos)
+            return len(data)
+        return self._guarded(go)
+
+    def truncate(self, size=None):
+        size = self.pos if size is None else int(size)
+
+        def go():
+            self.size = size
+            return size
+        return self._guarded(go)
+
+    def flush(self):
+        pass
+
+    def finish(self):
+        """Cut the file to what libhdf5 wrote (preallocated space beyond it released); fsync-free."""
+        if self.failed is None:
+            try:
+                os.ftruncate(self.fd, self.size)
+            except OSError as exc:
+                self.failed = exc
+
+    def close(self):
+        if self.fd is not None:
+            try:
+                os.close(self.fd)
+            except OSError as exc:
+                self.failed = self.failed or exc
+            self.fd = None
+        super().close()
+
+
+def h5_output_bytes(rows: int, n_columns: int, chunk_rows: int) -> int:
+    """Bytes an output of ``rows`` rows and ``n_columns`` 8-byte datasets (plus ``index`` and the
+    solver columns) takes on disk: chunked datasets hold whole chunks, so a dataset of 3000 rows in
+    chunks of 131072 takes 1 MiB (the old estimate, 8 bytes a value, was 40 times too small and let
+    a nearly full disk through to libhdf5)."""
+    chunk_rows = max(int(chunk_rows), 1)
+    nchunks = -(-max(int(rows), 0) // chunk_rows)
+    return (n_columns + 2) * nchunks * chunk_rows * 8 + SPACE_MARGIN
+
+
 class H5Writer:
     """An HDF5 output written chunk by chunk: ``with H5Writer(path, dump, ...) as w: w.write(...)``.
 
     The file appears at ``path`` only when the block ends without an error (a temporary file in
     the same folder is renamed onto it); on any error, Ctrl-C included, the temporary file is
-    removed.  ``inputs`` are files the output may never replace (the dump, the .in)."""
+    removed.  ``inputs`` are files the output may never replace (the dump, the .in).  The space
+    the file needs is checked and reserved before anything is written (where the file system
+    tells and allows), and libhdf5 writes through :class:`GuardedFile`, so a disk that fills up
+    anyway gives one line, not a segfault."""
 
     def __init__(self, path, dump, *, system: str = "code", inputs=(), expected_rows: int | None = None,
                  n_columns: int = 6):
+        self.target = path  # as given: a trailing '/' (a folder) is refused, not dropped
         self.path = Path(path)
         self.dump = dump
         self.system = system
@@ -99,30 +248,51 @@ class H5Writer:
         self.inputs = [p for p in inputs if p is not None]
         self.expected = expected_rows
         self.n_columns = n_columns
+        # chunks no larger than the dump: a 3000-row dump's datasets take 24 kB each, not 1 MiB
+        self.chunk_rows = H5_CHUNK_ROWS if not expected_rows else max(1, min(H5_CHUNK_ROWS, int(expected_rows)))
         self.rows = 0
         self._atomic = None
+        self._guard = None
         self._file = None
         self._ds: dict = {}
 
     def __enter__(self) -> H5Writer:
         import h5py
 
+        need = h5_output_bytes(self.expected, self.n_columns, self.chunk_rows) if self.expected is not None else 0
         if self.expected is not None:
-            check_free_space(self.path, self.expected * 8 * (self.n_columns + 2))
-        self._atomic = atomic_output(self.path, self.inputs)
+            check_free_space(self.path, need)
+        self._atomic = atomic_output(self.target, self.inputs)
         tmp = self._atomic.__enter__()
         try:
-            self._file = h5py.File(tmp, "w")
+            self._guard = GuardedFile(tmp)
+            self._file = h5py.File(self._guard, "w")
+            reserve_space(self._guard.fd, need, self.path)
+            self._check()
         except BaseException:
+            self._abandon()
             self._atomic.__exit__(*_exc_info())
             raise
         return self
+
+    def _check(self) -> None:
+        """After each call into libhdf5: raise what the file object held back (a signal's
+        exception, then a failed write as one OutputError line); and a stop signal whose
+        exception was swallowed elsewhere."""
+        g = self._guard
+        if g is not None and g.pending is not None:
+            exc, g.pending = g.pending, None
+            raise exc
+        if g is not None and g.failed is not None:
+            raise OutputError(f"{self.path}: cannot write ({_oserror_text(g.failed)}); free some space or choose "
+                              f"another -o")
+        raise_if_stopped()
 
     def _dataset(self, name: str, dtype, units_text: str, factor: float):
         ds = self._ds.get(name)
         if ds is None:
             ds = self._file.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dtype,
-                                           chunks=(H5_CHUNK_ROWS,))
+                                           chunks=(self.chunk_rows,))
             ds.attrs["units"] = units_text
             ds.attrs["unit_cgs"] = factor
             self._ds[name] = ds
@@ -134,6 +304,7 @@ class H5Writer:
         ds.resize((a + arr.shape[0],))
         if arr.shape[0]:
             ds[a:] = arr
+        self._check()
 
     def write(self, result, density, index) -> None:
         """Append the rows of one chunk: an EOSResult, its densities and 1-based dump positions."""
@@ -150,6 +321,8 @@ class H5Writer:
                 self._append("converged", np.asarray(result.converged, dtype=bool), bool,
                              "dimensionless (true where the solver converged)", 1.0)
         except (OSError, RuntimeError, ValueError) as exc:
+            if isinstance(exc, OutputError):
+                raise
             raise OutputError(f"{self.path}: cannot write ({_short(exc)}); check the free space and the folder, "
                               f"or choose another -o") from None
         self.rows += int(np.shape(index)[0])
@@ -163,25 +336,54 @@ class H5Writer:
             if not self._ds:  # no rows at all: still a valid file with the usual datasets
                 for name in ("density", "index"):
                     self._dataset(name, np.int64 if name == "index" else np.float64, "", 1.0)
+            self._check()
         except (OSError, RuntimeError, ValueError) as exc:
+            if isinstance(exc, OutputError):
+                raise
             raise OutputError(f"{self.path}: cannot write ({_short(exc)}); check the free space and the folder, "
                               f"or choose another -o") from None
 
-    def __exit__(self, etype, exc, tb) -> bool:
-        err = None
-        try:
-            self._file.close()
-        except Exception as e:  # noqa: BLE001 - a failed flush (disk full) must not hide the first error
-            err = e
-        if etype is None and err is not None:
+    def _abandon(self) -> None:
+        """Close libhdf5's file and ours without raising (an error is already on its way)."""
+        self._ds.clear()
+        if self._file is not None:
             try:
-                raise OutputError(f"{self.path}: cannot write ({_short(err)}); check the free space and the folder, "
-                                  f"or choose another -o") from None
-            except OutputError:
-                self._atomic.__exit__(*_exc_info())
-                raise
-        self._atomic.__exit__(etype, exc, tb)
+                self._file.close()
+            except BaseException:  # noqa: BLE001 - a failed flush must not hide the first error
+                pass
+            self._file = None
+        if self._guard is not None:
+            self._guard.pending = None
+            self._guard.close()
+
+    def __exit__(self, etype, exc, tb) -> bool:
+        if etype is not None:
+            self._abandon()
+            self._atomic.__exit__(etype, exc, tb)
+            return False
+        try:
+            self._ds.clear()
+            try:
+                self._file.close()
+            except Exception as e:  # noqa: BLE001 - libhdf5's close; the guard holds the real cause if any
+                if self._guard.failed is None:
+                    raise OutputError(f"{self.path}: cannot write ({_short(e)}); check the free space and the "
+                                      f"folder, or choose another -o") from None
+            self._file = None
+            self._guard.finish()
+            self._check()
+            self._guard.close()
+            self._check()
+        except BaseException:
+            self._abandon()
+            self._atomic.__exit__(*_exc_info())
+            raise
+        self._atomic.__exit__(None, None, None)
         return False
+
+
+def _oserror_text(exc: OSError) -> str:
+    return exc.strerror or str(exc) or type(exc).__name__
 
 
 def _exc_info():
@@ -209,8 +411,9 @@ def result_attrs(*, ieos: int, model, dump, infile_path, params, system: str, fl
 
 
 def write_h5(dr, out_path, *, system: str = "code") -> Path:
-    """Write a DumpResult to ``out_path`` atomically (temporary file in the same folder, then rename)."""
-    out_path = Path(out_path)
+    """Write a DumpResult to ``out_path`` atomically (temporary file in the same folder, then rename);
+    a folder, or a path ending in '/', gets DUMP.eos.h5 inside it."""
+    out_path = output_path_for(dr.dump.path, out_path, False)
     with H5Writer(out_path, dr.dump, system=system, inputs=[dr.dump.path, getattr(dr, "infile_path", None)],
                   expected_rows=int(np.shape(dr.density)[0]), n_columns=len(dr.result) + 1) as w:
         w.write(dr.result, dr.density, dr.index)

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OutputError, ParameterError
-from .atomic import atomic_output, check_free_space
+from .atomic import atomic_output, check_free_space, raise_if_stopped, reserve_space
 from .native import MAX_SUBRECORD, PARTICLE_KINDS, NativeLayout
 
 #: result quantity -> array tag in the output dump
@@ -132,6 +132,7 @@ class NativeWriter:
                               f"give the native dump, or use --format h5")
         if not layout.mpi_blocks:
             raise OutputError(f"{src}: the dump has no particle block")
+        self.target = path  # as given: a trailing "/" (a folder) is refused, not dropped
         self.path, self.src, self.layout = Path(path), src, layout
         self.inputs = [p for p in inputs if p is not None]
         existing = set()
@@ -178,7 +179,7 @@ class NativeWriter:
 
     def __enter__(self) -> NativeWriter:
         check_free_space(self.path, self.size)
-        self._atomic = atomic_output(self.path, [self.src] + self.inputs)
+        self._atomic = atomic_output(self.target, [self.src] + self.inputs)
         tmp = self._atomic.__enter__()
         try:
             self._fh = open(tmp, "r+b")
@@ -197,8 +198,14 @@ class NativeWriter:
     def _lay_out(self) -> None:
         e = self.layout.endian
         fh = self._fh
+        # the whole size at once: a disk too small fails here, in one line (sparse where it cannot be reserved)
+        if not reserve_space(fh.fileno(), self.size, self.path):
+            try:
+                fh.truncate(self.size)
+            except OSError as exc:
+                raise OutputError(f"{self.path}: cannot write ({exc.strerror or exc}); check the free space, or "
+                                  f"choose another -o") from None
         try:
-            fh.truncate(self.size)
             with open(self.src, "rb") as src:
                 for s_off, length, d_off in self._copies:
                     src.seek(s_off)
@@ -243,6 +250,7 @@ class NativeWriter:
                     a, b = max(lo, p.row0), min(hi, p.row0 + p.n)
                     if a < b:
                         _write_segments(self._fh, p.segments, 8 * (a - p.row0), span[a - lo:b - lo].tobytes())
+            raise_if_stopped()
         except OSError as exc:
             raise OutputError(f"{self.path}: cannot write ({exc.strerror or exc}); check the free space, or choose "
                               f"another -o") from None
