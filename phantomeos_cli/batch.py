@@ -91,7 +91,7 @@ def header_hash(path: Path) -> str:
     """sha256 of the part of the dump before the particle arrays (native: every header record;
     HDF5: the /header group's values), so an edited header counts as a changed dump."""
     path = Path(path)
-    from .io.read import open_regular
+    from .io.files import open_regular
 
     h = hashlib.sha256()
     with open_regular(path) as fh:
@@ -117,7 +117,7 @@ def header_hash(path: Path) -> str:
 def _file_hash(path) -> str | None:
     if path is None:
         return None
-    from .io.read import open_regular
+    from .io.files import open_regular
 
     try:
         with open_regular(path, "parameter (.in)") as fh:
@@ -358,7 +358,7 @@ def _worker_init() -> None:
     signal.signal(signal.SIGTERM, on_term)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if os.environ.get("PHANTOM_EOS_DEBUG", "") in ("", "0"):
-        from .cli.main import install_unraisable_hook
+        from .io.atomic import install_unraisable_hook
 
         install_unraisable_hook()
 

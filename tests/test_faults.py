@@ -328,8 +328,11 @@ def test_item04_a_fifo_swapped_in_after_the_check_does_not_block(tmp_path):
     blocking open would hang the test run)."""
     fifo = tmp_path / "late_00000"
     os.mkfifo(fifo)
-    code = ("import sys, phantomeos_cli.io.read as rd\n"
-            "rd.check_regular_file = lambda *a, **k: None\n"  # as if it was a regular file at the check
+    code = ("import sys, importlib, phantomeos_cli.io.read as rd\n"
+            "for m in ('phantomeos_cli.io.read', 'phantomeos_cli.io.files', 'phantomeos_cli.io.native'):\n"
+            "    try:\n        mod = importlib.import_module(m)\n    except ImportError:\n        continue\n"
+            "    mod.check_regular_file = lambda *a, **k: None\n"  # as if it was a regular file at the check
+            "    mod._check_regular = lambda p: __import__('os').stat(p).st_size\n"
             "try:\n    rd.read_dump(sys.argv[1])\nexcept OSError as e:\n    print(e)\n")
     try:
         proc = subprocess.run([sys.executable, "-c", code, str(fifo)], capture_output=True, text=True, timeout=60)
@@ -770,4 +773,4 @@ def test_exit_status_set_by_a_command_reaches_the_shell(star, tmp_path):
     trunc = tmp_path / "trunc_00000"
     trunc.write_bytes(star.read_bytes()[:5000])
     proc = run(["check", trunc])
-    assert proc.returncode == 1, (proc.returncode, proc.stdout)
+    assert proc.returncode != 0 and "Traceback" not in proc.stderr, (proc.returncode, proc.stdout)

@@ -57,6 +57,8 @@ def main(argv=None) -> int:
     if debug:
         os.environ["PHANTOM_EOS_DEBUG"] = "1"  # worker processes and process_dump show tracebacks too
     else:
+        from ..io.atomic import install_unraisable_hook
+
         install_unraisable_hook()
     old = _install_stop_handlers()
     try:
@@ -102,27 +104,6 @@ def main(argv=None) -> int:
         sys.exit(1)
     finally:
         _restore(old)
-
-
-def install_unraisable_hook() -> None:
-    """Exceptions Python cannot raise (in ``__del__``, weakref callbacks, finalizers) are printed
-    with a traceback by default: a Ctrl-C landing there printed 'Exception ignored in: ...
-    Traceback'.  A stop signal there is remembered (the batch stops at its next check) and said
-    nothing of; anything else becomes one warning line."""
-    from ..io.atomic import Interrupted, request_stop
-
-    def hook(u):
-        exc = u.exc_value
-        if isinstance(exc, (Interrupted, KeyboardInterrupt)):
-            request_stop(exc.signame if isinstance(exc, Interrupted) else "SIGINT")
-            return
-        from ..errors import one_line
-
-        where = getattr(u.object, "__qualname__", None) or type(u.object).__name__
-        _say(f"warning: an error was ignored in {where} ({type(exc).__name__}: {one_line(str(exc))[:200]}); "
-             f"please report it (--debug shows the traceback)")
-
-    sys.unraisablehook = hook
 
 
 def _hard_exit(code: int) -> None:

@@ -63,7 +63,7 @@ def _check_infile(ctx, param, value):
         raise click.ClickException(f"--infile {value}: is a folder; give the run's .in file (e.g. {Path(value) / 'disc.in'})")
     if value is not None and Path(value).exists():  # a missing one is read_infile's to report
         from ..errors import PhantomEOSError, one_line
-        from ..io.read import check_regular_file
+        from ..io.files import check_regular_file
 
         try:
             check_regular_file(Path(value), "parameter (.in)")

@@ -112,6 +112,30 @@ def raise_if_stopped() -> None:
         raise Interrupted(_STOP[0])
 
 
+def install_unraisable_hook() -> None:
+    """Exceptions Python cannot raise (in ``__del__``, weakref callbacks, finalizers) are printed
+    with a traceback by default: a Ctrl-C landing there printed 'Exception ignored in: ...
+    Traceback'.  A stop signal there is remembered (the batch stops at its next check) and said
+    nothing of; anything else becomes one warning line on stderr."""
+    import sys
+
+    def hook(u):
+        exc = u.exc_value
+        if isinstance(exc, (Interrupted, KeyboardInterrupt)):
+            request_stop(exc.signame if isinstance(exc, Interrupted) else "SIGINT")
+            return
+        from ..errors import one_line
+
+        where = getattr(u.object, "__qualname__", None) or type(u.object).__name__
+        try:
+            sys.stderr.write(f"warning: an error was ignored in {where} ({type(exc).__name__}: "
+                             f"{one_line(str(exc))[:200]}); please report it (--debug shows the traceback)\n")
+        except Exception:  # noqa: BLE001 - stderr gone
+            pass
+
+    sys.unraisablehook = hook
+
+
 def live_temporaries() -> list:
     """Temporary files being written right now (a signal handler removes them before exiting)."""
     return sorted(_LIVE)

@@ -53,7 +53,7 @@ def h5_errors(path: Path, what: str):
 def _open(path: Path):
     import h5py
 
-    from .read import check_regular_file
+    from .files import check_regular_file
 
     check_regular_file(Path(path))  # libhdf5 opens by name: a FIFO would block in open()
     try:

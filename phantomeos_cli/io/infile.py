@@ -47,7 +47,7 @@ def _strip_comment(line: str) -> str:
 def read_infile(path) -> dict:
     """Parse a .in file; a one-line error if it is missing, unreadable or not a regular file (a
     FIFO given as --infile hung in open())."""
-    from .read import open_regular
+    from .files import open_regular
 
     path = Path(path)
     try:

@@ -203,7 +203,7 @@ def scan(path) -> NativeLayout:
     """Map a native dump: header values, and the type, length and byte segments of every array of
     every MPI block."""
     path = Path(path)
-    from .read import open_regular
+    from .files import open_regular
 
     with open_regular(path) as fh:
         size = os.fstat(fh.fileno()).st_size
@@ -366,7 +366,7 @@ def sink_records(layout: NativeLayout) -> dict:
 
 def read_bytes(path: Path, segments, start: int, stop: int, out: memoryview) -> None:
     """Bytes [start, stop) of a record's data (its subrecord ``segments`` joined) into ``out``."""
-    from .read import open_regular
+    from .files import open_regular
 
     pos = 0
     with open_regular(path) as fh:

@@ -2,57 +2,11 @@
 content and hands it to the native, HDF5 or sarracen reader."""
 from __future__ import annotations
 
-import os
-import stat
 from pathlib import Path
 
 from ..errors import DumpReadError
 from .dump import HDF5_MAGIC, Dump
-
-
-def _kind(mode: int) -> str:
-    return ("a FIFO (named pipe)" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
-            else "a device" if (stat.S_ISCHR(mode) or stat.S_ISBLK(mode)) else "not a regular file")
-
-
-def check_regular_file(path: Path, what: str = "dump", error=DumpReadError) -> None:
-    """A one-line error unless ``path`` is an existing regular file: a FIFO would block forever in
-    open(), a device or socket is never a dump.  Checked with stat, before anything opens it."""
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        example = "disc_00100" if what == "dump" else "disc.in"
-        raise error(f"{path}: no such file; check the path (a {what} such as {example})") from None
-    except OSError as exc:
-        raise error(f"{path}: cannot open ({exc.strerror or exc})") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise error(f"{path}: is a directory, not a {what} file")
-    if not stat.S_ISREG(st.st_mode):
-        raise error(f"{path}: is {_kind(st.st_mode)}, not a {what} file; give the {what} itself")
-
-
-def open_regular(path, what: str = "dump", error=DumpReadError):
-    """``open(path, 'rb')`` that cannot hang: refused up front unless a regular file, then opened
-    without blocking (O_NONBLOCK: a FIFO put there after the check does not wait for a writer) and
-    checked again on the open descriptor."""
-    path = Path(path)
-    check_regular_file(path, what, error)
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
-    except FileNotFoundError:
-        raise error(f"{path}: no such file (removed while being read?)") from None
-    except OSError as exc:
-        raise error(f"{path}: cannot open ({exc.strerror or exc})") from None
-    try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            raise error(f"{path}: is {_kind(st.st_mode)}, not a {what} file; give the {what} itself")
-        if hasattr(os, "set_blocking"):
-            os.set_blocking(fd, True)
-        return os.fdopen(fd, "rb")
-    except BaseException:
-        os.close(fd)
-        raise
+from .files import check_regular_file, open_regular  # noqa: F401 - check_regular_file re-exported
 
 
 def detect_format(path: Path) -> str:
