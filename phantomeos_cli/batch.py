@@ -84,7 +84,7 @@ def find_dumps(folder) -> RunDumps:
 
 # ----------------------------------------------------------------------------------- provenance
 #: options that change the values written (anything else, e.g. threads or chunk, does not)
-VALUE_OPTIONS = ("overrides", "quantities", "system", "fmt", "tables", "strict")
+VALUE_OPTIONS = ("overrides", "quantities", "system", "fmt", "tables", "strict", "select")
 
 
 def header_hash(path: Path) -> str:
@@ -183,7 +183,7 @@ def process_dump(task: Mapping) -> dict:
     t0 = time.perf_counter()
     try:
         pl = plan(dump, infile=opt.get("infile"), overrides=opt.get("overrides"), quantities=opt.get("quantities"),
-                  tables=opt.get("tables"), strict=bool(opt.get("strict")))
+                  tables=opt.get("tables"), strict=bool(opt.get("strict")), select=opt.get("select"))
         prov = provenance(dump, pl.infile_path, opt)
         if not opt.get("force") and up_to_date(out, opt.get("fmt", "h5"), prov):
             res["status"] = "skipped"
@@ -266,10 +266,12 @@ def summary_line(s) -> str:
 
 def history_row(s) -> dict:
     """The run-summary row of one dump (see :data:`HISTORY_QUANTITIES`)."""
-    from .analysis.timeunits import physical_time
+    from .analysis.display import time_unit
 
-    tval, tunit = physical_time(s.time, s.units.utime) if math.isfinite(s.time) else (math.nan, "")
+    tu = time_unit(s.units)  # the unit plots and checks show times in, chosen from utime for the whole run
+    tval, tunit = (s.time * tu.factor if math.isfinite(s.time) else math.nan), tu.name
     row = {"dump": s.dump.name, "time_code": _jsonable(s.time), "time": _jsonable(tval), "time_unit": tunit,
+           "udist": float(s.units.udist), "umass": float(s.units.umass), "utime": float(s.units.utime),
            "ieos": s.ieos, "n": s.n}
     n_flagged = sum(s.flags.values())
     for q, short in HISTORY_QUANTITIES.items():
@@ -285,11 +287,15 @@ def history_row(s) -> dict:
         row[f"{short}_mean_mw"] = d["mean_mass_weighted"]
         row[f"{short}_n_nonfinite"] = st.n_nonfinite
         row[f"{short}_n_flagged"] = n_flagged
+        if short == "T":
+            row["T_p16"] = _jsonable(st.quantile(0.16)) if st.n_finite else None
+            row["T_p84"] = _jsonable(st.quantile(0.84)) if st.n_finite else None
     return row
 
 
-HISTORY_COLUMNS = (["dump", "time_code", "time", "time_unit", "ieos", "n"]
-                   + [f"{short}_{k}" for short in HISTORY_QUANTITIES.values() for k in HISTORY_STATS])
+HISTORY_COLUMNS = (["dump", "time_code", "time", "time_unit", "udist", "umass", "utime", "ieos", "n"]
+                   + [f"{short}_{k}" for short in HISTORY_QUANTITIES.values() for k in HISTORY_STATS]
+                   + ["T_p16", "T_p84"])
 
 
 def write_history(path: Path, rows: Iterable[dict]) -> None:
@@ -505,7 +511,11 @@ def _run_processes(tasks: list, nworkers: int, take: Callable) -> None:
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    ctx = mp.get_context("spawn")  # no fork of a threaded process; numba loads its cache per worker
+    # forkserver: workers are forked from a clean server process (never from this one, which may run
+    # threads: the progress bar's), and that server has imported the pipeline already, so a worker
+    # starts in milliseconds instead of re-importing numpy, h5py and numba
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(["phantomeos_cli.pipeline", "phantomeos_cli.batch", "h5py", "phantomeos_cli.warmup"])
     pool = ProcessPoolExecutor(max_workers=nworkers, mp_context=ctx, initializer=_worker_init)
     pending = {}
     it = iter(tasks)
