@@ -57,9 +57,15 @@ def main(argv=None) -> int:
     if debug:
         os.environ["PHANTOM_EOS_DEBUG"] = "1"  # worker processes and process_dump show tracebacks too
     else:
+        import warnings
+
         from ..io.atomic import install_unraisable_hook
 
         install_unraisable_hook()
+        # numpy's 'overflow encountered in multiply' (file:line and the source line) for extreme
+        # particle values: noise on the command line, where such values are flagged and counted
+        warnings.filterwarnings("ignore", message=r"(overflow|invalid value|divide by zero|underflow) encountered",
+                                category=RuntimeWarning)
     old = _install_stop_handlers()
     try:
         try:
