@@ -29,6 +29,7 @@ nav:
   - Equations of state:
       - Every ieos: eos_reference.md
   - Validation: validation.md
+  - Faults and hostile input: robustness.md
   - Performance:
       - Performance: performance.md
       - Earlier bench_eos.py output: benchmarks.md

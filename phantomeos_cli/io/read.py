@@ -2,43 +2,22 @@
 content and hands it to the native, HDF5 or sarracen reader."""
 from __future__ import annotations
 
-import os
-import stat
 from pathlib import Path
 
 from ..errors import DumpReadError
 from .dump import HDF5_MAGIC, Dump
-
-
-def check_regular_file(path: Path, what: str = "dump") -> None:
-    """A one-line error unless ``path`` is an existing regular file: a FIFO would block forever in
-    open(), a device or socket is never a dump.  Checked with stat, before anything opens it."""
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        raise DumpReadError(f"{path}: no such file; check the path (a {what} such as disc_00100)") from None
-    except OSError as exc:
-        raise DumpReadError(f"{path}: cannot open ({exc.strerror or exc})") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise DumpReadError(f"{path}: is a directory, not a {what} file")
-    if not stat.S_ISREG(st.st_mode):
-        kind = ("a FIFO (named pipe)" if stat.S_ISFIFO(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
-                else "a device" if (stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)) else "not a regular file")
-        raise DumpReadError(f"{path}: is {kind}, not a {what} file; give the {what} itself")
+from .files import check_regular_file, open_regular  # noqa: F401 - check_regular_file re-exported
 
 
 def detect_format(path: Path) -> str:
     """'hdf5' or 'phantom' from the file's first bytes; a one-line error otherwise."""
-    check_regular_file(path)
     try:
-        with open(path, "rb") as fh:
+        with open_regular(path) as fh:
             head = fh.read(8)
-    except FileNotFoundError:
-        raise DumpReadError(f"{path}: no such file; check the path (a dump such as disc_00100)") from None
-    except IsADirectoryError:
-        raise DumpReadError(f"{path}: is a directory, not a dump file") from None
     except OSError as exc:
-        raise DumpReadError(f"{path}: cannot open ({exc.strerror})") from None
+        if isinstance(exc, DumpReadError):
+            raise
+        raise DumpReadError(f"{path}: cannot read ({exc.strerror or exc})") from None
     if head.startswith(HDF5_MAGIC):
         return "hdf5"
     if len(head) < 8:
