@@ -31,6 +31,7 @@ sys.path.insert(0, str(HERE))
 
 from cases_helmholtz import ABAR, MODEL, ZBAR, exact_eos  # noqa: E402
 from oracles import helmholtz as hi  # noqa: E402
+
 from phantomeos_cli.eos.helmholtz.kernels import pres_sound  # noqa: E402
 from phantomeos_cli.eos.helmholtz.model import solve_temperature  # noqa: E402
 

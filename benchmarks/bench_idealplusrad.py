@@ -29,9 +29,9 @@ from cases_idealplusrad import STAR, reference_solution, regime_inputs  # noqa: 
 from oracles.idealplusrad import idealplusrad_numpy  # noqa: E402
 
 from phantomeos_cli import compute  # noqa: E402
-from phantomeos_cli.params import resolve  # noqa: E402
 from phantomeos_cli.eos import get_model  # noqa: E402
 from phantomeos_cli.eos.registry import EOSState  # noqa: E402
+from phantomeos_cli.params import resolve  # noqa: E402
 
 
 def relerr(a, b):

@@ -21,10 +21,10 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
+from cases_mesa import MU, table_dir  # noqa: E402
+
 from phantomeos_cli import compute  # noqa: E402
 from phantomeos_cli.testing import mesa_tables as mt  # noqa: E402
-
-from cases_mesa import MU, table_dir  # noqa: E402
 
 
 def f(le, lv, col):

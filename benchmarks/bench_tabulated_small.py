@@ -70,6 +70,7 @@ def kernel_speeds(n, rng):
     import cases_tabulated_small as C
     from oracles import shen as shen_oracle
     from oracles import stamatellos as stamatellos_oracle
+
     from phantomeos_cli.eos.stamatellos import model as stamatellos
 
     rows = []

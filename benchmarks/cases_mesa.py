@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
 from phantomeos_cli.testing import mesa_tables as mt
 
 MU = 0.6

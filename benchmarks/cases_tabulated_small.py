@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
 from phantomeos_cli.constants import kb_on_mh
 from phantomeos_cli.eos.shen import model as shen
 from phantomeos_cli.testing.lombardi_tables import PowerLawGas, write_lombardi_table

@@ -32,9 +32,9 @@ import os
 import re
 import signal
 import time
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Mapping
 
 from . import __version__
 from .errors import OutputError, ParameterError, PhantomEOSError, one_line

@@ -11,8 +11,8 @@ sets; ``os.cpu_count()`` where that does not exist).
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import Callable, Iterable, Iterator, Sequence
 
 from .errors import ParameterError
 

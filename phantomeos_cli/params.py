@@ -10,13 +10,14 @@ from __future__ import annotations
 import difflib
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
-from .errors import ParameterError
 from .eos.registry import EOSModel, ParamSpec, all_models
+from .errors import ParameterError
 
 SOURCE_SET = "--set"
 SOURCE_INFILE = ".in"

@@ -17,16 +17,16 @@ from __future__ import annotations
 
 import re
 import time
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Iterator, Mapping
 
 import numpy as np
 
 from . import parallel
-from .api import EOSResult, compute, merge_results, normalise_quantities
-from .errors import DumpReadError, MissingInputError, ParameterError, PhantomEOSError
+from .api import EOSResult, merge_results, normalise_quantities
 from .eos.registry import EOSModel, as_ieos, get_model
+from .errors import DumpReadError, MissingInputError, ParameterError, PhantomEOSError
 from .io.dump import IBOUNDARY, IGAS, Chunk, Dump
 from .io.frames import NO_PATH, as_dump
 from .io.infile import infile_for_dump, read_infile

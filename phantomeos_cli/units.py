@@ -6,8 +6,8 @@ repeated multiplication; ``pow`` can differ in the last bit.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 from . import constants
 from .errors import ParameterError
@@ -52,12 +52,12 @@ class Units:
         return v * v / constants.Rg
 
     @classmethod
-    def from_header(cls, header: dict) -> "Units":
+    def from_header(cls, header: dict) -> Units:
         return cls(float(header.get("udist", 1.0)), float(header.get("umass", 1.0)),
                    float(header.get("utime", 1.0)))
 
     @classmethod
-    def from_mapping(cls, m) -> "Units":
+    def from_mapping(cls, m) -> Units:
         """From a mapping {udist, umass, utime} (cm, g, s) or a Units; None gives code = cgs.
         A one-line :class:`~phantomeos_cli.errors.ParameterError` for anything else: missing or
         extra keys, values that are not positive finite numbers."""
@@ -87,7 +87,7 @@ class Units:
         return cls(*vals)
 
     @classmethod
-    def from_dist_mass_G1(cls, udist: float, umass: float) -> "Units":
+    def from_dist_mass_G1(cls, udist: float, umass: float) -> Units:
         """Phantom's ``set_units(dist, mass, G=1)``: utime = sqrt(udist^3/(G umass))."""
         utime = math.sqrt((udist * udist * udist) / (constants.gg * umass))
         return cls(udist, umass, utime)

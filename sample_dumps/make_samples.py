@@ -29,7 +29,8 @@ def _utime(udist: float, umass: float) -> float:
 
 def _header(ieos: int, udist: float, umass: float, mass: float, **eos) -> dict:
     p = {"file_identifier": "FT:Phantom:phantom-eos sample: (hydro): written by make_samples.py",
-         "ieos": np.int32(ieos), "nblocks": np.int32(1), "isink": np.int32(eos.pop("isink", 0)), "time": 0.0, "dtmax": 1.0,
+         "ieos": np.int32(ieos), "nblocks": np.int32(1), "isink": np.int32(eos.pop("isink", 0)), "time": 0.0,
+         "dtmax": 1.0,
          "hfact": HFACT, "tolh": 1e-4, "C_cour": 0.3, "C_force": 0.25, "alpha": 0.1,
          "massoftype": mass, "gamma": eos.pop("gamma", 1.0), "RK2": 1.5 * eos.pop("polyk", 0.0),
          "polyk2": 0.0, "qfacdisc": eos.pop("qfacdisc", 0.75), "qfacdisc2": 0.75, "cs_min": 0.0,

@@ -17,7 +17,7 @@ import csv
 import json
 import math
 import os
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +54,7 @@ def _num(s: str) -> float:
     return float(s)
 
 
-@lru_cache(maxsize=None)
+@cache
 def load(ieos: int):
     """(rows: dict column -> array or list, meta: dict) for eosNN."""
     with open(REFERENCE / f"eos{ieos:02d}.csv", newline="") as fh:

@@ -6,8 +6,14 @@ import numpy as np
 import pytest
 
 import phantomeos_cli as pe
-from phantomeos_cli.errors import (DumpReadError, MissingInputError, ParameterError, PhantomEOSError,
-                                   TableNotFoundError, UnsupportedEOSError)
+from phantomeos_cli.errors import (
+    DumpReadError,
+    MissingInputError,
+    ParameterError,
+    PhantomEOSError,
+    TableNotFoundError,
+    UnsupportedEOSError,
+)
 
 XYZ = np.array([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
 DISC_UNITS = {"udist": 1.496e13, "umass": 1.9891e33, "utime": 5.0226e6}

@@ -4,15 +4,14 @@ import math
 
 import numpy as np
 import pytest
-
 from oracles import gasradrec as oracle
 from oracles import model_replaced
-from phantom_reference import compare, describe, fatal_rows, have_reference, load, relative_error, run_reference
+from phantom_reference import compare, describe, fatal_rows, have_reference, load, run_reference
 
 from phantomeos_cli import compute
-from phantomeos_cli.errors import StrictModeError
 from phantomeos_cli.eos import get_model
 from phantomeos_cli.eos.gasradrec import model as G
+from phantomeos_cli.errors import ParameterError, StrictModeError
 
 RG = 8.31446261815324e7
 ARAD = 7.5646e-15
@@ -345,7 +344,7 @@ def test_irecomb_zeroes_energies():
     assert T[2] / T[1] > 1.01 and T[1] / T[0] > 1.01
     for k in range(4):
         assert abs(energy(rho, T[k], 0.7, 0.02, k) - u) / u < 1e-13
-    with pytest.raises(Exception):
+    with pytest.raises(ParameterError, match="irecomb"):
         _run(rho, u, irecomb=4)
 
 

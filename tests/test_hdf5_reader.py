@@ -4,12 +4,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-
 from phantom_reference import DUMPS
 
 from phantomeos_cli.errors import DumpReadError
-from phantomeos_cli.pipeline import recompute_dump
 from phantomeos_cli.io.read import read_dump
+from phantomeos_cli.pipeline import recompute_dump
 
 UNITS = {"udist": 1.496e13, "umass": 1.9891e33, "utime": 5.022728790082334e6}
 

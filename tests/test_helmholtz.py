@@ -13,18 +13,17 @@ import os
 
 import numpy as np
 import pytest
-
+from oracles import helmholtz as hi
+from oracles.helmholtz import pres_sound
 from phantom_reference import have_reference
 
 from phantomeos_cli import compute
 from phantomeos_cli.eos import tables
-from phantomeos_cli.errors import MissingInputError, ParameterError, StrictModeError, TableNotFoundError
-from oracles import helmholtz as hi
-from oracles.helmholtz import pres_sound
 from phantomeos_cli.eos.helmholtz import kernels as hk
 from phantomeos_cli.eos.helmholtz import model as helm
 from phantomeos_cli.eos.helmholtz.physics import abar_zbar
 from phantomeos_cli.eos.helmholtz.table import read_helm_table
+from phantomeos_cli.errors import MissingInputError, ParameterError, StrictModeError, TableNotFoundError
 from phantomeos_cli.testing.helmholtz_tables import AnalyticElectronGas, write_helm_table
 from phantomeos_cli.units import Units
 
@@ -91,7 +90,7 @@ def test_reader_list_directed_records(tmp_path):
     """A record split over lines, Fortran D and E-less exponents, extra numbers on a line ignored."""
     imax, jmax = 2, 2
     out = []
-    for k in range(4):
+    for _ in range(4):
         out.append("1.5D0 2.0d0 3.0E-100 4.0-100 5.0")  # 5 of the 9 values
         out.append("6.0 7.0 8.0 9.0 99.0 99.0")  # the other 4; the 99s are skipped
     for _ in range(3 * 4):

@@ -5,7 +5,6 @@ import math
 import mpmath
 import numpy as np
 import pytest
-
 from oracles import idealplusrad as oracle
 from oracles import model_replaced
 from phantom_reference import compare, describe, have_reference, load, run_reference

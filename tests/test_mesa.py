@@ -18,11 +18,11 @@ import struct
 
 import numpy as np
 import pytest
+from oracles import mesa as oracle
 
 from phantomeos_cli import compute
-from phantomeos_cli.errors import MissingInputError, ParameterError, TableNotFoundError
-from oracles import mesa as oracle
 from phantomeos_cli.eos.mesa import model as M
+from phantomeos_cli.errors import MissingInputError, ParameterError, TableNotFoundError
 from phantomeos_cli.testing import mesa_tables as mt
 from phantomeos_cli.units import Units
 

@@ -5,13 +5,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-
 from phantom_reference import DUMPS
 
-from phantomeos_cli.io import native as phantom_native
 from phantomeos_cli.errors import DumpReadError
-from phantomeos_cli.pipeline import recompute_dump
+from phantomeos_cli.io import native as phantom_native
 from phantomeos_cli.io.read import read_dump
+from phantomeos_cli.pipeline import recompute_dump
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"
 

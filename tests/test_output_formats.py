@@ -7,7 +7,6 @@ import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from phantom_reference import DUMPS
 
 from phantomeos_cli.cli import cli

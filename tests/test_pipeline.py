@@ -5,8 +5,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from phantomeos_cli.pipeline import recompute_dump
 from phantomeos_cli.io.read import read_dump
+from phantomeos_cli.pipeline import recompute_dump
 
 
 def _write(path, cols, **params):

@@ -1,12 +1,11 @@
 """Pipeline behaviours found by validating against new Phantom runs (each test builds its own input)."""
 import numpy as np
 import pytest
-
 from test_hdf5_reader import write_current_layout
 
 from phantomeos_cli.errors import MissingInputError
-from phantomeos_cli.pipeline import recompute_dump
 from phantomeos_cli.io.read import read_dump
+from phantomeos_cli.pipeline import recompute_dump
 
 
 @pytest.fixture

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from phantomeos_cli.errors import DumpReadError
-from phantomeos_cli.pipeline import density_from_h, gas_mask, recompute_dump
 from phantomeos_cli.io.read import read_dump
+from phantomeos_cli.pipeline import density_from_h, gas_mask, recompute_dump
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"
 

@@ -8,7 +8,6 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-
 from phantom_reference import relative_error
 
 from phantomeos_cli.errors import DumpReadError

@@ -190,9 +190,9 @@ def test_lazy_quantities_compute_only_what_is_asked(monkeypatch):
 
 
 def test_lazy_iterative_eos_computes_its_outputs_together(tmp_path):
-    import phantomeos_cli as pe
-
     from phantom_reference import DUMPS
+
+    import phantomeos_cli as pe
 
     src = DUMPS / "star_ieos12" / "star_00000"
     if not src.exists():

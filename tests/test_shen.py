@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from oracles import shen as oracle
 
 from phantomeos_cli import compute
 from phantomeos_cli.eos import tables
-from phantomeos_cli.errors import MissingInputError, TableNotFoundError
-from oracles import shen as oracle
 from phantomeos_cli.eos.shen import model as shen
+from phantomeos_cli.errors import MissingInputError, TableNotFoundError
 from phantomeos_cli.testing.shen_tables import PolytropePlusIdeal, shen_axes, shen_grid, write_shen_table
 
 MODEL = PolytropePlusIdeal()

@@ -8,13 +8,13 @@ import os
 
 import numpy as np
 import pytest
+from oracles import stamatellos as oracle
 
 from phantomeos_cli import compute, constants
 from phantomeos_cli.eos import tables
-from phantomeos_cli.errors import MissingInputError, TableNotFoundError
-from oracles import stamatellos as oracle
 from phantomeos_cli.eos.stamatellos import kernels as stk
 from phantomeos_cli.eos.stamatellos import model as st
+from phantomeos_cli.errors import MissingInputError, TableNotFoundError
 from phantomeos_cli.testing.lombardi_tables import PowerLawGas, lombardi_grid, write_lombardi_table
 from phantomeos_cli.units import Units
 

@@ -5,16 +5,14 @@ import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from phantom_reference import DUMPS
+from test_hdf5_reader import UNITS, write_current_layout
 
+from phantomeos_cli.analysis.stored import STORED_RTOL, compare_stored, summary_line
 from phantomeos_cli.cli import cli
 from phantomeos_cli.constants import Rg
 from phantomeos_cli.eos import supported
 from phantomeos_cli.pipeline import recompute_dump
-from phantomeos_cli.analysis.stored import STORED_RTOL, compare_stored, summary_line
-
-from test_hdf5_reader import UNITS, write_current_layout
 
 GAMMA, MU = 5.0 / 3.0, 0.6
 

@@ -5,7 +5,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from phantom_reference import DUMPS, relative_error
 
 from phantomeos_cli.eos import supported

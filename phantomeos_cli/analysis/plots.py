@@ -118,7 +118,8 @@ def _positions(dump, select=None, infile=None, overrides=None, tables=None, limi
         xyz.append(np.column_stack([np.asarray(c.columns[k], dtype=np.float64)[rows] for k in "xyz"]))
         it = c.columns.get("itype")
         mass.append(mot[np.asarray(it, dtype=np.int64)[rows] - 1] if it is not None else np.full(rows.size, mot[0]))
-    return pl, (np.concatenate(xyz) if xyz else np.zeros((0, 3))), (np.concatenate(mass) if mass else np.zeros(0)), n_gas
+    xyz_all = np.concatenate(xyz) if xyz else np.zeros((0, 3))
+    return pl, xyz_all, (np.concatenate(mass) if mass else np.zeros(0)), n_gas
 
 
 def gather(dump, quantity: str = "temperature", *, infile=None, overrides=None, tables=None, centre=None,
@@ -171,7 +172,8 @@ def gather(dump, quantity: str = "temperature", *, infile=None, overrides=None, 
     if cat["mass"].size == 0 and window is None:
         from ..errors import DumpReadError
 
-        what = f"that the selection {pl.selection.text!r} keeps" if pl.selection is not None else "(itype 1 or 3 with h > 0)"
+        what = (f"that the selection {pl.selection.text!r} keeps" if pl.selection is not None
+                else "(itype 1 or 3 with h > 0)")
         raise DumpReadError(f"{pl.dump.path}: no gas particles {what} to plot")
     own = eos_centre(pl.model, pl.params, sinks)
     gas_com = None
@@ -581,9 +583,7 @@ def map_figure(dump, quantity: str = "temperature", *, system: str = "physical",
     import sarracen.interpolate as interp
     from matplotlib.colors import LogNorm
 
-    from .geometry import default_axis
-
-    from .geometry import parse_centre
+    from .geometry import default_axis, parse_centre
 
     q = canonical_quantity(quantity)
     pos_plan, xyz, mass, n_gas = _positions(dump, select, infile, overrides, tables)

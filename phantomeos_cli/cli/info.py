@@ -19,9 +19,9 @@ def info(dump, infile, set_, tables, strict):
     from ..eos import get_model
     from ..errors import PhantomEOSError
     from ..io.infile import infile_for_dump, read_infile
+    from ..io.read import read_dump
     from ..params import parse_set_options, resolve
     from ..pipeline import decide_ieos, gas_mask
-    from ..io.read import read_dump
 
     d = read_dump(dump)
     overrides = parse_set_options(set_)

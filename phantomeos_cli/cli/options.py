@@ -60,7 +60,8 @@ def _check_infile(ctx, param, value):
     """--infile must be a regular file: a one-line error (click's own check printed the usage block;
     a FIFO hung in open())."""
     if value is not None and Path(value).is_dir():
-        raise click.ClickException(f"--infile {value}: is a folder; give the run's .in file (e.g. {Path(value) / 'disc.in'})")
+        raise click.ClickException(f"--infile {value}: is a folder; give the run's .in file "
+                                   f"(e.g. {Path(value) / 'disc.in'})")
     if value is not None and Path(value).exists():  # a missing one is read_infile's to report
         from ..errors import PhantomEOSError, one_line
         from ..io.files import check_regular_file
@@ -103,7 +104,8 @@ def run_options(func):
     func = click.option("--profile", is_flag=True,
                         help="Print a line per dump: seconds in read, density, EOS, write, and particles/s.")(func)
     func = click.option("--quiet", is_flag=True,
-                        help="No progress bar and no per-dump lines (warnings, errors and the final count remain).")(func)
+                        help="No progress bar and no per-dump lines (warnings, errors and the final count "
+                             "remain).")(func)
     func = click.option("--chunk", type=click.IntRange(min=1), default=None, metavar="ROWS",
                         help="Rows read and evaluated at a time (default 262144): memory is bounded by "
                              "chunk x (threads + 1) x ~100 bytes per worker.")(func)

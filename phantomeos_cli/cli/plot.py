@@ -73,7 +73,6 @@ def plot(dumps, kind, quantity, output, data, units_system, centre, axis, column
     """
     from ..analysis.plots import plot as make_plot
     from ..params import parse_set_options
-
     from ..selection import box_expression
 
     overrides = parse_set_options(set_)

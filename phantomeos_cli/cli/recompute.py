@@ -6,8 +6,15 @@ from pathlib import Path
 
 import click
 
-from .options import (QUANTITY_CHOICES, echo, library_errors, parameter_options, run_options, selection_options,
-                      selection_text)
+from .options import (
+    QUANTITY_CHOICES,
+    echo,
+    library_errors,
+    parameter_options,
+    run_options,
+    selection_options,
+    selection_text,
+)
 
 
 @click.command()
@@ -76,14 +83,15 @@ def recompute(dumps, output, quantities, units_system, fmt, force, no_history, s
         parts = [f"{len(report.done)} recomputed", f"{len(report.skipped)} up to date (skipped; --force redoes them)"]
         if report.failed:
             parts.append(f"{len(report.failed)} failed")
-        rate = f"; {report.particles / report.seconds:.3g} particles/s" if report.seconds > 0 and report.particles else ""
+        rate = (f"; {report.particles / report.seconds:.3g} particles/s"
+                if report.seconds > 0 and report.particles else "")
         echo(f"{report.total} dump(s): {', '.join(parts)}{rate}"
              + (f"; run summary: {report.history}" if report.history else ""), err=bool(quiet))
     if report.interrupted:
         echo(f"stopped by {report.interrupted}: {len(report.done) + len(report.skipped)} dump(s) done, "
              f"{report.left} left; no partial files remain; rerun the same command to finish", err=True)
         sys.exit(130 if report.interrupted == "SIGINT" else 143)
-    for name, error in report.failed:
+    for _name, error in report.failed:
         echo(f"error: {error}", err=True)
     if report.failed:
         names = ", ".join(n for n, _ in report.failed[:5]) + (", ..." if len(report.failed) > 5 else "")
@@ -110,7 +118,7 @@ class _Progress:
     def result(self, r: dict, profile: bool) -> None:
         name = Path(r["dump"]).name
         if r["status"] == "done":
-            for q, tag in (r.get("tags") or {}).items():
+            for tag in (r.get("tags") or {}).values():
                 if tag.endswith("_eos"):
                     self._line(f"note: {name}: the dump already stores {tag[:-4]}; recomputed values written as "
                                f"{tag}", err=True)

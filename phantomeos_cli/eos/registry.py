@@ -25,14 +25,14 @@ from __future__ import annotations
 import importlib
 import math
 import pkgutil
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 
 from ..errors import UnsupportedEOSError
 from ..units import Units
-
 
 #: every input name a model may declare
 INPUT_NAMES = ("rho", "u", "xyz", "sinks", "temperature", "tables", "composition")
@@ -224,7 +224,8 @@ def as_ieos(value: Any, where: str = "ieos") -> int:
         return int(value)
     else:
         try:
-            x = float(str(value).strip().replace("d", "e").replace("D", "e")) if isinstance(value, str) else float(value)
+            text = str(value).strip().replace("d", "e").replace("D", "e")
+            x = float(text) if isinstance(value, str) else float(value)
             ok = math.isfinite(x) and x == int(x) and abs(x) < 2 ** 31
         except (TypeError, ValueError, OverflowError):
             ok = False

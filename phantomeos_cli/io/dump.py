@@ -12,10 +12,9 @@ from __future__ import annotations
 
 import math
 import re
-import warnings
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterator, Mapping
 
 import numpy as np
 
@@ -282,7 +281,7 @@ class Dump:
     def massoftype(self) -> np.ndarray:
         return np.asarray(self.header.get("massoftype", []), dtype=np.float64)
 
-    def with_columns(self, **columns) -> "Dump":
+    def with_columns(self, **columns) -> Dump:
         """An in-memory copy with some columns of the active rows replaced or added (each an (N,)
         array in the order of ``index``); the file is not touched."""
         merged = {k: np.asarray(self.column(k)) for k in self.columns}
@@ -353,7 +352,8 @@ def check_header(path, header: Mapping) -> None:
         except (TypeError, ValueError):
             raise DumpReadError(f"{path}: header massoftype = {header['massoftype']!r} is not numeric; {fix}") from None
         if mot.ndim > 1 or not np.all(np.isfinite(mot)) or np.any(mot < 0):
-            raise DumpReadError(f"{path}: header massoftype = {mot.tolist()} is not a list of finite masses >= 0; {fix}")
+            raise DumpReadError(f"{path}: header massoftype = {mot.tolist()} is not a list of finite masses >= 0; "
+                                f"{fix}")
     if "ieos" in header:
         v = header["ieos"]
         try:

@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DumpReadError
-from .dump import Dump, RowSource, check_header
 from ..units import Units
+from .dump import Dump, RowSource, check_header
 
 #: header keys without which no EOS can be computed from the file
 REQUIRED_HEADER = ("hfact", "massoftype")
@@ -46,7 +46,8 @@ def h5_errors(path: Path, what: str):
     except MemoryError:
         raise
     except Exception as exc:  # noqa: BLE001 - h5py has no common base for its read errors
-        raise DumpReadError(f"{path}: cannot read {what} ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}); "
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        raise DumpReadError(f"{path}: cannot read {what} ({type(exc).__name__}: {first}); "
                             f"the file may be truncated or corrupt (re-convert the dump with phantom2hdf5)") from None
 
 
@@ -132,7 +133,7 @@ class HDF5Source(RowSource):
         self.path, self.n_rows, self.older = path, int(n), older
         self._map: dict = {}
         self.dtypes = {}
-        for name, (shape, dtype) in datasets.items():
+        for name, (shape, _dtype) in datasets.items():
             if not shape:
                 continue
             if len(shape) == 1:
@@ -170,7 +171,8 @@ class HDF5Source(RowSource):
     def read(self, name: str, start: int, stop: int) -> np.ndarray:
         dsname, comp, shape = self._map[name]
         if shape[0] != self.n_rows:
-            raise DumpReadError(f"{self.path}: particles/{dsname} has shape {shape}, expected ({self.n_rows}, ...) like "
+            raise DumpReadError(f"{self.path}: particles/{dsname} has shape {shape}, "
+                                f"expected ({self.n_rows}, ...) like "
                                 f"particles/h; the file is corrupt (re-convert the dump with phantom2hdf5)")
         with h5_errors(self.path, f"particles/{dsname}"):
             ds = self._handle()["particles"][dsname]

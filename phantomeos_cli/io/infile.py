@@ -10,7 +10,6 @@ from pathlib import Path
 from ..errors import InfileError, ParameterError
 
 
-
 def parse_infile_text(text: str, name: str = ".in file") -> dict:
     """{key: value text} from the text of a .in file.
 

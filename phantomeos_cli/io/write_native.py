@@ -214,7 +214,8 @@ class NativeWriter:
                     while left > 0:
                         buf = src.read(min(COPY_CHUNK, left))
                         if not buf:
-                            raise OutputError(f"{self.src}: file ended early while copying (changed since it was read?)")
+                            raise OutputError(f"{self.src}: file ended early while copying (changed since it "
+                                              f"was read?)")
                         fh.write(buf)
                         left -= len(buf)
             for d_off, payload in self._headers:

@@ -23,8 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import constants as K
-from ..eos.helmholtz.table import (ALL_NAMES, BLOCKS, IMAX, JMAX, HelmTable, make_grid,
-                                    table_from_arrays)
+from ..eos.helmholtz.table import ALL_NAMES, BLOCKS, IMAX, JMAX, HelmTable, make_grid, table_from_arrays
 
 _C0 = math.log(2.0 * (2.0 * math.pi * K.mass_electron_cgs * K.kboltz / (K.planckh * K.planckh)) ** 1.5
                / K.avogadro)

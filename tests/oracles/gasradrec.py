@@ -21,12 +21,38 @@ import numpy as np
 from phantomeos_cli.constants import Rg, radconst
 from phantomeos_cli.eos.common import sqrt_nowarn
 from phantomeos_cli.eos.gasradrec import ionization as ion
-from phantomeos_cli.eos.gasradrec.ionization import (AREC, AREC1_HI, BREC, BREC1_HI, CREC, DLOG, DREC, DTANH_C,
-                                                     EDGE, FREC, LN10, LOGEION, SIGM_EDGE, SIGROT, SIGVIB,
-                                                     TANH_C, TANH_EDGE, TROT, TVIB)
+from phantomeos_cli.eos.gasradrec.ionization import (
+    AREC,
+    AREC1_HI,
+    BREC,
+    BREC1_HI,
+    CREC,
+    DLOG,
+    DREC,
+    DTANH_C,
+    EDGE,
+    FREC,
+    LN10,
+    LOGEION,
+    SIGM_EDGE,
+    SIGROT,
+    SIGVIB,
+    TANH_C,
+    TANH_EDGE,
+    TROT,
+    TVIB,
+)
 from phantomeos_cli.eos.gasradrec.kernels import CVEFF_MIN, DLNT_MAX, MAXITER, T_MIN
-from phantomeos_cli.eos.gasradrec.model import (FLAG_NEGX, FLAG_NOCONV, FLAG_NOSOL, FLAG_RHO, FLAG_U, TABLE_LGD,
-                                                TABLE_LGT, TABLE_LGU)
+from phantomeos_cli.eos.gasradrec.model import (
+    FLAG_NEGX,
+    FLAG_NOCONV,
+    FLAG_NOSOL,
+    FLAG_RHO,
+    FLAG_U,
+    TABLE_LGD,
+    TABLE_LGT,
+    TABLE_LGU,
+)
 
 STATUS_OK, STATUS_NOSOL, STATUS_NOCONV = 0, 1, 2
 

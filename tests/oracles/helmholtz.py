@@ -27,8 +27,23 @@ import numpy as np
 
 from phantomeos_cli import constants as K
 from phantomeos_cli.eos.helmholtz.model import MAXITER, TOL
-from phantomeos_cli.eos.helmholtz.physics import (A1, A2, ASOLI3, B1, B2, C1, C2, D1, E1, ESQU, FORTH,
-                                                  KERGAVO, LIGHT2, SIONCON, THIRD)
+from phantomeos_cli.eos.helmholtz.physics import (
+    A1,
+    A2,
+    ASOLI3,
+    B1,
+    B2,
+    C1,
+    C2,
+    D1,
+    E1,
+    ESQU,
+    FORTH,
+    KERGAVO,
+    LIGHT2,
+    SIONCON,
+    THIRD,
+)
 from phantomeos_cli.eos.helmholtz.table import DPDF_NAMES, HelmTable
 
 #: particles per block (keeps the ~40 temporaries in cache and memory bounded)

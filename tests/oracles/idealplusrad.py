@@ -13,9 +13,22 @@ import numpy as np
 
 from phantomeos_cli.constants import Rg, radconst
 from phantomeos_cli.eos.idealplusrad import kernels as K
-from phantomeos_cli.eos.idealplusrad.kernels import (ALL_NAN, GASFAC_RG, INV_SQRT_A, MAXITER, ST_BAD_INPUT,
-                                                     ST_CGS, ST_OK, ST_RHO_NEG, ST_RHO_ZERO, ST_U_NEG, ST_U_ZERO,
-                                                     ST_UNCONVERGED, STEP_BOUND_C, newton_steps_needed)
+from phantomeos_cli.eos.idealplusrad.kernels import (
+    ALL_NAN,
+    GASFAC_RG,
+    INV_SQRT_A,
+    MAXITER,
+    ST_BAD_INPUT,
+    ST_CGS,
+    ST_OK,
+    ST_RHO_NEG,
+    ST_RHO_ZERO,
+    ST_U_NEG,
+    ST_U_ZERO,
+    ST_UNCONVERGED,
+    STEP_BOUND_C,
+    newton_steps_needed,
+)
 
 
 def horner(coef: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -14,9 +14,30 @@ import math
 
 import numpy as np
 
-from phantomeos_cli.eos.shen.constants import (AMU, AMU_FM3, BAD_RHO, BAD_T, C_LIGHT, FM3, FM3_AMU, KB_SHEN,
-                                               LOG_EDGE1_CGS, MEV_FM3, MEVTOERG, MEVTOK, MH_SHEN, NO_CELL, OK,
-                                               R_EDGE1, R_EDGE2, R_IDEAL, RLOW, RUP, TLOW, TUP)
+from phantomeos_cli.eos.shen.constants import (
+    AMU,
+    AMU_FM3,
+    BAD_RHO,
+    BAD_T,
+    C_LIGHT,
+    FM3,
+    FM3_AMU,
+    KB_SHEN,
+    LOG_EDGE1_CGS,
+    MEV_FM3,
+    MEVTOERG,
+    MEVTOK,
+    MH_SHEN,
+    NO_CELL,
+    OK,
+    R_EDGE1,
+    R_EDGE2,
+    R_IDEAL,
+    RLOW,
+    RUP,
+    TLOW,
+    TUP,
+)
 from phantomeos_cli.eos.shen.model import ShenTable
 
 

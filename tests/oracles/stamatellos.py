@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from phantomeos_cli.eos.stamatellos.model import (FLAG_RHO_ABOVE, FLAG_RHO_BELOW, FLAG_U_OUT, FLAG_U_ROWS,
-                                                  LombardiTable)
+from phantomeos_cli.eos.stamatellos.model import FLAG_RHO_ABOVE, FLAG_RHO_BELOW, FLAG_U_OUT, FLAG_U_ROWS, LombardiTable
 
 
 # ------------------------------------------------------------------------------------------------

@@ -16,10 +16,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from ... import constants as K
 from ..backend import kernel
-from .physics import (A1, A2, ASOLI3, B1, B2, C1, C2, D1, E1, ESQU, FORTH, KERGAVO, LIGHT2,
-                      SIONCON, THIRD)
+from .physics import A1, A2, ASOLI3, B1, B2, C1, C2, D1, E1, ESQU, FORTH, KERGAVO, LIGHT2, SIONCON, THIRD
 
 _KB = K.kboltz
 _NA = K.avogadro
@@ -149,7 +149,8 @@ def _density_terms(d, dd, dd2, ddi, dlo, dstpi, imax, den, abar, zbar):
     inv_lami = 1.0 / lami
     z = -THIRD * lami
     lamidd = z * dsdd / s
-    return (ytot1, ye, deni, xni, dxnidd, xion, din, iat, ddj, si0d, si1d, si2d, si0md, si1md, si2md, dsi0d, dsi1d, dsi2d, dsi0md, dsi1md, dsi2md, x0d, x1d, x0md, x1md, s, lami, inv_lami, lamidd)
+    return (ytot1, ye, deni, xni, dxnidd, xion, din, iat, ddj, si0d, si1d, si2d, si0md, si1md, si2md, dsi0d, dsi1d,
+            dsi2d, dsi0md, dsi1md, dsi2md, x0d, x1d, x0md, x1md, s, lami, inv_lami, lamidd)
 
 
 @kernel(inline=True)

@@ -50,11 +50,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import kernels
-from .. import tables
 from ...errors import MissingInputError, ParameterError
+from .. import tables
 from ..common import X_H, Z_METAL, sqrt_nowarn
 from ..registry import EOSState, register
+from . import kernels
 
 #: Phantom's composition grid (get_eos_constants_mesa: repeated addition of dz, dh)
 MESA_Z = (0.0, 0.02, 0.04)
@@ -288,8 +288,10 @@ def check_composition(X: float, Z: float) -> None:
 
 
 @register(10, "MESA tabulated EOS (gas + radiation + ionisation)", needs=("u", "tables"),
-          yields=("pressure", "sound_speed", "temperature", "gamma", "mu"), parameters=(X_H, Z_METAL), temperature_range=(2.7, 1e10),
-          tolerance=1e-14)  # a one-off developer check against Phantom's own routines gave <= 6e-16 (not part of the repo)
+          yields=("pressure", "sound_speed", "temperature", "gamma", "mu"), parameters=(X_H, Z_METAL),
+          temperature_range=(2.7, 1e10),
+          # a one-off developer check against Phantom's own routines gave <= 6e-16 (not part of the repo)
+          tolerance=1e-14)
 def mesa_eos(state: EOSState, p) -> dict:
     """eos.f90 case(10): P, T, Gamma1 from the MESA (rho, u) tables at composition (X, Z)."""
     X = _scalar_composition(p.X, "X")

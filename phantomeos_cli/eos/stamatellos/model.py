@@ -19,7 +19,8 @@ Hard cases: u < 0 is fatal in Phantom (NaN + flag; -0.0 passes).  Off-table poin
 as in Phantom, values kept, and counted with Phantom's own warnings: rho above / below the table, or
 (only when rho is in range) u outside [u(1,1), u(1,ny)] -- the u range of the *lowest-density row*,
 which is what Phantom checks.  A further flag counts u outside the bracketing rows' own u range
-(extrapolated too; Phantom does not warn).  u = +0 gives gamma = +inf and cs = +inf, u = -0 gamma = -inf and cs = NaN, exactly as compiled
+(extrapolated too; Phantom does not warn).  u = +0 gives gamma = +inf and cs = +inf, u = -0 gamma = -inf and
+cs = NaN, exactly as compiled
 Phantom does (values kept, counted under a flag of their own).
 Phantom's equationofstate does not hand mu back through mu_local for ieos 24; the mu returned here
 is the interpolated table mu that enters P.  Opacities are extra outputs ``kappa_bar``,
@@ -42,8 +43,8 @@ from pathlib import Path
 import numpy as np
 
 from ... import constants
-from .. import tables
 from ...errors import MissingInputError
+from .. import tables
 from ..registry import EOSState, ParamSpec, register
 from . import kernels
 
