@@ -15,18 +15,32 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from typing import TYPE_CHECKING  # noqa: E402
+
 from .api import EOSResult, compute  # noqa: E402
 from .errors import PhantomEOSError  # noqa: E402
 
+if TYPE_CHECKING:  # for the annotations only: the package namespace stays as it is, these load when used
+    import os
+    from collections.abc import Iterable, Sequence
+    from typing import Any
 
-def read_dump(path, **kwargs):
+    import pandas as pd
+
+    from .io.dump import Dump
+    from .pipeline import DumpResult, LazyDumpResult
+
+
+def read_dump(path: str | os.PathLike, **kwargs: Any) -> Dump:
     """Read a Phantom dump (native or HDF5); see :func:`phantomeos_cli.reader.read_dump`."""
     from .io.read import read_dump as _read
 
     return _read(path, **kwargs)
 
 
-def recompute(dump, *, lazy: bool = False, sinks=None, path=None, **kwargs):
+def recompute(dump: str | os.PathLike | Dump | pd.DataFrame | Sequence[pd.DataFrame], *, lazy: bool = False,
+              sinks: pd.DataFrame | None = None, path: str | os.PathLike | None = None,
+              **kwargs: Any) -> DumpResult | LazyDumpResult:
     """Recompute the EOS for a dump: a path, a :class:`~phantomeos_cli.io.dump.Dump`, or a sarracen
     DataFrame (``sarracen.read_phantom(path)``: the gas frame, or its ``[gas, sinks]`` list); see
     :func:`phantomeos_cli.pipeline.recompute_dump` for the keywords.
@@ -52,8 +66,10 @@ def recompute(dump, *, lazy: bool = False, sinks=None, path=None, **kwargs):
         raise
 
 
-def add_columns(sdf, quantities=None, *, names: str = "short", system: str = "code", sinks=None, path=None,
-                **kwargs):
+def add_columns(sdf: str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
+                quantities: str | Iterable[str] | None = None, *, names: str = "short", system: str = "code",
+                sinks: pd.DataFrame | None = None, path: str | os.PathLike | None = None,
+                **kwargs: Any) -> pd.DataFrame | list[pd.DataFrame]:
     """``sdf`` with the recomputed EOS columns added, as sarracen users write ``sdf['P'] = ...``.
 
     ``sdf``: a sarracen DataFrame (or sarracen's ``[gas, sinks]`` list, which is returned as a list), or

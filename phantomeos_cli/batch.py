@@ -35,10 +35,14 @@ import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from . import __version__
 from .errors import OutputError, ParameterError, PhantomEOSError, one_line
 from .io.atomic import Interrupted, clear_stop, raise_if_stopped, request_stop  # noqa: F401 - Interrupted re-exported
+
+if TYPE_CHECKING:
+    from .pipeline import DumpSummary
 
 HISTORY_NAME = "phantom-eos-run.csv"
 #: Phantom's dump names: a prefix, an underscore, digits; ``.h5`` for phantom2hdf5 twins
@@ -56,7 +60,7 @@ class RunDumps:
     twins_skipped: list = field(default_factory=list)  # .h5 files whose native dump is also there
 
 
-def find_dumps(folder) -> RunDumps:
+def find_dumps(folder: str | os.PathLike) -> RunDumps:
     """Every dump of a run folder, oldest first (by dump number, then name)."""
     folder = Path(folder)
     found: dict = {}
@@ -126,7 +130,7 @@ def _file_hash(path) -> str | None:
         return None
 
 
-def provenance(dump: Path, infile_path, options: Mapping) -> dict:
+def provenance(dump: Path, infile_path: str | os.PathLike | None, options: Mapping) -> dict:
     """What an output is made from: the dump (size, mtime, header hash), the .in file (hash), the
     tool's version and the options that change values."""
     st = os.stat(dump)
@@ -254,7 +258,7 @@ def _history_from_output(out: Path, fmt: str) -> dict | None:
         return None
 
 
-def summary_line(s) -> str:
+def summary_line(s: DumpSummary) -> str:
     """One line per dump: name, ieos, particles, output, temperature range."""
     left = f" of {s.n_rows} (the others are not gas, or have h <= 0)" if s.n_rows != s.n else ""
     parts = [f"{s.dump.name}: ieos {s.ieos} ({s.eos_name}), {s.n}{left} particles -> {s.out}"]
@@ -264,7 +268,7 @@ def summary_line(s) -> str:
     return "; ".join(parts)
 
 
-def history_row(s) -> dict:
+def history_row(s: DumpSummary) -> dict:
     """The run-summary row of one dump (see :data:`HISTORY_QUANTITIES`)."""
     from .analysis.display import time_unit
 
@@ -369,9 +373,10 @@ def _worker_init() -> None:
         install_unraisable_hook()
 
 
-def recompute_run(paths, output=None, *, jobs: int | None = None, scheduler: str | None = None,
+def recompute_run(paths: Iterable[str | os.PathLike], output: str | os.PathLike | None = None, *,
+                  jobs: int | None = None, scheduler: str | None = None,
                   force: bool = False, history: bool = True, on_result: Callable[[dict], None] | None = None,
-                  on_start: Callable[[int], None] | None = None, **options) -> RunReport:
+                  on_start: Callable[[int], None] | None = None, **options: Any) -> RunReport:
     """Recompute every dump of ``paths`` (run folders and/or dump files); see the module docstring.
 
     ``output``: a folder for the outputs (default: beside each dump); ``jobs``: worker processes

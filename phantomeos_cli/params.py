@@ -10,7 +10,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -224,7 +224,7 @@ def _infile_get(infile: Mapping, key: str):
     return infile[key]
 
 
-def parse_set_options(items) -> dict:
+def parse_set_options(items: Iterable[str] | None) -> dict:
     """``["gamma=1.4", "mu=0.6"]`` -> {"gamma": "1.4", "mu": "0.6"} (text; converted at resolution)."""
     out = {}
     for item in items or ():

@@ -15,11 +15,13 @@ in flight, and the results are identical for any chunk size and thread count (te
 """
 from __future__ import annotations
 
+import os
 import re
 import time
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,6 +33,11 @@ from .io.dump import IBOUNDARY, IGAS, Chunk, Dump
 from .io.frames import NO_PATH, as_dump
 from .io.infile import infile_for_dump, read_infile
 from .params import Params, resolve
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .selection import Selection
 
 #: rows per chunk: large enough that per-chunk overhead is small (~0.1 ms against ~1 ms of work
 #: at 4 ns/particle), small enough that a chunk's inputs and outputs (~100 bytes/particle, ~26 MB)
@@ -64,7 +71,7 @@ class DumpResult:
         return self.result.params
 
     def to_frame(self, *, names: str = "short", system: str = "code", density: bool = True,
-                 diagnostics: bool = False):
+                 diagnostics: bool = False) -> pd.DataFrame:
         """A pandas DataFrame, one row per evaluated particle, labelled ``index - 1`` as sarracen labels
         the dump's rows (``sdf.join(dr.to_frame())``); columns rho, P, cs, T, ... (``names='long'``: the
         HDF5 dataset names) in ``system`` 'code' or 'cgs' units; see :func:`phantomeos_cli.io.frames.result_columns`."""
@@ -240,7 +247,8 @@ def _run_stored_u(model: EOSModel, infile: Mapping) -> bool:
     return any(k in infile for k in ("ipdv_heating", "ishock_heating"))
 
 
-def decide_ieos(dump: Dump, infile: Mapping, overrides: Mapping, warnings: list, infile_path=None) -> int:
+def decide_ieos(dump: Dump, infile: Mapping, overrides: Mapping, warnings: list,
+                infile_path: str | os.PathLike | None = None) -> int:
     """``--set ieos`` > .in > header; warn when the header and the .in disagree."""
     hdr = dump.header.get("ieos")
     inf = infile.get("ieos")
@@ -498,8 +506,10 @@ def _reflag(res: EOSResult, reason: str, mask: np.ndarray) -> None:
     res.flags = {k: int(np.count_nonzero(m)) for k, m in res.flag_masks.items()}
 
 
-def plan(dump, *, infile=None, overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
-         tables=None, strict: bool = False, compare_stored: bool = True, select=None) -> Plan:
+def plan(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame], *,
+         infile: str | os.PathLike | Mapping[str, Any] | bool | None = None, overrides: Mapping | None = None,
+         quantities: Iterable[str] | None = None, tables: str | os.PathLike | None = None, strict: bool = False,
+         compare_stored: bool = True, select: str | Selection | None = None) -> Plan:
     """Decide, once, how ``dump`` (a :class:`Dump`, a path or a sarracen DataFrame) is evaluated.
 
     ``infile``: path of the run's .in file, a parsed dict, False to ignore any, or None to find it by
@@ -587,9 +597,12 @@ def plan(dump, *, infile=None, overrides: Mapping | None = None, quantities: Ite
     return pl
 
 
-def recompute_dump(dump, *, infile=None, overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
-                   tables=None, strict: bool = False, compare_stored: bool = True, chunk: int = DEFAULT_CHUNK,
-                   threads: int | None = None, select=None) -> DumpResult:
+def recompute_dump(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame], *,
+                   infile: str | os.PathLike | Mapping[str, Any] | bool | None = None,
+                   overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
+                   tables: str | os.PathLike | None = None, strict: bool = False, compare_stored: bool = True,
+                   chunk: int = DEFAULT_CHUNK, threads: int | None = None,
+                   select: str | Selection | None = None) -> DumpResult:
     """EOS values for the gas particles of ``dump`` (a :class:`Dump` or a path), as whole arrays.
 
     Arguments as for :func:`plan`; ``chunk`` rows are evaluated at a time on ``threads`` threads (the
@@ -660,13 +673,16 @@ class DumpSummary:
                 f"{self.particles_per_second:.3g} particles/s")
 
 
-def recompute_to_file(dump, out=None, *, fmt: str = "h5", system: str = "code", infile=None,
-                      overrides: Mapping | None = None, quantities: Iterable[str] | None = None, tables=None,
+def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
+                      out: str | os.PathLike | None = None, *, fmt: str = "h5", system: str = "code",
+                      infile: str | os.PathLike | Mapping[str, Any] | bool | None = None,
+                      overrides: Mapping | None = None, quantities: Iterable[str] | None = None,
+                      tables: str | os.PathLike | None = None,
                       strict: bool = False, chunk: int = DEFAULT_CHUNK, threads: int | None = None,
                       stats: Iterable[str] = ("temperature",), with_median: bool = False,
                       progress: Callable[[int], None] | None = None, extra_attrs: Mapping | None = None,
                       summary_attrs: Callable[[DumpSummary], Mapping] | None = None,
-                      plan_: Plan | None = None, select=None) -> DumpSummary:
+                      plan_: Plan | None = None, select: str | Selection | None = None) -> DumpSummary:
     """Recompute ``dump`` and stream the result into ``out`` (default: DUMP.eos.h5 / DUMP.eos beside it),
     chunk by chunk: memory is bounded by ``chunk`` x (threads + 1) rows whatever the dump's size.
 
@@ -773,7 +789,7 @@ class LazyDumpResult(Mapping):
         self._last = None
 
     @property
-    def model(self):
+    def model(self) -> EOSModel:
         return self._plan.model
 
     def __iter__(self):

@@ -87,8 +87,8 @@ class Selection:
         if need > nsink:
             raise ParameterError(f"{where}: --select uses sink {need} but the dump has {nsink} sink(s)")
 
-    def mask(self, columns: dict, index: np.ndarray, sinks: np.ndarray | None = None, massoftype=None,
-             udist: float = 1.0) -> np.ndarray:
+    def mask(self, columns: dict, index: np.ndarray, sinks: np.ndarray | None = None,
+             massoftype: np.ndarray | None = None, udist: float = 1.0) -> np.ndarray:
         """Bool mask of the rows (of ``columns``, file positions ``index``) the selection keeps."""
         env = _Env(columns, index, sinks, massoftype, udist)
         with np.errstate(all="ignore"):

@@ -10,12 +10,22 @@ ulp or two of the cgs factors).  Temperature is K in both.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import MissingInputError, ParameterError
 from .io.write_h5 import EXTRA_DIMENSIONS
 from .quantities import QUANTITY_DIMENSIONS
 from .units import Units, dataset_units
+
+if TYPE_CHECKING:
+    import unyt
+
+    # EOSResult lives in phantomeos_cli.api, which imports this module: named in full from the package
+    # root, so that not even this type-checking-only import closes a cycle (tests/test_layout.py)
+    import phantomeos_cli
 
 #: unyt unit expression of each dimension, in cgs and in code units
 CGS_UNYT = {"density": "g/cm**3", "pressure": "dyn/cm**2", "velocity": "cm/s", "specific_energy": "erg/g",
@@ -36,7 +46,7 @@ def _unyt():
     return unyt
 
 
-def code_registry(units: Units):
+def code_registry(units: Units) -> unyt.UnitRegistry:
     """A unyt UnitRegistry with code_length, code_mass, code_time of the dump (cm, g, s)."""
     unyt = _unyt()
     from unyt import dimensions
@@ -51,7 +61,8 @@ def code_registry(units: Units):
     return reg
 
 
-def array(values, dimension: str, units: Units, system: str = "cgs", registry=None):
+def array(values: ArrayLike, dimension: str, units: Units, system: str = "cgs",
+          registry: unyt.UnitRegistry | None = None) -> unyt.unyt_array:
     """One unyt array of ``values`` (code units; T in K) of ``dimension`` in ``system``."""
     unyt = _unyt()
     values = np.asarray(values, dtype=np.float64)
@@ -64,7 +75,8 @@ def array(values, dimension: str, units: Units, system: str = "cgs", registry=No
     raise ParameterError(f"system={system!r}: choose 'cgs' or 'code'")
 
 
-def with_units(result, density=None, units: Units | None = None, *, system: str = "cgs") -> dict:
+def with_units(result: phantomeos_cli.api.EOSResult, density: ArrayLike | None = None, units: Units | None = None, *,
+               system: str = "cgs") -> dict:
     """{name: unyt array} of an :class:`~phantomeos_cli.api.EOSResult`: ``density`` (the gas density
     the EOS used; default ``result.density``), every output, and extra outputs of known dimension
     (others dimensionless), in ``system`` ('cgs' or 'code'); ``units`` default ``result.units``."""

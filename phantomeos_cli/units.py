@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from . import constants
 from .errors import ParameterError
@@ -57,7 +58,7 @@ class Units:
                    float(header.get("utime", 1.0)))
 
     @classmethod
-    def from_mapping(cls, m) -> Units:
+    def from_mapping(cls, m: Mapping[str, Any] | Units | None) -> Units:
         """From a mapping {udist, umass, utime} (cm, g, s) or a Units; None gives code = cgs.
         A one-line :class:`~phantomeos_cli.errors.ParameterError` for anything else: missing or
         extra keys, values that are not positive finite numbers."""

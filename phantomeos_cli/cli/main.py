@@ -6,6 +6,7 @@ non-zero exit; nothing the user can cause prints a traceback.
 from __future__ import annotations
 
 import sys
+from collections.abc import Sequence
 
 import click
 
@@ -39,7 +40,7 @@ for _command in (recompute, info, list_eos, plot, check):
     cli.add_command(_command)
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Console-script entry point, with the one top-level guard: an exception nobody expected
     becomes one line ('internal error, please report', the exception's type and message) and exit
     status 1; ``--debug`` (anywhere on the command line, or PHANTOM_EOS_DEBUG=1) shows the traceback.

@@ -3,18 +3,27 @@ the expansion of folders into dumps.  Defined once, used by every command module
 from __future__ import annotations
 
 import functools
+import os
 import re
+from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
 
 from ..quantities import EOS_OUTPUTS
 
+if TYPE_CHECKING:
+    from ..eos.registry import EOSModel
+
+#: a command function (or a click command) the decorators below return as they take it
+_F = TypeVar("_F", bound=Callable[..., Any])
+
 QUANTITY_CHOICES = EOS_OUTPUTS
 _DUMP_NAME = re.compile(r"^.+_\d+(\.h5)?$")
 
 
-def library_errors(func):
+def library_errors(func: _F) -> _F:
     """Turn library and I/O errors into click errors (one line naming the file, exit 1).  A closed
     pipe is left to the entry point, which ends quietly (it was 'Error: : Broken pipe')."""
 
@@ -99,7 +108,7 @@ def echo(text: str, err: bool = False) -> None:
 _CLOSED: set = set()
 
 
-def run_options(func):
+def run_options(func: _F) -> _F:
     """Options of commands that work through many dumps or large ones."""
     func = click.option("--profile", is_flag=True,
                         help="Print a line per dump: seconds in read, density, EOS, write, and particles/s.")(func)
@@ -122,7 +131,7 @@ def run_options(func):
     return func
 
 
-def selection_options(func):
+def selection_options(func: _F) -> _F:
     """--select and --box, the same in every command that reads particles."""
     func = click.option("--box", default=None, metavar="XMIN,XMAX,YMIN,YMAX[,ZMIN,ZMAX]",
                         help="Only particles in this box (code units, or with a length unit: -10au,10au,...); "
@@ -143,7 +152,7 @@ def selection_text(select: str | None, box: str | None) -> str | None:
     return sel.text if sel is not None else None
 
 
-def ieos_where(predicate) -> str:
+def ieos_where(predicate: Callable[[EOSModel], bool]) -> str:
     """'10, 15, 16, 24': the registered ieos whose model satisfies ``predicate``."""
     from ..eos import all_models
 
@@ -158,12 +167,12 @@ class RegistryHelpOption(click.Option):
         self.help_template, self.predicate = help_template, predicate
         super().__init__(*args, help=help_template.replace("{ieos}", "..."), **kwargs)
 
-    def get_help_record(self, ctx):
+    def get_help_record(self, ctx: click.Context) -> tuple[str, str] | None:
         self.help = self.help_template.format(ieos=ieos_where(self.predicate))
         return super().get_help_record(ctx)
 
 
-def parameter_options(func):
+def parameter_options(func: _F) -> _F:
     """Options shared by every command that evaluates an EOS (defined once)."""
     func = click.option("--strict", is_flag=True,
                         help="Fail instead of writing NaN where Phantom would stop (fatal) or a solver fails.")(func)
@@ -181,7 +190,7 @@ def parameter_options(func):
     return func
 
 
-def expand_dumps(paths) -> list[Path]:
+def expand_dumps(paths: Iterable[str | os.PathLike]) -> list[Path]:
     out = []
     for p in map(Path, paths):
         if p.is_dir():

@@ -29,7 +29,7 @@ _KERNELS: list = []
 _BASE_OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
-def kernel(func: Callable | None = None, *, inline: bool = False, **options: Any):
+def kernel(func: Callable | None = None, *, inline: bool = False, **options: Any) -> Callable:
     """``numba.njit`` with the project's options; ``inline=True`` for small helpers that numba
     inlines into their callers (``inline='always'``).  Usable as ``@kernel`` or ``@kernel(...)``."""
 

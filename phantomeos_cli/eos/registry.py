@@ -25,9 +25,9 @@ from __future__ import annotations
 import importlib
 import math
 import pkgutil
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -110,7 +110,7 @@ class EOSState:
     def n(self) -> int:
         return int((self.rho if self.rho is not None else self.h).shape[0])
 
-    def positions(self) -> tuple:
+    def positions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """(x, y, z) 1-D arrays (views of ``xyz`` when that is what was given), or None."""
         if self.x is not None:
             return self.x, self.y, self.z
@@ -163,12 +163,16 @@ NOT_FAMILIES = frozenset({"registry", "common", "tables", "backend"})
 _REGISTRY: dict[int, EOSModel] = {}
 _LOADED = False
 
+#: a model function, ``func(state: EOSState, p: Params) -> dict``; :func:`register` returns it as it is
+_ModelFunc = TypeVar("_ModelFunc", bound=Callable[..., dict])
 
-def register(ieos: int, name: str, *, needs=("rho",), optional=(), yields=("pressure", "sound_speed"),
-             parameters=(), description: str = "", iterative: bool = False, tolerance: float = 1e-13,
+
+def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optional: Collection[str] = (),
+             yields: Collection[str] = ("pressure", "sound_speed"), parameters: Collection[ParamSpec] = (),
+             description: str = "", iterative: bool = False, tolerance: float = 1e-13,
              centre: str | None = None, geometry: str | None = None, floor: str | None = None,
              tables: str = "", temperature_range: tuple | None = None, phantom_routine: str = "",
-             from_h: bool = False):
+             from_h: bool = False) -> Callable[[_ModelFunc], _ModelFunc]:
     """Decorator adding a model function to the registry under ``ieos``; every keyword is a field
     of :class:`EOSModel` (what the CLI, checks, plots and docs know about the EOS)."""
     if centre is not None and centre not in CENTRES:

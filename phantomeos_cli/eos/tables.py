@@ -13,8 +13,9 @@ import contextlib
 import contextvars
 import os
 import threading
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from typing import TypeVar
 
 from ..errors import TableNotFoundError
 
@@ -24,9 +25,11 @@ _cache: dict = {}
 _lock = threading.Lock()
 _run_dirs: contextvars.ContextVar = contextvars.ContextVar("phantom_eos_run_dirs", default=())
 
+_T = TypeVar("_T")
+
 
 @contextlib.contextmanager
-def run_directories(dirs: Iterable):
+def run_directories(dirs: Iterable[str | os.PathLike | None]) -> Iterator[None]:
     """Within this block, also search ``dirs`` (e.g. the dump's folder) after the explicit places."""
     token = _run_dirs.set(tuple(Path(d) for d in dirs if d))
     try:
@@ -35,7 +38,7 @@ def run_directories(dirs: Iterable):
         _run_dirs.reset(token)
 
 
-def search_bases(tables_dir=None, extra_dirs: Iterable = ()) -> list[Path]:
+def search_bases(tables_dir: str | os.PathLike | None = None, extra_dirs: Iterable = ()) -> list[Path]:
     """The base folders, in search order: explicit, $PHANTOM_EOS_TABLES, extra, run folder, $PHANTOM_DIR."""
     bases = []
     if tables_dir:
@@ -49,7 +52,7 @@ def search_bases(tables_dir=None, extra_dirs: Iterable = ()) -> list[Path]:
     return list(dict.fromkeys(bases))
 
 
-def candidate_dirs(subdir: str, tables_dir=None, extra_dirs: Iterable = ()) -> list[Path]:
+def candidate_dirs(subdir: str, tables_dir: str | os.PathLike | None = None, extra_dirs: Iterable = ()) -> list[Path]:
     """Every folder to look in, in order, without duplicates: each base, and its <sub>, data/eos/<sub>
     and eos/<sub> below it."""
     out = []
@@ -60,7 +63,7 @@ def candidate_dirs(subdir: str, tables_dir=None, extra_dirs: Iterable = ()) -> l
     return out
 
 
-def find_tables(ieos: int, filenames: Iterable[str], subdir: str, tables_dir=None,
+def find_tables(ieos: int, filenames: Iterable[str], subdir: str, tables_dir: str | os.PathLike | None = None,
                 extra_dirs: Iterable = ()) -> Path:
     """The first folder holding every one of ``filenames``; a one-line error otherwise."""
     names = list(filenames)
@@ -74,7 +77,7 @@ def find_tables(ieos: int, filenames: Iterable[str], subdir: str, tables_dir=Non
         f"point at them with --tables DIR or {ENV_VAR}=DIR (a Phantom checkout, its data/eos, or the folder itself)")
 
 
-def cached(path: Path, loader: Callable[[Path], object]):
+def cached(path: str | os.PathLike, loader: Callable[[Path], _T]) -> _T:
     """Load a table once per process (keyed by path, size and mtime)."""
     path = Path(path)
     st = path.stat()

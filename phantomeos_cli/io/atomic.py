@@ -11,6 +11,7 @@ import os
 import re
 import shutil
 import stat
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from ..errors import OutputError
@@ -150,7 +151,7 @@ def remove_live_temporaries() -> None:
         _LIVE.discard(t)
 
 
-def remove_stale_temporaries(folder, now: float | None = None) -> list:
+def remove_stale_temporaries(folder: str | os.PathLike, now: float | None = None) -> list:
     """Remove temporary files of our naming older than a day in ``folder`` (what a SIGKILL leaves);
     returns their names, so the caller can say so.  Younger ones may belong to a run still going."""
     import time
@@ -177,7 +178,7 @@ def _kind(mode: int) -> str:
             else "a device" if (stat.S_ISCHR(mode) or stat.S_ISBLK(mode)) else "not a regular file")
 
 
-def check_target(out_path, option: str = "-o") -> None:
+def check_target(out_path: str | os.PathLike, option: str = "-o") -> None:
     """Refuse targets that are not a regular file or a new path: a directory, FIFO, socket or device
     (``-o /dev/null`` as root would otherwise be replaced by a regular file), and paths ending in a
     separator (a folder: the caller turns those into folder/NAME)."""
@@ -203,7 +204,7 @@ def check_target(out_path, option: str = "-o") -> None:
 SPACE_MARGIN = 1 << 16
 
 
-def check_free_space(out_path, nbytes: int, option: str = "-o") -> None:
+def check_free_space(out_path: str | os.PathLike, nbytes: int, option: str = "-o") -> None:
     """A one-line error when the output's folder cannot hold ``nbytes`` (where the free space is known)."""
     parent = Path(out_path).parent if str(Path(out_path).parent) else Path(".")
     try:
@@ -216,7 +217,7 @@ def check_free_space(out_path, nbytes: int, option: str = "-o") -> None:
                           f"free some space or choose another {option}")
 
 
-def reserve_space(fd: int, nbytes: int, out_path, option: str = "-o") -> bool:
+def reserve_space(fd: int, nbytes: int, out_path: str | os.PathLike, option: str = "-o") -> bool:
     """Allocate ``nbytes`` for the open temporary file ``fd`` now (posix_fallocate), so that a disk
     that fills up while we write fails here, in one line, and not half-way through a write; returns
     False where the file system cannot reserve space (nothing is then promised)."""
@@ -261,7 +262,8 @@ def _new_temporary(out_path: Path, parent: Path, option: str) -> str:
 
 
 @contextlib.contextmanager
-def atomic_output(out_path, inputs=(), *, option: str = "-o"):
+def atomic_output(out_path: str | os.PathLike, inputs: Iterable[str | os.PathLike | None] = (), *,
+                  option: str = "-o") -> Iterator[Path]:
     """Context manager for writing ``out_path`` atomically; yields the temporary path to write.
 
     Never over one of ``inputs`` (paths), a run's .in file or another dump, nor over anything that
@@ -301,7 +303,8 @@ def atomic_output(out_path, inputs=(), *, option: str = "-o"):
         _LIVE.discard(tmp)
 
 
-def write_file_atomically(out_path, data: bytes, inputs=(), *, option: str = "-o") -> None:
+def write_file_atomically(out_path: str | os.PathLike, data: bytes, inputs: Iterable[str | os.PathLike | None] = (), *,
+                          option: str = "-o") -> None:
     """Small outputs (sidecars, the run history) in one go, atomically; a failed write (disk full)
     is one :class:`OutputError` line naming ``out_path``, not the temporary file."""
     with atomic_output(out_path, inputs, option=option) as tmp:

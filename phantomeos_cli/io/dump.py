@@ -11,8 +11,9 @@ holds each returned particle's 1-based position in the dump, so rows can be matc
 from __future__ import annotations
 
 import math
+import os
 import re
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -209,7 +210,7 @@ class Dump:
         return int(self.source.n_rows)
 
     # ---------------------------------------------------------------- chunked view (file rows)
-    def chunks(self, names, chunk: int, start: int = 0, stop: int | None = None) -> Iterator[Chunk]:
+    def chunks(self, names: Iterable[str], chunk: int, start: int = 0, stop: int | None = None) -> Iterator[Chunk]:
         """Rows [start, stop) of the file (every particle, in file order) in chunks of ``chunk``
         rows, with the columns ``names`` that the file has (others are left out)."""
         src = self.source
@@ -321,7 +322,7 @@ def canonical_header(params: Mapping) -> dict:
 POSITIVE_HEADER_KEYS = ("hfact", "udist", "umass", "utime")
 
 
-def check_header(path, header: Mapping) -> None:
+def check_header(path: str | os.PathLike, header: Mapping) -> None:
     """A one-line :class:`DumpReadError` for header values no EOS evaluation can use: units or hfact
     that are not positive finite numbers (they divide: zero gave a ZeroDivisionError), a massoftype
     that is not finite and >= 0, an ieos that is not an integer.  Missing keys are left to the

@@ -3,6 +3,7 @@ forever in open(), a device or socket is never a dump or a .in file) is refused 
 opened, and again on the open descriptor."""
 from __future__ import annotations
 
+import io
 import os
 import stat
 from pathlib import Path
@@ -15,7 +16,7 @@ def _kind(mode: int) -> str:
             else "a device" if (stat.S_ISCHR(mode) or stat.S_ISBLK(mode)) else "not a regular file")
 
 
-def check_regular_file(path: Path, what: str = "dump", error=DumpReadError) -> None:
+def check_regular_file(path: Path, what: str = "dump", error: type[Exception] = DumpReadError) -> None:
     """A one-line error unless ``path`` is an existing regular file: a FIFO would block forever in
     open(), a device or socket is never a dump.  Checked with stat, before anything opens it."""
     try:
@@ -31,7 +32,8 @@ def check_regular_file(path: Path, what: str = "dump", error=DumpReadError) -> N
         raise error(f"{path}: is {_kind(st.st_mode)}, not a {what} file; give the {what} itself")
 
 
-def open_regular(path, what: str = "dump", error=DumpReadError):
+def open_regular(path: str | os.PathLike, what: str = "dump",
+                 error: type[Exception] = DumpReadError) -> io.BufferedReader:
     """``open(path, 'rb')`` that cannot hang: refused up front unless a regular file, then opened
     without blocking (O_NONBLOCK: a FIFO put there after the check does not wait for a writer) and
     checked again on the open descriptor."""

@@ -22,15 +22,24 @@ path given directly), or given with ``infile=``; with neither, the parameters th
 """
 from __future__ import annotations
 
+import os
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import DumpReadError, ParameterError
 from ..units import Units
 from .dump import Dump, canonical_header, check_header
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    # DumpResult lives in phantomeos_cli.pipeline, which imports this module: named in full from the
+    # package root, so that not even this type-checking-only import closes a cycle (tests/test_layout.py)
+    import phantomeos_cli
 
 #: the path of a Dump made from a frame given without ``path=`` (it names no file, and no .in is
 #: looked for beside it)
@@ -48,7 +57,7 @@ _NO_IN_FILE = ("the DataFrame carries no path, so no .in file was looked for; pa
                "read from)")
 
 
-def is_frame(obj) -> bool:
+def is_frame(obj: object) -> bool:
     """Is ``obj`` a pandas DataFrame, or a list/tuple of them (sarracen's ``[gas, sinks]``)?
     (pandas is not imported for this: an object can only be a DataFrame if pandas is loaded.)"""
     pd = sys.modules.get("pandas")
@@ -64,7 +73,8 @@ def _is_sinks(frame) -> bool:
     return "m" in frame.columns
 
 
-def split_frames(obj, sinks=None):
+def split_frames(obj: pd.DataFrame | Sequence[pd.DataFrame],
+                 sinks: pd.DataFrame | None = None) -> tuple[pd.DataFrame, pd.DataFrame | None]:
     """(particle frame, sinks frame or None) from a frame or sarracen's list of frames.
 
     A list may be ``[gas, sinks]`` (``separate_types='sinks'``, sarracen's default) or one frame per
@@ -100,7 +110,7 @@ def _params(frame) -> Mapping:
     return params
 
 
-def frame_index(frame, path) -> np.ndarray:
+def frame_index(frame: pd.DataFrame, path: str | os.PathLike) -> np.ndarray:
     """1-based file positions of a frame's rows (sarracen's labels + 1); one-line errors where the
     labels are not file positions."""
     params = _params(frame)
@@ -125,7 +135,8 @@ def frame_index(frame, path) -> np.ndarray:
     return index
 
 
-def dump_from_frame(obj, *, sinks=None, path=None) -> Dump:
+def dump_from_frame(obj: pd.DataFrame | Sequence[pd.DataFrame], *, sinks: pd.DataFrame | None = None,
+                    path: str | os.PathLike | None = None) -> Dump:
     """A :class:`Dump` of a sarracen DataFrame (or sarracen's ``[gas, sinks]`` list).
 
     ``sinks``: sarracen's sink frame, when ``obj`` is the gas frame alone; ``path``: the dump the
@@ -165,7 +176,10 @@ def dump_from_frame(obj, *, sinks=None, path=None) -> Dump:
                 sinks=sink_cols, warnings=warns)
 
 
-def as_dump(obj, infile=None, *, sinks=None, path=None):
+def as_dump(obj: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
+            infile: str | os.PathLike | Mapping[str, Any] | bool | None = None, *,
+            sinks: pd.DataFrame | None = None, path: str | os.PathLike | None = None,
+            ) -> tuple[Dump, str | os.PathLike | Mapping[str, Any] | bool | None]:
     """(Dump, infile) for :func:`phantomeos_cli.pipeline.plan`: a path is read, a DataFrame
     converted; a frame without a path looks for no .in file (``infile`` False: its Dump already
     warns).  A Dump or a path is returned as it is (with ``infile`` unchanged)."""
@@ -190,8 +204,8 @@ def _column_name(name: str, names: str) -> str:
     raise ParameterError(f"names={names!r}: choose 'short' (rho, P, cs, T) or 'long' (density, pressure, ...)")
 
 
-def result_columns(dr, *, names: str = "short", system: str = "code", density: bool = True,
-                   diagnostics: bool = False) -> dict:
+def result_columns(dr: phantomeos_cli.pipeline.DumpResult, *, names: str = "short", system: str = "code",
+                   density: bool = True, diagnostics: bool = False) -> dict:
     """{column name: array} of a DumpResult: density (if ``density``), every quantity, extra model
     outputs, and with ``diagnostics`` the solver's iterations/converged; ``system`` 'code' or 'cgs'
     (the factors of the HDF5 output's ``unit_cgs``)."""
@@ -212,7 +226,7 @@ def result_columns(dr, *, names: str = "short", system: str = "code", density: b
     return out
 
 
-def result_frame(dr, **kw):
+def result_frame(dr: phantomeos_cli.pipeline.DumpResult, **kw: Any) -> pd.DataFrame:
     """A DumpResult as a pandas DataFrame, one row per evaluated particle, labelled as sarracen
     labels the dump's rows (``index - 1``), so ``sdf.join(frame)`` lines the rows up.  Keywords:
     :func:`result_columns`."""
@@ -222,7 +236,9 @@ def result_frame(dr, **kw):
     return pd.DataFrame(result_columns(dr, **kw), index=labels)
 
 
-def join_result(obj, dr, *, quantities=None, names: str = "short", system: str = "code"):
+def join_result(obj: pd.DataFrame | Sequence[pd.DataFrame], dr: phantomeos_cli.pipeline.DumpResult, *,
+                quantities: str | Iterable[str] | None = None, names: str = "short",
+                system: str = "code") -> pd.DataFrame | list[pd.DataFrame]:
     """``obj`` (a frame or sarracen's list) with the result's columns added: a copy of each particle
     frame (its params kept), NaN in rows without an EOS value (dust, sinks' frame untouched).
     ``quantities``: the outputs to add (default: every one computed); ``density`` may be among them."""
@@ -264,7 +280,7 @@ def _positions(frame_labels, result_labels: np.ndarray) -> np.ndarray:
     return pd.Index(result_labels).get_indexer(frame_labels)
 
 
-def read_frames(path):
+def read_frames(path: str | os.PathLike) -> pd.DataFrame | list[pd.DataFrame]:
     """sarracen's frames of a dump path (``[gas, sinks]`` or the gas frame), relabelled with the
     native reader's file positions where sarracen's labels are not (MPI dumps: they restart in each
     block; the rows are in the same order, h <= 0 dropped, tested)."""

@@ -23,7 +23,10 @@ split from ``xyz``, ``h``, ``u``, ``itype``...; header with ``massoftype``/``npa
 from __future__ import annotations
 
 import contextlib
+import os
+from collections.abc import Iterable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,12 +34,15 @@ from ..errors import DumpReadError
 from ..units import Units
 from .dump import Dump, RowSource, check_header
 
+if TYPE_CHECKING:
+    import h5py
+
 #: header keys without which no EOS can be computed from the file
 REQUIRED_HEADER = ("hfact", "massoftype")
 
 
 @contextlib.contextmanager
-def h5_errors(path: Path, what: str):
+def h5_errors(path: Path, what: str) -> Iterator[None]:
     """Any error h5py raises while reading (corrupt metadata gives OSError, RuntimeError, KeyError,
     ValueError, UnicodeDecodeError, ...) becomes one :class:`DumpReadError` line naming the file."""
     try:
@@ -79,7 +85,7 @@ def _scalar(value):
     return value
 
 
-def read_header_group(group) -> dict:
+def read_header_group(group: h5py.Group) -> dict:
     """``/header`` -> header dict, keyed as the native reader keys it where the two agree."""
     import h5py
 
@@ -185,7 +191,7 @@ class HDF5Source(RowSource):
         return arr.astype(arr.dtype.newbyteorder("="), copy=False)
 
 
-def read_hdf5_dump(path, columns=None) -> Dump:
+def read_hdf5_dump(path: str | os.PathLike, columns: Iterable[str] | None = None) -> Dump:
     """Read a ``phantom2hdf5`` file (current or older layout) into a :class:`Dump`.
 
     ``columns``: names to read now (the rest stay lazy, read on first access); None reads nothing

@@ -5,6 +5,7 @@ Phantom's naming: ``disc_00100`` (or ``disc_00100.h5``) -> ``disc.in``.
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from ..errors import InfileError, ParameterError
@@ -43,7 +44,7 @@ def _strip_comment(line: str) -> str:
     return line
 
 
-def read_infile(path) -> dict:
+def read_infile(path: str | os.PathLike) -> dict:
     """Parse a .in file; a one-line error if it is missing, unreadable or not a regular file (a
     FIFO given as --infile hung in open())."""
     from .files import open_regular
@@ -63,7 +64,7 @@ def read_infile(path) -> dict:
     return parse_infile_text(raw.decode("utf-8", errors="replace"), str(path))
 
 
-def infile_for_dump(dump_path) -> Path | None:
+def infile_for_dump(dump_path: str | os.PathLike) -> Path | None:
     """The .in file Phantom's naming gives for a dump (``disc_00100`` -> ``disc.in``), if it exists."""
     p = Path(dump_path)
     stem = p.name

@@ -30,6 +30,7 @@ must equal the particles the blocks hold.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -199,7 +200,7 @@ def _unique(tag: str, seen: dict | set) -> str:
     return new
 
 
-def scan(path) -> NativeLayout:
+def scan(path: str | os.PathLike) -> NativeLayout:
     """Map a native dump: header values, and the type, length and byte segments of every array of
     every MPI block."""
     path = Path(path)
@@ -364,7 +365,7 @@ def sink_records(layout: NativeLayout) -> dict:
     return found
 
 
-def read_bytes(path: Path, segments, start: int, stop: int, out: memoryview) -> None:
+def read_bytes(path: Path, segments: Iterable[tuple[int, int]], start: int, stop: int, out: memoryview) -> None:
     """Bytes [start, stop) of a record's data (its subrecord ``segments`` joined) into ``out``."""
     from .files import open_regular
 
@@ -446,7 +447,7 @@ def _several_types(source: NativeSource, params: dict, chunk: int = 1 << 20) -> 
     return False
 
 
-def read_native(path, columns=None) -> Dump:
+def read_native(path: str | os.PathLike, columns: Iterable[str] | None = None) -> Dump:
     """A native dump as a :class:`~phantomeos_cli.io.dump.Dump` whose columns are read on demand
     (the header and the sinks are read now)."""
     path = Path(path)

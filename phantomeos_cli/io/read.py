@@ -2,6 +2,8 @@
 content and hands it to the native, HDF5 or sarracen reader."""
 from __future__ import annotations
 
+import os
+from collections.abc import Iterable
 from pathlib import Path
 
 from ..errors import DumpReadError
@@ -29,7 +31,7 @@ def detect_format(path: Path) -> str:
     return "phantom"
 
 
-def read_dump(path, *, columns=None, engine: str = "auto") -> Dump:
+def read_dump(path: str | os.PathLike, *, columns: Iterable[str] | None = None, engine: str = "auto") -> Dump:
     """Read a native or HDF5 Phantom dump.  Columns are read lazily, on first use (``columns``:
     names to read at once), and :meth:`Dump.chunks` reads rows chunk by chunk.  Native dumps:
     ``engine='auto'`` is :mod:`.native` (every layout Phantom writes: MPI blocks, subrecords; the

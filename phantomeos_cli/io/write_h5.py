@@ -18,14 +18,28 @@ import io
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import __version__
 from ..errors import OutputError
 from ..quantities import QUANTITY_DIMENSIONS
 from ..units import Units, dataset_units
 from .atomic import SPACE_MARGIN, atomic_output, check_free_space, raise_if_stopped, reserve_space
+
+if TYPE_CHECKING:
+    from typing_extensions import Buffer  # collections.abc.Buffer from Python 3.12 on
+
+    # DumpResult and EOSResult live in modules that import this one (phantomeos_cli.pipeline; .api through
+    # .unitful): named in full from the package root, so that not even this type-checking-only import
+    # closes a cycle (tests/test_layout.py)
+    import phantomeos_cli
+
+    from ..eos.registry import EOSModel
+    from ..params import Params
+    from .dump import Dump
 
 #: dimensions of known extra outputs (anything else is written as dimensionless)
 EXTRA_DIMENSIONS = {"kappa_bar": "opacity", "kappa_part": "opacity"}
@@ -47,7 +61,7 @@ def output_name(dump_path: Path, suffix: str = ".eos.h5") -> str:
     return name + suffix
 
 
-def output_path_for(dump_path: Path, out: Path | None, many: bool, suffix: str = ".eos.h5") -> Path:
+def output_path_for(dump_path: Path, out: str | os.PathLike | None, many: bool, suffix: str = ".eos.h5") -> Path:
     """DUMP.eos.h5 (or DUMP + suffix) beside the dump; or OUT (a file for one dump, a folder for
     several, or when it exists as a folder or ends with a path separator)."""
     name = output_name(dump_path, suffix)
@@ -79,7 +93,7 @@ def _columns(result, density, units: Units, system: str) -> dict:
     return out
 
 
-def columns_for_output(dr, system: str = "code") -> dict:
+def columns_for_output(dr: phantomeos_cli.pipeline.DumpResult, system: str = "code") -> dict:
     """{name: (array, dimension)} for everything a DumpResult carries, in ``system`` units."""
     return _columns(dr.result, dr.density, dr.dump.units, system)
 
@@ -105,13 +119,13 @@ class GuardedFile(io.RawIOBase):
         self._held = []  # (offset, bytes) written after a failure, newest last
 
     # --- io.RawIOBase
-    def readable(self):
+    def readable(self) -> bool:
         return True
 
-    def writable(self):
+    def writable(self) -> bool:
         return True
 
-    def seekable(self):
+    def seekable(self) -> bool:
         return True
 
     def _guarded(self, func, *args):
@@ -124,7 +138,7 @@ class GuardedFile(io.RawIOBase):
                 if self.pending is None:
                     self.pending = exc
 
-    def seek(self, offset, whence=0):
+    def seek(self, offset: int, whence: int = 0) -> int:
         def go():
             if whence == 0:
                 self.pos = offset
@@ -135,7 +149,7 @@ class GuardedFile(io.RawIOBase):
             return self.pos
         return self._guarded(go)
 
-    def tell(self):
+    def tell(self) -> int:
         return self.pos
 
     def _pread_into(self, view, at):
@@ -147,7 +161,7 @@ class GuardedFile(io.RawIOBase):
             got += n
         return got
 
-    def readinto(self, b):
+    def readinto(self, b: Buffer) -> int:
         view = memoryview(b).cast("B")
         at = self.pos
 
@@ -167,7 +181,7 @@ class GuardedFile(io.RawIOBase):
             return len(view)
         return self._guarded(go)
 
-    def write(self, b):
+    def write(self, b: Buffer) -> int:
         data = memoryview(b).cast("B")
         at = self.pos
 
@@ -189,7 +203,7 @@ class GuardedFile(io.RawIOBase):
             return len(data)
         return self._guarded(go)
 
-    def truncate(self, size=None):
+    def truncate(self, size: int | None = None) -> int:
         size = self.pos if size is None else int(size)
 
         def go():
@@ -197,10 +211,10 @@ class GuardedFile(io.RawIOBase):
             return size
         return self._guarded(go)
 
-    def flush(self):
+    def flush(self) -> None:
         pass
 
-    def finish(self):
+    def finish(self) -> None:
         """Cut the file to what libhdf5 wrote (preallocated space beyond it released); fsync-free."""
         if self.failed is None:
             try:
@@ -208,7 +222,7 @@ class GuardedFile(io.RawIOBase):
             except OSError as exc:
                 self.failed = exc
 
-    def close(self):
+    def close(self) -> None:
         if self.fd is not None:
             try:
                 os.close(self.fd)
@@ -306,7 +320,7 @@ class H5Writer:
             ds[a:] = arr
         self._check()
 
-    def write(self, result, density, index) -> None:
+    def write(self, result: phantomeos_cli.api.EOSResult, density: ArrayLike, index: ArrayLike) -> None:
         """Append the rows of one chunk: an EOSResult, its densities and 1-based dump positions."""
         try:
             for name, (arr, dim) in _columns(result, density, self.units, self.system).items():
@@ -397,8 +411,8 @@ def _short(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
 
 
-def result_attrs(*, ieos: int, model, dump, infile_path, params, system: str, flags: dict, warnings: list,
-                 extra: dict | None = None) -> dict:
+def result_attrs(*, ieos: int, model: EOSModel, dump: Dump, infile_path: str | os.PathLike | None, params: Params,
+                 system: str, flags: dict, warnings: list, extra: dict | None = None) -> dict:
     """The root attributes of an output file."""
     units = dump.units
     a = {"ieos": int(ieos), "eos_name": model.name, "dump": dump.path.name, "dump_format": dump.format,
@@ -410,7 +424,8 @@ def result_attrs(*, ieos: int, model, dump, infile_path, params, system: str, fl
     return a
 
 
-def write_h5(dr, out_path, *, system: str = "code") -> Path:
+def write_h5(dr: phantomeos_cli.pipeline.DumpResult, out_path: str | os.PathLike | None, *,
+             system: str = "code") -> Path:
     """Write a DumpResult to ``out_path`` atomically (temporary file in the same folder, then rename);
     a folder, or a path ending in '/', gets DUMP.eos.h5 inside it."""
     out_path = output_path_for(dr.dump.path, out_path, False)

@@ -24,14 +24,24 @@ by the chunk.  Only native inputs can be copied this way (an HDF5 twin has no na
 from __future__ import annotations
 
 import os
+from collections.abc import Container, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import OutputError, ParameterError
 from .atomic import atomic_output, check_free_space, raise_if_stopped, reserve_space
 from .native import MAX_SUBRECORD, PARTICLE_KINDS, NativeLayout
+
+if TYPE_CHECKING:
+    # DumpResult lives in phantomeos_cli.pipeline, which imports this module: named in full from the
+    # package root, so that not even this type-checking-only import closes a cycle (tests/test_layout.py)
+    import phantomeos_cli
+
+    from ..api import EOSResult
 
 #: result quantity -> array tag in the output dump
 PHANTOM_TAGS = {"pressure": "pressure", "sound_speed": "cs", "temperature": "temperature", "mu": "mu",
@@ -40,7 +50,7 @@ REAL8_SLOT = 7
 COPY_CHUNK = 1 << 24
 
 
-def tags_for(quantities, existing) -> dict:
+def tags_for(quantities: Iterable[str], existing: Container[str]) -> dict:
     """{quantity: tag} for ``quantities``, avoiding tags already in the dump."""
     out = {}
     for q in quantities:
@@ -234,7 +244,7 @@ class NativeWriter:
             raise OutputError(f"{self.path}: cannot write ({exc.strerror or exc}); check the free space, or choose "
                               f"another -o") from None
 
-    def write(self, result, index) -> None:
+    def write(self, result: EOSResult, index: ArrayLike) -> None:
         """Place one chunk's values (rows given by their 1-based dump positions ``index``)."""
         rows = np.asarray(index, dtype=np.int64) - 1
         if rows.size == 0:
@@ -279,7 +289,8 @@ class NativeWriter:
         return False
 
 
-def write_phantom_dump(dr, out_path, *, system: str = "code") -> tuple[Path, dict]:
+def write_phantom_dump(dr: phantomeos_cli.pipeline.DumpResult, out_path: str | os.PathLike, *,
+                       system: str = "code") -> tuple[Path, dict]:
     """Write the dump of ``dr`` plus its recomputed columns to ``out_path`` (atomically).  Returns
     (path, {quantity: tag written})."""
     with NativeWriter(out_path, dr.dump, list(dr.result), system=system,

@@ -17,10 +17,12 @@ electron chemical potential over kT); xf = N_A d (electron number density).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import constants as K
 from ..eos.helmholtz.table import ALL_NAMES, BLOCKS, IMAX, JMAX, HelmTable, make_grid, table_from_arrays
@@ -48,7 +50,7 @@ class AnalyticElectronGas:
     b: float = 1.0e-13
 
     # -- the free energy and its derivatives (d = ye*rho [g/cm^3], t = T [K]) ----------------------
-    def derivatives(self, d, t) -> dict:
+    def derivatives(self, d: ArrayLike, t: ArrayLike) -> dict:
         """All 21 table quantities, plus fddd and fdddt, at (d, t) (broadcast)."""
         d = np.asarray(d, dtype=float)
         t = np.asarray(t, dtype=float)
@@ -89,7 +91,7 @@ class AnalyticElectronGas:
         out["xfdt"] = 0 * d * t
         return out
 
-    def d6_density(self, d, t):
+    def d6_density(self, d: ArrayLike, t: ArrayLike) -> np.ndarray:
         """|d^6 f / dd^6|."""
         d = np.asarray(d, dtype=float)
         t = np.asarray(t, dtype=float)
@@ -97,35 +99,36 @@ class AnalyticElectronGas:
              - self.b * t * t * _ff(-2 / 3, 6) * d ** (-2 / 3 - 6))
         return np.abs(v)
 
-    def d6_temperature(self, d, t):
+    def d6_temperature(self, d: ArrayLike, t: ArrayLike) -> np.ndarray:
         """|d^6 f / dT^6| (only the -1.5 Nk T ln T term contributes)."""
         t = np.asarray(t, dtype=float)
         return np.abs(-36.0 * self.nk / t ** 5) + 0 * np.asarray(d, dtype=float)
 
     # -- electron thermodynamics in Phantom's conventions (P = din^2 f_d, s = -ye f_t, ...) -------
-    def electron_pressure(self, din, t):
+    def electron_pressure(self, din: ArrayLike, t: ArrayLike) -> np.ndarray:
         return din * din * self.derivatives(din, t)["fd"]
 
-    def electron_energy(self, din, t, ye):
+    def electron_energy(self, din: ArrayLike, t: ArrayLike, ye: ArrayLike) -> np.ndarray:
         q = self.derivatives(din, t)
         return ye * q["f"] - t * q["ft"] * ye
 
-    def electron_entropy(self, din, t, ye):
+    def electron_entropy(self, din: ArrayLike, t: ArrayLike, ye: ArrayLike) -> np.ndarray:
         return -self.derivatives(din, t)["ft"] * ye
 
     # -- tables --------------------------------------------------------------------------------
-    def arrays(self, shape=(IMAX, JMAX)) -> dict:
+    def arrays(self, shape: tuple[int, int] = (IMAX, JMAX)) -> dict:
         grid = make_grid(*shape)
         dd, tt = np.meshgrid(grid.d, grid.t, indexing="ij")
         q = self.derivatives(dd, tt)
         return {k: np.ascontiguousarray(np.broadcast_to(q[k], dd.shape), dtype=float) for k in ALL_NAMES}
 
-    def table(self, shape=(IMAX, JMAX)) -> HelmTable:
+    def table(self, shape: tuple[int, int] = (IMAX, JMAX)) -> HelmTable:
         """The table in memory (no file), on Phantom's grid of the given size."""
         return table_from_arrays(self.arrays(shape), shape)
 
 
-def write_helm_table(path, model: AnalyticElectronGas | None = None, shape=(IMAX, JMAX),
+def write_helm_table(path: str | os.PathLike, model: AnalyticElectronGas | None = None,
+                     shape: tuple[int, int] = (IMAX, JMAX),
                      fmt: str = "%.17e") -> Path:
     """Write ``helm_data.tab`` in Phantom's layout (a directory gets the file inside it)."""
     model = model or AnalyticElectronGas()

@@ -11,10 +11,14 @@ Its exact inverse T(rho, u) is :meth:`PowerLawGas.temperature`.
 """
 from __future__ import annotations
 
+import os
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..constants import kb_on_mh
 
@@ -34,25 +38,26 @@ class PowerLawGas:
     x_p: float = 0.1
     y_p: float = 1.5
 
-    def mu(self, rho, T=None):
+    def mu(self, rho: ArrayLike, T: ArrayLike | None = None) -> np.ndarray:
         return self.mu0 + self.a_mu * np.log10(rho)
 
-    def energy(self, rho, T):
+    def energy(self, rho: ArrayLike, T: ArrayLike) -> np.ndarray:
         return self.cv * kb_on_mh * T * (T / self.T0) ** self.beta / self.mu(rho)
 
-    def temperature(self, rho, u):
+    def temperature(self, rho: ArrayLike, u: ArrayLike) -> np.ndarray:
         """The exact inverse of :meth:`energy` at fixed rho."""
         q = np.asarray(u) * self.mu(rho) / (self.cv * kb_on_mh) * self.T0 ** self.beta
         return q ** (1.0 / (1.0 + self.beta))
 
-    def kappa_bar(self, rho, T):
+    def kappa_bar(self, rho: ArrayLike, T: ArrayLike) -> np.ndarray:
         return self.k_b * (rho / self.rho0) ** self.x_b * (T / self.T0) ** self.y_b
 
-    def kappa_part(self, rho, T):
+    def kappa_part(self, rho: ArrayLike, T: ArrayLike) -> np.ndarray:
         return self.k_p * (rho / self.rho0) ** self.x_p * (T / self.T0) ** self.y_p
 
 
-def lombardi_grid(model=None, nx: int = 25, ny: int = 31, logrho=(-24.0, 0.0), logT=(0.6, 4.0)) -> np.ndarray:
+def lombardi_grid(model: PowerLawGas | None = None, nx: int = 25, ny: int = 31,
+                  logrho: tuple[float, float] = (-24.0, 0.0), logT: tuple[float, float] = (0.6, 4.0)) -> np.ndarray:
     """(nx, ny, 6) table: rho, T, u, mu, kappa_bar, kappa_part."""
     model = model or PowerLawGas()
     rho = 10.0 ** np.linspace(logrho[0], logrho[1], nx)
@@ -62,8 +67,10 @@ def lombardi_grid(model=None, nx: int = 25, ny: int = 31, logrho=(-24.0, 0.0), l
                      model.kappa_part(R, TT)], axis=-1)
 
 
-def write_lombardi_table(path, table: np.ndarray | None = None, comments=("# synthetic Lombardi-format table",
-                         "# rho  T  u  mu  kappa_bar  kappa_part :: cgs"), **kw) -> Path:
+def write_lombardi_table(path: str | os.PathLike, table: np.ndarray | None = None,
+                         comments: Iterable[str] = ("# synthetic Lombardi-format table",
+                                                   "# rho  T  u  mu  kappa_bar  kappa_part :: cgs"),
+                         **kw: Any) -> Path:
     """Write ``table`` (default :func:`lombardi_grid` with ``kw``) as Phantom reads it."""
     table = table if table is not None else lombardi_grid(**kw)
     nx, ny, _ = table.shape

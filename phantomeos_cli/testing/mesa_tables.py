@@ -20,9 +20,12 @@ reads neither.
 """
 from __future__ import annotations
 
+import os
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import constants
 
@@ -64,7 +67,7 @@ def mu_ionised(X: float, Z: float) -> float:
 # ---------------------------------------------------------------------------------------------
 # the analytic model
 # ---------------------------------------------------------------------------------------------
-def temperature(rho, u, mu):
+def temperature(rho: ArrayLike, u: ArrayLike, mu: float) -> np.ndarray:
     """T solving 3/2 Rg T/mu + a T^4/rho = u (Newton from above; converges monotonically)."""
     rho = np.asarray(rho, dtype=float)
     u = np.asarray(u, dtype=float)
@@ -80,7 +83,7 @@ def temperature(rho, u, mu):
     return T
 
 
-def model(rho, u, mu) -> dict:
+def model(rho: ArrayLike, u: ArrayLike, mu: float) -> dict:
     """Every quantity of the model at (rho, u) [cgs]: P, Pgas, T, Gamma1, and the table columns."""
     rho = np.asarray(rho, dtype=float)
     u = np.asarray(u, dtype=float)
@@ -113,7 +116,7 @@ COLUMN_ORDER = ("logRho", "logP", "logPgas", "logT", "dlnP_dlnrho_e", "dlnP_dlne
                 "dlnT_dlne_rho", "logS", "nabla_ad", "Gamma1", "gamma")
 
 
-def rho_from_logs(logV, logE):
+def rho_from_logs(logV: ArrayLike, logE: ArrayLike) -> np.ndarray:
     """rho [g/cm^3] at (logV, logE): log rho = logV + 0.7 logE - 20."""
     return 10.0 ** (np.asarray(logV) + 0.7 * np.asarray(logE) - 20.0)
 
@@ -133,7 +136,7 @@ def _record(payload: bytes, endian: str) -> bytes:
     return marker + payload + marker
 
 
-def write_table(path, logE, logV, data, endian: str = "<") -> Path:
+def write_table(path: str | os.PathLike, logE: ArrayLike, logV: ArrayLike, data: ArrayLike, endian: str = "<") -> Path:
     """Write one file: ``data`` is (nv, ne, nvar2), V outer / E inner, as Phantom reads it."""
     logE = np.asarray(logE, dtype=float)
     logV = np.asarray(logV, dtype=float)
@@ -154,7 +157,7 @@ def write_table(path, logE, logV, data, endian: str = "<") -> Path:
     return path
 
 
-def default_grid(refine: int = 1):
+def default_grid(refine: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """A coarse (logE, logV) grid covering gas- and radiation-dominated regimes.
 
     logE = 12..16 in steps of 0.2/refine, logV = 0..14 in steps of 0.5/refine.
@@ -164,8 +167,9 @@ def default_grid(refine: int = 1):
     return np.linspace(12.0, 16.0, ne), np.linspace(0.0, 14.0, nv)
 
 
-def write_synthetic_tables(directory, logE=None, logV=None, *, mu_of=mu_ionised, zs=PHANTOM_Z, xs=PHANTOM_X,
-                           endian: str = "<") -> Path:
+def write_synthetic_tables(directory: str | os.PathLike, logE: np.ndarray | None = None, logV: np.ndarray | None = None,
+                           *, mu_of: Callable[[float, float], float] = mu_ionised, zs: Iterable[float] = PHANTOM_Z,
+                           xs: Iterable[float] = PHANTOM_X, endian: str = "<") -> Path:
     """Write one file per (Z, X) of ``zs`` x ``xs`` (default: every file Phantom opens).
 
     Each file tabulates the ideal gas + radiation model with mu = ``mu_of(X, Z)``.  Returns the
@@ -182,7 +186,8 @@ def write_synthetic_tables(directory, logE=None, logV=None, *, mu_of=mu_ionised,
     return directory
 
 
-def write_uniform_tables(directory, logE=None, logV=None, mu: float = 0.6, endian: str = "<") -> Path:
+def write_uniform_tables(directory: str | os.PathLike, logE: np.ndarray | None = None, logV: np.ndarray | None = None,
+                         mu: float = 0.6, endian: str = "<") -> Path:
     """Every file Phantom opens, all with one composition (mu): one file written, the others
     symbolic links to it (copies where links are not possible).  Composition interpolation then
     changes nothing, so only the (logE, logV) interpolation is left to test."""

@@ -12,10 +12,13 @@ F = E - T S, all scaled by (1 + a (Y_p - 0.05)) so that the Y_p slices differ.
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 NR, NT, NY = 328, 109, 53
 _REC = np.dtype([("m1", "<i4"), ("v", "<f8", (6,)), ("m2", "<i4")])
@@ -29,26 +32,27 @@ class PolytropePlusIdeal:
     s0: float = 1.0
     a_y: float = 0.5
 
-    def yfac(self, y):
+    def yfac(self, y: ArrayLike) -> np.ndarray:
         return 1.0 + self.a_y * (np.asarray(y, dtype=float) - 0.05)
 
-    def pressure(self, n, T, y=0.05):
+    def pressure(self, n: ArrayLike, T: ArrayLike, y: ArrayLike = 0.05) -> np.ndarray:
         """MeV fm^-3."""
         return (self.K * np.power(n, self.Gamma) + n * T) * self.yfac(y)
 
-    def entropy(self, n, T, y=0.05):
+    def entropy(self, n: ArrayLike, T: ArrayLike, y: ArrayLike = 0.05) -> np.ndarray:
         return (1.5 * np.log1p(T / self.T_s) + self.s0) * self.yfac(y) + 0.0 * n
 
-    def energy(self, n, T, y=0.05):
+    def energy(self, n: ArrayLike, T: ArrayLike, y: ArrayLike = 0.05) -> np.ndarray:
         """MeV per baryon (E = F + T S)."""
         return (self.K * np.power(n, self.Gamma - 1.0) / (self.Gamma - 1.0) + 1.5 * T) * self.yfac(y)
 
-    def free_energy(self, n, T, y=0.05):
+    def free_energy(self, n: ArrayLike, T: ArrayLike, y: ArrayLike = 0.05) -> np.ndarray:
         return self.energy(n, T, y) - T * self.entropy(n, T, y)
 
 
-def shen_axes(nr: int = 34, nt: int = 28, ny: int = 6, logn=(-8.0, 0.175), logt=(-0.8, 1.875),
-              yp=(0.05, 0.56)):
+def shen_axes(nr: int = 34, nt: int = 28, ny: int = 6, logn: tuple[float, float] = (-8.0, 0.175),
+              logt: tuple[float, float] = (-0.8, 1.875),
+              yp: tuple[float, float] = (0.05, 0.56)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(T, Y_p, n_B) axes laid out as Shen's: T[0] = 0, Y_p[0] = 0."""
     t = np.concatenate([[0.0], 10.0 ** np.linspace(logt[0], logt[1], nt - 1)])
     y = np.concatenate([[0.0], np.linspace(yp[0], yp[1], ny - 1)])
@@ -58,7 +62,8 @@ def shen_axes(nr: int = 34, nt: int = 28, ny: int = 6, logn=(-8.0, 0.175), logt=
     return t, y, d
 
 
-def shen_grid(model=None, nr: int = 34, nt: int = 28, ny: int = 6, **axes):
+def shen_grid(model: PolytropePlusIdeal | None = None, nr: int = 34, nt: int = 28, ny: int = 6,
+              **axes: tuple[float, float]) -> dict[str, np.ndarray]:
     """Arrays t, y, d, f, p, s indexed [i_T, j_Y, k_rho] from the analytic model."""
     model = model or PolytropePlusIdeal()
     t, y, d = shen_axes(nr, nt, ny, **axes)
@@ -67,7 +72,7 @@ def shen_grid(model=None, nr: int = 34, nt: int = 28, ny: int = 6, **axes):
             "s": model.entropy(D, T, Y)}
 
 
-def write_shen_table(path, grid: dict | None = None, **kw) -> Path:
+def write_shen_table(path: str | os.PathLike, grid: dict | None = None, **kw: Any) -> Path:
     """Write ``grid`` (default: :func:`shen_grid` with ``kw``) as eos_binary_table.dat records."""
     grid = grid if grid is not None else shen_grid(**kw)
     cols = ("t", "y", "d", "f", "p", "s")

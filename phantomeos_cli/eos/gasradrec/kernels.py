@@ -46,12 +46,18 @@ module holds the solver's constants too (the model imports them from here).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...constants import Rg, radconst
 from ..backend import kernel
 from . import ionization as ion
+
+if TYPE_CHECKING:
+    from ...units import Units
 
 _TE = ion.TANH_EDGE
 _TC = ion.TANH_C
@@ -391,7 +397,7 @@ def _particle_energy(d, T, X, Y, eion):
     return e
 
 
-def energy_grid(d, T, X, Y, eion):
+def energy_grid(d: np.ndarray, T: np.ndarray, X: float, Y: float, eion: Sequence[float]) -> np.ndarray:
     """e(d_i, T_j) (erg/cm^3) on the outer product of d (rows) and T (columns); scalar X, Y."""
     out = np.empty((d.shape[0], T.shape[0]))
     _energy_grid(np.ascontiguousarray(d, dtype=float), np.ascontiguousarray(T, dtype=float), float(X), float(Y),
@@ -404,7 +410,9 @@ def _per_particle(a, n):
     return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n,)))
 
 
-def run(rho, u, temp, X, Y, mu, eion, units, rtol, maxiter=MAXITER, table=None):
+def run(rho: np.ndarray, u: ArrayLike, temp: ArrayLike | None, X: ArrayLike, Y: ArrayLike, mu: ArrayLike,
+        eion: Sequence[float], units: Units, rtol: float, maxiter: int = MAXITER,
+        table: tuple | None = None) -> tuple[np.ndarray, ...]:
     """The whole of ieos 20 for all particles in one compiled pass; ``table`` = (T table, log10 rho0,
     dlog10 rho, log10 u0, dlog10 u) for the cold-start guess, or None for Phantom's guess.
     Returns ponrho, cs (code units), T, gamma, mu, iterations, status (ST_* codes)."""

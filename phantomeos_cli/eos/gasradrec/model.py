@@ -36,7 +36,11 @@ too (returning the root, unflagged).  Decided behaviours:
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..common import MU, X_H, Z_METAL
 from ..registry import EOSState, ParamSpec, register
@@ -44,6 +48,9 @@ from . import ionization as ion
 from . import kernels as K
 from .ionization import LN10
 from .kernels import MAXITER
+
+if TYPE_CHECKING:
+    from ...params import Params
 
 IRECOMB = ParamSpec("irecomb", 0, "recombination energy included: 0=H2+H+He, 1=H+He, 2=He, 3=none",
                     infile_key="irecomb", kind=int, minimum=0, maximum=3)
@@ -63,7 +70,7 @@ FLAG_NEGX = "negative ionisation fraction (Phantom stops: 'negative ionization f
           yields=("pressure", "sound_speed", "temperature", "gamma", "mu"),
           parameters=(X_H, Z_METAL, IRECOMB, MU, EOS_RTOL), iterative=True, tolerance=1e-10,
           temperature_range=(2.7, 1e10))
-def gasradrec(state: EOSState, p) -> dict:
+def gasradrec(state: EOSState, p: Params) -> dict:
     """eos.f90 case(20): HORMONE's gas + radiation + recombination, non-GR, do_radiation false."""
     n = state.rho.shape[0]
     X = np.broadcast_to(np.asarray(p.X, dtype=float), (n,))
@@ -90,7 +97,7 @@ TABLE_LGT = (0.0, 0.01, 951)  # forward grid in log10 T: 1 K .. 3.2e9 K
 _TABLES: dict = {}
 
 
-def guess_table(X, Y, eion):
+def guess_table(X: ArrayLike, Y: ArrayLike, eion: Sequence[float]) -> tuple | None:
     """(table, log10 rho0, dlog10 rho, log10 u0, dlog10 u) for a uniform composition, built once per
     process and composition; None where X or Y vary between particles (Phantom's guess is used then).
 

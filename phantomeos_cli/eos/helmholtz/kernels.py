@@ -14,12 +14,17 @@ the 16 dpdf values in its h3 order), so that one evaluation reads one contiguous
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ... import constants as K
 from ..backend import kernel
 from .physics import A1, A2, ASOLI3, B1, B2, C1, C2, D1, E1, ESQU, FORTH, KERGAVO, LIGHT2, SIONCON, THIRD
+
+if TYPE_CHECKING:
+    from .table import HelmTable
 
 _KB = K.kboltz
 _NA = K.avogadro
@@ -381,7 +386,7 @@ def _corners(v):
     return np.stack([v[:-1, :-1], v[1:, :-1], v[:-1, 1:], v[1:, 1:]], axis=-1)
 
 
-def packed_cells(table):
+def packed_cells(table: HelmTable) -> tuple[np.ndarray, np.ndarray]:
     """(ncell, 36) free-energy and (ncell, 16) dpdf corner values per cell (i, j), cell = i*(jmax-1)+j,
     cached on the table."""
     cache = table.__dict__.setdefault("_packed", {})
@@ -396,7 +401,8 @@ def packed_cells(table):
     return cache["pq"], cache["pc"]
 
 
-def solve(table, rho_cgs, u_cgs, t_guess, abar, zbar, maxiter, tol):
+def solve(table: HelmTable, rho_cgs: ArrayLike, u_cgs: ArrayLike, t_guess: ArrayLike, abar: float, zbar: float,
+          maxiter: int, tol: float) -> dict[str, np.ndarray]:
     """T, P, cs, gamma1 and the iteration diagnostics for 1-D arrays (see model.solve_temperature)."""
     g = table.grid
     pq, pc = packed_cells(table)
@@ -414,7 +420,7 @@ def solve(table, rho_cgs, u_cgs, t_guess, abar, zbar, maxiter, tol):
     return out
 
 
-def pres_sound(table, temp, den, abar: float, zbar: float) -> dict:
+def pres_sound(table: HelmTable, temp: ArrayLike, den: ArrayLike, abar: float, zbar: float) -> dict:
     """P [erg/cm^3], cs [cm/s], e [erg/g], de/dT, Gamma1 at (den [g/cm^3], temp [K]), arrays of one
     shape (broadcast).  Callers keep temp > 0 and den > 0 (Phantom stops otherwise)."""
     temp, den = np.broadcast_arrays(np.asarray(temp, dtype=np.float64), np.asarray(den, dtype=np.float64))

@@ -39,7 +39,12 @@ tests/oracles/helmholtz.py.
 """
 from __future__ import annotations
 
+import os
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...errors import MissingInputError, ParameterError
 from .. import tables
@@ -47,6 +52,9 @@ from ..registry import EOSState, ParamSpec, register
 from . import kernels
 from .physics import SPECIES_OPTIONS, abar_zbar, mass_fraction_sum
 from .table import HelmTable, load_phantom_table
+
+if TYPE_CHECKING:
+    from ...params import Params
 
 FILENAME = "helm_data.tab"
 SUBDIR = "helmholtz"
@@ -67,7 +75,7 @@ FLAG_MAXITER = "not converged in 30 iterations (Phantom warns 'Helmholtz eos fai
 FLAG_RHO_RANGE = ("ye*rho outside the table 1e-12..1e15 g/cm^3 (Phantom warns and extrapolates); values kept")
 
 
-def composition(p) -> tuple:
+def composition(p: Params | Mapping[str, Any]) -> tuple[float, float]:
     """(abar, zbar) from the run's mass fractions, with Phantom's init_eos check on their sum."""
     xmass = []
     for k in SPECIES_OPTIONS:
@@ -85,21 +93,21 @@ def composition(p) -> tuple:
     return abar_zbar(xmass)
 
 
-def load_table(tables_dir=None) -> HelmTable:
+def load_table(tables_dir: str | os.PathLike | None = None) -> HelmTable:
     """Phantom's helm_data.tab found the usual way, loaded once per process."""
     d = tables.find_tables(15, [FILENAME], SUBDIR, tables_dir=tables_dir)
     return tables.cached(d / FILENAME, load_phantom_table)
 
 
-def energy_from_rhoT(table: HelmTable, rho_cgs, temp, abar: float, zbar: float) -> np.ndarray:
+def energy_from_rhoT(table: HelmTable, rho_cgs: ArrayLike, temp: ArrayLike, abar: float, zbar: float) -> np.ndarray:
     """Specific internal energy [erg/g] at (rho, T), cgs (Phantom's eos_helmholtz_energy_from_rhoT)."""
     rho_cgs = np.atleast_1d(np.asarray(rho_cgs, dtype=float))
     temp = np.broadcast_to(np.asarray(temp, dtype=float), rho_cgs.shape)
     return kernels.pres_sound(table, temp, rho_cgs, abar, zbar)["ener"]
 
 
-def solve_temperature(table: HelmTable, rho_cgs, u_cgs, t_guess, abar: float, zbar: float,
-                      maxiter: int = MAXITER, tol: float = TOL) -> dict:
+def solve_temperature(table: HelmTable, rho_cgs: ArrayLike, u_cgs: ArrayLike, t_guess: ArrayLike, abar: float,
+                      zbar: float, maxiter: int = MAXITER, tol: float = TOL) -> dict:
     """Phantom's eos_helmholtz_pres_sound iteration on 1-D arrays (all inputs valid: rho > 0, T0 > 0),
     in the compiled kernel (:func:`.kernels.solve`).
 
@@ -114,7 +122,7 @@ def solve_temperature(table: HelmTable, rho_cgs, u_cgs, t_guess, abar: float, zb
 @register(15, "Helmholtz free energy (Timmes & Swesty 2000)", needs=("u", "temperature", "tables"),
           yields=("pressure", "sound_speed", "temperature"), parameters=PARAMS, iterative=True,
           tolerance=1e-12, temperature_range=(1e3, 1e13))
-def helmholtz(state: EOSState, p) -> dict:
+def helmholtz(state: EOSState, p: Params) -> dict:
     """ieos 15: T from u by Phantom's Newton iteration, starting from the particle's temperature."""
     if state.u is None:
         raise MissingInputError("ieos=15 (Helmholtz) needs u (specific internal energy); Phantom's "

@@ -12,6 +12,8 @@ except H); only H, He, C, O, Ne and Mg can be set (.in options xh, xhe, xc, xo, 
 """
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
+
 from ... import constants as K
 
 #: physcon's electron charge [esu] (not in constants.py; kept local to this family)
@@ -35,14 +37,14 @@ A1, B1, C1, D1, E1 = -0.898004, 0.96786, 0.220703, -0.86097, 2.5269
 A2, B2, C2 = 0.29561, 1.9885, 0.288675
 
 
-def mass_fraction_sum(xmass) -> float:
+def mass_fraction_sum(xmass: Iterable[float]) -> float:
     s = 0.0
     for x in xmass:  # gfortran's sum(): sequential
         s = s + x
     return s
 
 
-def abar_zbar(xmass):
+def abar_zbar(xmass: Sequence[float]) -> tuple[float, float]:
     """abar = 1/sum(X_i/A_i), zbar = abar*sum(X_i Z_i/A_i) over the 15 species (sequential sums)."""
     xm = list(xmass) + [0.0] * (len(AION) - len(xmass))
     s1 = 0.0

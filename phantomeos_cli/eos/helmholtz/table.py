@@ -19,6 +19,7 @@ A file whose first token is ``version`` is a git-lfs pointer, which Phantom refu
 from __future__ import annotations
 
 import math
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -119,7 +120,7 @@ class HelmTable:
         return (self.grid.imax, self.grid.jmax)
 
 
-def table_from_arrays(arrays: dict, shape=(IMAX, JMAX), path=None) -> HelmTable:
+def table_from_arrays(arrays: dict, shape: tuple[int, int] = (IMAX, JMAX), path: str | None = None) -> HelmTable:
     """A table from in-memory arrays {name: (imax, jmax)} (all 21 names), on Phantom's grid of that shape."""
     grid = make_grid(*shape)
     out = {}
@@ -193,7 +194,7 @@ class _Records:
         return out
 
 
-def read_helm_table(path, shape=(IMAX, JMAX)) -> HelmTable:
+def read_helm_table(path: str | os.PathLike, shape: tuple[int, int] = (IMAX, JMAX)) -> HelmTable:
     """Read ``helm_data.tab`` as Phantom does; ``shape`` = (imax, jmax) (Phantom: 271 x 101)."""
     path = Path(path)
     imax, jmax = int(shape[0]), int(shape[1])
@@ -214,6 +215,6 @@ def read_helm_table(path, shape=(IMAX, JMAX)) -> HelmTable:
     return table_from_arrays(arrays, (imax, jmax), str(path))
 
 
-def load_phantom_table(path) -> HelmTable:
+def load_phantom_table(path: str | os.PathLike) -> HelmTable:
     """Loader for :func:`phantomeos_cli.tables.cached`: Phantom's standard 271 x 101 table."""
     return read_helm_table(path, (IMAX, JMAX))

@@ -16,10 +16,16 @@ the two bit-for-bit equal.
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...constants import Rg, radconst
 from ..backend import kernel
+
+if TYPE_CHECKING:
+    from ...units import Units
 
 GASFAC = 1.5  # Phantom's hard-coded monatomic factor (not gamma)
 GASFAC_RG = GASFAC * Rg
@@ -244,7 +250,8 @@ def _finish_unconverged(rho_c, u_c, mu, mstride, udens, uergg, upres, uvel, gas_
         ponrho[i], cs[i], temp[i], gamma[i] = _finish(r, rho, u, m, x * t_ref, st, upres, uvel)
 
 
-def evaluate(rho_code, u_code, mu, units, rtol: float = 1e-15, maxiter: int = MAXITER) -> dict:
+def evaluate(rho_code: ArrayLike, u_code: ArrayLike, mu: ArrayLike, units: Units, rtol: float = 1e-15,
+             maxiter: int = MAXITER) -> dict:
     """The whole of eos.f90 case(12) for every particle (any N, 0 included): ponrho, sound_speed
     (code units), temperature [K], gamma, iterations, status (ST_* codes)."""
     rho_code = np.ascontiguousarray(rho_code, dtype=np.float64)

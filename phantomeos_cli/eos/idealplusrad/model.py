@@ -52,9 +52,14 @@ Decided behaviour on hard cases
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ..common import MU
 from ..registry import EOSState, ParamSpec, register
 from .kernels import ST_CGS, ST_OK, ST_RHO_NEG, ST_RHO_ZERO, ST_U_NEG, ST_U_ZERO, ST_UNCONVERGED, evaluate  # noqa: F401
+
+if TYPE_CHECKING:
+    from ...params import Params
 
 EOS_RTOL = ParamSpec("eos_rtol", 1e-15, "phantom-eos temperature solver relative tolerance (not a Phantom option; "
                      "Phantom's own eos_idealplusrad tolerance is 1e-15)", minimum=1e-16, maximum=0.1)
@@ -82,7 +87,7 @@ def outputs_from(out: dict) -> dict:
 @register(12, "ideal gas plus radiation pressure", needs=("u",), optional=("temperature",),
           yields=("pressure", "sound_speed", "temperature", "gamma"), parameters=(MU, EOS_RTOL),
           iterative=True, tolerance=1e-12, temperature_range=(2.7, 1e10))
-def idealplusrad(state: EOSState, p) -> dict:
+def idealplusrad(state: EOSState, p: Params) -> dict:
     """eos.f90 case(12): T from (rho, u) in cgs, then P, cs, gamma; back to code units as Phantom does.
     ``state.temperature`` (Phantom's temp_in, only a Newton start there) is not needed."""
     return outputs_from(evaluate(state.rho, state.u, p.mu, state.units, p.eos_rtol))

@@ -47,6 +47,7 @@ import os
 import threading
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -55,6 +56,9 @@ from .. import tables
 from ..common import X_H, Z_METAL, sqrt_nowarn
 from ..registry import EOSState, register
 from . import kernels
+
+if TYPE_CHECKING:
+    from ...params import Params
 
 #: Phantom's composition grid (get_eos_constants_mesa: repeated addition of dz, dh)
 MESA_Z = (0.0, 0.02, 0.04)
@@ -103,7 +107,7 @@ def _bad(path, why: str) -> MissingInputError:
                              f"ne,nv,nvar2 / logV / logE / nv*ne records of nvar2 reals")
 
 
-def read_header(path) -> tuple:
+def read_header(path: str | os.PathLike) -> tuple:
     """(endian, ne, nv, nvar2) from the first record, checking the file's size."""
     path = Path(path)
     with open(path, "rb") as fh:
@@ -126,7 +130,7 @@ def read_header(path) -> tuple:
     return endian, ne, nv, nvar
 
 
-def read_mesa_file(path) -> MesaFile:
+def read_mesa_file(path: str | os.PathLike) -> MesaFile:
     """Parse one table; the nv x ne records are memory-mapped, markers checked."""
     path = Path(path)
     endian, ne, nv, nvar = read_header(path)
@@ -206,7 +210,7 @@ _combined: dict = {}
 _combined_lock = threading.Lock()
 
 
-def build_table(directory, X: float, Z: float) -> MesaTable:
+def build_table(directory: str | os.PathLike, X: float, Z: float) -> MesaTable:
     """Phantom's init_eos_mesa(X, Z) for the tables in ``directory`` (cached per process)."""
     directory = Path(directory)
     names = table_filenames()
@@ -243,7 +247,7 @@ def build_table(directory, X: float, Z: float) -> MesaTable:
     return table
 
 
-def find_table_dir(tables_dir=None) -> Path:
+def find_table_dir(tables_dir: str | os.PathLike | None = None) -> Path:
     """The folder holding all 15 files; TableNotFoundError naming them otherwise.
 
     Phantom's own search (find_phantom_datafile) looks in $PHANTOM_DIR/data/eos/mesa, so that is
@@ -292,7 +296,7 @@ def check_composition(X: float, Z: float) -> None:
           temperature_range=(2.7, 1e10),
           # a one-off developer check against Phantom's own routines gave <= 6e-16 (not part of the repo)
           tolerance=1e-14)
-def mesa_eos(state: EOSState, p) -> dict:
+def mesa_eos(state: EOSState, p: Params) -> dict:
     """eos.f90 case(10): P, T, Gamma1 from the MESA (rho, u) tables at composition (X, Z)."""
     X = _scalar_composition(p.X, "X")
     Z = _scalar_composition(p.Z, "Z")

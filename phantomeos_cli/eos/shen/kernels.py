@@ -11,8 +11,10 @@ to this by tests/test_shen.py.  Compiled once and cached on disk.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..backend import kernel
 from .constants import (
@@ -40,6 +42,11 @@ from .constants import (
 from .constants import KB_SHEN as KB
 from .constants import MH_SHEN as MH
 
+if TYPE_CHECKING:
+    # ShenTable lives in .model, which imports this module: named in full through this module's own
+    # package, so that not even this type-checking-only import closes a cycle (tests/test_layout.py)
+    import phantomeos_cli.eos.shen
+
 
 @kernel
 def _log10_kernel(x, out):
@@ -57,7 +64,7 @@ def _log10_kernel(x, out):
             out[i] = math.nan
 
 
-def log10(x):
+def log10(x: ArrayLike) -> np.ndarray:
     """libm log10 (gfortran's log10) for an array of any shape: -inf at 0, NaN below."""
     x = np.ascontiguousarray(x, dtype=np.float64)
     out = np.empty(x.shape)
@@ -286,7 +293,8 @@ def _packed(tab):
     return hit[1], hit[2]
 
 
-def eos_shen_nl3(tab, rho_cgs, temp_K):
+def eos_shen_nl3(tab: phantomeos_cli.eos.shen.model.ShenTable, rho_cgs: ArrayLike,
+                 temp_K: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(P [dyn/cm^2], cs [cm/s], code) for arrays (broadcast against each other), as model.eos_shen_nl3."""
     rho, T = np.broadcast_arrays(np.asarray(rho_cgs, dtype=np.float64), np.asarray(temp_K, dtype=np.float64))
     shape = rho.shape

@@ -53,8 +53,10 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...errors import MissingInputError
 from .. import tables
@@ -89,6 +91,9 @@ from .constants import (  # noqa: F401
     YUP,
 )
 from .kernels import log10
+
+if TYPE_CHECKING:
+    from ...params import Params
 
 # -- Phantom's grid (eos_shen.f90); its constants are in .constants, shared with the kernel ----------
 NR, NT, NY = 328, 109, 53
@@ -142,7 +147,7 @@ def _dims(rec: np.ndarray, path: Path) -> tuple:
     return nr, nt, ny
 
 
-def read_shen_table(path) -> dict:
+def read_shen_table(path: str | os.PathLike) -> dict:
     """The whole table as arrays indexed [i_T, j_Y, k_rho]: t, y, d, f, p, s (plus nr, nt, ny)."""
     path = Path(path)
     rec = _records(path)
@@ -185,7 +190,7 @@ def _first_bracket(axis: np.ndarray, x: float) -> int:
     return -1
 
 
-def load_shen(path) -> ShenTable:
+def load_shen(path: str | os.PathLike) -> ShenTable:
     """Loader for tables.cached: reads only the Y_p slices needed at Y_p = 0.05 (memory-mapped)."""
     path = Path(path)
     rec = _records(path)
@@ -217,7 +222,7 @@ def load_shen(path) -> ShenTable:
     return ShenTable(nr, nt, ny, t_axis, y_axis, d_axis, j0, ybnd, T, T2, D2, gye, F, P, S, collapsed)
 
 
-def find_table(tables_dir=None) -> Path:
+def find_table(tables_dir: str | os.PathLike | None = None) -> Path:
     """The eos_binary_table.dat to use; TableNotFoundError (one line) otherwise."""
     d = tables.find_tables(16, [FILENAME], SUBDIR, tables_dir=tables_dir,
                            extra_dirs=[os.environ.get("PHANTOM_DIR"), os.getcwd()])
@@ -227,20 +232,21 @@ def find_table(tables_dir=None) -> Path:
 # ------------------------------------------------------------------------------------------------
 # eos_shen_NL3 (cubic_readeos, the low-density extension, sound_speed_comb): the kernel
 # ------------------------------------------------------------------------------------------------
-def eos_shen_nl3(tab: ShenTable, rho_cgs, temp_K):
+def eos_shen_nl3(tab: ShenTable, rho_cgs: ArrayLike,
+                 temp_K: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """eos_shen_NL3(rin_cgs, tin_cgs, 0.05): (P [dyn/cm^2], cs [cm/s], code) for arrays (broadcast),
     in the compiled kernel (:func:`.kernels.eos_shen_nl3`); code OK, BAD_T, BAD_RHO or NO_CELL."""
     return kernels.eos_shen_nl3(tab, rho_cgs, temp_K)
 
 
-def get_table(tables_dir=None) -> ShenTable:
+def get_table(tables_dir: str | os.PathLike | None = None) -> ShenTable:
     return tables.cached(find_table(tables_dir), load_shen)
 
 
 @register(16, "Shen (2012) NL3 nuclear EOS (neutron stars; table; u slot holds T [K])",
           optional=("u", "tables"), yields=("pressure", "sound_speed", "temperature"), tolerance=1e-12,
           temperature_range=(2.7, 8.7e11))
-def shen_nl3(state: EOSState, p) -> dict:
+def shen_nl3(state: EOSState, p: Params) -> dict:
     """eos.f90 case(16): P and cs from the Shen NL3 table at Y_p = 0.05, with T [K] = eni."""
     rho = state.rho
     n = rho.shape[0]

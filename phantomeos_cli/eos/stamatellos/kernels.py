@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..backend import kernel
 
@@ -117,7 +118,8 @@ def _guess(data: np.ndarray):
     return hit[1:]
 
 
-def interpolate(data: np.ndarray, u, rho):
+def interpolate(data: np.ndarray, u: ArrayLike,
+                rho: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(T, mu, kappa_bar, kappa_part, irho) arrays for u, rho (cgs)."""
     u = np.ascontiguousarray(u, dtype=np.float64)
     rho = np.ascontiguousarray(rho, dtype=np.float64)
@@ -152,7 +154,7 @@ def getintenerg(D, T, rho, u):
         u[n] = m * ri + c
 
 
-def intenerg(data: np.ndarray, T, rho):
+def intenerg(data: np.ndarray, T: ArrayLike, rho: ArrayLike) -> np.ndarray:
     """u for 1-D arrays T [K], rho (cgs)."""
     T = np.ascontiguousarray(T, dtype=np.float64)
     rho = np.ascontiguousarray(rho, dtype=np.float64)

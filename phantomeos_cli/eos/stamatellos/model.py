@@ -39,14 +39,19 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ... import constants
 from ...errors import MissingInputError
 from .. import tables
 from ..registry import EOSState, ParamSpec, register
 from . import kernels
+
+if TYPE_CHECKING:
+    from ...params import Params
 
 SUBDIR = "lombardi"
 DEFAULT_FILE = "eos_lom.dat"
@@ -84,7 +89,7 @@ def _to_float(tok: str) -> float:
     return float(tok.replace("D", "e").replace("d", "e"))
 
 
-def read_optab(path) -> LombardiTable:
+def read_optab(path: str | os.PathLike) -> LombardiTable:
     """read_optab: parse the file as Phantom does; a one-line error where Phantom would misread it."""
     path = Path(path)
     lines = path.read_text(errors="replace").splitlines()
@@ -135,7 +140,7 @@ def read_optab(path) -> LombardiTable:
     return LombardiTable(nx, ny, np.ascontiguousarray(vals[: need * 6].reshape(nx, ny, 6)))
 
 
-def table_path(eos_file: str = DEFAULT_FILE, tables_dir=None) -> Path:
+def table_path(eos_file: str = DEFAULT_FILE, tables_dir: str | os.PathLike | None = None) -> Path:
     """Where Phantom's find_phantom_datafile would find ``eos_file`` (name cut to 25 characters)."""
     name = str(eos_file)[:25].strip()  # character(len=25) :: eos_file
     given = Path(name).expanduser()
@@ -146,14 +151,14 @@ def table_path(eos_file: str = DEFAULT_FILE, tables_dir=None) -> Path:
     return d / given.name
 
 
-def get_table(eos_file: str = DEFAULT_FILE, tables_dir=None) -> LombardiTable:
+def get_table(eos_file: str = DEFAULT_FILE, tables_dir: str | os.PathLike | None = None) -> LombardiTable:
     return tables.cached(table_path(eos_file, tables_dir), read_optab)
 
 
 # ------------------------------------------------------------------------------------------------
 # getopac_opdep and getintenerg_opdep: the kernels
 # ------------------------------------------------------------------------------------------------
-def getopac_opdep(tab: LombardiTable, u_cgs, rho_cgs) -> dict:
+def getopac_opdep(tab: LombardiTable, u_cgs: ArrayLike, rho_cgs: ArrayLike) -> dict:
     """getopac_opdep for arrays (broadcast against each other): {'T', 'mu', 'kappa_bar', 'kappa_part',
     'flags'} (cgs), the lookup in the compiled kernel (:func:`.kernels.interpolate`)."""
     u, rho = np.broadcast_arrays(np.asarray(u_cgs, dtype=float), np.asarray(rho_cgs, dtype=float))
@@ -175,7 +180,7 @@ def getopac_opdep(tab: LombardiTable, u_cgs, rho_cgs) -> dict:
     return out
 
 
-def getintenerg_opdep(tab: LombardiTable, T, rho_cgs) -> np.ndarray:
+def getintenerg_opdep(tab: LombardiTable, T: ArrayLike, rho_cgs: ArrayLike) -> np.ndarray:
     """getintenerg_opdep for arrays (broadcast): u [erg/g] from (T [K], rho), the inverse lookup Phantom
     uses in calc_temp_and_ene (search in T on rows irho and irho+1, linear in T, then linear in rho),
     in the compiled kernel (:func:`.kernels.intenerg`)."""
@@ -186,7 +191,7 @@ def getintenerg_opdep(tab: LombardiTable, T, rho_cgs) -> np.ndarray:
 @register(24, "Stamatellos/Lombardi tabulated EOS with opacities (table)", needs=("u",), optional=("tables",),
           yields=("pressure", "sound_speed", "temperature", "mu"), parameters=(EOS_FILE,), tolerance=1e-13,
           temperature_range=(2.7, 1e10))
-def stamatellos(state: EOSState, p) -> dict:
+def stamatellos(state: EOSState, p: Params) -> dict:
     """eos.f90 case(24): T, mu, opacities from the (rho, u) table; P = kB rho T/(mu m_H)."""
     tab = get_table(p.eos_file, state.extra.get("tables"))
     units = state.units
