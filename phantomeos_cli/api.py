@@ -180,31 +180,33 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *, extra_wa
         if arr.shape != (n,) or not arr.flags.writeable:
             arr = np.broadcast_to(arr, (n,)).copy()
         out[q] = arr
-    covered = np.zeros(n, dtype=bool)  # particles some reason already accounts for
-    for m in masks.values():
-        covered |= np.broadcast_to(m, (n,))
+    u_in = state.u if state.u is not None and "u" in (model.needs | model.optional) else None
+    if not _nothing_to_flag(masks, rho, u_in, out):  # else the rules below would add nothing and change nothing
+        covered = np.zeros(n, dtype=bool)  # particles some reason already accounts for
+        for m in masks.values():
+            covered |= np.broadcast_to(m, (n,))
 
-    def add(reason, mask):
-        mask = mask & ~covered
-        if mask.any():
-            masks[reason] = mask
-            covered[mask] = True
+        def add(reason, mask):
+            mask = mask & ~covered
+            if mask.any():
+                masks[reason] = mask
+                covered[mask] = True
 
-    bad_in = ~np.isfinite(rho)
-    if state.u is not None and "u" in (model.needs | model.optional):
-        bad_in |= ~np.isfinite(state.u)
-    add(FLAG_NONFINITE_INPUT, bad_in)
-    with np.errstate(invalid="ignore"):
-        neg = rho < 0.0
-    if neg.any():
-        for arr in out.values():
-            arr[neg] = np.nan
-        add(FLAG_RHO_NEGATIVE, neg)
-    add(FLAG_RHO_ZERO, rho == 0.0)
-    for q, arr in out.items():
-        bad = ~np.isfinite(arr)
-        if bad.any():
-            add(flag_nonfinite_output(q), bad)
+        bad_in = ~np.isfinite(rho)
+        if u_in is not None:
+            bad_in |= ~np.isfinite(u_in)
+        add(FLAG_NONFINITE_INPUT, bad_in)
+        with np.errstate(invalid="ignore"):
+            neg = rho < 0.0
+        if neg.any():
+            for arr in out.values():
+                arr[neg] = np.nan
+            add(FLAG_RHO_NEGATIVE, neg)
+        add(FLAG_RHO_ZERO, rho == 0.0)
+        for q, arr in out.items():
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                add(flag_nonfinite_output(q), bad)
     out.ieos = model.ieos
     out.units = state.units
     out.params = p
@@ -219,6 +221,22 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *, extra_wa
     out.flag_masks = {k: m for k, m in masks.items() if m.any()}
     out.flags = {k: int(np.count_nonzero(m)) for k, m in out.flag_masks.items()}
     return out
+
+
+def _nothing_to_flag(masks: dict, rho: np.ndarray, u, out: dict) -> bool:
+    """True when evaluate's generic rules would add no reason and change no value: no model mask is set,
+    rho is finite and > 0, u (if it counts) is finite, every output is finite.  One compiled pass per
+    array (no temporaries), instead of the rules' several numpy passes, for the common case of a clean
+    chunk."""
+    from .eos.common import count_nonfinite, count_not_positive_finite
+
+    if any(np.any(m) for m in masks.values()):
+        return False
+    if rho.dtype != np.float64 or (u is not None and np.asarray(u).dtype != np.float64):
+        return False
+    if count_not_positive_finite(rho, u if u is not None else rho[:0], u is not None):
+        return False
+    return all(arr.dtype == np.float64 and not count_nonfinite(arr) for arr in out.values())
 
 
 def state_slice(state: EOSState, a: int, b: int) -> EOSState:

@@ -3,12 +3,13 @@ import math
 
 import numpy as np
 import pytest
+from oracles.closed_forms import branch_index
 from phantom_reference import compare, describe, have_reference, run_reference
 
 from phantomeos_cli import compute
 from phantomeos_cli.api import FLAG_RHO_NEGATIVE, FLAG_RHO_ZERO
 from phantomeos_cli.eos import get_model
-from phantomeos_cli.eos.barotropic import FLAG_TRANSITION_NAN, WARN_NO_WARM, barotropic_setup, branch_index
+from phantomeos_cli.eos.barotropic import FLAG_TRANSITION_NAN, WARN_NO_WARM, barotropic_setup
 from phantomeos_cli.errors import ParameterError
 from phantomeos_cli.params import resolve
 from phantomeos_cli.units import Units

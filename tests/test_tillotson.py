@@ -224,19 +224,28 @@ def test_nan_input_propagates():
     assert res.flags.get("non-finite input (rho or u)") == 2
 
 
-# ---------------------------------------------------------------------- numba == numpy --
+# ------------------------------------------------------- compiled kernel == numpy oracle --
+
+import oracles.closed_forms as oracle  # noqa: E402
 
 from phantomeos_cli.eos import tillotson as till  # noqa: E402
 from phantomeos_cli.eos.registry import EOSState  # noqa: E402
 
 
 def _both_backends(rho, u, units, params=None):
+    """(numpy oracle with numpy's own exp -- the numpy code as it ran before --, compiled kernel), each as
+    {"ponrho": P/rho, "sound_speed": cs} with P/rho formed from P the same way for both."""
     p = resolve(get_model(23), overrides=params or {})
-    st = EOSState(rho=np.asarray(rho, float), u=np.asarray(u, float), units=units, quantities=frozenset())
-    return till.tillotson(st, p, backend="numpy"), till.tillotson(st, p, backend="numba")
+    rho = np.asarray(rho, float)
+    st = EOSState(rho=rho, u=np.asarray(u, float), units=units, quantities=frozenset())
+    with oracle.numpy_math():
+        a = oracle.tillotson(st, p)
+    b = till.tillotson(st, p)
+    with np.errstate(all="ignore"):
+        return ({"ponrho": (a["ponrho"] * rho) / rho, "sound_speed": a["sound_speed"]},
+                {"ponrho": b["pressure"] / rho, "sound_speed": b["sound_speed"]})
 
 
-@pytest.mark.skipif(not till.numba_available(), reason="numba not importable")
 def test_numba_kernel_matches_numpy_reference():
     rng = np.random.default_rng(23)
     n = 20000
@@ -258,7 +267,7 @@ def test_numba_kernel_matches_numpy_reference():
     assert (a["ponrho"] == b["ponrho"]).mean() > 0.95  # bit-identical nearly everywhere
 
 
-@pytest.mark.skipif(not (till.numba_available() and have_reference(23)), reason="numba or ../shared absent")
+@pytest.mark.skipif(not have_reference(23), reason="../shared absent")
 def test_numba_kernel_matches_phantom_reference():
     from phantom_reference import config_units, load, relative_error
     rows, meta = load(23)

@@ -31,6 +31,14 @@ What Phantom's ``init_eos_barotropic`` does once, reproduced by :func:`barotropi
 Outputs: pressure, sound speed, temperature as Phantom returns them.  ``gamma`` is phantom-eos's own
 addition: Phantom's equationofstate computes the branch gamma internally but does not return it (the
 reference ``gamma_out`` merely echoes gamma_local); ours is the value Phantom's ``gamma_barotropic(rho)`` gives.
+
+The setup above is plain Python, once per call.  Then one compiled pass (:func:`_barotropic`) does
+everything per particle: rho from h when the state carries h (``from_h``), the branch (the chain of strict
+``<`` tests, in order; NaN fails every test and takes the last branch), P/rho, P, cs, gamma, T and a status
+code; mu may be per particle.  Powers and log10 are the C library's, as gfortran's code calls them (numpy's
+vectorised power and log10, which the numpy code before this kernel used, differ from libm in the last bit
+for ~1% of arguments on AVX-512 machines).  The numpy statement of the same formulas (branches found with
+searchsorted) is the test oracle ``tests/oracles/closed_forms.py``; the tests hold the two bit for bit equal.
 """
 from __future__ import annotations
 
@@ -40,7 +48,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from .common import MU, POLYK, POLYK2, temperature_from_ponrho
+from .backend import kernel
+from .common import MU, POLYK, POLYK2, check_types, density_args, density_at, flags_from_status, outputs, per_particle
 from .registry import EOSState, ParamSpec, register
 
 _TINY = np.finfo(np.float64).tiny
@@ -148,44 +157,87 @@ def _div(a: float, b: float) -> float:
         return float(np.float64(a) / np.float64(b))
 
 
-def branch_index(rho: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
-    """Index of the first threshold t_i with rho < t_i (len(thresholds) if none), as a chain of strict
-    ``if (rho < t_i) ... elseif`` tests gives it.
+ST_TRANSITION_NAN = 1
 
-    The running maximum of the thresholds has the same "first i" and is sorted, so one searchsorted does
-    it even when a reset left a threshold out of order (e.g. rhocrit0 = 0 after rhocritT > 0).  NaN rho
-    sorts last and falls through every test, as in Fortran."""
-    return np.searchsorted(np.maximum.accumulate(thresholds), rho, side="right")
+
+@kernel(inline=True)
+def branch(r, thresholds):
+    """Index of the first threshold t_i with r < t_i (len(thresholds) if none): a chain of strict
+    ``if (r < t_i) ... elseif`` tests, in order (NaN fails every test)."""
+    b = 0
+    while b < thresholds.shape[0] and not (r < thresholds[b]):
+        b += 1
+    return b
+
+
+@kernel(inline=True)
+def _loop(from_h, ms, d, tables, mu, tcoef, o):
+    dens, pres, cs, gamma, temp, status = o
+    thresholds, coef, ref, gam, log10polyk2, slope, log10rhocritT = tables
+    nflag = 0
+    nbad_type = 0
+    for i in range(pres.shape[0]):
+        r, bt = density_at(i, from_h, d)
+        if from_h:
+            dens[i] = r
+        nbad_type += bt
+        b = branch(r, thresholds)
+        g = gam[b]
+        st = 0
+        if b == 1:  # the warm-to-cold transition
+            ponrho = 10.0 ** (log10polyk2 + slope * (log10rhocritT - math.log10(r)))
+            st = 1 if ponrho != ponrho else 0
+        else:  # branches 0 and 2 have exponent 0: x**0 = 1 exactly, also for inf/0/NaN
+            ponrho = coef[b] * (r / ref[b]) ** (g - 1.0)
+        pres[i] = ponrho * r
+        cs[i] = np.sqrt(g * ponrho)
+        gamma[i] = g
+        temp[i] = (tcoef * mu[i * ms]) * ponrho
+        status[i] = st
+        nflag += st
+    return nflag, nbad_type
+
+
+@kernel
+def _barotropic(from_h, d, tables, mu, ms, tcoef, o):
+    """Every particle in one pass (``d``: common.density_args' tuple; ``tables``: thresholds and the
+    per-branch coefficient, reference density, gamma, then the transition's constants; ``o``: density,
+    P, cs, gamma, T, status); returns (NaN transition particles, particles of unknown type)."""
+    if ms == 0:
+        if from_h:
+            return _loop(True, 0, d, tables, mu, tcoef, o)
+        return _loop(False, 0, d, tables, mu, tcoef, o)
+    if from_h:
+        return _loop(True, ms, d, tables, mu, tcoef, o)
+    return _loop(False, ms, d, tables, mu, tcoef, o)
 
 
 @register(8, "barotropic (star formation)", yields=("pressure", "sound_speed", "temperature", "gamma"),
           parameters=(POLYK, POLYK2, DRHOCRIT0, RHOCRIT0, RHOCRIT1, RHOCRIT2, RHOCRIT3, RHOCRIT4,
-                      GAMMA1, GAMMA2, GAMMA3, GAMMA4, MU))
+                      GAMMA1, GAMMA2, GAMMA3, GAMMA4, MU), from_h=True)
 def barotropic(state: EOSState, p) -> dict:
     """eos.f90 case(8): get_eos_barotropic after init_eos_barotropic."""
     s = barotropic_setup(p, state.units.unit_density)
     if s.warm_medium_reset and WARN_NO_WARM not in p.warnings:  # Phantom: a warning from init_eos
         p.warnings.append(WARN_NO_WARM)
-    rho = state.rho
-    b = branch_index(rho, s.thresholds())
+    n, from_h, d, dens = density_args(state)
+    mu, ms = per_particle(p.mu, n)
     polyk, polyk2 = float(p.polyk), float(p.polyk2)
     fac2, fac3, fac4 = s.fac
     rc = s.rhocrit
     # per branch: coefficient, reference density, gamma.  Branches 0 and 2 are the constants polyk2 and
-    # polyk (exponent 0: x**0 = 1 exactly, also for inf/0); branch 1 (transition) is evaluated apart.
+    # polyk (exponent 0); branch 1 (transition) has its own formula in the kernel.
     coef = np.array((polyk2, 0.0, polyk, polyk, fac2, fac3, fac4))
     ref = np.array((1.0, 1.0, 1.0, rc[1], rc[2], rc[3], rc[4]))
     gam = np.array((1.0, 1.0, 1.0, float(p.gamma1), float(p.gamma2), float(p.gamma3), float(p.gamma4)))
-    g = gam[b]
-    with np.errstate(all="ignore"):
-        ponrho = coef[b] * np.power(rho / ref[b], g - 1.0)
-        trans = b == 1
-        flags = {}
-        if np.any(trans):
-            ponrho[trans] = np.power(10.0, s.log10polyk2 + s.slope * (s.log10rhocritT - np.log10(rho[trans])))
-            flags[FLAG_TRANSITION_NAN] = trans & np.isnan(ponrho)
-        cs = np.sqrt(g * ponrho)
-    out = {"ponrho": ponrho, "sound_speed": cs, "gamma": g, "flags": flags}
-    if "temperature" in state.quantities:
-        out["temperature"] = temperature_from_ponrho(ponrho, p.mu, state.units)
+    pres, cs, gamma, temp = outputs(n, 4)
+    status = np.empty(n, dtype=np.uint8)
+    tables = (s.thresholds(), coef, ref, gam, float(s.log10polyk2), float(s.slope), float(s.log10rhocritT))
+    nflag, nbad_type = _barotropic(from_h, d, tables, mu, ms, state.units.temperature_coef,
+                                   (dens, pres, cs, gamma, temp, status))
+    check_types(nbad_type, state)
+    out = {"pressure": pres, "sound_speed": cs, "gamma": gamma, "temperature": temp,
+           "flags": flags_from_status(status, nflag, {ST_TRANSITION_NAN: FLAG_TRANSITION_NAN})}
+    if from_h:
+        out["density"] = dens
     return out

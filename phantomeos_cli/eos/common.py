@@ -1,9 +1,12 @@
-"""Pieces shared by the EOS families: Phantom's common parameters and small numeric helpers."""
+"""Pieces shared by the EOS families: Phantom's common parameters, small numeric helpers, and what the
+closed-form kernels share (density from h, per-particle parameters, status codes)."""
 from __future__ import annotations
 
 import numpy as np
 
-from .registry import ParamSpec
+from ..errors import MissingInputError, ParameterError
+from .backend import kernel
+from .registry import EOSState, ParamSpec
 
 
 def _polyk_from_rk2(rk2: float) -> float:
@@ -32,28 +35,145 @@ Z_METAL = ParamSpec("Z", 0.02, "metallicity (Phantom's Z_in)", infile_key="Z", m
                     aliases=("Z_in",))
 
 
-def temperature_from_ponrho(ponrho: np.ndarray, mu, units) -> np.ndarray:
-    """T = temperature_coef * mu * P/rho [K], temperature_coef = unit_velocity^2/Rg (eos.f90).
-
-    Evaluated in Phantom's order, (temperature_coef*mu)*ponrho."""
-    return (units.temperature_coef * np.asarray(mu, dtype=float)) * ponrho
-
-
-def fortran_max(a, b):
-    """gfortran's ``max(a, b)``: b unless a > b, so ``max(nan, b)`` is b (numpy.maximum gives nan)."""
-    a = np.asarray(a, dtype=float)
-    return np.where(a > b, a, b)
-
-
-def as_float_array(x, n: int | None = None) -> np.ndarray:
-    """float64 array; a scalar is broadcast to length ``n`` when given."""
-    arr = np.asarray(x, dtype=np.float64)
-    if n is not None and arr.ndim == 0:
-        arr = np.full(n, float(arr))
-    return arr
-
-
 def sqrt_nowarn(x):
     """sqrt giving nan for negative arguments without a RuntimeWarning (Fortran semantics)."""
     with np.errstate(invalid="ignore"):
         return np.sqrt(x)
+
+
+# -- the closed-form kernels' shared pieces -----------------------------------------------------------
+#
+# Every closed-form family (isothermal, ideal, disc, stratified, barotropic, piecewise, hiir, tillotson,
+# zerotemp) evaluates its particles in one compiled pass that also forms rho from h when the state
+# carries h instead of rho (registry ``from_h``).  The pieces they share:
+#
+# * :func:`density_args` turns a state into the kernel's density arguments: ``from_h`` and the tuple
+#   ``d = (rho, h, itype, istride, massoftype, hfact)``, and the ``density`` output array;
+# * :func:`density_at` (inlined into each loop) gives particle i's rho: ``rho[i]``, or
+#   ``massoftype[itype-1] * (x*x*x)`` with ``x = hfact/|float64(h)|``, the operations of
+#   ``pipeline.rho_from_h`` in its order, so bit for bit the same;
+# * :func:`per_particle` turns a parameter that may be per particle (mu, gamma) into an array and a
+#   stride (0: one value for all), :func:`scalar` one that may not into a float.
+#
+# The status codes the kernels return are uint8, 0 = nothing to report; each family maps its codes to
+# its flag reasons with :func:`flags_from_status`.
+
+_NO_RHO = np.empty(0, dtype=np.float64)
+_NO_H = np.empty(0, dtype=np.float32)
+_ONE_TYPE = np.ones(1, dtype=np.int8)
+_ONE_MASS = np.ones(1, dtype=np.float64)
+_NO_DENSITY = np.empty(0, dtype=np.float64)
+
+
+def _native(a: np.ndarray, dtype=None) -> np.ndarray:
+    """C-contiguous, native byte order (numba takes nothing else); no copy when it already is."""
+    a = np.asarray(a) if dtype is None else np.asarray(a, dtype=dtype)
+    if not a.dtype.isnative:
+        a = a.astype(a.dtype.newbyteorder("="))
+    return np.ascontiguousarray(a)
+
+
+def density_args(state: EOSState) -> tuple:
+    """``(n, from_h, d, density)``: the particle count, whether rho is formed from h, the kernel's density
+    tuple ``d = (rho, h, itype, istride, massoftype, hfact)`` (unused members are small placeholders of
+    fixed types, so that rho given and float32 h with int8 itype share one compiled specialisation) and
+    the array the kernel writes the density into (length n when formed from h, else length 0)."""
+    if state.rho is not None:
+        rho = _native(state.rho, np.float64)
+        return rho.shape[0], False, (rho, _NO_H, _ONE_TYPE, 0, _ONE_MASS, 1.0), _NO_DENSITY
+    if state.h is None or state.massoftype is None or state.hfact is None:
+        raise MissingInputError("a state without rho needs h, massoftype and hfact to form the density")
+    h = np.asarray(state.h)
+    h = _native(h if h.dtype in (np.float32, np.float64) else h.astype(np.float64))
+    mot = _native(np.atleast_1d(state.massoftype), np.float64)
+    if mot.size == 0:
+        raise MissingInputError("massoftype is empty: no particle mass to form the density from h")
+    if state.itype is None:
+        itype, istride = _ONE_TYPE, 0
+    else:
+        itype = np.asarray(state.itype)
+        if itype.dtype.kind not in "iu":
+            itype = itype.astype(np.int64)
+        itype, istride = _native(itype), 1
+        if itype.shape != h.shape:
+            raise MissingInputError(f"itype has shape {itype.shape} but h has {h.shape}")
+    n = h.shape[0]
+    return n, True, (_NO_RHO, h, itype, istride, mot, float(state.hfact)), np.empty(n)
+
+
+def check_types(bad_types: int, state: EOSState) -> None:
+    """A one-line error when the kernel met particle types outside 1..len(massoftype)."""
+    if bad_types:
+        raise ParameterError(f"{bad_types} particle(s) have a type outside 1..{len(state.massoftype)} "
+                             f"(massoftype has {len(state.massoftype)} entries); cannot form their density")
+
+
+def per_particle(value, n: int) -> tuple:
+    """(array, stride) of a parameter that may be per particle: stride 0 for a single value."""
+    a = np.asarray(value, dtype=np.float64)
+    if a.ndim == 0 or a.size == 1:
+        return np.ascontiguousarray(a.reshape(1)), 0
+    return _native(np.broadcast_to(a, (n,))), 1
+
+
+def scalar(p, name: str, ieos: int) -> float:
+    """A parameter Phantom holds as one module value, as a float (a clear error for an array)."""
+    v = p[name]
+    if isinstance(v, np.ndarray) and v.size != 1:
+        raise ParameterError(f"ieos={ieos}: {name} is a single value in Phantom (a module variable), not per "
+                             f"particle; only mu and gamma may be given per particle")
+    return float(v)
+
+
+def flags_from_status(status: np.ndarray, nflagged: int, reasons: dict) -> dict:
+    """{reason: status == code} in the order of ``reasons`` ({code: reason}); {} when the kernel
+    counted nothing (no pass over the particles then)."""
+    if not nflagged:
+        return {}
+    return {reason: status == code for code, reason in reasons.items()}
+
+
+def outputs(n: int, k: int) -> list:
+    """k uninitialised float64 arrays of length n (the kernel fills every element)."""
+    return [np.empty(n) for _ in range(k)]
+
+
+@kernel(inline=True)
+def density_at(i, from_h, d):
+    """(rho of particle i, 1 if its type is outside 1..len(massoftype) else 0), ``d`` as
+    :func:`density_args` makes it.  From h: rho = m (hfact/|h|)^3 with the cube as x*x*x, as
+    pipeline.rho_from_h does it; an unknown type gives NaN (and the caller raises)."""
+    rho, h, itype, istride, mot, hfact = d
+    if from_h:
+        x = hfact / abs(np.float64(h[i]))
+        t = np.int64(itype[i * istride])
+        nt = mot.shape[0]
+        bad = (t < 1) | (t > nt)
+        m = mot[min(max(t, 1), nt) - 1]
+        return (np.nan if bad else m) * (x * x * x), (1 if bad else 0)
+    return rho[i], 0
+
+
+# -- the result checks of api.evaluate, compiled: one pass per array, no temporaries ------------------
+@kernel
+def count_not_positive_finite(rho, u, has_u):
+    """Particles with rho not in (0, inf) (NaN, inf, <= 0) or, when ``has_u``, u NaN or inf."""
+    n = 0
+    for i in range(rho.shape[0]):
+        r = rho[i]
+        ok = (r > 0.0) & (r - r == 0.0)  # x - x == 0 is False for NaN and +-inf
+        if has_u:
+            v = u[i]
+            ok = ok & (v - v == 0.0)
+        n += not ok
+    return n
+
+
+@kernel
+def count_nonfinite(a):
+    """Elements of ``a`` that are NaN or +-inf."""
+    n = 0
+    for i in range(a.shape[0]):
+        v = a[i]
+        n += not (v - v == 0.0)
+    return n

@@ -4,13 +4,34 @@
 All floor P/rho at cs_min^2 with gfortran's ``max`` (``max(nan, c) = c``).  A particle exactly on
 the centre or a sink gets P/rho = inf, as in Phantom (the floor does not remove it); these are
 counted in the result's flags.
+
+One compiled pass (:func:`_disc`) does everything per particle: rho from h when the state carries h
+(``from_h``), r^2 (or the sum over sinks of m/r) in Phantom's order, the power law, the floor, P, cs,
+T and a status code; mu may be per particle.  The powers call the C library's pow, as gfortran's code
+does (numpy's vectorised power, which the numpy code before this kernel used, differs from it in the
+last bit for ~1% of arguments on AVX-512 machines).  The numpy statement of the same formulas is the
+test oracle ``tests/oracles/closed_forms.py``; the tests hold the two bit for bit equal.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ..errors import MissingInputError, ParameterError
-from .common import CS_MIN, ISINK, MU, POLYK, QFACDISC, fortran_max, temperature_from_ponrho
+from .backend import kernel
+from .common import (
+    CS_MIN,
+    ISINK,
+    MU,
+    POLYK,
+    QFACDISC,
+    check_types,
+    density_args,
+    density_at,
+    flags_from_status,
+    outputs,
+    per_particle,
+    scalar,
+)
 from .registry import EOSState, register
 
 FLAG_ON_CENTRE = "particle at r = 0 from the temperature centre (Phantom gives P/rho = inf)"
@@ -20,36 +41,113 @@ FLAG_NO_SINKS = "no sinks: 0/0 in Phantom, floored to cs_min^2 by gfortran's max
 _YIELDS = ("pressure", "sound_speed", "temperature")
 _PARAMS = (POLYK, QFACDISC, CS_MIN, MU)
 
+ST_ON_CENTRE, ST_NO_SINKS = 1, 2  # ST_ON_CENTRE is "on the sink" for ieos 6, 13, 14
+KIND_POWER_LAW, KIND_FARRIS = 3, 13
 
-def _finish(ponrho: np.ndarray, state: EOSState, p, flags: dict) -> dict:
-    """Apply the cs_min floor and derive cs and T (the common tail of cases 3, 6, 7, 13, 14)."""
-    ponrho = fortran_max(ponrho, p.cs_min * p.cs_min)
-    out = {"ponrho": ponrho, "sound_speed": np.sqrt(ponrho), "flags": flags}
-    if "temperature" in state.quantities:
-        out["temperature"] = temperature_from_ponrho(ponrho, p.mu, state.units)
+
+@kernel(inline=True)
+def _power_law(x, y, z, cx, cy, cz, polyk, mq, qpos):
+    """(P/rho before the floor, status): polyk ((x-cx)^2 + (y-cy)^2 + (z-cz)^2)^(-q), case(3)/(6)."""
+    dx = x - cx
+    dy = y - cy
+    dz = z - cz
+    r2 = dx * dx + dy * dy + dz * dz
+    return polyk * r2 ** mq, (1 if (r2 == 0.0) & qpos else 0)
+
+
+@kernel(inline=True)
+def _farris(x, y, z, sinks, polyk, q2, pmass):
+    """(P/rho before the floor, status): polyk (sum m_i/r_i)^(2q) / (sum m_i)^(2q), case(13)/(14);
+    ``pmass`` is (sum m_i)^(2q), summed in sink order."""
+    mass_r = 0.0
+    on_sink = False
+    for k in range(sinks.shape[0]):
+        dx = x - sinks[k, 0]
+        dy = y - sinks[k, 1]
+        dz = z - sinks[k, 2]
+        r = np.sqrt(dx * dx + dy * dy + dz * dz)
+        on_sink |= r == 0.0
+        mass_r = mass_r + sinks[k, 3] / r
+    st = 1 if on_sink else 0
+    return polyk * mass_r ** q2 / pmass, (2 if sinks.shape[0] == 0 else st)
+
+
+@kernel(inline=True)
+def _loop(kind, from_h, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmass, floor, mu, tcoef, o):
+    dens, pres, cs, temp, status = o
+    cx, cy, cz = centre
+    nflag = 0
+    nbad_type = 0
+    for i in range(pres.shape[0]):
+        r, bt = density_at(i, from_h, d)
+        if from_h:
+            dens[i] = r
+        nbad_type += bt
+        if kind == 3:
+            ponrho, st = _power_law(x[i], y[i], z[i], cx, cy, cz, polyk, mq, qpos)
+        else:
+            ponrho, st = _farris(x[i], y[i], z[i], sinks, polyk, q2, pmass)
+        ponrho = ponrho if ponrho > floor else floor  # gfortran's max(ponrho, cs_min**2)
+        pres[i] = ponrho * r
+        cs[i] = np.sqrt(ponrho)
+        temp[i] = (tcoef * mu[i * ms]) * ponrho
+        status[i] = st
+        nflag += st != 0
+    return nflag, nbad_type
+
+
+@kernel
+def _disc(kind, from_h, d, x, y, z, centre, sinks, polyk, qfacdisc, floor, mu, ms, tcoef, o):
+    """Every particle in one pass (``d``: common.density_args' tuple; ``o``: density, P, cs, T, status);
+    returns (particles with a nonzero status, particles of unknown type).  kind 3: the power law about
+    ``centre`` (ieos 3, 6); kind 13: Farris over ``sinks`` (ieos 13, 14)."""
+    mq = -qfacdisc
+    qpos = qfacdisc > 0
+    q2 = 2 * qfacdisc
+    mass = 0.0
+    for k in range(sinks.shape[0]):
+        mass = mass + sinks[k, 3]
+    pmass = mass ** q2
+    if kind == 3:
+        if ms == 0:
+            if from_h:
+                return _loop(3, True, 0, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmass, floor, mu, tcoef, o)
+            return _loop(3, False, 0, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmass, floor, mu, tcoef, o)
+        if from_h:
+            return _loop(3, True, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmass, floor, mu, tcoef, o)
+        return _loop(3, False, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmass, floor, mu, tcoef, o)
+    if from_h:
+        return _loop(13, True, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmass, floor, mu, tcoef, o)
+    return _loop(13, False, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmass, floor, mu, tcoef, o)
+
+
+def _run(kind: int, ieos: int, state: EOSState, p, centre=(0.0, 0.0, 0.0), sinks=None, reasons=None) -> dict:
+    n, from_h, d, dens = density_args(state)
+    x, y, z = state.positions()
+    mu, ms = per_particle(p.mu, n)
+    sinks = np.zeros((0, 4)) if sinks is None else np.ascontiguousarray(sinks[:, :4], dtype=np.float64)
+    cs_min = scalar(p, "cs_min", ieos)
+    pres, cs, temp = outputs(n, 3)
+    status = np.empty(n, dtype=np.uint8)
+    nflag, nbad_type = _disc(kind, from_h, d, x, y, z, tuple(float(c) for c in centre), sinks,
+                             scalar(p, "polyk", ieos), scalar(p, "qfacdisc", ieos), cs_min * cs_min, mu, ms,
+                             state.units.temperature_coef, (dens, pres, cs, temp, status))
+    check_types(nbad_type, state)
+    out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
+           "flags": flags_from_status(status, nflag, reasons)}
+    if from_h:
+        out["density"] = dens
     return out
-
-
-def _r2_from(xyz: np.ndarray, cx: float = 0.0, cy: float = 0.0, cz: float = 0.0) -> np.ndarray:
-    """(x-cx)^2 + (y-cy)^2 + (z-cz)^2 summed in Phantom's order."""
-    dx = xyz[:, 0] - cx
-    dy = xyz[:, 1] - cy
-    dz = xyz[:, 2] - cz
-    return dx * dx + dy * dy + dz * dz
 
 
 _DISC = dict(geometry="disc", floor="cs_min")
 
 
 @register(3, "locally isothermal disc (about the origin)", needs=("xyz",), yields=_YIELDS, parameters=_PARAMS,
-          centre="origin", **_DISC)
+          centre="origin", from_h=True, **_DISC)
 def locally_isothermal(state: EOSState, p) -> dict:
     """P/rho = max(polyk (x^2+y^2+z^2)^(-qfacdisc), cs_min^2); r is spherical, from the origin."""
-    r2 = _r2_from(state.xyz)
-    with np.errstate(divide="ignore", over="ignore"):
-        ponrho = p.polyk * np.power(r2, -p.qfacdisc)
-    flags = {FLAG_ON_CENTRE: (r2 == 0.0) & (p.qfacdisc > 0)}
-    return _finish(ponrho, state, p, flags)
+    return _run(KIND_POWER_LAW, 3, state, p, reasons={ST_ON_CENTRE: FLAG_ON_CENTRE})
 
 
 def effective_isink(isink: int, nsink: int) -> int:
@@ -62,7 +160,7 @@ def effective_isink(isink: int, nsink: int) -> int:
 
 
 @register(6, "locally isothermal disc (about sink isink)", needs=("xyz", "sinks"), yields=_YIELDS,
-          parameters=_PARAMS + (ISINK,), centre="sink isink", **_DISC)
+          parameters=_PARAMS + (ISINK,), centre="sink isink", from_h=True, **_DISC)
 def locally_isothermal_sink(state: EOSState, p) -> dict:
     """As ieos 3 but r measured from sink ``isink`` (1-based; 0 means 1, as init_eos sets it)."""
     sinks = state.sinks
@@ -70,42 +168,19 @@ def locally_isothermal_sink(state: EOSState, p) -> dict:
         raise MissingInputError("ieos=6 needs sink particles but there are none; check ieos "
                                 "(--set ieos=3 centres on the origin)")
     i = effective_isink(p.isink, sinks.shape[0])
-    r2 = _r2_from(state.xyz, *sinks[i - 1, :3])
-    with np.errstate(divide="ignore", over="ignore"):
-        ponrho = p.polyk * np.power(r2, -p.qfacdisc)
-    flags = {FLAG_ON_SINK: (r2 == 0.0) & (p.qfacdisc > 0)}
-    return _finish(ponrho, state, p, flags)
-
-
-def _farris(state: EOSState, p, sinks: np.ndarray) -> dict:
-    """P/rho = polyk (sum m_i/r_i)^(2q) / (sum m_i)^(2q), summed over ``sinks`` in order."""
-    n = state.rho.shape[0]
-    mass_r = np.zeros(n)
-    mass = 0.0
-    on_sink = np.zeros(n, dtype=bool)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for x, y, z, m in sinks[:, :4]:  # a loop over sinks, not particles
-            r = np.sqrt(_r2_from(state.xyz, x, y, z))
-            on_sink |= r == 0.0
-            mass_r = mass_r + m / r
-            mass = mass + m
-        q2 = 2 * p.qfacdisc
-        ponrho = p.polyk * np.power(mass_r, q2) / np.power(mass, q2)
-    flags = {FLAG_ON_SINK: on_sink}
-    if sinks.shape[0] == 0:
-        flags[FLAG_NO_SINKS] = np.ones(n, dtype=bool)
-    return _finish(ponrho, state, p, flags)
+    return _run(KIND_POWER_LAW, 6, state, p, centre=sinks[i - 1, :3], reasons={ST_ON_CENTRE: FLAG_ON_SINK})
 
 
 @register(13, "locally isothermal, Farris et al. (2014) generalised to N sinks", needs=("xyz", "sinks"),
-          yields=_YIELDS, parameters=_PARAMS, centre="all sinks (mass-weighted)", **_DISC)
+          yields=_YIELDS, parameters=_PARAMS, centre="all sinks (mass-weighted)", from_h=True, **_DISC)
 def farris_nsinks(state: EOSState, p) -> dict:
     """Case 13: the Farris prescription summed over every sink."""
-    return _farris(state, p, state.sinks)
+    return _run(KIND_FARRIS, 13, state, p, sinks=state.sinks,
+                reasons={ST_ON_CENTRE: FLAG_ON_SINK, ST_NO_SINKS: FLAG_NO_SINKS})
 
 
 @register(14, "locally isothermal, Farris et al. (2014) binary", needs=("xyz", "sinks"), yields=_YIELDS,
-          parameters=_PARAMS, centre="sinks 1 and 2 (mass-weighted)", **_DISC)
+          parameters=_PARAMS, centre="sinks 1 and 2 (mass-weighted)", from_h=True, **_DISC)
 def farris_binary(state: EOSState, p) -> dict:
     """Case 14: the Farris prescription with sinks 1 and 2 only, whatever nptmass is.
 
@@ -117,7 +192,7 @@ def farris_binary(state: EOSState, p) -> dict:
     two = np.zeros((2, 4))
     k = min(2, sinks.shape[0])
     two[:k] = sinks[:k, :4]
-    out = _farris(state, p, two)
+    out = _run(KIND_FARRIS, 14, state, p, sinks=two, reasons={ST_ON_CENTRE: FLAG_ON_SINK})
     if k == 1:
         out["warnings"] = ["ieos=14 with one sink: Phantom uses a zero-mass second sink at the origin; so do we"]
     return out

@@ -33,6 +33,12 @@ discontinuity, reproduced.  Phantom with no u (ISOTHERMAL build, its mode 2) der
 argument and segfaults; we raise MissingInputError.  Inside a run Phantom passes a per-particle mu
 (eos_vars(imu): muion, gmw, or a blend at the Stromgren edge) that dumps do not store, so from a dump the
 neutral-branch T uses the run's ``mu`` (gmw) -- pass a per-particle ``mu`` array to do otherwise.
+
+Each is one compiled pass (:func:`_hiir_iso`, :func:`_hiir_adiab`) doing everything per particle: rho from
+h when the state carries h (``from_h``; rho only scales P), the ionisation test, P/rho, P, cs, T and a
+status code; gamma, mu (and for ieos 22 the uIon derived from a per-particle gamma) may be per particle.
+No transcendental function is involved, so the numpy statement of the same formulas, the test oracle
+``tests/oracles/closed_forms.py``, gives the same bits (tested).
 """
 from __future__ import annotations
 
@@ -41,7 +47,19 @@ import numpy as np
 from .. import constants
 from ..errors import MissingInputError
 from ..units import Units
-from .common import GAMMA, MU, POLYK, sqrt_nowarn
+from .backend import kernel
+from .common import (
+    GAMMA,
+    MU,
+    POLYK,
+    check_types,
+    density_args,
+    density_at,
+    flags_from_status,
+    outputs,
+    per_particle,
+    scalar,
+)
 from .registry import EOSState, ParamSpec, register
 
 #: Phantom's eos_HIIR parameters
@@ -93,9 +111,93 @@ HII_STORED_T = ParamSpec(
     "get_temperature): all neutral", kind=int, minimum=0, maximum=1)
 
 
+ST_POLYK_NEGATIVE = 1
+ST_U_NEGATIVE, ST_GAMMA_UNSET = 1, 2
+_KB_TION = constants.kb_on_mh * TION
+
+
+@kernel(inline=True)
+def _iso_loop(from_h, ts, ms, d, t_in, polykion, polyk, mu, tcoef, o):
+    dens, pres, cs, temp, status = o
+    nflag = 0
+    nbad_type = 0
+    for i in range(pres.shape[0]):
+        r, bt = density_at(i, from_h, d)
+        if from_h:
+            dens[i] = r
+        nbad_type += bt
+        ionised = abs(t_in[i * ts] - TION) < EPSILON  # NaN compares False: neutral, as in Phantom
+        ponrho = polykion if ionised else polyk
+        pres[i] = ponrho * r
+        cs[i] = np.sqrt(ponrho)
+        temp[i] = TION if ionised else (tcoef * mu[i * ms]) * ponrho
+        st = 1 if (not ionised) & (polyk < 0.0) else 0
+        status[i] = st
+        nflag += st
+    return nflag, nbad_type
+
+
+@kernel
+def _hiir_iso(from_h, d, t_in, ts, polykion, polyk, mu, ms, tcoef, o):
+    """ieos 21, every particle in one pass (``d``: common.density_args' tuple; ``o``: density, P, cs, T,
+    status); returns (flagged particles, particles of unknown type)."""
+    if from_h:
+        return _iso_loop(True, ts, ms, d, t_in, polykion, polyk, mu, tcoef, o)
+    return _iso_loop(False, ts, ms, d, t_in, polykion, polyk, mu, tcoef, o)
+
+
+@kernel(inline=True)
+def _adiab_loop(from_h, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv, tcoef, o):
+    dens, pres, cs, temp, status = o
+    nflag = 0
+    nbad_type = 0
+    cs_ion = np.sqrt(polykion)
+    for i in range(pres.shape[0]):
+        r, bt = density_at(i, from_h, d)
+        if from_h:
+            dens[i] = r
+        nbad_type += bt
+        g = gamma[i * gs]
+        uu = u[i]
+        if derive:  # init_eos_HIIR's uIon from this particle's gamma
+            ui = (_KB_TION / (MUION * (g - 1.0))) / vv if g > 1.0 else 1.5 * polykion
+        else:
+            ui = uion[i * us]
+        ionised = abs(uu - ui) < EPSILON
+        st = 1 if (not ionised) & (uu < 0.0) else 0
+        st = 2 if g < _TINY else st
+        if ionised:
+            ponrho = polykion
+            c = cs_ion
+            t = TION
+        else:
+            ponrho = (g - 1.0) * uu if g > 1.0001 else (2.0 / 3.0) * uu
+            c = np.sqrt(g * ponrho)
+            t = (tcoef * mu[i * ms]) * ponrho
+        if st != 0:
+            ponrho = np.nan
+            c = np.nan
+            t = np.nan
+        pres[i] = ponrho * r
+        cs[i] = c
+        temp[i] = t
+        status[i] = st
+        nflag += st != 0
+    return nflag, nbad_type
+
+
+@kernel
+def _hiir_adiab(from_h, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv, tcoef, o):
+    """ieos 22, every particle in one pass (``d``: common.density_args' tuple; ``o``: density, P, cs, T,
+    status); returns (flagged particles, particles of unknown type)."""
+    if from_h:
+        return _adiab_loop(True, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv, tcoef, o)
+    return _adiab_loop(False, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv, tcoef, o)
+
+
 @register(21, "HII region two-temperature, isothermal (ionised iff stored T == 1e4 K)",
           needs=("temperature",), yields=("pressure", "sound_speed", "temperature"),
-          parameters=(POLYK, MU, HII_STORED_T))
+          parameters=(POLYK, MU, HII_STORED_T), from_h=True)
 def hiir_isothermal(state: EOSState, p) -> dict:
     """eos.f90 case(21): get_eos_HIIR_iso.
 
@@ -103,7 +205,7 @@ def hiir_isothermal(state: EOSState, p) -> dict:
     stored temperature, i.e. the ionisation state the run itself used (cons2prim passes eos_vars(itemp)).
     Phantom's analysis tools pass T = -1 instead, which makes every particle neutral: ``--set
     hii_stored_T=0`` reproduces that, with a warning counting the particles the run had ionised."""
-    n = state.rho.shape[0]
+    n, from_h, d, dens = density_args(state)
     out_warnings = []
     if int(p.get("hii_stored_T", 1)) == 0:
         if state.temperature is not None:
@@ -112,57 +214,57 @@ def hiir_isothermal(state: EOSState, p) -> dict:
                 out_warnings.append(
                     f"ieos=21: {n_ion} particle(s) have stored T = 1e4 K (ionised in the run); evaluated as "
                     f"neutral (T = -1), as Phantom's analysis tools do, because hii_stored_T=0")
-        t_in = np.full(n, -1.0)
+        t_in, ts = np.full(1, -1.0), 0
     elif state.temperature is None:
         raise MissingInputError(
             "ieos=21 (HII region) needs each particle's stored temperature (the dump's 'temperature' column; "
             "T = 1e4 K marks ionised particles); none was given; --set hii_stored_T=0 treats every particle as "
             "neutral, as Phantom's analysis tools do")
     else:
-        t_in = state.temperature
-    ionised = np.abs(t_in - TION) < EPSILON  # NaN compares False: neutral, as in Phantom
-    polykion = polykion_from(state.units)
-    polyk = float(p.polyk)
-    ponrho = np.where(ionised, polykion, polyk)
-    mu = np.broadcast_to(np.asarray(p.mu, dtype=float), (n,))
-    out = {"ponrho": ponrho, "sound_speed": sqrt_nowarn(ponrho)}
-    if "temperature" in state.quantities:
-        # neutral: (temperature_coef*mu)*polyk, evaluated in Phantom's order; ionised: Tion exactly
-        out["temperature"] = np.where(ionised, TION, (state.units.temperature_coef * mu) * ponrho)
-    out["flags"] = {FLAG_POLYK_NEGATIVE: ~ionised & (polyk < 0.0)}
-    out["warnings"] = out_warnings
+        t_in, ts = np.ascontiguousarray(state.temperature, dtype=np.float64), 1
+    mu, ms = per_particle(p.mu, n)
+    pres, cs, temp = outputs(n, 3)
+    status = np.empty(n, dtype=np.uint8)
+    nflag, nbad_type = _hiir_iso(from_h, d, t_in, ts, polykion_from(state.units), scalar(p, "polyk", 21), mu, ms,
+                                 state.units.temperature_coef, (dens, pres, cs, temp, status))
+    check_types(nbad_type, state)
+    out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
+           "flags": flags_from_status(status, nflag, {ST_POLYK_NEGATIVE: FLAG_POLYK_NEGATIVE}),
+           "warnings": out_warnings}
+    if from_h:
+        out["density"] = dens
     return out
 
 
 @register(22, "HII region two-temperature, adiabatic (ionised iff u == uIon)", needs=("u",),
-          yields=("pressure", "sound_speed", "temperature"), parameters=(GAMMA, MU, UION))
+          yields=("pressure", "sound_speed", "temperature"), parameters=(GAMMA, MU, UION), from_h=True)
 def hiir_adiabatic(state: EOSState, p) -> dict:
     """eos.f90 case(22): get_eos_HIIR_adiab (with u; Phantom segfaults without)."""
     if state.u is None:  # compute() already checks needs; kept for direct calls
         raise MissingInputError("ieos=22 (HII region, adiabatic) needs u; Phantom itself crashes without it")
-    rho, u = state.rho, state.u
-    n = rho.shape[0]
-    gamma = np.broadcast_to(np.asarray(p.gamma, dtype=float), (n,))
-    mu = np.broadcast_to(np.asarray(p.mu, dtype=float), (n,))
-    uion = float(p.uIon) if np.ndim(p.uIon) == 0 and float(p.uIon) >= 0.0 else None
-    if uion is None:
-        # Phantom derives uIon once from the module gamma; with per-particle gamma we can only use each
-        # particle's own (identical to Phantom whenever gamma_local equals the run's gamma)
-        uion = uion_from(gamma if np.ndim(p.gamma) else float(p.gamma), state.units)
-    polykion = polykion_from(state.units)
-    bad_gamma = gamma < _TINY
-    with np.errstate(invalid="ignore", over="ignore"):
-        ionised = np.abs(u - uion) < EPSILON
-        bad_u = ~ionised & (u < 0.0)
-        neutral = np.where(gamma > 1.0001, (gamma - 1.0) * u, (2.0 / 3.0) * u)
-        ponrho = np.where(ionised, polykion, neutral)
-        cs = np.where(ionised, np.sqrt(polykion), sqrt_nowarn(gamma * ponrho))
-        bad = bad_gamma | bad_u
-        ponrho = np.where(bad, np.nan, ponrho)
-        cs = np.where(bad, np.nan, cs)
-        out = {"ponrho": ponrho, "sound_speed": cs}
-        if "temperature" in state.quantities:
-            temp = np.where(ionised, TION, (state.units.temperature_coef * mu) * ponrho)
-            out["temperature"] = np.where(bad, np.nan, temp)
-    out["flags"] = {FLAG_GAMMA_UNSET: bad_gamma, FLAG_U_NEGATIVE: bad_u & ~bad_gamma}
+    n, from_h, d, dens = density_args(state)
+    u = np.ascontiguousarray(state.u, dtype=np.float64)
+    gamma, gs = per_particle(p.gamma, n)
+    mu, ms = per_particle(p.mu, n)
+    pinned = np.ndim(p.uIon) == 0 and float(p.uIon) >= 0.0
+    # Phantom derives uIon once from the module gamma; with per-particle gamma we can only use each
+    # particle's own (identical to Phantom whenever gamma_local equals the run's gamma)
+    derive = not pinned and gs == 1
+    if pinned:
+        uion = np.full(1, float(p.uIon))
+    elif derive:
+        uion = np.full(1, np.nan)  # formed per particle in the kernel
+    else:
+        uion = np.full(1, float(uion_from(float(gamma[0]), state.units)))
+    v = state.units.unit_velocity
+    pres, cs, temp = outputs(n, 3)
+    status = np.empty(n, dtype=np.uint8)
+    nflag, nbad_type = _hiir_adiab(from_h, d, u, gamma, gs, mu, ms, uion, 0, derive, polykion_from(state.units),
+                                   v * v, state.units.temperature_coef, (dens, pres, cs, temp, status))
+    check_types(nbad_type, state)
+    out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
+           "flags": flags_from_status(status, nflag, {ST_GAMMA_UNSET: FLAG_GAMMA_UNSET,
+                                                      ST_U_NEGATIVE: FLAG_U_NEGATIVE})}
+    if from_h:
+        out["density"] = dens
     return out

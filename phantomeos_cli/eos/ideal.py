@@ -1,13 +1,34 @@
 """Ideal gas / polytrope: ieos 2 (and 5, which Phantom evaluates with the same code, case(2,5)).
 
 With u: P/rho = (gamma-1) u, or 2/3 u when gamma <= 1.0001 (Phantom's isothermal-gamma branch);
-without u (ISOTHERMAL builds): P/rho = polyk rho^(gamma-1).  cs = sqrt(gamma P/rho).
+without u (ISOTHERMAL builds): P/rho = polyk rho^(gamma-1).  cs = sqrt(gamma P/rho),
+T = (temperature_coef*mu)*P/rho.  gamma < tiny (checked first) and u < 0 (-0.0 passes) are Phantom's
+fatal stops: NaN outputs here, flagged.
+
+One compiled pass (:func:`_ideal`) does everything per particle: rho from h when the state carries h
+(``from_h``), P/rho, P = P/rho*rho, cs, T and a status code.  gamma and mu may be per particle.
+``rho**(gamma-1)`` calls the C library's pow, as gfortran's code does (numpy's vectorised power, which
+the numpy code before this kernel used, differs from it in the last bit for ~1% of arguments on
+AVX-512 machines).  The numpy statement of the same formulas is the test oracle
+``tests/oracles/closed_forms.py``; the tests hold the two bit for bit equal.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .common import GAMMA, MU, POLYK, sqrt_nowarn, temperature_from_ponrho
+from .backend import kernel
+from .common import (
+    GAMMA,
+    MU,
+    POLYK,
+    check_types,
+    density_args,
+    density_at,
+    flags_from_status,
+    outputs,
+    per_particle,
+    scalar,
+)
 from .registry import EOSState, ParamSpec, register
 
 _TINY = np.finfo(np.float64).tiny
@@ -18,35 +39,89 @@ _POLYK_OPT = ParamSpec(POLYK.name, 0.0, POLYK.doc + "; used only when u is absen
 FLAG_U_NEGATIVE = "u < 0 (Phantom stops: 'utherm < 0'); set to NaN"
 FLAG_GAMMA_UNSET = "gamma < tiny (Phantom stops: 'gamma not set for ideal gas eos'); set to NaN"
 
+ST_U_NEGATIVE, ST_GAMMA_UNSET = 1, 2
+_REASONS = {ST_U_NEGATIVE: FLAG_U_NEGATIVE, ST_GAMMA_UNSET: FLAG_GAMMA_UNSET}
+_NO_U = np.empty(0, dtype=np.float64)
 
-def _ideal(state: EOSState, p) -> dict:
-    """eos.f90 case(2,5), non-GR branch."""
-    rho = state.rho
-    n = rho.shape[0]
-    gamma = np.broadcast_to(np.asarray(p.gamma, dtype=float), (n,))
-    bad_gamma = gamma < _TINY  # Phantom: fatal
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        if state.u is not None:
-            u = state.u
-            bad_u = u < 0.0  # -0.0 passes, as in Phantom
-            ponrho = np.where(gamma > 1.0001, (gamma - 1.0) * u, (2.0 / 3.0) * u)
-        else:
-            bad_u = np.zeros(n, dtype=bool)
-            ponrho = p.polyk * np.power(rho, gamma - 1.0)
-        bad = bad_gamma | bad_u
-        ponrho = np.where(bad, np.nan, ponrho)
-        out = {"ponrho": ponrho, "sound_speed": sqrt_nowarn(gamma * ponrho)}
-    if "temperature" in state.quantities:
-        out["temperature"] = temperature_from_ponrho(ponrho, p.mu, state.units)
-    out["flags"] = {FLAG_U_NEGATIVE: bad_u & ~bad_gamma, FLAG_GAMMA_UNSET: bad_gamma}
+
+@kernel(inline=True)
+def _point(r, u, g, m, polyk, tcoef, has_u):
+    """(P, cs, T, status) of one particle: eos.f90 case(2,5), non-GR branch."""
+    if has_u:
+        ponrho = (g - 1.0) * u if g > 1.0001 else (2.0 / 3.0) * u
+        st = 1 if u < 0.0 else 0
+    else:
+        ponrho = polyk * r ** (g - 1.0)
+        st = 0
+    st = 2 if g < _TINY else st
+    ponrho = np.nan if st != 0 else ponrho
+    return ponrho * r, np.sqrt(g * ponrho), (tcoef * m) * ponrho, st
+
+
+@kernel(inline=True)
+def _loop(from_h, has_u, gs, ms, d, u, gamma, mu, polyk, tcoef, o):
+    dens, pres, cs, temp, status = o
+    nflag = 0
+    nbad_type = 0
+    for i in range(pres.shape[0]):
+        r, bt = density_at(i, from_h, d)
+        if from_h:
+            dens[i] = r
+        nbad_type += bt
+        uu = u[i] if has_u else 0.0
+        pres[i], cs[i], temp[i], st = _point(r, uu, gamma[i * gs], mu[i * ms], polyk, tcoef, has_u)
+        status[i] = st
+        nflag += st != 0
+    return nflag, nbad_type
+
+
+@kernel
+def _ideal(from_h, d, has_u, u, gamma, gs, mu, ms, polyk, tcoef, o):
+    """Every particle in one pass; ``d``: the density tuple of common.density_args; ``o``: the outputs
+    (density, P, cs, T, status).  Returns (particles with a nonzero status, particles of unknown type).
+    Each branch passes literals, so each inlined loop is compiled for its case (strides 0 hoisted)."""
+    if gs == 0 and ms == 0:
+        if from_h:
+            if has_u:
+                return _loop(True, True, 0, 0, d, u, gamma, mu, polyk, tcoef, o)
+            return _loop(True, False, 0, 0, d, u, gamma, mu, polyk, tcoef, o)
+        if has_u:
+            return _loop(False, True, 0, 0, d, u, gamma, mu, polyk, tcoef, o)
+        return _loop(False, False, 0, 0, d, u, gamma, mu, polyk, tcoef, o)
+    if from_h:
+        if has_u:
+            return _loop(True, True, gs, ms, d, u, gamma, mu, polyk, tcoef, o)
+        return _loop(True, False, gs, ms, d, u, gamma, mu, polyk, tcoef, o)
+    if has_u:
+        return _loop(False, True, gs, ms, d, u, gamma, mu, polyk, tcoef, o)
+    return _loop(False, False, gs, ms, d, u, gamma, mu, polyk, tcoef, o)
+
+
+def _ideal_model(state: EOSState, p) -> dict:
+    """eos.f90 case(2,5), non-GR branch, fused with rho from h."""
+    n, from_h, d, dens = density_args(state)
+    gamma, gs = per_particle(p.gamma, n)
+    mu, ms = per_particle(p.mu, n)
+    has_u = state.u is not None
+    u = np.ascontiguousarray(state.u, dtype=np.float64) if has_u else _NO_U
+    pres, cs, temp = outputs(n, 3)
+    status = np.empty(n, dtype=np.uint8)
+    nflag, nbad_type = _ideal(from_h, d, has_u, u, gamma, gs, mu, ms, scalar(p, "polyk", 2),
+                              state.units.temperature_coef, (dens, pres, cs, temp, status))
+    check_types(nbad_type, state)
+    out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
+           "flags": flags_from_status(status, nflag, _REASONS)}
+    if from_h:
+        out["density"] = dens
     return out
 
 
-_KW = dict(optional=("u",), yields=("pressure", "sound_speed", "temperature"), parameters=(GAMMA, _POLYK_OPT, MU))
-ideal_gas = register(2, "ideal gas (adiabatic) / polytrope", **_KW)(_ideal)
+_KW = dict(optional=("u",), yields=("pressure", "sound_speed", "temperature"), parameters=(GAMMA, _POLYK_OPT, MU),
+           from_h=True)
+ideal_gas = register(2, "ideal gas (adiabatic) / polytrope", **_KW)(_ideal_model)
 
 
 @register(5, "ideal gas, varying mu/gamma (Phantom evaluates it as ieos 2)", **_KW)
 def ideal_gas_5(state: EOSState, p) -> dict:
     """Phantom's case(2,5): identical to ieos 2."""
-    return _ideal(state, p)
+    return _ideal_model(state, p)

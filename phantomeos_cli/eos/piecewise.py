@@ -19,6 +19,14 @@ where they were not given explicitly (their source is Phantom's default), and 0 
 Outputs: pressure, sound speed, temperature as Phantom returns them.  ``gamma`` is phantom-eos's own
 addition: Phantom's equationofstate computes gamma_i but does not return it (the reference gamma_out echoes
 gamma_local); ours equals Phantom's ``gamma_pwp(rho)``.
+
+The setup is plain Python, once per call.  Then one compiled pass (:func:`_piecewise`) does everything per
+particle: rho from h when the state carries h (``from_h``), the piece (strict ``<`` tests in order; NaN
+takes the last piece), P/rho = K_i rho**(gamma_i - 1) with the C library's pow (as gfortran's code calls
+it; numpy's vectorised power, which the numpy code before this kernel used, differs from it in the last bit
+for ~1% of arguments on AVX-512 machines), P, cs, gamma, T and a status code (always 0: no flags); mu may be
+per particle.  The numpy statement is the test oracle ``tests/oracles/closed_forms.py``; the tests hold the
+two bit for bit equal.
 """
 from __future__ import annotations
 
@@ -27,8 +35,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from .common import MU, temperature_from_ponrho
-from .barotropic import branch_index, cpow
+from .backend import kernel
+from .barotropic import branch, cpow
+from .common import MU, check_types, density_args, density_at, outputs, per_particle
 from .registry import EOSState, ParamSpec, register
 
 # module defaults of eos_piecewise; .in option names as write_options_eos_piecewise writes them
@@ -110,21 +119,53 @@ def piecewise_setup(p, units) -> PiecewiseSetup:
                           float(p0), float(p1), float(p2))
 
 
+@kernel(inline=True)
+def _loop(from_h, ms, d, thresholds, k, gam, mu, tcoef, o):
+    dens, pres, cs, gamma, temp = o
+    nbad_type = 0
+    for i in range(pres.shape[0]):
+        r, bt = density_at(i, from_h, d)
+        if from_h:
+            dens[i] = r
+        nbad_type += bt
+        b = branch(r, thresholds)
+        g = gam[b]
+        ponrho = k[b] * r ** (g - 1.0)
+        pres[i] = ponrho * r
+        cs[i] = np.sqrt(g * ponrho)
+        gamma[i] = g
+        temp[i] = (tcoef * mu[i * ms]) * ponrho
+    return nbad_type
+
+
+@kernel
+def _piecewise(from_h, d, thresholds, k, gam, mu, ms, tcoef, o):
+    """Every particle in one pass (``d``: common.density_args' tuple; ``o``: density, P, cs, gamma, T);
+    returns the particles of unknown type."""
+    if ms == 0:
+        if from_h:
+            return _loop(True, 0, d, thresholds, k, gam, mu, tcoef, o)
+        return _loop(False, 0, d, thresholds, k, gam, mu, tcoef, o)
+    if from_h:
+        return _loop(True, ms, d, thresholds, k, gam, mu, tcoef, o)
+    return _loop(False, ms, d, thresholds, k, gam, mu, tcoef, o)
+
+
 @register(9, "piecewise polytrope (neutron stars)", yields=("pressure", "sound_speed", "temperature", "gamma"),
           parameters=(RHOCRIT0PWP, RHOCRIT1PWP, RHOCRIT2PWP, P1PWP, GAMMA0PWP, GAMMA1PWP, GAMMA2PWP, GAMMA3PWP,
-                      EOSOPT, MU))
+                      EOSOPT, MU), from_h=True)
 def piecewise(state: EOSState, p) -> dict:
     """eos.f90 case(9): get_eos_piecewise after init_eos_piecewise."""
     s = piecewise_setup(p, state.units)
-    rho = state.rho
+    n, from_h, d, dens = density_args(state)
+    mu, ms = per_particle(p.mu, n)
+    pres, cs, gamma, temp = outputs(n, 4)
     # Phantom does not check the order of the thresholds; the if/elseif chain (first strict match) is
-    # what branch_index reproduces for any order.
-    b = branch_index(rho, np.array(s.rhocrit))
-    g = np.array(s.gamma)[b]
-    with np.errstate(all="ignore"):
-        ponrho = np.array(s.k)[b] * np.power(rho, g - 1.0)
-        cs = np.sqrt(g * ponrho)
-    out = {"ponrho": ponrho, "sound_speed": cs, "gamma": g, "flags": {}}
-    if "temperature" in state.quantities:
-        out["temperature"] = temperature_from_ponrho(ponrho, p.mu, state.units)
+    # what the kernel's branch() follows for any order.
+    check_types(_piecewise(from_h, d, np.array(s.rhocrit, dtype=np.float64), np.array(s.k, dtype=np.float64),
+                           np.array(s.gamma, dtype=np.float64), mu, ms, state.units.temperature_coef,
+                           (dens, pres, cs, gamma, temp)), state)
+    out = {"pressure": pres, "sound_speed": cs, "gamma": gamma, "temperature": temp, "flags": {}}
+    if from_h:
+        out["density"] = dens
     return out

@@ -23,9 +23,17 @@ Phantom quirks kept on purpose:
 * the cs_min floor lets NaN through here: in the reference build (gfortran 12, -O3) case(7)'s
   ``max(ponrhoi, cs_min*cs_min)`` returns NaN for a NaN first argument even with cs_min > 0 (eos07 rows
   R = 0), unlike case(13) where ``max(nan, c)`` gave c.  The two are code-generation choices of the same
-  intrinsic; we follow the numbers (``_max_nan_propagating``);
+  intrinsic; we follow the numbers (the kernel's ``floor if floor > cs2 else cs2``);
 * Phantom's read_headeropts_eos refuses qfacdisc <= 0 or qfacdisc2 = 0 in a dump header; the EOS itself
   evaluates any value, and so do we.
+
+One compiled pass (:func:`_stratified`) does everything per particle: rho from h when the state carries h
+(``from_h``; rho only scales P here), cs^2 in Phantom's operation order, the floor, P, cs, T and a status
+code; mu may be per particle.  pow, cos and tanh are the C library's, as gfortran's code calls them
+(numpy's vectorised power and tanh, which the numpy code before this kernel used, differ from libm in the
+last bit for a few percent of arguments on AVX-512 machines; tanh for about half of them).  The numpy
+statement of the same formulas is the test oracle ``tests/oracles/closed_forms.py``; the tests hold the
+two bit for bit equal.
 """
 from __future__ import annotations
 
@@ -33,7 +41,22 @@ import math
 
 import numpy as np
 
-from .common import CS_MIN, MU, POLYK, POLYK2, QFACDISC, QFACDISC2, temperature_from_ponrho
+from .backend import kernel
+from .common import (
+    CS_MIN,
+    MU,
+    POLYK,
+    POLYK2,
+    QFACDISC,
+    QFACDISC2,
+    check_types,
+    density_args,
+    density_at,
+    flags_from_status,
+    outputs,
+    per_particle,
+    scalar,
+)
 from .registry import EOSState, ParamSpec, register
 
 FLAG_ON_AXIS = "particle on the z axis (R = 0): Phantom gives inf or NaN (R^(-q) infinite, zq = 0)"
@@ -50,43 +73,85 @@ Z0 = ParamSpec("z0", 1.0, "zq at R = 1 code unit (header 'z0')", header_key="z0"
 _PI = 4.0 * math.atan(1.0)
 
 
-def stratified_cs2(x, y, z, *, istrat, polyk, polyk2, qfacdisc, qfacdisc2, alpha_z, beta_z, z0):
-    """cs^2 before the cs_min floor (get_eos_stratified), evaluated in Phantom's operation order."""
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        r2 = x * x + y * y
-        cs2mid = polyk * np.power(r2, -qfacdisc)
-        cs2atm = polyk2 * np.power(r2, -qfacdisc2)
-        zq = z0 * np.power(r2, 0.5 * beta_z)
-        if int(istrat) == 1:
-            c = np.cos((_PI / 2.0) * (z / zq))
-            cs2 = np.where(z < zq, cs2atm + (cs2mid - cs2atm) * (c * c), cs2atm)
-        else:
-            m2 = cs2mid * cs2mid  # x**4 is (x*x)*(x*x) in gfortran
-            a2 = cs2atm * cs2atm
-            switch = 0.5 * (1.0 + np.tanh((np.abs(z) - alpha_z * zq) / zq))
-            cs2 = np.power(m2 * m2 + switch * (a2 * a2), 0.25)
+ST_ON_AXIS = 1
+
+
+@kernel(inline=True)
+def _cs2(x, y, z, istrat, polyk, polyk2, mq, mq2, hb, alpha_z, z0):
+    """(cs^2 before the floor, R^2): get_eos_stratified in Phantom's operation order (x**4 as
+    (x*x)*(x*x), as gfortran evaluates it); mq = -qfacdisc, mq2 = -qfacdisc2, hb = beta_z/2."""
+    r2 = x * x + y * y
+    cs2mid = polyk * r2 ** mq
+    cs2atm = polyk2 * r2 ** mq2
+    zq = z0 * r2 ** hb
+    if istrat == 1:
+        c = np.cos((_PI / 2.0) * (z / zq))
+        cs2 = cs2atm + (cs2mid - cs2atm) * (c * c) if z < zq else cs2atm
+    else:
+        m2 = cs2mid * cs2mid
+        a2 = cs2atm * cs2atm
+        switch = 0.5 * (1.0 + np.tanh((abs(z) - alpha_z * zq) / zq))
+        cs2 = (m2 * m2 + switch * (a2 * a2)) ** 0.25
     return cs2, r2
 
 
-def _max_nan_propagating(a, b):
-    """max(a, b) as case(7) of the reference build evaluates it: b if b > a, else a (so NaN in a stays)."""
-    a = np.asarray(a, dtype=float)
-    return np.where(b > a, b, a)
+@kernel(inline=True)
+def _loop(from_h, istrat, ms, d, x, y, z, prm, floor, mu, tcoef, o):
+    dens, pres, cs, temp, status = o
+    polyk, polyk2, mq, mq2, hb, alpha_z, z0 = prm
+    nflag = 0
+    nbad_type = 0
+    for i in range(pres.shape[0]):
+        r, bt = density_at(i, from_h, d)
+        if from_h:
+            dens[i] = r
+        nbad_type += bt
+        cs2, r2 = _cs2(x[i], y[i], z[i], istrat, polyk, polyk2, mq, mq2, hb, alpha_z, z0)
+        ponrho = floor if floor > cs2 else cs2  # case(7)'s max: NaN in cs2 stays NaN
+        pres[i] = ponrho * r
+        cs[i] = np.sqrt(ponrho)
+        temp[i] = (tcoef * mu[i * ms]) * ponrho
+        st = 1 if r2 == 0.0 else 0
+        status[i] = st
+        nflag += st
+    return nflag, nbad_type
+
+
+@kernel
+def _stratified(from_h, d, x, y, z, istrat, polyk, polyk2, qfacdisc, qfacdisc2, alpha_z, beta_z, z0, floor, mu, ms,
+                tcoef, o):
+    """Every particle in one pass (``d``: common.density_args' tuple; ``o``: density, P, cs, T, status);
+    returns (particles on the z axis, particles of unknown type)."""
+    prm = (polyk, polyk2, -qfacdisc, -qfacdisc2, 0.5 * beta_z, alpha_z, z0)
+    if istrat == 1:
+        if from_h:
+            return _loop(True, 1, ms, d, x, y, z, prm, floor, mu, tcoef, o)
+        return _loop(False, 1, ms, d, x, y, z, prm, floor, mu, tcoef, o)
+    if from_h:
+        return _loop(True, 0, ms, d, x, y, z, prm, floor, mu, tcoef, o)
+    return _loop(False, 0, ms, d, x, y, z, prm, floor, mu, tcoef, o)
 
 
 @register(7, "vertically stratified locally isothermal disc", needs=("xyz",),
           yields=("pressure", "sound_speed", "temperature"),
           parameters=(POLYK, POLYK2, QFACDISC, QFACDISC2, ISTRAT, ALPHA_Z, BETA_Z, Z0, CS_MIN, MU),
-          centre="origin", geometry="disc", floor="cs_min", phantom_routine="eos_stratified.f90: get_eos_stratified")
+          centre="origin", geometry="disc", floor="cs_min", phantom_routine="eos_stratified.f90: get_eos_stratified",
+          from_h=True)
 def stratified(state: EOSState, p) -> dict:
     """eos.f90 case(7): get_eos_stratified, then the cs_min floor."""
-    xyz = state.xyz
-    cs2, r2 = stratified_cs2(xyz[:, 0], xyz[:, 1], xyz[:, 2], istrat=p.istrat, polyk=p.polyk, polyk2=p.polyk2,
-                             qfacdisc=p.qfacdisc, qfacdisc2=p.qfacdisc2, alpha_z=p.alpha_z, beta_z=p.beta_z,
-                             z0=p.z0)
-    ponrho = _max_nan_propagating(cs2, p.cs_min * p.cs_min)
-    out = {"ponrho": ponrho, "sound_speed": np.sqrt(ponrho),
-           "flags": {FLAG_ON_AXIS: r2 == 0.0}}
-    if "temperature" in state.quantities:
-        out["temperature"] = temperature_from_ponrho(ponrho, p.mu, state.units)
+    n, from_h, d, dens = density_args(state)
+    x, y, z = state.positions()
+    mu, ms = per_particle(p.mu, n)
+    f = {k: scalar(p, k, 7) for k in ("polyk", "polyk2", "qfacdisc", "qfacdisc2", "alpha_z", "beta_z", "z0", "cs_min")}
+    pres, cs, temp = outputs(n, 3)
+    status = np.empty(n, dtype=np.uint8)
+    nflag, nbad_type = _stratified(from_h, d, x, y, z, 1 if int(p.istrat) == 1 else 0, f["polyk"], f["polyk2"],
+                                   f["qfacdisc"], f["qfacdisc2"], f["alpha_z"], f["beta_z"], f["z0"],
+                                   f["cs_min"] * f["cs_min"], mu, ms, state.units.temperature_coef,
+                                   (dens, pres, cs, temp, status))
+    check_types(nbad_type, state)
+    out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
+           "flags": flags_from_status(status, nflag, {ST_ON_AXIS: FLAG_ON_AXIS})}
+    if from_h:
+        out["density"] = dens
     return out

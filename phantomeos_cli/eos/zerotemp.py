@@ -20,8 +20,9 @@ Quirks reproduced on purpose:
   difference of two O(x) terms, so Phantom's P is dominated by round-off and can even be negative
   (e.g. P/rho < 0 near 3e-4 g/cm^3).  We reproduce Phantom's numbers bit for bit there, which needs the
   same libm ``pow``/``log`` as gfortran: the compiled kernel (numba, calling the C library; ~50
-  ns/particle), the only run-time path, does that.  numpy's own vectorised ``power``/``log`` differ
-  from libm in the last bit now and then: the numpy statement of the formula, kept as a test oracle in
+  ns/particle), the only run-time path, does that.  It is one pass per particle (:func:`_zerotemp`):
+  rho from h when the state carries h (``from_h``), the cgs formulas, code units, P, cs, T and a status
+  code.  numpy's own vectorised ``power``/``log`` differ from libm in the last bit now and then: the numpy statement of the formula, kept as a test oracle in
   ``tests/oracles/zerotemp.py``, agrees to round-off where the formula is well conditioned but gives
   different round-off noise in that regime (up to 4e-12 relative from Phantom at 1e4-1e6 g/cm^3, and
   arbitrarily far below).
@@ -39,6 +40,7 @@ import numpy as np
 from .. import constants as k
 from ..errors import ParameterError
 from .backend import kernel
+from .common import check_types, density_args, density_at, flags_from_status, outputs
 from .registry import EOSState, ParamSpec, register
 
 
@@ -85,26 +87,35 @@ def mu_e_from(fractions) -> float:
     return 1.0 / s
 
 
+ST_RHO_ZERO, ST_RHO_NEGATIVE, ST_OVERFLOW = 1, 2, 3
+
+
+@kernel(inline=True)
+def _point_cgs(r, mu_e):
+    """(P, cs) in cgs of one particle: get_zerotemp_pressure and get_zerotemp_spsoundi, calling the C
+    library's pow/log/sqrt as gfortran's code does; Phantom's operation order."""
+    nan = math.nan
+    ne = r / (mu_e * _AMU)
+    y = (3.0 * ne * _H3) / _X_DENOM
+    x = y ** _THIRD if y >= 0.0 else nan  # Fortran/libm: pow(negative, 1/3) = NaN
+    x2 = x * x
+    sq = math.sqrt(1.0 + x2)
+    arg = x + sq
+    lg = math.log(arg) if arg > 0.0 else (-math.inf if arg == 0.0 else nan)
+    pres = _P_PREF * (x * (2.0 * x2 - 3.0) * sq + 3.0 * lg)
+    if r <= 0.0:
+        cs = 0.0
+    else:
+        q = (_MEC2 * x2) / (_THREE_AMU * mu_e * sq)
+        cs = math.sqrt(q) if q >= 0.0 else nan
+    return pres, cs
+
+
 @kernel
 def _zerotemp_cgs(rho_cgs, mu_e, pres, cs):
-    """get_zerotemp_pressure and get_zerotemp_spsoundi per particle, calling the C library's
-    pow/log/sqrt as gfortran's code does; Phantom's operation order."""
-    nan = math.nan
+    """:func:`_point_cgs` over an array of cgs densities."""
     for i in range(rho_cgs.shape[0]):
-        r = rho_cgs[i]
-        ne = r / (mu_e * _AMU)
-        y = (3.0 * ne * _H3) / _X_DENOM
-        x = y ** _THIRD if y >= 0.0 else nan  # Fortran/libm: pow(negative, 1/3) = NaN
-        x2 = x * x
-        sq = math.sqrt(1.0 + x2)
-        arg = x + sq
-        lg = math.log(arg) if arg > 0.0 else (-math.inf if arg == 0.0 else nan)
-        pres[i] = _P_PREF * (x * (2.0 * x2 - 3.0) * sq + 3.0 * lg)
-        if r <= 0.0:
-            cs[i] = 0.0
-        else:
-            q = (_MEC2 * x2) / (_THREE_AMU * mu_e * sq)
-            cs[i] = math.sqrt(q) if q >= 0.0 else nan
+        pres[i], cs[i] = _point_cgs(rho_cgs[i], mu_e)
 
 
 def zerotemp_cgs(rho_cgs: np.ndarray, mu_e: float):
@@ -116,20 +127,53 @@ def zerotemp_cgs(rho_cgs: np.ndarray, mu_e: float):
     return pres, cs
 
 
+@kernel(inline=True)
+def _loop(from_h, d, mu_e, udens, upres, uvel, o):
+    dens, pres, cs, temp, status = o
+    nflag = 0
+    nbad_type = 0
+    for i in range(pres.shape[0]):
+        r, bt = density_at(i, from_h, d)
+        if from_h:
+            dens[i] = r
+        nbad_type += bt
+        p_cgs, c_cgs = _point_cgs(r * udens, mu_e)
+        ponrho = (p_cgs / upres) / r
+        pres[i] = ponrho * r
+        cs[i] = c_cgs / uvel
+        temp[i] = 0.0  # Phantom: tempi = 0.
+        overflow = (abs(p_cgs) == math.inf) & (r > 0.0)
+        st = ST_RHO_ZERO if r == 0.0 else (ST_RHO_NEGATIVE if r < 0.0 else (ST_OVERFLOW if overflow else 0))
+        status[i] = st
+        nflag += st != 0
+    return nflag, nbad_type
+
+
+@kernel
+def _zerotemp(from_h, d, mu_e, udens, upres, uvel, o):
+    """Every particle in one pass (``d``: common.density_args' tuple; ``o``: density, P, cs, T, status):
+    rho from h, the cgs formulas, code units; returns (flagged particles, particles of unknown type)."""
+    if from_h:
+        return _loop(True, d, mu_e, udens, upres, uvel, o)
+    return _loop(False, d, mu_e, udens, upres, uvel, o)
+
+
 @register(25, "zero-temperature degenerate electron gas (white dwarfs)",
-          yields=("pressure", "sound_speed", "temperature"), parameters=PARAMS)
+          yields=("pressure", "sound_speed", "temperature"), parameters=PARAMS, from_h=True)
 def zerotemp(state: EOSState, p) -> dict:
     """eos.f90 case(25): get_zerotemp_pressure and get_zerotemp_spsoundi in cgs, back to code units."""
     units = state.units
-    rho = state.rho
     mu_e = mu_e_from([p[s[0]] for s in SPECIES])
-    pres_cgs, cs_cgs = zerotemp_cgs(rho * units.unit_density, mu_e)
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        ponrho = (pres_cgs / units.unit_pressure) / rho
-        out = {"ponrho": ponrho, "sound_speed": cs_cgs / units.unit_velocity}
-    if "temperature" in state.quantities:
-        out["temperature"] = np.zeros(rho.shape[0])  # Phantom: tempi = 0.
-    out["flags"] = {FLAG_RHO_ZERO: rho == 0.0, FLAG_RHO_NEGATIVE: rho < 0.0,
-                    FLAG_OVERFLOW: np.isinf(pres_cgs) & (rho > 0.0)}
-    out["mu_e"] = mu_e
+    n, from_h, d, dens = density_args(state)
+    pres, cs, temp = outputs(n, 3)
+    status = np.empty(n, dtype=np.uint8)
+    nflag, nbad_type = _zerotemp(from_h, d, float(mu_e), units.unit_density, units.unit_pressure,
+                                 units.unit_velocity, (dens, pres, cs, temp, status))
+    check_types(nbad_type, state)
+    out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
+           "flags": flags_from_status(status, nflag, {ST_RHO_ZERO: FLAG_RHO_ZERO, ST_RHO_NEGATIVE: FLAG_RHO_NEGATIVE,
+                                                      ST_OVERFLOW: FLAG_OVERFLOW}),
+           "mu_e": mu_e}
+    if from_h:
+        out["density"] = dens
     return out

@@ -14,14 +14,15 @@ import numpy as np
 from phantomeos_cli.eos.zerotemp import _AMU, _H3, _MEC2, _P_PREF, _THIRD, _THREE_AMU, _X_DENOM
 
 
-def zerotemp_cgs_numpy(rho_cgs: np.ndarray, mu_e: float):
-    """(P [dyn/cm^2], cs [cm/s]) with numpy; Phantom's operation order."""
+def zerotemp_cgs_numpy(rho_cgs: np.ndarray, mu_e: float, power=np.power, log=np.log):
+    """(P [dyn/cm^2], cs [cm/s]) with numpy; Phantom's operation order.  ``power``/``log``: numpy's by
+    default; pass the C library's (tests/oracles/closed_forms.LIBM) to get the kernel's bits."""
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         ne = rho_cgs / (mu_e * _AMU)
-        x = np.power((3.0 * ne * _H3) / _X_DENOM, _THIRD)
+        x = power((3.0 * ne * _H3) / _X_DENOM, _THIRD)
         x2 = x * x
         sq = np.sqrt(1.0 + x2)
-        f = x * (2.0 * x2 - 3.0) * sq + 3.0 * np.log(x + sq)
+        f = x * (2.0 * x2 - 3.0) * sq + 3.0 * log(x + sq)
         pres = _P_PREF * f
         cs = np.where(rho_cgs <= 0.0, 0.0, np.sqrt((_MEC2 * x2) / (_THREE_AMU * mu_e * sq)))
     return pres, cs
