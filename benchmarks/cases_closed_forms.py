@@ -1,4 +1,4 @@
-"""Benchmark cases for the closed-form EOS (ieos 1, 2, 3, 6, 14); references are the formulas."""
+"""Benchmark cases for the closed-form EOS (ieos 1-6, 11, 13, 14); references are the formulas."""
 import numpy as np
 
 AU_UNITS = {"udist": 1.496e13, "umass": 1.9891e33, "utime": 5.022728790082334e6}
@@ -32,4 +32,15 @@ def cases(n, rng):
         dict(label="ieos 14 Farris binary", ieos=14,
              kwargs=dict(rho=rho, xyz=xyz, sinks=sinks, params={"polyk": 1e-3, "qfacdisc": q}, units=AU_UNITS),
              reference={"pressure": 1e-3 * (m_r / 1.5) ** (2 * q) * rho}, phantom_ns=74.0),
+        dict(label="ieos 4 GR isothermal", ieos=4, kwargs=dict(rho=rho, params={"polyk": 2.5e-3, "gamma": 5 / 3},
+                                                              units=AU_UNITS),
+             reference={"pressure": (2 / 3) * 2.5e-3 * rho}),
+        dict(label="ieos 5 ideal gas (as ieos 2)", ieos=5,
+             kwargs=dict(rho=rho, u=u, params={"gamma": 5 / 3}, units=AU_UNITS),
+             reference={"pressure": (2 / 3) * rho * u}),
+        dict(label="ieos 11 zero pressure", ieos=11, kwargs=dict(rho=rho, params={"polyk": 2.5e-3}, units=AU_UNITS),
+             reference={"pressure": 0.0 * rho}),
+        dict(label="ieos 13 Farris, 2 sinks", ieos=13,
+             kwargs=dict(rho=rho, xyz=xyz, sinks=sinks, params={"polyk": 1e-3, "qfacdisc": q}, units=AU_UNITS),
+             reference={"pressure": 1e-3 * (m_r / 1.5) ** (2 * q) * rho}),
     ]

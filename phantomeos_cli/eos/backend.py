@@ -18,7 +18,8 @@ them as oracles; they are not on the run-time path.
 """
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numba
 

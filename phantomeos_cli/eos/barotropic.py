@@ -32,13 +32,14 @@ Outputs: pressure, sound speed, temperature as Phantom returns them.  ``gamma`` 
 addition: Phantom's equationofstate computes the branch gamma internally but does not return it (the
 reference ``gamma_out`` merely echoes gamma_local); ours is the value Phantom's ``gamma_barotropic(rho)`` gives.
 
-The setup above is plain Python, once per call.  Then one compiled pass (:func:`_barotropic`) does
-everything per particle: rho from h when the state carries h (``from_h``), the branch (the chain of strict
-``<`` tests, in order; NaN fails every test and takes the last branch), P/rho, P, cs, gamma, T and a status
-code; mu may be per particle.  Powers and log10 are the C library's, as gfortran's code calls them (numpy's
-vectorised power and log10, which the numpy code before this kernel used, differ from libm in the last bit
-for ~1% of arguments on AVX-512 machines).  The numpy statement of the same formulas (branches found with
-searchsorted) is the test oracle ``tests/oracles/closed_forms.py``; the tests hold the two bit for bit equal.
+The setup above is plain Python, once per call. Then one compiled pass (:func:`_barotropic`) does everything
+per particle: rho from h when the state carries h (``from_h``), the branch (the chain of strict ``<`` tests,
+in order, evaluated without branches; NaN fails every test and takes the last branch), P/rho, P, cs, gamma, T
+and a status code; mu may be per particle. Powers and log10 are the C library's, as gfortran's code calls them
+(numpy's vectorised power and log10, which the numpy code before this kernel used, differ from libm in the
+last bit for ~1% of arguments on AVX-512 machines). The numpy statement of the same formulas (branches found
+with searchsorted) is the test oracle ``tests/oracles/closed_forms.py``; the tests hold the two bit for bit
+equal.
 """
 from __future__ import annotations
 
@@ -49,7 +50,19 @@ import numpy as np
 
 from ..errors import ParameterError
 from .backend import kernel
-from .common import MU, POLYK, POLYK2, check_types, density_args, density_at, flags_from_status, outputs, per_particle
+from .common import (
+    MU,
+    POLYK,
+    POLYK2,
+    block_size,
+    check_types,
+    density_args,
+    density_block,
+    density_of,
+    flags_from_status,
+    outputs,
+    per_particle,
+)
 from .registry import EOSState, ParamSpec, register
 
 _TINY = np.finfo(np.float64).tiny
@@ -161,46 +174,54 @@ ST_TRANSITION_NAN = 1
 
 
 @kernel(inline=True)
-def branch(r, thresholds):
-    """Index of the first threshold t_i with r < t_i (len(thresholds) if none): a chain of strict
-    ``if (r < t_i) ... elseif`` tests, in order (NaN fails every test)."""
+def branch(r, bounds):
+    """Index of the first threshold t_i with r < t_i (len if none), as a chain of strict
+    ``if (r < t_i) ... elseif`` tests gives it (NaN fails every test), without branches: ``bounds`` is
+    the thresholds' running maximum (np.maximum.accumulate), which has the same first match and is
+    sorted, so the index is the number of bounds r is not below.  (Data-dependent branches cost ~10
+    ns/particle in mispredictions on densities spread over several pieces.)"""
     b = 0
-    while b < thresholds.shape[0] and not (r < thresholds[b]):
-        b += 1
+    for k in range(bounds.shape[0]):
+        b += not (r < bounds[k])
     return b
 
 
 @kernel(inline=True)
 def _loop(from_h, ms, d, tables, mu, tcoef, o):
     dens, pres, cs, gamma, temp, status = o
-    thresholds, coef, ref, gam, log10polyk2, slope, log10rhocritT = tables
+    bounds, coef, ref, gam, log10polyk2, slope, log10rhocritT = tables
     nflag = 0
     nbad_type = 0
-    for i in range(pres.shape[0]):
-        r, bt = density_at(i, from_h, d)
-        if from_h:
-            dens[i] = r
-        nbad_type += bt
-        b = branch(r, thresholds)
-        g = gam[b]
-        st = 0
-        if b == 1:  # the warm-to-cold transition
-            ponrho = 10.0 ** (log10polyk2 + slope * (log10rhocritT - math.log10(r)))
-            st = 1 if ponrho != ponrho else 0
-        else:  # branches 0 and 2 have exponent 0: x**0 = 1 exactly, also for inf/0/NaN
-            ponrho = coef[b] * (r / ref[b]) ** (g - 1.0)
-        pres[i] = ponrho * r
-        cs[i] = np.sqrt(g * ponrho)
-        gamma[i] = g
-        temp[i] = (tcoef * mu[i * ms]) * ponrho
-        status[i] = st
-        nflag += st
+    n = pres.shape[0]
+    step = block_size(from_h, n)
+    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
+        b0 = blk * step
+        m = min(step, n - b0)
+        nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            i = b0 + j
+            r = density_of(i, from_h, d, dens)
+            b = branch(r, bounds)
+            g = gam[b]
+            st = 0
+            if b == 1:  # the warm-to-cold transition
+                ponrho = 10.0 ** (log10polyk2 + slope * (log10rhocritT - math.log10(r)))
+                st = 1 if ponrho != ponrho else 0
+            else:  # branches 0 and 2 have exponent 0: x**0 = 1 exactly, also for inf/0/NaN
+                ponrho = coef[b] * (r / ref[b]) ** (g - 1.0)
+            pres[i] = ponrho * r
+            cs[i] = np.sqrt(g * ponrho)
+            gamma[i] = g
+            temp[i] = (tcoef * mu[i * ms]) * ponrho
+            status[i] = st
+            nflag += st
     return nflag, nbad_type
 
 
 @kernel
 def _barotropic(from_h, d, tables, mu, ms, tcoef, o):
-    """Every particle in one pass (``d``: common.density_args' tuple; ``tables``: thresholds and the
+    """Every particle in one pass (``d``: common.density_args' tuple; ``tables``: the thresholds' running
+    maximum (see :func:`branch`) and the
     per-branch coefficient, reference density, gamma, then the transition's constants; ``o``: density,
     P, cs, gamma, T, status); returns (NaN transition particles, particles of unknown type)."""
     if ms == 0:
@@ -232,7 +253,8 @@ def barotropic(state: EOSState, p) -> dict:
     gam = np.array((1.0, 1.0, 1.0, float(p.gamma1), float(p.gamma2), float(p.gamma3), float(p.gamma4)))
     pres, cs, gamma, temp = outputs(n, 4)
     status = np.empty(n, dtype=np.uint8)
-    tables = (s.thresholds(), coef, ref, gam, float(s.log10polyk2), float(s.slope), float(s.log10rhocritT))
+    tables = (np.maximum.accumulate(s.thresholds()), coef, ref, gam, float(s.log10polyk2), float(s.slope),
+              float(s.log10rhocritT))
     nflag, nbad_type = _barotropic(from_h, d, tables, mu, ms, state.units.temperature_coef,
                                    (dens, pres, cs, gamma, temp, status))
     check_types(nbad_type, state)

@@ -49,9 +49,10 @@ def sqrt_nowarn(x):
 #
 # * :func:`density_args` turns a state into the kernel's density arguments: ``from_h`` and the tuple
 #   ``d = (rho, h, itype, istride, massoftype, hfact)``, and the ``density`` output array;
-# * :func:`density_at` (inlined into each loop) gives particle i's rho: ``rho[i]``, or
+# * :func:`density_block` (inlined into each loop) forms rho for a block of particles,
 #   ``massoftype[itype-1] * (x*x*x)`` with ``x = hfact/|float64(h)|``, the operations of
-#   ``pipeline.rho_from_h`` in its order, so bit for bit the same;
+#   ``pipeline.rho_from_h`` in its order, so bit for bit the same; :func:`density_of` reads it (or the
+#   given rho) in the EOS loop;
 # * :func:`per_particle` turns a parameter that may be per particle (mu, gamma) into an array and a
 #   stride (0: one value for all), :func:`scalar` one that may not into a float.
 #
@@ -138,20 +139,49 @@ def outputs(n: int, k: int) -> list:
     return [np.empty(n) for _ in range(k)]
 
 
+#: particles per block of the kernels' loops when rho comes from h: it is formed for a block in a loop of
+#: its own (that loop vectorises, and its division and type lookup stay out of the EOS's latency chain,
+#: which costs up to ~40 ns/particle on the transcendental-heavy EOS otherwise), then the EOS loop reads
+#: it back from the density output while it is in L1.  With rho given there is one block: blocking a
+#: plain loop was measured to slow some of them down.
+BLOCK = 256
+
+
 @kernel(inline=True)
-def density_at(i, from_h, d):
-    """(rho of particle i, 1 if its type is outside 1..len(massoftype) else 0), ``d`` as
-    :func:`density_args` makes it.  From h: rho = m (hfact/|h|)^3 with the cube as x*x*x, as
-    pipeline.rho_from_h does it; an unknown type gives NaN (and the caller raises)."""
+def block_size(from_h, n):
+    """The kernels' block length: BLOCK from h, all particles (at least 1) with rho given."""
+    return BLOCK if from_h else max(n, 1)
+
+
+@kernel(inline=True)
+def density_block(from_h, d, dens, b0, m):
+    """From h (``from_h``): rho of particles b0 .. b0+m-1 into ``dens``, rho = m (hfact/|h|)^3 with the cube
+    as x*x*x, as pipeline.rho_from_h does it; a type outside 1..len(massoftype) gives NaN.  Returns the
+    number of such particles (the caller raises).  ``d``: the tuple of :func:`density_args`.
+
+    Loops here and in the kernels run ``for blk in range(blocks)`` / ``for j in range(m)`` with
+    ``i = blk*step + j``: a ``range(b0, b1)`` inner loop with b0 from a strided range was measured ~2x
+    slower (LLVM keeps the negative-index checks there)."""
+    if not from_h:
+        return 0
     rho, h, itype, istride, mot, hfact = d
-    if from_h:
+    nt = mot.shape[0]
+    nbad = 0
+    for j in range(m):
+        i = b0 + j
         x = hfact / abs(np.float64(h[i]))
         t = np.int64(itype[i * istride])
-        nt = mot.shape[0]
         bad = (t < 1) | (t > nt)
-        m = mot[min(max(t, 1), nt) - 1]
-        return (np.nan if bad else m) * (x * x * x), (1 if bad else 0)
-    return rho[i], 0
+        mass = mot[min(max(t, 1), nt) - 1]
+        dens[i] = (np.nan if bad else mass) * (x * x * x)
+        nbad += bad
+    return nbad
+
+
+@kernel(inline=True)
+def density_of(i, from_h, d, dens):
+    """Particle i's rho: from the block :func:`density_block` filled, or the given rho."""
+    return dens[i] if from_h else d[0][i]
 
 
 # -- the result checks of api.evaluate, compiled: one pass per array, no temporaries ------------------

@@ -24,9 +24,11 @@ from .common import (
     MU,
     POLYK,
     QFACDISC,
+    block_size,
     check_types,
     density_args,
-    density_at,
+    density_block,
+    density_of,
     flags_from_status,
     outputs,
     per_particle,
@@ -78,21 +80,25 @@ def _loop(kind, from_h, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmas
     cx, cy, cz = centre
     nflag = 0
     nbad_type = 0
-    for i in range(pres.shape[0]):
-        r, bt = density_at(i, from_h, d)
-        if from_h:
-            dens[i] = r
-        nbad_type += bt
-        if kind == 3:
-            ponrho, st = _power_law(x[i], y[i], z[i], cx, cy, cz, polyk, mq, qpos)
-        else:
-            ponrho, st = _farris(x[i], y[i], z[i], sinks, polyk, q2, pmass)
-        ponrho = ponrho if ponrho > floor else floor  # gfortran's max(ponrho, cs_min**2)
-        pres[i] = ponrho * r
-        cs[i] = np.sqrt(ponrho)
-        temp[i] = (tcoef * mu[i * ms]) * ponrho
-        status[i] = st
-        nflag += st != 0
+    n = pres.shape[0]
+    step = block_size(from_h, n)
+    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
+        b0 = blk * step
+        m = min(step, n - b0)
+        nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            i = b0 + j
+            r = density_of(i, from_h, d, dens)
+            if kind == 3:
+                ponrho, st = _power_law(x[i], y[i], z[i], cx, cy, cz, polyk, mq, qpos)
+            else:
+                ponrho, st = _farris(x[i], y[i], z[i], sinks, polyk, q2, pmass)
+            ponrho = ponrho if ponrho > floor else floor  # gfortran's max(ponrho, cs_min**2)
+            pres[i] = ponrho * r
+            cs[i] = np.sqrt(ponrho)
+            temp[i] = (tcoef * mu[i * ms]) * ponrho
+            status[i] = st
+            nflag += st != 0
     return nflag, nbad_type
 
 

@@ -52,9 +52,11 @@ from .common import (
     GAMMA,
     MU,
     POLYK,
+    block_size,
     check_types,
     density_args,
-    density_at,
+    density_block,
+    density_of,
     flags_from_status,
     outputs,
     per_particle,
@@ -121,19 +123,23 @@ def _iso_loop(from_h, ts, ms, d, t_in, polykion, polyk, mu, tcoef, o):
     dens, pres, cs, temp, status = o
     nflag = 0
     nbad_type = 0
-    for i in range(pres.shape[0]):
-        r, bt = density_at(i, from_h, d)
-        if from_h:
-            dens[i] = r
-        nbad_type += bt
-        ionised = abs(t_in[i * ts] - TION) < EPSILON  # NaN compares False: neutral, as in Phantom
-        ponrho = polykion if ionised else polyk
-        pres[i] = ponrho * r
-        cs[i] = np.sqrt(ponrho)
-        temp[i] = TION if ionised else (tcoef * mu[i * ms]) * ponrho
-        st = 1 if (not ionised) & (polyk < 0.0) else 0
-        status[i] = st
-        nflag += st
+    n = pres.shape[0]
+    step = block_size(from_h, n)
+    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
+        b0 = blk * step
+        m = min(step, n - b0)
+        nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            i = b0 + j
+            r = density_of(i, from_h, d, dens)
+            ionised = abs(t_in[i * ts] - TION) < EPSILON  # NaN compares False: neutral, as in Phantom
+            ponrho = polykion if ionised else polyk
+            pres[i] = ponrho * r
+            cs[i] = np.sqrt(ponrho)
+            temp[i] = TION if ionised else (tcoef * mu[i * ms]) * ponrho
+            st = 1 if (not ionised) & (polyk < 0.0) else 0
+            status[i] = st
+            nflag += st
     return nflag, nbad_type
 
 
@@ -152,37 +158,41 @@ def _adiab_loop(from_h, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv,
     nflag = 0
     nbad_type = 0
     cs_ion = np.sqrt(polykion)
-    for i in range(pres.shape[0]):
-        r, bt = density_at(i, from_h, d)
-        if from_h:
-            dens[i] = r
-        nbad_type += bt
-        g = gamma[i * gs]
-        uu = u[i]
-        if derive:  # init_eos_HIIR's uIon from this particle's gamma
-            ui = (_KB_TION / (MUION * (g - 1.0))) / vv if g > 1.0 else 1.5 * polykion
-        else:
-            ui = uion[i * us]
-        ionised = abs(uu - ui) < EPSILON
-        st = 1 if (not ionised) & (uu < 0.0) else 0
-        st = 2 if g < _TINY else st
-        if ionised:
-            ponrho = polykion
-            c = cs_ion
-            t = TION
-        else:
-            ponrho = (g - 1.0) * uu if g > 1.0001 else (2.0 / 3.0) * uu
-            c = np.sqrt(g * ponrho)
-            t = (tcoef * mu[i * ms]) * ponrho
-        if st != 0:
-            ponrho = np.nan
-            c = np.nan
-            t = np.nan
-        pres[i] = ponrho * r
-        cs[i] = c
-        temp[i] = t
-        status[i] = st
-        nflag += st != 0
+    n = pres.shape[0]
+    step = block_size(from_h, n)
+    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
+        b0 = blk * step
+        m = min(step, n - b0)
+        nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            i = b0 + j
+            r = density_of(i, from_h, d, dens)
+            g = gamma[i * gs]
+            uu = u[i]
+            if derive:  # init_eos_HIIR's uIon from this particle's gamma
+                ui = (_KB_TION / (MUION * (g - 1.0))) / vv if g > 1.0 else 1.5 * polykion
+            else:
+                ui = uion[i * us]
+            ionised = abs(uu - ui) < EPSILON
+            st = 1 if (not ionised) & (uu < 0.0) else 0
+            st = 2 if g < _TINY else st
+            if ionised:
+                ponrho = polykion
+                c = cs_ion
+                t = TION
+            else:
+                ponrho = (g - 1.0) * uu if g > 1.0001 else (2.0 / 3.0) * uu
+                c = np.sqrt(g * ponrho)
+                t = (tcoef * mu[i * ms]) * ponrho
+            if st != 0:
+                ponrho = np.nan
+                c = np.nan
+                t = np.nan
+            pres[i] = ponrho * r
+            cs[i] = c
+            temp[i] = t
+            status[i] = st
+            nflag += st != 0
     return nflag, nbad_type
 
 

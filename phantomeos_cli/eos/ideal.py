@@ -21,9 +21,11 @@ from .common import (
     GAMMA,
     MU,
     POLYK,
+    block_size,
     check_types,
     density_args,
-    density_at,
+    density_block,
+    density_of,
     flags_from_status,
     outputs,
     per_particle,
@@ -63,15 +65,19 @@ def _loop(from_h, has_u, gs, ms, d, u, gamma, mu, polyk, tcoef, o):
     dens, pres, cs, temp, status = o
     nflag = 0
     nbad_type = 0
-    for i in range(pres.shape[0]):
-        r, bt = density_at(i, from_h, d)
-        if from_h:
-            dens[i] = r
-        nbad_type += bt
-        uu = u[i] if has_u else 0.0
-        pres[i], cs[i], temp[i], st = _point(r, uu, gamma[i * gs], mu[i * ms], polyk, tcoef, has_u)
-        status[i] = st
-        nflag += st != 0
+    n = pres.shape[0]
+    step = block_size(from_h, n)
+    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
+        b0 = blk * step
+        m = min(step, n - b0)
+        nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            i = b0 + j
+            r = density_of(i, from_h, d, dens)
+            uu = u[i] if has_u else 0.0
+            pres[i], cs[i], temp[i], st = _point(r, uu, gamma[i * gs], mu[i * ms], polyk, tcoef, has_u)
+            status[i] = st
+            nflag += st != 0
     return nflag, nbad_type
 
 

@@ -17,7 +17,19 @@ from __future__ import annotations
 import numpy as np
 
 from .backend import kernel
-from .common import GAMMA, MU, POLYK, check_types, density_args, density_at, outputs, per_particle, scalar
+from .common import (
+    GAMMA,
+    MU,
+    POLYK,
+    block_size,
+    check_types,
+    density_args,
+    density_block,
+    density_of,
+    outputs,
+    per_particle,
+    scalar,
+)
 from .registry import EOSState, register
 
 
@@ -37,12 +49,16 @@ def _point(kind, r, polyk, g, m, tcoef):
 def _loop(kind, from_h, gs, ms, d, polyk, gamma, mu, tcoef, o):
     dens, pres, cs, temp = o
     nbad_type = 0
-    for i in range(pres.shape[0]):
-        r, bt = density_at(i, from_h, d)
-        if from_h:
-            dens[i] = r
-        nbad_type += bt
-        pres[i], cs[i], temp[i] = _point(kind, r, polyk, gamma[i * gs], mu[i * ms], tcoef)
+    n = pres.shape[0]
+    step = block_size(from_h, n)
+    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
+        b0 = blk * step
+        m = min(step, n - b0)
+        nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            i = b0 + j
+            r = density_of(i, from_h, d, dens)
+            pres[i], cs[i], temp[i] = _point(kind, r, polyk, gamma[i * gs], mu[i * ms], tcoef)
     return nbad_type
 
 

@@ -37,7 +37,7 @@ import numpy as np
 from ..errors import ParameterError
 from .backend import kernel
 from .barotropic import branch, cpow
-from .common import MU, check_types, density_args, density_at, outputs, per_particle
+from .common import MU, block_size, check_types, density_args, density_block, density_of, outputs, per_particle
 from .registry import EOSState, ParamSpec, register
 
 # module defaults of eos_piecewise; .in option names as write_options_eos_piecewise writes them
@@ -120,35 +120,39 @@ def piecewise_setup(p, units) -> PiecewiseSetup:
 
 
 @kernel(inline=True)
-def _loop(from_h, ms, d, thresholds, k, gam, mu, tcoef, o):
+def _loop(from_h, ms, d, bounds, k, gam, mu, tcoef, o):
     dens, pres, cs, gamma, temp = o
     nbad_type = 0
-    for i in range(pres.shape[0]):
-        r, bt = density_at(i, from_h, d)
-        if from_h:
-            dens[i] = r
-        nbad_type += bt
-        b = branch(r, thresholds)
-        g = gam[b]
-        ponrho = k[b] * r ** (g - 1.0)
-        pres[i] = ponrho * r
-        cs[i] = np.sqrt(g * ponrho)
-        gamma[i] = g
-        temp[i] = (tcoef * mu[i * ms]) * ponrho
+    n = pres.shape[0]
+    step = block_size(from_h, n)
+    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
+        b0 = blk * step
+        m = min(step, n - b0)
+        nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            i = b0 + j
+            r = density_of(i, from_h, d, dens)
+            b = branch(r, bounds)
+            g = gam[b]
+            ponrho = k[b] * r ** (g - 1.0)
+            pres[i] = ponrho * r
+            cs[i] = np.sqrt(g * ponrho)
+            gamma[i] = g
+            temp[i] = (tcoef * mu[i * ms]) * ponrho
     return nbad_type
 
 
 @kernel
-def _piecewise(from_h, d, thresholds, k, gam, mu, ms, tcoef, o):
-    """Every particle in one pass (``d``: common.density_args' tuple; ``o``: density, P, cs, gamma, T);
-    returns the particles of unknown type."""
+def _piecewise(from_h, d, bounds, k, gam, mu, ms, tcoef, o):
+    """Every particle in one pass (``d``: common.density_args' tuple; ``bounds``: the thresholds' running
+    maximum, see barotropic.branch; ``o``: density, P, cs, gamma, T); returns the particles of unknown type."""
     if ms == 0:
         if from_h:
-            return _loop(True, 0, d, thresholds, k, gam, mu, tcoef, o)
-        return _loop(False, 0, d, thresholds, k, gam, mu, tcoef, o)
+            return _loop(True, 0, d, bounds, k, gam, mu, tcoef, o)
+        return _loop(False, 0, d, bounds, k, gam, mu, tcoef, o)
     if from_h:
-        return _loop(True, ms, d, thresholds, k, gam, mu, tcoef, o)
-    return _loop(False, ms, d, thresholds, k, gam, mu, tcoef, o)
+        return _loop(True, ms, d, bounds, k, gam, mu, tcoef, o)
+    return _loop(False, ms, d, bounds, k, gam, mu, tcoef, o)
 
 
 @register(9, "piecewise polytrope (neutron stars)", yields=("pressure", "sound_speed", "temperature", "gamma"),
@@ -161,10 +165,10 @@ def piecewise(state: EOSState, p) -> dict:
     mu, ms = per_particle(p.mu, n)
     pres, cs, gamma, temp = outputs(n, 4)
     # Phantom does not check the order of the thresholds; the if/elseif chain (first strict match) is
-    # what the kernel's branch() follows for any order.
-    check_types(_piecewise(from_h, d, np.array(s.rhocrit, dtype=np.float64), np.array(s.k, dtype=np.float64),
-                           np.array(s.gamma, dtype=np.float64), mu, ms, state.units.temperature_coef,
-                           (dens, pres, cs, gamma, temp)), state)
+    # what the kernel's branch() gives for any order, from the thresholds' running maximum.
+    bounds = np.maximum.accumulate(np.array(s.rhocrit, dtype=np.float64))
+    check_types(_piecewise(from_h, d, bounds, np.array(s.k, dtype=np.float64), np.array(s.gamma, dtype=np.float64),
+                           mu, ms, state.units.temperature_coef, (dens, pres, cs, gamma, temp)), state)
     out = {"pressure": pres, "sound_speed": cs, "gamma": gamma, "temperature": temp, "flags": {}}
     if from_h:
         out["density"] = dens

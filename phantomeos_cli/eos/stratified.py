@@ -49,9 +49,11 @@ from .common import (
     POLYK2,
     QFACDISC,
     QFACDISC2,
+    block_size,
     check_types,
     density_args,
-    density_at,
+    density_block,
+    density_of,
     flags_from_status,
     outputs,
     per_particle,
@@ -101,19 +103,23 @@ def _loop(from_h, istrat, ms, d, x, y, z, prm, floor, mu, tcoef, o):
     polyk, polyk2, mq, mq2, hb, alpha_z, z0 = prm
     nflag = 0
     nbad_type = 0
-    for i in range(pres.shape[0]):
-        r, bt = density_at(i, from_h, d)
-        if from_h:
-            dens[i] = r
-        nbad_type += bt
-        cs2, r2 = _cs2(x[i], y[i], z[i], istrat, polyk, polyk2, mq, mq2, hb, alpha_z, z0)
-        ponrho = floor if floor > cs2 else cs2  # case(7)'s max: NaN in cs2 stays NaN
-        pres[i] = ponrho * r
-        cs[i] = np.sqrt(ponrho)
-        temp[i] = (tcoef * mu[i * ms]) * ponrho
-        st = 1 if r2 == 0.0 else 0
-        status[i] = st
-        nflag += st
+    n = pres.shape[0]
+    step = block_size(from_h, n)
+    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
+        b0 = blk * step
+        m = min(step, n - b0)
+        nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            i = b0 + j
+            r = density_of(i, from_h, d, dens)
+            cs2, r2 = _cs2(x[i], y[i], z[i], istrat, polyk, polyk2, mq, mq2, hb, alpha_z, z0)
+            ponrho = floor if floor > cs2 else cs2  # case(7)'s max: NaN in cs2 stays NaN
+            pres[i] = ponrho * r
+            cs[i] = np.sqrt(ponrho)
+            temp[i] = (tcoef * mu[i * ms]) * ponrho
+            st = 1 if r2 == 0.0 else 0
+            status[i] = st
+            nflag += st
     return nflag, nbad_type
 
 

@@ -44,7 +44,7 @@ from __future__ import annotations
 import numpy as np
 
 from .backend import kernel
-from .common import check_types, density_args, density_at, flags_from_status, outputs, scalar
+from .common import block_size, check_types, density_args, density_block, density_of, flags_from_status, outputs, scalar
 from .registry import EOSState, ParamSpec, register
 
 _MATERIAL = "material-dependent Tillotson parameter"
@@ -132,15 +132,19 @@ def _loop(from_h, d, u, units, material, o):
     denom = 1.0 / (u_cv - u_iv)
     nflag = 0
     nbad_type = 0
-    for i in range(pres.shape[0]):
-        r, bt = density_at(i, from_h, d)
-        if from_h:
-            dens[i] = r
-        nbad_type += bt
-        pres[i], cs[i], st = _point(r, u[i], udens, uergg, upres, uvel, rho_0, a, b, A, B, alpha, beta, u_0,
-                                    u_iv, u_cv, cs2_min, denom)
-        status[i] = st
-        nflag += st
+    n = pres.shape[0]
+    step = block_size(from_h, n)
+    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
+        b0 = blk * step
+        m = min(step, n - b0)
+        nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            i = b0 + j
+            r = density_of(i, from_h, d, dens)
+            pres[i], cs[i], st = _point(r, u[i], udens, uergg, upres, uvel, rho_0, a, b, A, B, alpha, beta, u_0,
+                                        u_iv, u_cv, cs2_min, denom)
+            status[i] = st
+            nflag += st
     return nflag, nbad_type
 
 

@@ -17,15 +17,15 @@ constant sub-expressions are folded as gfortran folds them (integer powers corre
 Quirks reproduced on purpose:
 
 * **Cancellation at low density.** For x << 1 (rho_cgs below ~1e2 g/cm^3) f(x) ~ 8/5 x^5 is the tiny
-  difference of two O(x) terms, so Phantom's P is dominated by round-off and can even be negative
-  (e.g. P/rho < 0 near 3e-4 g/cm^3).  We reproduce Phantom's numbers bit for bit there, which needs the
-  same libm ``pow``/``log`` as gfortran: the compiled kernel (numba, calling the C library; ~50
-  ns/particle), the only run-time path, does that.  It is one pass per particle (:func:`_zerotemp`):
-  rho from h when the state carries h (``from_h``), the cgs formulas, code units, P, cs, T and a status
-  code.  numpy's own vectorised ``power``/``log`` differ from libm in the last bit now and then: the numpy statement of the formula, kept as a test oracle in
-  ``tests/oracles/zerotemp.py``, agrees to round-off where the formula is well conditioned but gives
-  different round-off noise in that regime (up to 4e-12 relative from Phantom at 1e4-1e6 g/cm^3, and
-  arbitrarily far below).
+  difference of two O(x) terms, so Phantom's P is dominated by round-off and can even be negative (e.g.
+  P/rho < 0 near 3e-4 g/cm^3). We reproduce Phantom's numbers bit for bit there, which needs the same libm
+  ``pow``/``log`` as gfortran: the compiled kernel (numba, calling the C library; ~50 ns/particle), the
+  only run-time path, does that. It is one pass per particle (:func:`_zerotemp`): rho from h when the
+  state carries h (``from_h``), the cgs formulas, code units, P, cs, T and a status code. numpy's own
+  vectorised ``power``/``log`` differ from libm in the last bit now and then: the numpy statement of the
+  formula, kept as a test oracle in ``tests/oracles/zerotemp.py``, agrees to round-off where the formula
+  is well conditioned but gives different round-off noise in that regime (up to 4e-12 relative from
+  Phantom at 1e4-1e6 g/cm^3, and arbitrarily far below).
 * **rho = 0**: P = 0, so P/rho = 0/0 = NaN; cs = 0 (Phantom's rho <= 0 guard).  Flagged.
 * **rho < 0**: x = (negative)^(1/3) = NaN, so P/rho = NaN; cs = 0.  Flagged.
 * **huge rho** (x^2 overflows, e.g. rho = 1e300 code): P/rho = inf and cs = inf/inf = NaN.  Flagged.
@@ -40,7 +40,7 @@ import numpy as np
 from .. import constants as k
 from ..errors import ParameterError
 from .backend import kernel
-from .common import check_types, density_args, density_at, flags_from_status, outputs
+from .common import block_size, check_types, density_args, density_block, density_of, flags_from_status, outputs
 from .registry import EOSState, ParamSpec, register
 
 
@@ -132,20 +132,24 @@ def _loop(from_h, d, mu_e, udens, upres, uvel, o):
     dens, pres, cs, temp, status = o
     nflag = 0
     nbad_type = 0
-    for i in range(pres.shape[0]):
-        r, bt = density_at(i, from_h, d)
-        if from_h:
-            dens[i] = r
-        nbad_type += bt
-        p_cgs, c_cgs = _point_cgs(r * udens, mu_e)
-        ponrho = (p_cgs / upres) / r
-        pres[i] = ponrho * r
-        cs[i] = c_cgs / uvel
-        temp[i] = 0.0  # Phantom: tempi = 0.
-        overflow = (abs(p_cgs) == math.inf) & (r > 0.0)
-        st = ST_RHO_ZERO if r == 0.0 else (ST_RHO_NEGATIVE if r < 0.0 else (ST_OVERFLOW if overflow else 0))
-        status[i] = st
-        nflag += st != 0
+    n = pres.shape[0]
+    step = block_size(from_h, n)
+    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
+        b0 = blk * step
+        m = min(step, n - b0)
+        nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            i = b0 + j
+            r = density_of(i, from_h, d, dens)
+            p_cgs, c_cgs = _point_cgs(r * udens, mu_e)
+            ponrho = (p_cgs / upres) / r
+            pres[i] = ponrho * r
+            cs[i] = c_cgs / uvel
+            temp[i] = 0.0  # Phantom: tempi = 0.
+            overflow = (abs(p_cgs) == math.inf) & (r > 0.0)
+            st = ST_RHO_ZERO if r == 0.0 else (ST_RHO_NEGATIVE if r < 0.0 else (ST_OVERFLOW if overflow else 0))
+            status[i] = st
+            nflag += st != 0
     return nflag, nbad_type
 
 
