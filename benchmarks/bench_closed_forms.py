@@ -74,11 +74,11 @@ class Bench:
     def __init__(self, case: dict):
         self.ieos = case["ieos"]
         self.kw = dict(case["kwargs"])
-        self.kw.pop("quantities", None)
         self.rho = np.ascontiguousarray(self.kw.pop("rho"), dtype=np.float64)
         self.n = self.rho.shape[0]
         self.model = get_model(self.ieos)
-        self.qs = normalise_quantities(self.model, None)
+        # the case's quantities (ieos 8, 9: P, cs, T as Phantom returns them), else all the model yields
+        self.qs = normalise_quantities(self.model, self.kw.get("quantities"))
         self.params = resolve(self.model, overrides=self.kw.get("params") or {})
         units = self.kw.get("units")
         self.units = units if isinstance(units, Units) else Units.from_mapping(units)

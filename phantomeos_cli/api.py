@@ -181,7 +181,8 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *, extra_wa
             arr = np.broadcast_to(arr, (n,)).copy()
         out[q] = arr
     u_in = state.u if state.u is not None and "u" in (model.needs | model.optional) else None
-    if not _nothing_to_flag(masks, rho, u_in, out):  # else the rules below would add nothing and change nothing
+    if not _nothing_to_flag(masks, rho, u_in, out, raw.get("nothing_to_flag") is True):
+        # (else the rules below would add nothing and change nothing)
         covered = np.zeros(n, dtype=bool)  # particles some reason already accounts for
         for m in masks.values():
             covered |= np.broadcast_to(m, (n,))
@@ -215,7 +216,7 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *, extra_wa
     out.converged = raw.get("converged")
     out.extra = {k: v for k, v in raw.items()
                  if k not in QUANTITY_DIMENSIONS and k not in ("ponrho", "pressure", "flags", "iterations", "converged",
-                                                               "warnings", "density")}
+                                                               "warnings", "density", "nothing_to_flag")}
     out.density = rho
     out.warnings = list(extra_warnings) + list(raw.get("warnings") or ())
     out.flag_masks = {k: m for k, m in masks.items() if m.any()}
@@ -223,15 +224,19 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *, extra_wa
     return out
 
 
-def _nothing_to_flag(masks: dict, rho: np.ndarray, u, out: dict) -> bool:
+def _nothing_to_flag(masks: dict, rho: np.ndarray, u, out: dict, model_says_so: bool = False) -> bool:
     """True when evaluate's generic rules would add no reason and change no value: no model mask is set,
     rho is finite and > 0, u (if it counts) is finite, every output is finite.  One compiled pass per
     array (no temporaries), instead of the rules' several numpy passes, for the common case of a clean
-    chunk."""
+    chunk; no pass at all when the model's own kernel checked the same in its pass (it returns
+    ``nothing_to_flag`` = True: every particle with finite rho > 0, finite u where it reads u, finite
+    outputs, no flag)."""
     from .eos.common import count_nonfinite, count_not_positive_finite
 
     if any(np.any(m) for m in masks.values()):
         return False
+    if model_says_so:
+        return True
     if rho.dtype != np.float64 or (u is not None and np.asarray(u).dtype != np.float64):
         return False
     if count_not_positive_finite(rho, u if u is not None else rho[:0], u is not None):

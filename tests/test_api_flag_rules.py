@@ -123,6 +123,12 @@ def test_flags_and_values_are_those_of_the_rules_as_before(problems, model_flag,
             assert not res.flags
 
 
+def test_a_model_mask_outweighs_the_models_clean_verdict():
+    rho, u, out, flags = _chunk(np.random.default_rng(1), 50, (), "set")
+    assert not _nothing_to_flag(flags, rho, u, out, True)
+    assert _nothing_to_flag({}, rho, u, out, True)
+
+
 def test_clean_check_sees_every_problem():
     rng = np.random.default_rng(0)
     n = 257

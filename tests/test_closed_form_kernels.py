@@ -354,6 +354,54 @@ def test_zero_and_one_particle(ieos, n):
     assert res.density.shape == (n,)
 
 
+@pytest.mark.parametrize("mode", ["rho", "h"])
+@pytest.mark.parametrize("ieos", CLOSED_FORMS)
+def test_kernel_clean_verdict_is_the_generic_rules_verdict(ieos, mode):
+    """The kernels' ``nothing_to_flag`` (api.evaluate then skips its own passes) is True exactly when the
+    generic rules would find nothing, on clean chunks and on chunks with one hard particle."""
+    from phantomeos_cli.api import _nothing_to_flag
+
+    rng = np.random.default_rng(50 + ieos)
+    base = _inputs(ieos, 0, 400)
+    model = get_model(ieos)
+    good = np.isfinite(base["rho"]) & (base["rho"] > 0)
+    for key in ("u", "temperature"):
+        if base.get(key) is not None:
+            good &= np.isfinite(base[key])
+    clean = {k: (v[good] if isinstance(v, np.ndarray) and v.shape[:1] == good.shape else v) for k, v in base.items()}
+    cases = [clean, base] + [{k: (v[[i]] if isinstance(v, np.ndarray) and v.shape[:1] == good.shape else v)
+                              for k, v in base.items()} for i in rng.permutation(good.size)[:60]]
+    verdicts = set()
+    for kw in cases:
+        n = kw["rho"].shape[0]
+        if mode == "rho":
+            state = EOSState(rho=kw["rho"], units=kw["units"], quantities=frozenset(normalise_quantities(model, None)),
+                             u=kw.get("u"), xyz=kw.get("xyz"), temperature=kw.get("temperature"),
+                             sinks=None if kw.get("sinks") is None else np.atleast_2d(np.asarray(kw["sinks"], float)))
+        else:
+            _, state, _ = h_state(kw, h_for(kw, rng, np.float32) if n > 10 else np.full(n, 0.5, np.float32), None)
+        raw = model.func(state, resolve(model, overrides=kw["params"]))
+        rho = state.rho if state.rho is not None else raw["density"]
+        outs = {q: np.asarray(raw[q] if q in raw else raw["ponrho"] * rho, dtype=float) for q in model.yields}
+        u = state.u if "u" in (model.needs | model.optional) else None
+        want = _nothing_to_flag(raw.get("flags") or {}, rho, u, outs)
+        assert raw["nothing_to_flag"] is want, (ieos, mode, n)
+        verdicts.add(want)
+    assert verdicts == {True, False}
+
+
+@pytest.mark.parametrize("ieos", [8, 9])
+def test_gamma_not_asked_for_is_not_written_and_changes_nothing_else(ieos):
+    kw = _inputs(ieos, 0, 500)
+    full = via_compute(kw)
+    part = via_compute(dict(kw, quantities=("pressure", "sound_speed", "temperature")))
+    assert "gamma" in full and "gamma" not in part
+    assert list(part) == ["pressure", "sound_speed", "temperature"]
+    for q in part:
+        assert_same_bits(part[q], full[q], q)
+    assert part.flags == full.flags and part.warnings == full.warnings
+
+
 def test_unknown_particle_type_is_a_clear_error():
     kw = _inputs(2, 0, 10)
     n = kw["rho"].shape[0]

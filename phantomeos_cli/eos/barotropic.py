@@ -51,10 +51,10 @@ import numpy as np
 from ..errors import ParameterError
 from .backend import kernel
 from .common import (
+    BLOCK,
     MU,
     POLYK,
     POLYK2,
-    block_size,
     check_types,
     density_args,
     density_block,
@@ -62,6 +62,7 @@ from .common import (
     flags_from_status,
     outputs,
     per_particle,
+    unclean,
 )
 from .registry import EOSState, ParamSpec, register
 
@@ -181,41 +182,65 @@ def branch(r, bounds):
     sorted, so the index is the number of bounds r is not below.  (Data-dependent branches cost ~10
     ns/particle in mispredictions on densities spread over several pieces.)"""
     b = 0
-    for k in range(bounds.shape[0]):
+    for k in range(len(bounds)):
         b += not (r < bounds[k])
     return b
 
 
 @kernel(inline=True)
 def _loop(from_h, ms, d, tables, mu, tcoef, o):
+    """Blocks of particles in phases, so that the pow calls run in a tight loop of their own and the rest
+    vectorises: (1) the branch, rho/rho_ref and gamma-1 of it; (2) the power; (3) the transition
+    formula for the (rare) branch-1 particles; (4) P/rho = coef*power, P, cs, gamma, T, status."""
     dens, pres, cs, gamma, temp, status = o
+    want_gamma = gamma.shape[0] > 0
     bounds, coef, ref, gam, log10polyk2, slope, log10rhocritT = tables
+    bi = np.empty(BLOCK, dtype=np.int64)
+    xb = np.empty(BLOCK)
+    pb = np.empty(BLOCK)
     nflag = 0
     nbad_type = 0
+    nunclean = 0
     n = pres.shape[0]
-    step = block_size(from_h, n)
-    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
-        b0 = blk * step
-        m = min(step, n - b0)
+    for blk in range((n + BLOCK - 1) // BLOCK):
+        b0 = blk * BLOCK
+        m = min(BLOCK, n - b0)
         nbad_type += density_block(from_h, d, dens, b0, m)
+        ntrans = 0
+        for j in range(m):
+            r = density_of(b0 + j, from_h, d, dens)
+            b = branch(r, bounds)
+            bi[j] = b
+            xb[j] = r / ref[b]
+            pb[j] = gam[b] - 1.0
+            ntrans += b == 1
+        for j in range(m):  # branches 0 and 2 have exponent 0: x**0 = 1 exactly, also for inf/0/NaN
+            pb[j] = xb[j] ** pb[j]
+        if ntrans:
+            for j in range(m):
+                if bi[j] == 1:  # the warm-to-cold transition
+                    r = density_of(b0 + j, from_h, d, dens)
+                    pb[j] = 10.0 ** (log10polyk2 + slope * (log10rhocritT - math.log10(r)))
         for j in range(m):
             i = b0 + j
             r = density_of(i, from_h, d, dens)
-            b = branch(r, bounds)
+            b = bi[j]
             g = gam[b]
-            st = 0
-            if b == 1:  # the warm-to-cold transition
-                ponrho = 10.0 ** (log10polyk2 + slope * (log10rhocritT - math.log10(r)))
-                st = 1 if ponrho != ponrho else 0
-            else:  # branches 0 and 2 have exponent 0: x**0 = 1 exactly, also for inf/0/NaN
-                ponrho = coef[b] * (r / ref[b]) ** (g - 1.0)
-            pres[i] = ponrho * r
-            cs[i] = np.sqrt(g * ponrho)
-            gamma[i] = g
-            temp[i] = (tcoef * mu[i * ms]) * ponrho
+            trans = b == 1
+            ponrho = pb[j] if trans else coef[b] * pb[j]
+            st = 1 if trans & (ponrho != ponrho) else 0
+            P = ponrho * r
+            c = np.sqrt(g * ponrho)
+            T = (tcoef * mu[i * ms]) * ponrho
+            pres[i] = P
+            cs[i] = c
+            if want_gamma:  # loop-invariant: gamma is written only when asked for
+                gamma[i] = g
+            temp[i] = T
             status[i] = st
             nflag += st
-    return nflag, nbad_type
+            nunclean += unclean(r, st, P, c, T + (g - g))  # T + (g - g) is finite iff T and gamma are
+    return nflag, nbad_type, nunclean
 
 
 @kernel
@@ -251,15 +276,19 @@ def barotropic(state: EOSState, p) -> dict:
     coef = np.array((polyk2, 0.0, polyk, polyk, fac2, fac3, fac4))
     ref = np.array((1.0, 1.0, 1.0, rc[1], rc[2], rc[3], rc[4]))
     gam = np.array((1.0, 1.0, 1.0, float(p.gamma1), float(p.gamma2), float(p.gamma3), float(p.gamma4)))
-    pres, cs, gamma, temp = outputs(n, 4)
+    pres, cs, temp = outputs(n, 3)
+    gamma = np.empty(n if "gamma" in state.quantities else 0)  # (gamma is phantom-eos's own extra output)
     status = np.empty(n, dtype=np.uint8)
     tables = (np.maximum.accumulate(s.thresholds()), coef, ref, gam, float(s.log10polyk2), float(s.slope),
               float(s.log10rhocritT))
-    nflag, nbad_type = _barotropic(from_h, d, tables, mu, ms, state.units.temperature_coef,
-                                   (dens, pres, cs, gamma, temp, status))
+    nflag, nbad_type, nunclean = _barotropic(from_h, d, tables, mu, ms, state.units.temperature_coef,
+                                             (dens, pres, cs, gamma, temp, status))
     check_types(nbad_type, state)
-    out = {"pressure": pres, "sound_speed": cs, "gamma": gamma, "temperature": temp,
-           "flags": flags_from_status(status, nflag, {ST_TRANSITION_NAN: FLAG_TRANSITION_NAN})}
+    out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
+           "flags": flags_from_status(status, nflag, {ST_TRANSITION_NAN: FLAG_TRANSITION_NAN}),
+           "nothing_to_flag": nunclean == 0}
+    if "gamma" in state.quantities:
+        out["gamma"] = gamma
     if from_h:
         out["density"] = dens
     return out

@@ -207,3 +207,12 @@ def count_nonfinite(a):
         v = a[i]
         n += not (v - v == 0.0)
     return n
+
+
+@kernel(inline=True)
+def unclean(r, st, a, b, c):
+    """1 unless rho is finite and > 0, a, b and c (outputs) are finite and the status is 0, else 0.  A
+    kernel that counts no unclean particle returns ``nothing_to_flag`` = True: api.evaluate's generic
+    rules would find nothing (it then skips its own passes over every array)."""
+    ok = (r > 0.0) & (r - r == 0.0) & (a - a == 0.0) & (b - b == 0.0) & (c - c == 0.0) & (st == 0)
+    return 0 if ok else 1

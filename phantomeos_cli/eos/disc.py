@@ -19,12 +19,12 @@ import numpy as np
 from ..errors import MissingInputError, ParameterError
 from .backend import kernel
 from .common import (
+    BLOCK,
     CS_MIN,
     ISINK,
     MU,
     POLYK,
     QFACDISC,
-    block_size,
     check_types,
     density_args,
     density_block,
@@ -33,6 +33,7 @@ from .common import (
     outputs,
     per_particle,
     scalar,
+    unclean,
 )
 from .registry import EOSState, register
 
@@ -48,58 +49,68 @@ KIND_POWER_LAW, KIND_FARRIS = 3, 13
 
 
 @kernel(inline=True)
-def _power_law(x, y, z, cx, cy, cz, polyk, mq, qpos):
-    """(P/rho before the floor, status): polyk ((x-cx)^2 + (y-cy)^2 + (z-cz)^2)^(-q), case(3)/(6)."""
-    dx = x - cx
-    dy = y - cy
-    dz = z - cz
-    r2 = dx * dx + dy * dy + dz * dz
-    return polyk * r2 ** mq, (1 if (r2 == 0.0) & qpos else 0)
-
-
-@kernel(inline=True)
-def _farris(x, y, z, sinks, polyk, q2, pmass):
-    """(P/rho before the floor, status): polyk (sum m_i/r_i)^(2q) / (sum m_i)^(2q), case(13)/(14);
-    ``pmass`` is (sum m_i)^(2q), summed in sink order."""
-    mass_r = 0.0
-    on_sink = False
-    for k in range(sinks.shape[0]):
-        dx = x - sinks[k, 0]
-        dy = y - sinks[k, 1]
-        dz = z - sinks[k, 2]
-        r = np.sqrt(dx * dx + dy * dy + dz * dz)
-        on_sink |= r == 0.0
-        mass_r = mass_r + sinks[k, 3] / r
-    st = 1 if on_sink else 0
-    return polyk * mass_r ** q2 / pmass, (2 if sinks.shape[0] == 0 else st)
-
-
-@kernel(inline=True)
 def _loop(kind, from_h, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmass, floor, mu, tcoef, o):
+    """Blocks of particles in phases, so that the pow calls run in a tight loop of their own and the rest
+    vectorises: (1) the base of the power law, polyk's r^2 = (x-cx)^2 + (y-cy)^2 + (z-cz)^2 (kind 3) or
+    sum_i m_i/r_i in sink order (kind 13, sinks outer so that particles vectorise), with the status;
+    (2) base**(-q) or base**(2q); (3) P/rho = polyk*that (/(sum m)^(2q) for kind 13), the floor
+    (gfortran's max: cs_min^2 unless P/rho > it), P, cs, T."""
     dens, pres, cs, temp, status = o
     cx, cy, cz = centre
+    nsink = sinks.shape[0]
+    expo = mq if kind == 3 else q2
+    base = np.empty(BLOCK)
     nflag = 0
     nbad_type = 0
+    nunclean = 0
     n = pres.shape[0]
-    step = block_size(from_h, n)
-    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
-        b0 = blk * step
-        m = min(step, n - b0)
+    for blk in range((n + BLOCK - 1) // BLOCK):
+        b0 = blk * BLOCK
+        m = min(BLOCK, n - b0)
         nbad_type += density_block(from_h, d, dens, b0, m)
+        if kind == 3:
+            for j in range(m):
+                i = b0 + j
+                dx = x[i] - cx
+                dy = y[i] - cy
+                dz = z[i] - cz
+                r2 = dx * dx + dy * dy + dz * dz
+                base[j] = r2
+                status[i] = 1 if (r2 == 0.0) & qpos else 0
+        else:
+            for j in range(m):
+                base[j] = 0.0
+                status[b0 + j] = 2 if nsink == 0 else 0
+            for k in range(nsink):
+                sx = sinks[k, 0]
+                sy = sinks[k, 1]
+                sz = sinks[k, 2]
+                sm = sinks[k, 3]
+                for j in range(m):
+                    i = b0 + j
+                    dx = x[i] - sx
+                    dy = y[i] - sy
+                    dz = z[i] - sz
+                    r = np.sqrt(dx * dx + dy * dy + dz * dz)
+                    status[i] = 1 if r == 0.0 else status[i]
+                    base[j] = base[j] + sm / r
+        for j in range(m):
+            base[j] = base[j] ** expo
         for j in range(m):
             i = b0 + j
             r = density_of(i, from_h, d, dens)
-            if kind == 3:
-                ponrho, st = _power_law(x[i], y[i], z[i], cx, cy, cz, polyk, mq, qpos)
-            else:
-                ponrho, st = _farris(x[i], y[i], z[i], sinks, polyk, q2, pmass)
+            ponrho = polyk * base[j] if kind == 3 else polyk * base[j] / pmass
             ponrho = ponrho if ponrho > floor else floor  # gfortran's max(ponrho, cs_min**2)
-            pres[i] = ponrho * r
-            cs[i] = np.sqrt(ponrho)
-            temp[i] = (tcoef * mu[i * ms]) * ponrho
-            status[i] = st
+            P = ponrho * r
+            c = np.sqrt(ponrho)
+            T = (tcoef * mu[i * ms]) * ponrho
+            pres[i] = P
+            cs[i] = c
+            temp[i] = T
+            st = status[i]
             nflag += st != 0
-    return nflag, nbad_type
+            nunclean += unclean(r, st, P, c, T)
+    return nflag, nbad_type, nunclean
 
 
 @kernel
@@ -135,12 +146,13 @@ def _run(kind: int, ieos: int, state: EOSState, p, centre=(0.0, 0.0, 0.0), sinks
     cs_min = scalar(p, "cs_min", ieos)
     pres, cs, temp = outputs(n, 3)
     status = np.empty(n, dtype=np.uint8)
-    nflag, nbad_type = _disc(kind, from_h, d, x, y, z, tuple(float(c) for c in centre), sinks,
-                             scalar(p, "polyk", ieos), scalar(p, "qfacdisc", ieos), cs_min * cs_min, mu, ms,
-                             state.units.temperature_coef, (dens, pres, cs, temp, status))
+    polyk, qfacdisc = scalar(p, "polyk", ieos), scalar(p, "qfacdisc", ieos)
+    nflag, nbad_type, nunclean = _disc(kind, from_h, d, x, y, z, tuple(float(c) for c in centre), sinks, polyk,
+                                       qfacdisc, cs_min * cs_min, mu, ms, state.units.temperature_coef,
+                                       (dens, pres, cs, temp, status))
     check_types(nbad_type, state)
     out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
-           "flags": flags_from_status(status, nflag, reasons)}
+           "flags": flags_from_status(status, nflag, reasons), "nothing_to_flag": nunclean == 0}
     if from_h:
         out["density"] = dens
     return out

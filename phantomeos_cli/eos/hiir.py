@@ -61,6 +61,7 @@ from .common import (
     outputs,
     per_particle,
     scalar,
+    unclean,
 )
 from .registry import EOSState, ParamSpec, register
 
@@ -123,6 +124,7 @@ def _iso_loop(from_h, ts, ms, d, t_in, polykion, polyk, mu, tcoef, o):
     dens, pres, cs, temp, status = o
     nflag = 0
     nbad_type = 0
+    nunclean = 0
     n = pres.shape[0]
     step = block_size(from_h, n)
     for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
@@ -134,13 +136,17 @@ def _iso_loop(from_h, ts, ms, d, t_in, polykion, polyk, mu, tcoef, o):
             r = density_of(i, from_h, d, dens)
             ionised = abs(t_in[i * ts] - TION) < EPSILON  # NaN compares False: neutral, as in Phantom
             ponrho = polykion if ionised else polyk
-            pres[i] = ponrho * r
-            cs[i] = np.sqrt(ponrho)
-            temp[i] = TION if ionised else (tcoef * mu[i * ms]) * ponrho
+            P = ponrho * r
+            c = np.sqrt(ponrho)
+            T = TION if ionised else (tcoef * mu[i * ms]) * ponrho
+            pres[i] = P
+            cs[i] = c
+            temp[i] = T
             st = 1 if (not ionised) & (polyk < 0.0) else 0
             status[i] = st
             nflag += st
-    return nflag, nbad_type
+            nunclean += unclean(r, st, P, c, T)
+    return nflag, nbad_type, nunclean
 
 
 @kernel
@@ -157,6 +163,7 @@ def _adiab_loop(from_h, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv,
     dens, pres, cs, temp, status = o
     nflag = 0
     nbad_type = 0
+    nunclean = 0
     cs_ion = np.sqrt(polykion)
     n = pres.shape[0]
     step = block_size(from_h, n)
@@ -188,12 +195,14 @@ def _adiab_loop(from_h, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv,
                 ponrho = np.nan
                 c = np.nan
                 t = np.nan
-            pres[i] = ponrho * r
+            P = ponrho * r
+            pres[i] = P
             cs[i] = c
             temp[i] = t
             status[i] = st
             nflag += st != 0
-    return nflag, nbad_type
+            nunclean += unclean(r, st, P, c, t + (uu - uu))  # t + (u - u) is finite iff t and u are
+    return nflag, nbad_type, nunclean
 
 
 @kernel
@@ -235,12 +244,13 @@ def hiir_isothermal(state: EOSState, p) -> dict:
     mu, ms = per_particle(p.mu, n)
     pres, cs, temp = outputs(n, 3)
     status = np.empty(n, dtype=np.uint8)
-    nflag, nbad_type = _hiir_iso(from_h, d, t_in, ts, polykion_from(state.units), scalar(p, "polyk", 21), mu, ms,
-                                 state.units.temperature_coef, (dens, pres, cs, temp, status))
+    polyk = scalar(p, "polyk", 21)
+    nflag, nbad_type, nunclean = _hiir_iso(from_h, d, t_in, ts, polykion_from(state.units), polyk, mu, ms,
+                                           state.units.temperature_coef, (dens, pres, cs, temp, status))
     check_types(nbad_type, state)
     out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
            "flags": flags_from_status(status, nflag, {ST_POLYK_NEGATIVE: FLAG_POLYK_NEGATIVE}),
-           "warnings": out_warnings}
+           "warnings": out_warnings, "nothing_to_flag": nunclean == 0}
     if from_h:
         out["density"] = dens
     return out
@@ -269,12 +279,14 @@ def hiir_adiabatic(state: EOSState, p) -> dict:
     v = state.units.unit_velocity
     pres, cs, temp = outputs(n, 3)
     status = np.empty(n, dtype=np.uint8)
-    nflag, nbad_type = _hiir_adiab(from_h, d, u, gamma, gs, mu, ms, uion, 0, derive, polykion_from(state.units),
-                                   v * v, state.units.temperature_coef, (dens, pres, cs, temp, status))
+    nflag, nbad_type, nunclean = _hiir_adiab(from_h, d, u, gamma, gs, mu, ms, uion, 0, derive,
+                                             polykion_from(state.units), v * v, state.units.temperature_coef,
+                                             (dens, pres, cs, temp, status))
     check_types(nbad_type, state)
     out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
            "flags": flags_from_status(status, nflag, {ST_GAMMA_UNSET: FLAG_GAMMA_UNSET,
-                                                      ST_U_NEGATIVE: FLAG_U_NEGATIVE})}
+                                                      ST_U_NEGATIVE: FLAG_U_NEGATIVE}),
+           "nothing_to_flag": nunclean == 0}
     if from_h:
         out["density"] = dens
     return out

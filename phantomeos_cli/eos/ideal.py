@@ -30,6 +30,7 @@ from .common import (
     outputs,
     per_particle,
     scalar,
+    unclean,
 )
 from .registry import EOSState, ParamSpec, register
 
@@ -65,6 +66,7 @@ def _loop(from_h, has_u, gs, ms, d, u, gamma, mu, polyk, tcoef, o):
     dens, pres, cs, temp, status = o
     nflag = 0
     nbad_type = 0
+    nunclean = 0
     n = pres.shape[0]
     step = block_size(from_h, n)
     for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
@@ -75,10 +77,14 @@ def _loop(from_h, has_u, gs, ms, d, u, gamma, mu, polyk, tcoef, o):
             i = b0 + j
             r = density_of(i, from_h, d, dens)
             uu = u[i] if has_u else 0.0
-            pres[i], cs[i], temp[i], st = _point(r, uu, gamma[i * gs], mu[i * ms], polyk, tcoef, has_u)
+            P, c, T, st = _point(r, uu, gamma[i * gs], mu[i * ms], polyk, tcoef, has_u)
+            pres[i] = P
+            cs[i] = c
+            temp[i] = T
             status[i] = st
             nflag += st != 0
-    return nflag, nbad_type
+            nunclean += unclean(r, st, P, c, T + (uu - uu))  # T + (u - u) is finite iff T and u are
+    return nflag, nbad_type, nunclean
 
 
 @kernel
@@ -112,11 +118,11 @@ def _ideal_model(state: EOSState, p) -> dict:
     u = np.ascontiguousarray(state.u, dtype=np.float64) if has_u else _NO_U
     pres, cs, temp = outputs(n, 3)
     status = np.empty(n, dtype=np.uint8)
-    nflag, nbad_type = _ideal(from_h, d, has_u, u, gamma, gs, mu, ms, scalar(p, "polyk", 2),
-                              state.units.temperature_coef, (dens, pres, cs, temp, status))
+    nflag, nbad_type, nunclean = _ideal(from_h, d, has_u, u, gamma, gs, mu, ms, scalar(p, "polyk", 2),
+                                        state.units.temperature_coef, (dens, pres, cs, temp, status))
     check_types(nbad_type, state)
     out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
-           "flags": flags_from_status(status, nflag, _REASONS)}
+           "flags": flags_from_status(status, nflag, _REASONS), "nothing_to_flag": nunclean == 0}
     if from_h:
         out["density"] = dens
     return out

@@ -29,6 +29,7 @@ from .common import (
     outputs,
     per_particle,
     scalar,
+    unclean,
 )
 from .registry import EOSState, register
 
@@ -49,6 +50,7 @@ def _point(kind, r, polyk, g, m, tcoef):
 def _loop(kind, from_h, gs, ms, d, polyk, gamma, mu, tcoef, o):
     dens, pres, cs, temp = o
     nbad_type = 0
+    nunclean = 0
     n = pres.shape[0]
     step = block_size(from_h, n)
     for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
@@ -58,8 +60,12 @@ def _loop(kind, from_h, gs, ms, d, polyk, gamma, mu, tcoef, o):
         for j in range(m):
             i = b0 + j
             r = density_of(i, from_h, d, dens)
-            pres[i], cs[i], temp[i] = _point(kind, r, polyk, gamma[i * gs], mu[i * ms], tcoef)
-    return nbad_type
+            P, c, T = _point(kind, r, polyk, gamma[i * gs], mu[i * ms], tcoef)
+            pres[i] = P
+            cs[i] = c
+            temp[i] = T
+            nunclean += unclean(r, 0, P, c, T)
+    return nbad_type, nunclean
 
 
 @kernel
@@ -85,9 +91,10 @@ def _evaluate(kind: int, state: EOSState, p) -> dict:
     gamma, gs = per_particle(p.gamma if kind == 4 else 1.0, n)
     mu, ms = per_particle(p.mu if kind != 11 else 1.0, n)
     pres, cs, temp = outputs(n, 3)
-    check_types(_isothermal(kind, from_h, d, scalar(p, "polyk", kind), gamma, gs, mu, ms,
-                            state.units.temperature_coef, (dens, pres, cs, temp)), state)
-    out = {"pressure": pres, "sound_speed": cs, "temperature": temp}
+    nbad_type, nunclean = _isothermal(kind, from_h, d, scalar(p, "polyk", kind), gamma, gs, mu, ms,
+                                      state.units.temperature_coef, (dens, pres, cs, temp))
+    check_types(nbad_type, state)
+    out = {"pressure": pres, "sound_speed": cs, "temperature": temp, "nothing_to_flag": nunclean == 0}
     if from_h:
         out["density"] = dens
     return out

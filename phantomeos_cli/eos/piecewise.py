@@ -37,7 +37,7 @@ import numpy as np
 from ..errors import ParameterError
 from .backend import kernel
 from .barotropic import branch, cpow
-from .common import MU, block_size, check_types, density_args, density_block, density_of, outputs, per_particle
+from .common import BLOCK, MU, check_types, density_args, density_block, density_of, outputs, per_particle, unclean
 from .registry import EOSState, ParamSpec, register
 
 # module defaults of eos_piecewise; .in option names as write_options_eos_piecewise writes them
@@ -121,25 +121,42 @@ def piecewise_setup(p, units) -> PiecewiseSetup:
 
 @kernel(inline=True)
 def _loop(from_h, ms, d, bounds, k, gam, mu, tcoef, o):
+    """Blocks of particles in phases, so that the pow calls run in a tight loop of their own and the rest
+    vectorises: (1) the piece and gamma_i - 1; (2) rho**(gamma_i - 1); (3) P/rho = K_i*that, P, cs,
+    gamma, T."""
     dens, pres, cs, gamma, temp = o
+    want_gamma = gamma.shape[0] > 0
+    bi = np.empty(BLOCK, dtype=np.int64)
+    pb = np.empty(BLOCK)
     nbad_type = 0
+    nunclean = 0
     n = pres.shape[0]
-    step = block_size(from_h, n)
-    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
-        b0 = blk * step
-        m = min(step, n - b0)
+    for blk in range((n + BLOCK - 1) // BLOCK):
+        b0 = blk * BLOCK
+        m = min(BLOCK, n - b0)
         nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            b = branch(density_of(b0 + j, from_h, d, dens), bounds)
+            bi[j] = b
+            pb[j] = gam[b] - 1.0
+        for j in range(m):
+            pb[j] = density_of(b0 + j, from_h, d, dens) ** pb[j]
         for j in range(m):
             i = b0 + j
             r = density_of(i, from_h, d, dens)
-            b = branch(r, bounds)
+            b = bi[j]
             g = gam[b]
-            ponrho = k[b] * r ** (g - 1.0)
-            pres[i] = ponrho * r
-            cs[i] = np.sqrt(g * ponrho)
-            gamma[i] = g
-            temp[i] = (tcoef * mu[i * ms]) * ponrho
-    return nbad_type
+            ponrho = k[b] * pb[j]
+            P = ponrho * r
+            c = np.sqrt(g * ponrho)
+            T = (tcoef * mu[i * ms]) * ponrho
+            pres[i] = P
+            cs[i] = c
+            if want_gamma:  # loop-invariant: gamma is written only when asked for
+                gamma[i] = g
+            temp[i] = T
+            nunclean += unclean(r, 0, P, c, T + (g - g))  # T + (g - g) is finite iff T and gamma are
+    return nbad_type, nunclean
 
 
 @kernel
@@ -163,13 +180,19 @@ def piecewise(state: EOSState, p) -> dict:
     s = piecewise_setup(p, state.units)
     n, from_h, d, dens = density_args(state)
     mu, ms = per_particle(p.mu, n)
-    pres, cs, gamma, temp = outputs(n, 4)
+    pres, cs, temp = outputs(n, 3)
+    gamma = np.empty(n if "gamma" in state.quantities else 0)  # (gamma is phantom-eos's own extra output)
     # Phantom does not check the order of the thresholds; the if/elseif chain (first strict match) is
     # what the kernel's branch() gives for any order, from the thresholds' running maximum.
     bounds = np.maximum.accumulate(np.array(s.rhocrit, dtype=np.float64))
-    check_types(_piecewise(from_h, d, bounds, np.array(s.k, dtype=np.float64), np.array(s.gamma, dtype=np.float64),
-                           mu, ms, state.units.temperature_coef, (dens, pres, cs, gamma, temp)), state)
-    out = {"pressure": pres, "sound_speed": cs, "gamma": gamma, "temperature": temp, "flags": {}}
+    nbad_type, nunclean = _piecewise(from_h, d, bounds, np.array(s.k, dtype=np.float64),
+                                     np.array(s.gamma, dtype=np.float64), mu, ms, state.units.temperature_coef,
+                                     (dens, pres, cs, gamma, temp))
+    check_types(nbad_type, state)
+    out = {"pressure": pres, "sound_speed": cs, "temperature": temp, "flags": {},
+           "nothing_to_flag": nunclean == 0}
+    if "gamma" in state.quantities:
+        out["gamma"] = gamma
     if from_h:
         out["density"] = dens
     return out

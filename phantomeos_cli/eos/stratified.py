@@ -58,6 +58,7 @@ from .common import (
     outputs,
     per_particle,
     scalar,
+    unclean,
 )
 from .registry import EOSState, ParamSpec, register
 
@@ -103,6 +104,7 @@ def _loop(from_h, istrat, ms, d, x, y, z, prm, floor, mu, tcoef, o):
     polyk, polyk2, mq, mq2, hb, alpha_z, z0 = prm
     nflag = 0
     nbad_type = 0
+    nunclean = 0
     n = pres.shape[0]
     step = block_size(from_h, n)
     for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
@@ -114,13 +116,17 @@ def _loop(from_h, istrat, ms, d, x, y, z, prm, floor, mu, tcoef, o):
             r = density_of(i, from_h, d, dens)
             cs2, r2 = _cs2(x[i], y[i], z[i], istrat, polyk, polyk2, mq, mq2, hb, alpha_z, z0)
             ponrho = floor if floor > cs2 else cs2  # case(7)'s max: NaN in cs2 stays NaN
-            pres[i] = ponrho * r
-            cs[i] = np.sqrt(ponrho)
-            temp[i] = (tcoef * mu[i * ms]) * ponrho
+            P = ponrho * r
+            c = np.sqrt(ponrho)
+            T = (tcoef * mu[i * ms]) * ponrho
+            pres[i] = P
+            cs[i] = c
+            temp[i] = T
             st = 1 if r2 == 0.0 else 0
             status[i] = st
             nflag += st
-    return nflag, nbad_type
+            nunclean += unclean(r, st, P, c, T)
+    return nflag, nbad_type, nunclean
 
 
 @kernel
@@ -151,13 +157,13 @@ def stratified(state: EOSState, p) -> dict:
     f = {k: scalar(p, k, 7) for k in ("polyk", "polyk2", "qfacdisc", "qfacdisc2", "alpha_z", "beta_z", "z0", "cs_min")}
     pres, cs, temp = outputs(n, 3)
     status = np.empty(n, dtype=np.uint8)
-    nflag, nbad_type = _stratified(from_h, d, x, y, z, 1 if int(p.istrat) == 1 else 0, f["polyk"], f["polyk2"],
-                                   f["qfacdisc"], f["qfacdisc2"], f["alpha_z"], f["beta_z"], f["z0"],
-                                   f["cs_min"] * f["cs_min"], mu, ms, state.units.temperature_coef,
-                                   (dens, pres, cs, temp, status))
+    nflag, nbad_type, nunclean = _stratified(from_h, d, x, y, z, 1 if int(p.istrat) == 1 else 0, f["polyk"],
+                                             f["polyk2"], f["qfacdisc"], f["qfacdisc2"], f["alpha_z"], f["beta_z"],
+                                             f["z0"], f["cs_min"] * f["cs_min"], mu, ms, state.units.temperature_coef,
+                                             (dens, pres, cs, temp, status))
     check_types(nbad_type, state)
     out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
-           "flags": flags_from_status(status, nflag, {ST_ON_AXIS: FLAG_ON_AXIS})}
+           "flags": flags_from_status(status, nflag, {ST_ON_AXIS: FLAG_ON_AXIS}), "nothing_to_flag": nunclean == 0}
     if from_h:
         out["density"] = dens
     return out

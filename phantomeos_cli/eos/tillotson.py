@@ -44,7 +44,17 @@ from __future__ import annotations
 import numpy as np
 
 from .backend import kernel
-from .common import block_size, check_types, density_args, density_block, density_of, flags_from_status, outputs, scalar
+from .common import (
+    block_size,
+    check_types,
+    density_args,
+    density_block,
+    density_of,
+    flags_from_status,
+    outputs,
+    scalar,
+    unclean,
+)
 from .registry import EOSState, ParamSpec, register
 
 _MATERIAL = "material-dependent Tillotson parameter"
@@ -132,6 +142,7 @@ def _loop(from_h, d, u, units, material, o):
     denom = 1.0 / (u_cv - u_iv)
     nflag = 0
     nbad_type = 0
+    nunclean = 0
     n = pres.shape[0]
     step = block_size(from_h, n)
     for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
@@ -141,11 +152,15 @@ def _loop(from_h, d, u, units, material, o):
         for j in range(m):
             i = b0 + j
             r = density_of(i, from_h, d, dens)
-            pres[i], cs[i], st = _point(r, u[i], udens, uergg, upres, uvel, rho_0, a, b, A, B, alpha, beta, u_0,
-                                        u_iv, u_cv, cs2_min, denom)
+            uu = u[i]
+            P, c, st = _point(r, uu, udens, uergg, upres, uvel, rho_0, a, b, A, B, alpha, beta, u_0, u_iv, u_cv,
+                              cs2_min, denom)
+            pres[i] = P
+            cs[i] = c
             status[i] = st
             nflag += st
-    return nflag, nbad_type
+            nunclean += unclean(r, st, P, c, uu)
+    return nflag, nbad_type, nunclean
 
 
 @kernel
@@ -168,12 +183,12 @@ def tillotson(state: EOSState, p) -> dict:
     status = np.empty(n, dtype=np.uint8)
     material = tuple(scalar(p, k, 23) for k in ("rho_0", "aparam", "bparam", "A", "B", "alpha_t", "beta_t", "u_0",
                                                  "u_iv", "u_cv"))
-    nflag, nbad_type = _tillotson(from_h, d, np.ascontiguousarray(state.u, dtype=np.float64),
-                                  (un.unit_density, un.unit_ergg, un.unit_pressure, un.unit_velocity), material,
-                                  (dens, pres, cs, status))
+    nflag, nbad_type, nunclean = _tillotson(from_h, d, np.ascontiguousarray(state.u, dtype=np.float64),
+                                            (un.unit_density, un.unit_ergg, un.unit_pressure, un.unit_velocity),
+                                            material, (dens, pres, cs, status))
     check_types(nbad_type, state)
     out = {"pressure": pres, "sound_speed": cs,
-           "flags": flags_from_status(status, nflag, {ST_RHO_ZERO: FLAG_RHO_ZERO})}
+           "flags": flags_from_status(status, nflag, {ST_RHO_ZERO: FLAG_RHO_ZERO}), "nothing_to_flag": nunclean == 0}
     if from_h:
         out["density"] = dens
     return out

@@ -40,7 +40,16 @@ import numpy as np
 from .. import constants as k
 from ..errors import ParameterError
 from .backend import kernel
-from .common import block_size, check_types, density_args, density_block, density_of, flags_from_status, outputs
+from .common import (
+    block_size,
+    check_types,
+    density_args,
+    density_block,
+    density_of,
+    flags_from_status,
+    outputs,
+    unclean,
+)
 from .registry import EOSState, ParamSpec, register
 
 
@@ -132,6 +141,7 @@ def _loop(from_h, d, mu_e, udens, upres, uvel, o):
     dens, pres, cs, temp, status = o
     nflag = 0
     nbad_type = 0
+    nunclean = 0
     n = pres.shape[0]
     step = block_size(from_h, n)
     for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
@@ -143,14 +153,17 @@ def _loop(from_h, d, mu_e, udens, upres, uvel, o):
             r = density_of(i, from_h, d, dens)
             p_cgs, c_cgs = _point_cgs(r * udens, mu_e)
             ponrho = (p_cgs / upres) / r
-            pres[i] = ponrho * r
-            cs[i] = c_cgs / uvel
+            P = ponrho * r
+            c = c_cgs / uvel
+            pres[i] = P
+            cs[i] = c
             temp[i] = 0.0  # Phantom: tempi = 0.
             overflow = (abs(p_cgs) == math.inf) & (r > 0.0)
             st = ST_RHO_ZERO if r == 0.0 else (ST_RHO_NEGATIVE if r < 0.0 else (ST_OVERFLOW if overflow else 0))
             status[i] = st
             nflag += st != 0
-    return nflag, nbad_type
+            nunclean += unclean(r, st, P, c, 0.0)
+    return nflag, nbad_type, nunclean
 
 
 @kernel
@@ -171,13 +184,13 @@ def zerotemp(state: EOSState, p) -> dict:
     n, from_h, d, dens = density_args(state)
     pres, cs, temp = outputs(n, 3)
     status = np.empty(n, dtype=np.uint8)
-    nflag, nbad_type = _zerotemp(from_h, d, float(mu_e), units.unit_density, units.unit_pressure,
-                                 units.unit_velocity, (dens, pres, cs, temp, status))
+    nflag, nbad_type, nunclean = _zerotemp(from_h, d, float(mu_e), units.unit_density, units.unit_pressure,
+                                           units.unit_velocity, (dens, pres, cs, temp, status))
     check_types(nbad_type, state)
     out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
            "flags": flags_from_status(status, nflag, {ST_RHO_ZERO: FLAG_RHO_ZERO, ST_RHO_NEGATIVE: FLAG_RHO_NEGATIVE,
                                                       ST_OVERFLOW: FLAG_OVERFLOW}),
-           "mu_e": mu_e}
+           "mu_e": mu_e, "nothing_to_flag": nunclean == 0}
     if from_h:
         out["density"] = dens
     return out
