@@ -18,8 +18,7 @@ them as oracles; they are not on the run-time path.
 """
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+from typing import Any, Callable
 
 import numba
 

@@ -25,14 +25,14 @@ from __future__ import annotations
 import importlib
 import math
 import pkgutil
-from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from ..errors import UnsupportedEOSError
 from ..units import Units
+
 
 #: every input name a model may declare
 INPUT_NAMES = ("rho", "u", "xyz", "sinks", "temperature", "tables", "composition")

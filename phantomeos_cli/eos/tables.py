@@ -13,8 +13,8 @@ import contextlib
 import contextvars
 import os
 import threading
-from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Callable, Iterable
 
 from ..errors import TableNotFoundError
 

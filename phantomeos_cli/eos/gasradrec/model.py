@@ -38,12 +38,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..common import MU, X_H, Z_METAL
-from ..registry import EOSState, ParamSpec, register
 from . import ionization as ion
 from . import kernels as K
 from .ionization import LN10
 from .kernels import MAXITER
+from ..common import MU, X_H, Z_METAL
+from ..registry import EOSState, ParamSpec, register
 
 IRECOMB = ParamSpec("irecomb", 0, "recombination energy included: 0=H2+H+He, 1=H+He, 2=He, 3=none",
                     infile_key="irecomb", kind=int, minimum=0, maximum=3)

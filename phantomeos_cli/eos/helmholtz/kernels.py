@@ -16,10 +16,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from ... import constants as K
 from ..backend import kernel
-from .physics import A1, A2, ASOLI3, B1, B2, C1, C2, D1, E1, ESQU, FORTH, KERGAVO, LIGHT2, SIONCON, THIRD
+from .physics import (A1, A2, ASOLI3, B1, B2, C1, C2, D1, E1, ESQU, FORTH, KERGAVO, LIGHT2,
+                      SIONCON, THIRD)
 
 _KB = K.kboltz
 _NA = K.avogadro

@@ -41,12 +41,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...errors import MissingInputError, ParameterError
 from .. import tables
-from ..registry import EOSState, ParamSpec, register
+from ...errors import MissingInputError, ParameterError
 from . import kernels
 from .physics import SPECIES_OPTIONS, abar_zbar, mass_fraction_sum
 from .table import HelmTable, load_phantom_table
+from ..registry import EOSState, ParamSpec, register
 
 FILENAME = "helm_data.tab"
 SUBDIR = "helmholtz"

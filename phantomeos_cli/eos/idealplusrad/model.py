@@ -54,7 +54,8 @@ from __future__ import annotations
 
 from ..common import MU
 from ..registry import EOSState, ParamSpec, register
-from .kernels import ST_CGS, ST_OK, ST_RHO_NEG, ST_RHO_ZERO, ST_U_NEG, ST_U_ZERO, ST_UNCONVERGED, evaluate  # noqa: F401
+from .kernels import (ST_CGS, ST_OK, ST_RHO_NEG, ST_RHO_ZERO, ST_U_NEG, ST_U_ZERO, ST_UNCONVERGED,  # noqa: F401
+                      evaluate)
 
 EOS_RTOL = ParamSpec("eos_rtol", 1e-15, "phantom-eos temperature solver relative tolerance (not a Phantom option; "
                      "Phantom's own eos_idealplusrad tolerance is 1e-15)", minimum=1e-16, maximum=0.1)

@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from ..backend import kernel
 
 _INT_MIN = -2147483648.0

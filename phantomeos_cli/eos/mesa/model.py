@@ -50,11 +50,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import MissingInputError, ParameterError
+from . import kernels
 from .. import tables
+from ...errors import MissingInputError, ParameterError
 from ..common import X_H, Z_METAL, sqrt_nowarn
 from ..registry import EOSState, register
-from . import kernels
 
 #: Phantom's composition grid (get_eos_constants_mesa: repeated addition of dz, dh)
 MESA_Z = (0.0, 0.02, 0.04)

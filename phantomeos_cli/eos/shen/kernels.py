@@ -15,28 +15,8 @@ import math
 import numpy as np
 
 from ..backend import kernel
-from .constants import (
-    AMU,
-    AMU_FM3,
-    BAD_RHO,
-    BAD_T,
-    C_LIGHT,
-    FM3,
-    FM3_AMU,
-    LOG_EDGE1_CGS,
-    MEV_FM3,
-    MEVTOERG,
-    MEVTOK,
-    NO_CELL,
-    OK,
-    R_EDGE1,
-    R_EDGE2,
-    R_IDEAL,
-    RLOW,
-    RUP,
-    TLOW,
-    TUP,
-)
+from .constants import (AMU, AMU_FM3, BAD_RHO, BAD_T, C_LIGHT, FM3, FM3_AMU, LOG_EDGE1_CGS, MEV_FM3, MEVTOERG,
+                        MEVTOK, NO_CELL, OK, R_EDGE1, R_EDGE2, R_IDEAL, RLOW, RUP, TLOW, TUP)
 from .constants import KB_SHEN as KB
 from .constants import MH_SHEN as MH
 

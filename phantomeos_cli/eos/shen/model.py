@@ -56,38 +56,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import MissingInputError
 from .. import tables
+from ...errors import MissingInputError
 from ..registry import EOSState, register
 from . import kernels
-from .constants import (  # noqa: F401
-    AMU,
-    AMU_FM3,
-    BAD_RHO,
-    BAD_T,
-    C_LIGHT,
-    FM3,
-    FM3_AMU,
-    FMTOCM,
-    KB_SHEN,
-    LOG_EDGE1_CGS,
-    MEV_FM3,
-    MEVTOERG,
-    MEVTOK,
-    MH_SHEN,
-    NO_CELL,
-    OK,
-    R_EDGE1,
-    R_EDGE2,
-    R_IDEAL,
-    RLOW,
-    RUP,
-    TLOW,
-    TUP,
-    YLOW,
-    YP,
-    YUP,
-)
+from .constants import (AMU, AMU_FM3, BAD_RHO, BAD_T, C_LIGHT, FM3, FM3_AMU, FMTOCM, KB_SHEN, LOG_EDGE1_CGS,  # noqa: F401
+                        MEV_FM3, MEVTOERG, MEVTOK, MH_SHEN, NO_CELL, OK, R_EDGE1, R_EDGE2, R_IDEAL, RLOW, RUP,
+                        TLOW, TUP, YLOW, YP, YUP)
 from .kernels import log10
 
 # -- Phantom's grid (eos_shen.f90); its constants are in .constants, shared with the kernel ----------

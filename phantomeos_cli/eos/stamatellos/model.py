@@ -42,8 +42,8 @@ from pathlib import Path
 import numpy as np
 
 from ... import constants
-from ...errors import MissingInputError
 from .. import tables
+from ...errors import MissingInputError
 from ..registry import EOSState, ParamSpec, register
 from . import kernels
 
