@@ -190,14 +190,17 @@ def branch(r, bounds):
 @kernel(inline=True)
 def _loop(from_h, ms, d, tables, mu, tcoef, o):
     """Blocks of particles in phases, so that the pow calls run in a tight loop of their own and the rest
-    vectorises: (1) the branch, rho/rho_ref and gamma-1 of it; (2) the power; (3) the transition
+    vectorises: (1) the branch, rho/rho_ref and gamma-1 of it, and the list of particles whose exponent is
+    not 0; (2) the power for those (x**0 = 1 for the others, exactly what pow gives); (3) the transition
     formula for the (rare) branch-1 particles; (4) P/rho = coef*power, P, cs, gamma, T, status."""
     dens, pres, cs, gamma, temp, status = o
     want_gamma = gamma.shape[0] > 0
     bounds, coef, ref, gam, log10polyk2, slope, log10rhocritT = tables
     bi = np.empty(BLOCK, dtype=np.int64)
     xb = np.empty(BLOCK)
+    eb = np.empty(BLOCK)
     pb = np.empty(BLOCK)
+    todo = np.empty(BLOCK, dtype=np.int64)
     nflag = 0
     nbad_type = 0
     nunclean = 0
@@ -207,15 +210,21 @@ def _loop(from_h, ms, d, tables, mu, tcoef, o):
         m = min(BLOCK, n - b0)
         nbad_type += density_block(from_h, d, dens, b0, m)
         ntrans = 0
+        k = 0
         for j in range(m):
             r = density_of(b0 + j, from_h, d, dens)
             b = branch(r, bounds)
             bi[j] = b
             xb[j] = r / ref[b]
-            pb[j] = gam[b] - 1.0
+            e = gam[b] - 1.0
+            eb[j] = e
+            pb[j] = 1.0  # x**0 = 1 exactly for every x but a signalling NaN: gamma = 1 branches need no pow
+            todo[k] = j
+            k += (e != 0.0) | (r != r)
             ntrans += b == 1
-        for j in range(m):  # branches 0 and 2 have exponent 0: x**0 = 1 exactly, also for inf/0/NaN
-            pb[j] = xb[j] ** pb[j]
+        for q in range(k):  # the pow calls, for the particles that need one, in a loop of their own
+            j = todo[q]
+            pb[j] = xb[j] ** eb[j]
         if ntrans:
             for j in range(m):
                 if bi[j] == 1:  # the warm-to-cold transition
@@ -237,7 +246,8 @@ def _loop(from_h, ms, d, tables, mu, tcoef, o):
             if want_gamma:  # loop-invariant: gamma is written only when asked for
                 gamma[i] = g
             temp[i] = T
-            status[i] = st
+            if st != 0:  # status is zeroed (calloc: untouched pages cost nothing)
+                status[i] = st
             nflag += st
             nunclean += unclean(r, st, P, c, T + (g - g))  # T + (g - g) is finite iff T and gamma are
     return nflag, nbad_type, nunclean
@@ -278,7 +288,7 @@ def barotropic(state: EOSState, p) -> dict:
     gam = np.array((1.0, 1.0, 1.0, float(p.gamma1), float(p.gamma2), float(p.gamma3), float(p.gamma4)))
     pres, cs, temp = outputs(n, 3)
     gamma = np.empty(n if "gamma" in state.quantities else 0)  # (gamma is phantom-eos's own extra output)
-    status = np.empty(n, dtype=np.uint8)
+    status = np.zeros(n, dtype=np.uint8)
     tables = (np.maximum.accumulate(s.thresholds()), coef, ref, gam, float(s.log10polyk2), float(s.slope),
               float(s.log10rhocritT))
     nflag, nbad_type, nunclean = _barotropic(from_h, d, tables, mu, ms, state.units.temperature_coef,

@@ -56,8 +56,9 @@ def sqrt_nowarn(x):
 # * :func:`per_particle` turns a parameter that may be per particle (mu, gamma) into an array and a
 #   stride (0: one value for all), :func:`scalar` one that may not into a float.
 #
-# The status codes the kernels return are uint8, 0 = nothing to report; each family maps its codes to
-# its flag reasons with :func:`flags_from_status`.
+# The status codes the kernels return are uint8, 0 = nothing to report, in an array made with np.zeros
+# (calloc'd pages cost nothing until written) that the kernels write only where the code is not 0; each
+# family maps its codes to its flag reasons with :func:`flags_from_status`.
 
 _NO_RHO = np.empty(0, dtype=np.float64)
 _NO_H = np.empty(0, dtype=np.float32)

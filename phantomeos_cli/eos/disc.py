@@ -60,6 +60,7 @@ def _loop(kind, from_h, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmas
     nsink = sinks.shape[0]
     expo = mq if kind == 3 else q2
     base = np.empty(BLOCK)
+    sb = np.empty(BLOCK, dtype=np.uint8)  # the block's status
     nflag = 0
     nbad_type = 0
     nunclean = 0
@@ -76,11 +77,11 @@ def _loop(kind, from_h, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmas
                 dz = z[i] - cz
                 r2 = dx * dx + dy * dy + dz * dz
                 base[j] = r2
-                status[i] = 1 if (r2 == 0.0) & qpos else 0
+                sb[j] = 1 if (r2 == 0.0) & qpos else 0
         else:
             for j in range(m):
                 base[j] = 0.0
-                status[b0 + j] = 2 if nsink == 0 else 0
+                sb[j] = 2 if nsink == 0 else 0
             for k in range(nsink):
                 sx = sinks[k, 0]
                 sy = sinks[k, 1]
@@ -92,7 +93,7 @@ def _loop(kind, from_h, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmas
                     dy = y[i] - sy
                     dz = z[i] - sz
                     r = np.sqrt(dx * dx + dy * dy + dz * dz)
-                    status[i] = 1 if r == 0.0 else status[i]
+                    sb[j] = 1 if r == 0.0 else sb[j]
                     base[j] = base[j] + sm / r
         for j in range(m):
             base[j] = base[j] ** expo
@@ -107,7 +108,9 @@ def _loop(kind, from_h, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmas
             pres[i] = P
             cs[i] = c
             temp[i] = T
-            st = status[i]
+            st = sb[j]
+            if st != 0:  # status is zeroed (calloc: untouched pages cost nothing)
+                status[i] = st
             nflag += st != 0
             nunclean += unclean(r, st, P, c, T)
     return nflag, nbad_type, nunclean
@@ -145,7 +148,7 @@ def _run(kind: int, ieos: int, state: EOSState, p, centre=(0.0, 0.0, 0.0), sinks
     sinks = np.zeros((0, 4)) if sinks is None else np.ascontiguousarray(sinks[:, :4], dtype=np.float64)
     cs_min = scalar(p, "cs_min", ieos)
     pres, cs, temp = outputs(n, 3)
-    status = np.empty(n, dtype=np.uint8)
+    status = np.zeros(n, dtype=np.uint8)
     polyk, qfacdisc = scalar(p, "polyk", ieos), scalar(p, "qfacdisc", ieos)
     nflag, nbad_type, nunclean = _disc(kind, from_h, d, x, y, z, tuple(float(c) for c in centre), sinks, polyk,
                                        qfacdisc, cs_min * cs_min, mu, ms, state.units.temperature_coef,

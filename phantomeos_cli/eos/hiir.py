@@ -143,7 +143,8 @@ def _iso_loop(from_h, ts, ms, d, t_in, polykion, polyk, mu, tcoef, o):
             cs[i] = c
             temp[i] = T
             st = 1 if (not ionised) & (polyk < 0.0) else 0
-            status[i] = st
+            if st != 0:  # status is zeroed (calloc: untouched pages cost nothing)
+                status[i] = st
             nflag += st
             nunclean += unclean(r, st, P, c, T)
     return nflag, nbad_type, nunclean
@@ -199,7 +200,8 @@ def _adiab_loop(from_h, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv,
             pres[i] = P
             cs[i] = c
             temp[i] = t
-            status[i] = st
+            if st != 0:  # status is zeroed (calloc: untouched pages cost nothing)
+                status[i] = st
             nflag += st != 0
             nunclean += unclean(r, st, P, c, t + (uu - uu))  # t + (u - u) is finite iff t and u are
     return nflag, nbad_type, nunclean
@@ -243,7 +245,7 @@ def hiir_isothermal(state: EOSState, p) -> dict:
         t_in, ts = np.ascontiguousarray(state.temperature, dtype=np.float64), 1
     mu, ms = per_particle(p.mu, n)
     pres, cs, temp = outputs(n, 3)
-    status = np.empty(n, dtype=np.uint8)
+    status = np.zeros(n, dtype=np.uint8)
     polyk = scalar(p, "polyk", 21)
     nflag, nbad_type, nunclean = _hiir_iso(from_h, d, t_in, ts, polykion_from(state.units), polyk, mu, ms,
                                            state.units.temperature_coef, (dens, pres, cs, temp, status))
@@ -278,7 +280,7 @@ def hiir_adiabatic(state: EOSState, p) -> dict:
         uion = np.full(1, float(uion_from(float(gamma[0]), state.units)))
     v = state.units.unit_velocity
     pres, cs, temp = outputs(n, 3)
-    status = np.empty(n, dtype=np.uint8)
+    status = np.zeros(n, dtype=np.uint8)
     nflag, nbad_type, nunclean = _hiir_adiab(from_h, d, u, gamma, gs, mu, ms, uion, 0, derive,
                                              polykion_from(state.units), v * v, state.units.temperature_coef,
                                              (dens, pres, cs, temp, status))

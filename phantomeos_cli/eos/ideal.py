@@ -81,7 +81,8 @@ def _loop(from_h, has_u, gs, ms, d, u, gamma, mu, polyk, tcoef, o):
             pres[i] = P
             cs[i] = c
             temp[i] = T
-            status[i] = st
+            if st != 0:  # status is zeroed (calloc: untouched pages cost nothing)
+                status[i] = st
             nflag += st != 0
             nunclean += unclean(r, st, P, c, T + (uu - uu))  # T + (u - u) is finite iff T and u are
     return nflag, nbad_type, nunclean
@@ -117,7 +118,7 @@ def _ideal_model(state: EOSState, p) -> dict:
     has_u = state.u is not None
     u = np.ascontiguousarray(state.u, dtype=np.float64) if has_u else _NO_U
     pres, cs, temp = outputs(n, 3)
-    status = np.empty(n, dtype=np.uint8)
+    status = np.zeros(n, dtype=np.uint8)
     nflag, nbad_type, nunclean = _ideal(from_h, d, has_u, u, gamma, gs, mu, ms, scalar(p, "polyk", 2),
                                         state.units.temperature_coef, (dens, pres, cs, temp, status))
     check_types(nbad_type, state)

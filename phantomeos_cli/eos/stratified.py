@@ -43,13 +43,13 @@ import numpy as np
 
 from .backend import kernel
 from .common import (
+    BLOCK,
     CS_MIN,
     MU,
     POLYK,
     POLYK2,
     QFACDISC,
     QFACDISC2,
-    block_size,
     check_types,
     density_args,
     density_block,
@@ -80,41 +80,63 @@ ST_ON_AXIS = 1
 
 
 @kernel(inline=True)
-def _cs2(x, y, z, istrat, polyk, polyk2, mq, mq2, hb, alpha_z, z0):
-    """(cs^2 before the floor, R^2): get_eos_stratified in Phantom's operation order (x**4 as
-    (x*x)*(x*x), as gfortran evaluates it); mq = -qfacdisc, mq2 = -qfacdisc2, hb = beta_z/2."""
-    r2 = x * x + y * y
-    cs2mid = polyk * r2 ** mq
-    cs2atm = polyk2 * r2 ** mq2
-    zq = z0 * r2 ** hb
-    if istrat == 1:
-        c = np.cos((_PI / 2.0) * (z / zq))
-        cs2 = cs2atm + (cs2mid - cs2atm) * (c * c) if z < zq else cs2atm
-    else:
-        m2 = cs2mid * cs2mid
-        a2 = cs2atm * cs2atm
-        switch = 0.5 * (1.0 + np.tanh((abs(z) - alpha_z * zq) / zq))
-        cs2 = (m2 * m2 + switch * (a2 * a2)) ** 0.25
-    return cs2, r2
-
-
-@kernel(inline=True)
 def _loop(from_h, istrat, ms, d, x, y, z, prm, floor, mu, tcoef, o):
+    """Blocks of particles in phases, so that the transcendental calls run in tight loops of their own and
+    the rest vectorises; get_eos_stratified's operations in Phantom's order (x**4 as (x*x)*(x*x), as
+    gfortran evaluates it; mq = -qfacdisc, mq2 = -qfacdisc2, hb = beta_z/2):
+    (1) R^2 = x^2 + y^2; (2) cs2mid = polyk R2**mq, cs2atm = polyk2 R2**mq2, zq = z0 R2**hb;
+    istrat = 1: (3) c = cos(pi/2 z/zq) where z < zq (elsewhere cs^2 = cs2atm and c is not used), (4) cs^2;
+    other istrat: (3) tanh((|z| - alpha_z zq)/zq), (4) the base of the 1/4 power, (5) its power;
+    then the floor (case(7)'s max: cs_min^2 if it is > cs^2, so NaN stays NaN), P, cs, T, status."""
     dens, pres, cs, temp, status = o
     polyk, polyk2, mq, mq2, hb, alpha_z, z0 = prm
+    r2b = np.empty(BLOCK)
+    midb = np.empty(BLOCK)
+    atmb = np.empty(BLOCK)
+    zqb = np.empty(BLOCK)
+    wb = np.empty(BLOCK)
     nflag = 0
     nbad_type = 0
     nunclean = 0
     n = pres.shape[0]
-    step = block_size(from_h, n)
-    for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
-        b0 = blk * step
-        m = min(step, n - b0)
+    for blk in range((n + BLOCK - 1) // BLOCK):
+        b0 = blk * BLOCK
+        m = min(BLOCK, n - b0)
         nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            xi = x[b0 + j]
+            yi = y[b0 + j]
+            r2b[j] = xi * xi + yi * yi
+        for j in range(m):
+            midb[j] = polyk * r2b[j] ** mq
+        for j in range(m):
+            atmb[j] = polyk2 * r2b[j] ** mq2
+        for j in range(m):
+            zqb[j] = z0 * r2b[j] ** hb
+        if istrat == 1:
+            for j in range(m):
+                zi = z[b0 + j]
+                zq = zqb[j]
+                wb[j] = np.cos((_PI / 2.0) * (zi / zq)) if zi < zq else 0.0
+            for j in range(m):
+                c = wb[j]
+                atm = atmb[j]
+                wb[j] = atm + (midb[j] - atm) * (c * c) if z[b0 + j] < zqb[j] else atm
+        else:
+            for j in range(m):
+                zq = zqb[j]
+                wb[j] = np.tanh((abs(z[b0 + j]) - alpha_z * zq) / zq)
+            for j in range(m):
+                m2 = midb[j] * midb[j]
+                a2 = atmb[j] * atmb[j]
+                switch = 0.5 * (1.0 + wb[j])
+                wb[j] = m2 * m2 + switch * (a2 * a2)
+            for j in range(m):
+                wb[j] = wb[j] ** 0.25
         for j in range(m):
             i = b0 + j
             r = density_of(i, from_h, d, dens)
-            cs2, r2 = _cs2(x[i], y[i], z[i], istrat, polyk, polyk2, mq, mq2, hb, alpha_z, z0)
+            cs2 = wb[j]
             ponrho = floor if floor > cs2 else cs2  # case(7)'s max: NaN in cs2 stays NaN
             P = ponrho * r
             c = np.sqrt(ponrho)
@@ -122,8 +144,9 @@ def _loop(from_h, istrat, ms, d, x, y, z, prm, floor, mu, tcoef, o):
             pres[i] = P
             cs[i] = c
             temp[i] = T
-            st = 1 if r2 == 0.0 else 0
-            status[i] = st
+            st = 1 if r2b[j] == 0.0 else 0
+            if st != 0:  # status is zeroed (calloc: untouched pages cost nothing)
+                status[i] = st
             nflag += st
             nunclean += unclean(r, st, P, c, T)
     return nflag, nbad_type, nunclean
@@ -156,7 +179,7 @@ def stratified(state: EOSState, p) -> dict:
     mu, ms = per_particle(p.mu, n)
     f = {k: scalar(p, k, 7) for k in ("polyk", "polyk2", "qfacdisc", "qfacdisc2", "alpha_z", "beta_z", "z0", "cs_min")}
     pres, cs, temp = outputs(n, 3)
-    status = np.empty(n, dtype=np.uint8)
+    status = np.zeros(n, dtype=np.uint8)
     nflag, nbad_type, nunclean = _stratified(from_h, d, x, y, z, 1 if int(p.istrat) == 1 else 0, f["polyk"],
                                              f["polyk2"], f["qfacdisc"], f["qfacdisc2"], f["alpha_z"], f["beta_z"],
                                              f["z0"], f["cs_min"] * f["cs_min"], mu, ms, state.units.temperature_coef,

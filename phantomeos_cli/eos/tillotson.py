@@ -157,7 +157,8 @@ def _loop(from_h, d, u, units, material, o):
                               cs2_min, denom)
             pres[i] = P
             cs[i] = c
-            status[i] = st
+            if st != 0:  # status is zeroed (calloc: untouched pages cost nothing)
+                status[i] = st
             nflag += st
             nunclean += unclean(r, st, P, c, uu)
     return nflag, nbad_type, nunclean
@@ -180,7 +181,7 @@ def tillotson(state: EOSState, p) -> dict:
     n, from_h, d, dens = density_args(state)
     un = state.units
     pres, cs = outputs(n, 2)
-    status = np.empty(n, dtype=np.uint8)
+    status = np.zeros(n, dtype=np.uint8)
     material = tuple(scalar(p, k, 23) for k in ("rho_0", "aparam", "bparam", "A", "B", "alpha_t", "beta_t", "u_0",
                                                  "u_iv", "u_cv"))
     nflag, nbad_type, nunclean = _tillotson(from_h, d, np.ascontiguousarray(state.u, dtype=np.float64),

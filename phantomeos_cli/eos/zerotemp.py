@@ -160,7 +160,8 @@ def _loop(from_h, d, mu_e, udens, upres, uvel, o):
             temp[i] = 0.0  # Phantom: tempi = 0.
             overflow = (abs(p_cgs) == math.inf) & (r > 0.0)
             st = ST_RHO_ZERO if r == 0.0 else (ST_RHO_NEGATIVE if r < 0.0 else (ST_OVERFLOW if overflow else 0))
-            status[i] = st
+            if st != 0:  # status is zeroed (calloc: untouched pages cost nothing)
+                status[i] = st
             nflag += st != 0
             nunclean += unclean(r, st, P, c, 0.0)
     return nflag, nbad_type, nunclean
@@ -183,7 +184,7 @@ def zerotemp(state: EOSState, p) -> dict:
     mu_e = mu_e_from([p[s[0]] for s in SPECIES])
     n, from_h, d, dens = density_args(state)
     pres, cs, temp = outputs(n, 3)
-    status = np.empty(n, dtype=np.uint8)
+    status = np.zeros(n, dtype=np.uint8)
     nflag, nbad_type, nunclean = _zerotemp(from_h, d, float(mu_e), units.unit_density, units.unit_pressure,
                                            units.unit_velocity, (dens, pres, cs, temp, status))
     check_types(nbad_type, state)
