@@ -9,8 +9,14 @@ import itertools
 import numpy as np
 import pytest
 
-from phantomeos_cli.api import (FLAG_NONFINITE_INPUT, FLAG_RHO_NEGATIVE, FLAG_RHO_ZERO, _nothing_to_flag, evaluate,
-                                flag_nonfinite_output)
+from phantomeos_cli.api import (
+    FLAG_NONFINITE_INPUT,
+    FLAG_RHO_NEGATIVE,
+    FLAG_RHO_ZERO,
+    _nothing_to_flag,
+    evaluate,
+    flag_nonfinite_output,
+)
 from phantomeos_cli.eos import get_model
 from phantomeos_cli.eos.registry import EOSState
 from phantomeos_cli.params import resolve
