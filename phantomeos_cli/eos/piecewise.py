@@ -19,6 +19,14 @@ where they were not given explicitly (their source is Phantom's default), and 0 
 Outputs: pressure, sound speed, temperature as Phantom returns them.  ``gamma`` is phantom-eos's own
 addition: Phantom's equationofstate computes gamma_i but does not return it (the reference gamma_out echoes
 gamma_local); ours equals Phantom's ``gamma_pwp(rho)``.
+
+The setup is plain Python, once per call.  Then one compiled pass (:func:`_piecewise`) does everything per
+particle: rho from h when the state carries h (``from_h``), the piece (strict ``<`` tests in order; NaN
+takes the last piece), P/rho = K_i rho**(gamma_i - 1) with the C library's pow (as gfortran's code calls
+it; numpy's vectorised power, which the numpy code before this kernel used, differs from it in the last bit
+for ~1% of arguments on AVX-512 machines), P, cs, gamma, T and a status code (always 0: no flags); mu may be
+per particle.  The numpy statement is the test oracle ``tests/oracles/closed_forms.py``; the tests hold the
+two bit for bit equal.
 """
 from __future__ import annotations
 
@@ -27,8 +35,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from .common import MU, temperature_from_ponrho
-from .barotropic import branch_index, cpow
+from .backend import kernel
+from .barotropic import branch, cpow
+from .common import BLOCK, MU, check_types, density_args, density_block, density_of, outputs, per_particle, unclean
 from .registry import EOSState, ParamSpec, register
 
 # module defaults of eos_piecewise; .in option names as write_options_eos_piecewise writes them
@@ -110,21 +119,80 @@ def piecewise_setup(p, units) -> PiecewiseSetup:
                           float(p0), float(p1), float(p2))
 
 
+@kernel(inline=True)
+def _loop(from_h, ms, d, bounds, k, gam, mu, tcoef, o):
+    """Blocks of particles in phases, so that the pow calls run in a tight loop of their own and the rest
+    vectorises: (1) the piece and gamma_i - 1; (2) rho**(gamma_i - 1); (3) P/rho = K_i*that, P, cs,
+    gamma, T."""
+    dens, pres, cs, gamma, temp = o
+    want_gamma = gamma.shape[0] > 0
+    bi = np.empty(BLOCK, dtype=np.int64)
+    pb = np.empty(BLOCK)
+    nbad_type = 0
+    nunclean = 0
+    n = pres.shape[0]
+    for blk in range((n + BLOCK - 1) // BLOCK):
+        b0 = blk * BLOCK
+        m = min(BLOCK, n - b0)
+        nbad_type += density_block(from_h, d, dens, b0, m)
+        for j in range(m):
+            b = branch(density_of(b0 + j, from_h, d, dens), bounds)
+            bi[j] = b
+            pb[j] = gam[b] - 1.0
+        for j in range(m):
+            pb[j] = density_of(b0 + j, from_h, d, dens) ** pb[j]
+        for j in range(m):
+            i = b0 + j
+            r = density_of(i, from_h, d, dens)
+            b = bi[j]
+            g = gam[b]
+            ponrho = k[b] * pb[j]
+            P = ponrho * r
+            c = np.sqrt(g * ponrho)
+            T = (tcoef * mu[i * ms]) * ponrho
+            pres[i] = P
+            cs[i] = c
+            if want_gamma:  # loop-invariant: gamma is written only when asked for
+                gamma[i] = g
+            temp[i] = T
+            nunclean += unclean(r, 0, P, c, T + (g - g))  # T + (g - g) is finite iff T and gamma are
+    return nbad_type, nunclean
+
+
+@kernel
+def _piecewise(from_h, d, bounds, k, gam, mu, ms, tcoef, o):
+    """Every particle in one pass (``d``: common.density_args' tuple; ``bounds``: the thresholds' running
+    maximum, see barotropic.branch; ``o``: density, P, cs, gamma, T); returns the particles of unknown type."""
+    if ms == 0:
+        if from_h:
+            return _loop(True, 0, d, bounds, k, gam, mu, tcoef, o)
+        return _loop(False, 0, d, bounds, k, gam, mu, tcoef, o)
+    if from_h:
+        return _loop(True, ms, d, bounds, k, gam, mu, tcoef, o)
+    return _loop(False, ms, d, bounds, k, gam, mu, tcoef, o)
+
+
 @register(9, "piecewise polytrope (neutron stars)", yields=("pressure", "sound_speed", "temperature", "gamma"),
           parameters=(RHOCRIT0PWP, RHOCRIT1PWP, RHOCRIT2PWP, P1PWP, GAMMA0PWP, GAMMA1PWP, GAMMA2PWP, GAMMA3PWP,
-                      EOSOPT, MU))
+                      EOSOPT, MU), from_h=True)
 def piecewise(state: EOSState, p) -> dict:
     """eos.f90 case(9): get_eos_piecewise after init_eos_piecewise."""
     s = piecewise_setup(p, state.units)
-    rho = state.rho
+    n, from_h, d, dens = density_args(state)
+    mu, ms = per_particle(p.mu, n)
+    pres, cs, temp = outputs(n, 3)
+    gamma = np.empty(n if "gamma" in state.quantities else 0)  # (gamma is phantom-eos's own extra output)
     # Phantom does not check the order of the thresholds; the if/elseif chain (first strict match) is
-    # what branch_index reproduces for any order.
-    b = branch_index(rho, np.array(s.rhocrit))
-    g = np.array(s.gamma)[b]
-    with np.errstate(all="ignore"):
-        ponrho = np.array(s.k)[b] * np.power(rho, g - 1.0)
-        cs = np.sqrt(g * ponrho)
-    out = {"ponrho": ponrho, "sound_speed": cs, "gamma": g, "flags": {}}
-    if "temperature" in state.quantities:
-        out["temperature"] = temperature_from_ponrho(ponrho, p.mu, state.units)
+    # what the kernel's branch() gives for any order, from the thresholds' running maximum.
+    bounds = np.maximum.accumulate(np.array(s.rhocrit, dtype=np.float64))
+    nbad_type, nunclean = _piecewise(from_h, d, bounds, np.array(s.k, dtype=np.float64),
+                                     np.array(s.gamma, dtype=np.float64), mu, ms, state.units.temperature_coef,
+                                     (dens, pres, cs, gamma, temp))
+    check_types(nbad_type, state)
+    out = {"pressure": pres, "sound_speed": cs, "temperature": temp, "flags": {},
+           "nothing_to_flag": nunclean == 0}
+    if "gamma" in state.quantities:
+        out["gamma"] = gamma
+    if from_h:
+        out["density"] = dens
     return out
