@@ -1,18 +1,19 @@
 """The library's front door: :func:`compute` evaluates one EOS on arrays of particles."""
 from __future__ import annotations
 
-from typing import Iterable, Mapping
-
-from numpy.typing import ArrayLike
+import os
+from collections.abc import Iterable, Mapping
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import parallel
-from .errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
 from .eos.registry import EOSModel, EOSState, get_model
+from .errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
 from .params import Params, resolve
 from .quantities import QUANTITY_DIMENSIONS, canonical_name
 from .units import Units
+
 
 class EOSResult(dict):
     """dict of output arrays (code units, T in K) with the run's bookkeeping as attributes.
@@ -80,9 +81,11 @@ def normalise_quantities(model: EOSModel, quantities: Iterable[str] | str | None
     return tuple(qs)
 
 
-def compute(ieos: int, rho: ArrayLike, *, u=None, xyz=None, sinks=None, params: Mapping | None = None,
-            units=None, quantities: Iterable[str] | None = None, temperature=None,
-            header: Mapping | None = None, infile: Mapping | None = None, tables=None,
+def compute(ieos: int, rho: ArrayLike, *, u: ArrayLike | None = None, xyz: ArrayLike | None = None,
+            sinks: ArrayLike | None = None, params: Mapping | None = None,
+            units: Mapping | Units | None = None, quantities: Iterable[str] | None = None,
+            temperature: ArrayLike | None = None,
+            header: Mapping | None = None, infile: Mapping | None = None, tables: str | os.PathLike | None = None,
             composition: Mapping | None = None, strict: bool = False,
             resolved: Params | None = None, threads: int | None = None) -> EOSResult:
     """Evaluate Phantom's ``ieos`` on N particles.
@@ -162,7 +165,8 @@ def flag_nonfinite_output(q: str) -> str:
             f"outside the range the EOS can represent)")
 
 
-def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *, extra_warnings=()) -> EOSResult:
+def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *,
+             extra_warnings: Iterable[str] = ()) -> EOSResult:
     """Run ``model`` on a validated state and package an :class:`EOSResult`: pressure from P/rho,
     the outputs asked for, and flags.  Besides the model's own flags, the same rules for every EOS:
     non-finite rho or u is flagged; rho < 0 gives NaN outputs and a flag; rho = 0 is flagged (Phantom's

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from phantomeos_cli.eos.registry import get_model
+from phantomeos_cli.io.dump import Dump
 from phantomeos_cli.params import resolve
 from phantomeos_cli.pipeline import density_from_h
-from phantomeos_cli.io.dump import Dump
 from phantomeos_cli.units import Units
 
 

@@ -2,14 +2,12 @@
 ionisation switch evaluated independently here."""
 import numpy as np
 import pytest
-
-from phantom_reference import (compare, config_units, describe, fatal_rows, have_reference, load,
-                               run_reference)
+from phantom_reference import compare, config_units, describe, fatal_rows, have_reference, load, run_reference
 
 from phantomeos_cli import compute
-from phantomeos_cli.errors import MissingInputError
 from phantomeos_cli.eos import get_model
-from phantomeos_cli.eos.hiir import (FLAG_GAMMA_UNSET, FLAG_POLYK_NEGATIVE, FLAG_U_NEGATIVE, hiir_constants)
+from phantomeos_cli.eos.hiir import FLAG_GAMMA_UNSET, FLAG_POLYK_NEGATIVE, FLAG_U_NEGATIVE, hiir_constants
+from phantomeos_cli.errors import MissingInputError
 from phantomeos_cli.units import Units
 
 # -- independent constants (cgs, Phantom's physcon values typed in again) --------------------------

@@ -12,22 +12,8 @@ import pytest
 import phantomeos_cli
 from phantomeos_cli.eos.backend import compiled_kernels
 
-# Not checked (yet): another developer is rewriting these modules (the closed-form EOS families and
-# api.py) on a concurrent branch; annotating them here would only make conflicts.  Shrink this set as
-# that work lands.
-EXEMPT_MODULES = frozenset({
-    "phantomeos_cli.api",
-    "phantomeos_cli.eos.common",
-    "phantomeos_cli.eos.isothermal",
-    "phantomeos_cli.eos.ideal",
-    "phantomeos_cli.eos.disc",
-    "phantomeos_cli.eos.stratified",
-    "phantomeos_cli.eos.barotropic",
-    "phantomeos_cli.eos.piecewise",
-    "phantomeos_cli.eos.hiir",
-    "phantomeos_cli.eos.tillotson",
-    "phantomeos_cli.eos.zerotemp",
-})
+# Modules not checked: none (every module of the package is; keep it so)
+EXEMPT_MODULES: frozenset = frozenset()
 
 SKIPPED_PARAMS = (inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD)
 

@@ -1,7 +1,6 @@
 """Closed-form EOS against Phantom's own numbers (../shared/reference), to round-off."""
 import numpy as np
 import pytest
-
 from phantom_reference import compare, describe, fatal_rows, have_reference, run_reference
 
 from phantomeos_cli.eos import get_model

@@ -3,7 +3,6 @@ import math
 
 import numpy as np
 import pytest
-
 from phantom_reference import compare, describe, have_reference, run_reference
 
 from phantomeos_cli import compute

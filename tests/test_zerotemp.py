@@ -6,14 +6,13 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-
 from oracles.zerotemp import zerotemp_cgs_numpy
 from phantom_reference import compare, describe, have_reference, run_reference
 
 from phantomeos_cli import compute
-from phantomeos_cli.errors import ParameterError
 from phantomeos_cli.eos import get_model
 from phantomeos_cli.eos import zerotemp as zt
+from phantomeos_cli.errors import ParameterError
 from phantomeos_cli.units import Units
 
 # Phantom's physcon values, typed in again

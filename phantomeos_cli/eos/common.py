@@ -2,7 +2,13 @@
 closed-form kernels share (density from h, per-particle parameters, status codes)."""
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import phantomeos_cli
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import MissingInputError, ParameterError
 from .backend import kernel
@@ -35,7 +41,7 @@ Z_METAL = ParamSpec("Z", 0.02, "metallicity (Phantom's Z_in)", infile_key="Z", m
                     aliases=("Z_in",))
 
 
-def sqrt_nowarn(x):
+def sqrt_nowarn(x: ArrayLike) -> np.ndarray:
     """sqrt giving nan for negative arguments without a RuntimeWarning (Fortran semantics)."""
     with np.errstate(invalid="ignore"):
         return np.sqrt(x)
@@ -110,7 +116,7 @@ def check_types(bad_types: int, state: EOSState) -> None:
                              f"(massoftype has {len(state.massoftype)} entries); cannot form their density")
 
 
-def per_particle(value, n: int) -> tuple:
+def per_particle(value: ArrayLike, n: int) -> tuple:
     """(array, stride) of a parameter that may be per particle: stride 0 for a single value."""
     a = np.asarray(value, dtype=np.float64)
     if a.ndim == 0 or a.size == 1:
@@ -118,7 +124,7 @@ def per_particle(value, n: int) -> tuple:
     return _native(np.broadcast_to(a, (n,))), 1
 
 
-def scalar(p, name: str, ieos: int) -> float:
+def scalar(p: phantomeos_cli.params.Params, name: str, ieos: int) -> float:
     """A parameter Phantom holds as one module value, as a float (a clear error for an array)."""
     v = p[name]
     if isinstance(v, np.ndarray) and v.size != 1:

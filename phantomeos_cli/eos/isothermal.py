@@ -14,6 +14,11 @@ particle.  The numpy statement of the same formulas is the test oracle ``tests/o
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import phantomeos_cli
+
 import numpy as np
 
 from .backend import kernel
@@ -102,14 +107,14 @@ def _evaluate(kind: int, state: EOSState, p) -> dict:
 
 @register(1, "isothermal", yields=("pressure", "sound_speed", "temperature"), parameters=(POLYK, MU), from_h=True,
           temperature_range=(2.7, 1e10))
-def isothermal(state: EOSState, p) -> dict:
+def isothermal(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
     """P/rho = polyk; cs = sqrt(polyk); T = temperature_coef mu polyk (case 1)."""
     return _evaluate(1, state, p)
 
 
 @register(4, "GR isothermal", yields=("pressure", "sound_speed", "temperature"), parameters=(POLYK, GAMMA, MU),
           from_h=True, temperature_range=(2.7, 1e13))
-def gr_isothermal(state: EOSState, p) -> dict:
+def gr_isothermal(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
     """u = polyk held constant: P/rho = (gamma-1) polyk; cs = sqrt(P/rho / (1 + polyk)) (case 4).
 
     Phantom allows this in non-GR builds too; we reproduce that formula as is."""
@@ -118,6 +123,6 @@ def gr_isothermal(state: EOSState, p) -> dict:
 
 @register(11, "isothermal with zero pressure", yields=("pressure", "sound_speed", "temperature"),
           parameters=(POLYK,), from_h=True)
-def zero_pressure(state: EOSState, p) -> dict:
+def zero_pressure(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
     """P = 0, T = 0, cs = sqrt(polyk) (case 11); negative polyk gives cs = nan as in Phantom."""
     return _evaluate(11, state, p)

@@ -32,6 +32,12 @@ Quirks reproduced on purpose:
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import phantomeos_cli
+
 import math
 from fractions import Fraction
 
@@ -80,7 +86,7 @@ FLAG_RHO_NEGATIVE = "rho < 0: (negative)^(1/3) is NaN in Phantom too (cs = 0)"
 FLAG_OVERFLOW = "rho so large that x^2 overflows: P/rho = inf, cs = inf/inf = NaN, as in Phantom"
 
 
-def mu_e_from(fractions) -> float:
+def mu_e_from(fractions: Iterable[float]) -> float:
     """eos_zerotemp_init + calc_mu_e: check sum(X) = 1 within 1e-6, then 1/sum(X Z/A) summed in order."""
     fractions = [float(f) for f in fractions]
     total = 0.0
@@ -127,7 +133,7 @@ def _zerotemp_cgs(rho_cgs, mu_e, pres, cs):
         pres[i], cs[i] = _point_cgs(rho_cgs[i], mu_e)
 
 
-def zerotemp_cgs(rho_cgs: np.ndarray, mu_e: float):
+def zerotemp_cgs(rho_cgs: np.ndarray, mu_e: float) -> tuple[np.ndarray, np.ndarray]:
     """(P [dyn/cm^2], cs [cm/s]) from the compiled kernel: bit-identical to Phantom's gfortran build."""
     rho_cgs = np.ascontiguousarray(rho_cgs, dtype=np.float64)
     pres = np.empty_like(rho_cgs)
@@ -178,7 +184,7 @@ def _zerotemp(from_h, d, mu_e, udens, upres, uvel, o):
 
 @register(25, "zero-temperature degenerate electron gas (white dwarfs)",
           yields=("pressure", "sound_speed", "temperature"), parameters=PARAMS, from_h=True)
-def zerotemp(state: EOSState, p) -> dict:
+def zerotemp(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
     """eos.f90 case(25): get_zerotemp_pressure and get_zerotemp_spsoundi in cgs, back to code units."""
     units = state.units
     mu_e = mu_e_from([p[s[0]] for s in SPECIES])
