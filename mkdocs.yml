@@ -32,7 +32,7 @@ nav:
   - Faults and hostile input: robustness.md
   - Performance:
       - Performance: performance.md
-      - Earlier bench_eos.py output: benchmarks.md
+      - Side by side with Phantom: benchmarks.md
   - CLI reference: cli.md
   - Python API: api.md
   - Developing:

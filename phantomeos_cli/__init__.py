@@ -27,6 +27,7 @@ if TYPE_CHECKING:  # for the annotations only: the package namespace stays as it
 
     import pandas as pd
 
+    from .batch import RunReport
     from .io.dump import Dump
     from .pipeline import DumpResult, LazyDumpResult
 
@@ -107,4 +108,17 @@ def add_columns(sdf: str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
     return join_result(frames, dr, quantities=qs, names=names, system=system)
 
 
-__all__ = ["compute", "read_dump", "recompute", "add_columns", "EOSResult", "PhantomEOSError", "__version__"]
+def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output: str | os.PathLike | None = None,
+                  **options: Any) -> RunReport:
+    """Every dump of a run folder (or of several folders and dump files), as ``phantom-eos recompute RUN/``:
+    resumable, in ``jobs`` worker processes or on a dask cluster (``scheduler=``), with the run's history
+    CSV.  See :func:`phantomeos_cli.batch.recompute_run` for the options; returns its ``RunReport``.
+
+        pe.recompute_run("run/", "eos/", jobs=2)
+    """
+    from .batch import recompute_run as _run
+
+    return _run(paths, output, **options)
+
+
+__all__ = ["compute", "read_dump", "recompute", "add_columns", "recompute_run", "EOSResult", "PhantomEOSError", "__version__"]

@@ -373,7 +373,7 @@ def _worker_init() -> None:
         install_unraisable_hook()
 
 
-def recompute_run(paths: Iterable[str | os.PathLike], output: str | os.PathLike | None = None, *,
+def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output: str | os.PathLike | None = None, *,
                   jobs: int | None = None, scheduler: str | None = None,
                   force: bool = False, history: bool = True, on_result: Callable[[dict], None] | None = None,
                   on_start: Callable[[int], None] | None = None, **options: Any) -> RunReport:
@@ -394,6 +394,8 @@ def recompute_run(paths: Iterable[str | os.PathLike], output: str | os.PathLike 
     fmt = options.get("fmt", "h5")
     if fmt not in SUFFIXES:
         raise ParameterError(f"--format {fmt!r}: choose h5 or phantom")
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]  # one folder or dump, not the characters of its name
     dumps, twins, folders = [], [], []
     for p in map(Path, paths):
         if p.is_dir():

@@ -343,6 +343,18 @@ class Plan:
     sinks_all: np.ndarray | None = None  # sinks for the selection's r_sinkN
 
     @property
+    def temperature_start(self) -> str | None:
+        """Where an iterative EOS starts its temperature solve, in words (the output's root attribute
+        ``temperature_start``, and ``info``); None for an EOS that takes no temperature guess."""
+        role = self.model.temperature_input
+        if role == "guess":
+            return ("the dump's stored temperature (a warm start)" if self.use_temperature
+                    else "the EOS's own first guess (a cold start: the dump stores no temperature)")
+        if role == "unused":
+            return "no guess: the solve does not depend on one (a stored temperature is not read)"
+        return None
+
+    @property
     def selection_columns(self) -> list[str]:
         """Columns read first, to decide which rows are evaluated (h and itype, and the selection's)."""
         cols = ["h"] + (["itype"] if "itype" in self.dump.source.dtypes else [])
@@ -574,7 +586,8 @@ def plan(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
         if missing:
             raise DumpReadError(f"{dump.path}: the dump has no '{missing[0]}' column; ieos={ieos} needs positions")
     sinks = dump.sink_array() if "sinks" in inputs else None  # the model decides what too few sinks means
-    use_temperature = "temperature" in inputs and dump.has("temperature")
+    # an ieos whose solution starts from no guess (model.temperature_input 'unused') reads no T column
+    use_temperature = "temperature" in inputs and dump.has("temperature") and model.temperature_input != "unused"
     dust = small_grain_dustfrac_columns(dump) if dump.is_one_fluid_dust() else []
     from .analysis.stored import STORED_QUANTITIES
 
@@ -628,6 +641,8 @@ def recompute_dump(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.D
                     index=cat("index"), infile_path=pl.infile_path, warnings=warns, mass=cat("mass"))
     if pl.selection is not None:
         dr.attrs["selection"] = pl.selection.text
+    if pl.temperature_start is not None:
+        dr.attrs["temperature_start"] = pl.temperature_start
     if pl.stored_columns:
         from .analysis import stored
 
@@ -760,6 +775,8 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
         attrs = dict(extra_attrs or {})
         if pl.selection is not None:
             attrs["selection"] = pl.selection.text
+        if pl.temperature_start is not None:
+            attrs["temperature_start"] = pl.temperature_start
         if rep:
             attrs["stored_comparison"] = to_json(rep)
         if summary_attrs is not None:

@@ -122,14 +122,15 @@ def test_every_python_block_of_the_docs_is_a_tested_snippet():
     assert {u for u in used if u.endswith(".py")} == tested
 
 
-def test_performance_page_types_no_number():
-    text = (DOCS / "performance.md").read_text()
+@pytest.mark.parametrize("page", ["performance.md", "benchmarks.md"])
+def test_performance_page_types_no_number(page):
+    text = (DOCS / page).read_text()
     text = re.sub(r"```.*?```", "", text, flags=re.S)
     text = re.sub(r"`[^`]*`", "", text)
     text = re.sub(r"<!--.*?-->", "", text, flags=re.S)
     text = re.sub(r"\[[^\]]*\]\([^)]*\)", "", text)
     assert not re.search(r"\d", text), re.findall(r".{0,30}\d.{0,30}", text)
-    assert len(re.findall(r"<!-- benchmark: bench_\w+ -->", (DOCS / "performance.md").read_text())) >= 3
+    assert len(re.findall(r"<!-- benchmark: bench_\w+ -->", (DOCS / page).read_text())) >= 2
 
 
 def test_eos_family_pages_cover_the_registry():

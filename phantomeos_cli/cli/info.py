@@ -73,3 +73,8 @@ def info(dump, infile, set_, tables, strict):
                    f"checkout / data/eos); set with --tables DIR or $PHANTOM_EOS_TABLES")
     echo(f"needs:     {', '.join(sorted(model.needs))}" + (f"; still missing: {', '.join(missing)}" if missing else ""))
     echo(f"yields:    {', '.join(sorted(model.yields))}")
+    if model.temperature_input in ("guess", "unused"):
+        start = ("the dump's stored temperature (a warm start)" if model.temperature_input == "guess" and
+                 d.has("temperature") else "the EOS's own first guess (a cold start)"
+                 if model.temperature_input == "guess" else "no guess (the solve does not depend on one)")
+        echo(f"T start:   {start}")

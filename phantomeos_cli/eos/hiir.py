@@ -224,7 +224,7 @@ def _hiir_adiab(from_h, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv,
 
 @register(21, "HII region two-temperature, isothermal (ionised iff stored T == 1e4 K)",
           needs=("temperature",), yields=("pressure", "sound_speed", "temperature"),
-          parameters=(POLYK, MU, HII_STORED_T), from_h=True, temperature_range=(2.7, 1e10))
+          parameters=(POLYK, MU, HII_STORED_T), from_h=True, temperature_range=(2.7, 1e10), temperature_input="state")
 def hiir_isothermal(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
     """eos.f90 case(21): get_eos_HIIR_iso.
 

@@ -148,6 +148,11 @@ class EOSModel:
     phantom_routine: str = ""
     #: the model forms rho from h itself, fused with the EOS (see :class:`EOSState`)
     from_h: bool = False
+    #: what a temperature input is to the model, where it takes one: 'guess' (the solver's starting
+    #: point: a dump's stored T is used, results agree within the tolerance either way), 'state' (part
+    #: of the particle's state, e.g. ionised or not), 'unused' (accepted, never read: the solution
+    #: does not start from a guess), or '' (no temperature input)
+    temperature_input: str = ""
 
     def param_names(self) -> list[str]:
         return [p.name for p in self.parameters]
@@ -172,7 +177,7 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
              description: str = "", iterative: bool = False, tolerance: float = 1e-13,
              centre: str | None = None, geometry: str | None = None, floor: str | None = None,
              tables: str = "", temperature_range: tuple | None = None, phantom_routine: str = "",
-             from_h: bool = False) -> Callable[[_ModelFunc], _ModelFunc]:
+             from_h: bool = False, temperature_input: str = "") -> Callable[[_ModelFunc], _ModelFunc]:
     """Decorator adding a model function to the registry under ``ieos``; every keyword is a field
     of :class:`EOSModel` (what the CLI, checks, plots and docs know about the EOS)."""
     if centre is not None and centre not in CENTRES:
@@ -181,6 +186,10 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
         raise ValueError(f"ieos {ieos}: geometry {geometry!r} is not one of {GEOMETRIES}")
     if floor is not None and floor not in {p.name for p in parameters}:
         raise ValueError(f"ieos {ieos}: floor {floor!r} is not one of its parameters")
+    takes_t = "temperature" in tuple(needs) + tuple(optional)
+    if (temperature_input not in ("", "guess", "state", "unused")) or (bool(temperature_input) != takes_t):
+        raise ValueError(f"ieos {ieos}: temperature_input {temperature_input!r}: one of guess, state, unused "
+                         f"where the model takes a temperature, '' where it does not")
     for n in tuple(needs) + tuple(optional):
         if n not in INPUT_NAMES:
             raise ValueError(f"unknown input name {n!r} for ieos {ieos}")
@@ -194,7 +203,8 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
         _REGISTRY[ieos] = EOSModel(ieos, name, func, frozenset(needs) | {"rho"}, frozenset(optional),
                                    frozenset(yields), tuple(parameters), description or (func.__doc__ or "").strip(),
                                    iterative, tolerance, centre, geometry, floor, tables, temperature_range,
-                                   phantom_routine or f"eos.f90: equationofstate case({ieos})", from_h)
+                                   phantom_routine or f"eos.f90: equationofstate case({ieos})", from_h,
+                                   temperature_input)
         return func
 
     return deco

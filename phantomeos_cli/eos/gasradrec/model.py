@@ -69,7 +69,7 @@ FLAG_NEGX = "negative ionisation fraction (Phantom stops: 'negative ionization f
 @register(20, "gas + radiation + recombination (HORMONE)", needs=("u",), optional=("temperature",),
           yields=("pressure", "sound_speed", "temperature", "gamma", "mu"),
           parameters=(X_H, Z_METAL, IRECOMB, MU, EOS_RTOL), iterative=True, tolerance=1e-10,
-          temperature_range=(2.7, 1e10))
+          temperature_range=(2.7, 1e10), temperature_input="guess")
 def gasradrec(state: EOSState, p: Params) -> dict:
     """eos.f90 case(20): HORMONE's gas + radiation + recombination, non-GR, do_radiation false."""
     n = state.rho.shape[0]

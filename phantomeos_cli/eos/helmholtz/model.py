@@ -121,7 +121,7 @@ def solve_temperature(table: HelmTable, rho_cgs: ArrayLike, u_cgs: ArrayLike, t_
 # flat -- strong coupling, off-table density -- 1 ulp in de/dT can move T far more)
 @register(15, "Helmholtz free energy (Timmes & Swesty 2000)", needs=("u", "temperature", "tables"),
           yields=("pressure", "sound_speed", "temperature"), parameters=PARAMS, iterative=True,
-          tolerance=1e-12, temperature_range=(1e3, 1e13))
+          tolerance=1e-12, temperature_range=(1e3, 1e13), temperature_input="guess")
 def helmholtz(state: EOSState, p: Params) -> dict:
     """ieos 15: T from u by Phantom's Newton iteration, starting from the particle's temperature."""
     if state.u is None:

@@ -86,7 +86,7 @@ def outputs_from(out: dict) -> dict:
 
 @register(12, "ideal gas plus radiation pressure", needs=("u",), optional=("temperature",),
           yields=("pressure", "sound_speed", "temperature", "gamma"), parameters=(MU, EOS_RTOL),
-          iterative=True, tolerance=1e-12, temperature_range=(2.7, 1e10))
+          iterative=True, tolerance=1e-12, temperature_range=(2.7, 1e10), temperature_input="unused")
 def idealplusrad(state: EOSState, p: Params) -> dict:
     """eos.f90 case(12): T from (rho, u) in cgs, then P, cs, gamma; back to code units as Phantom does.
     ``state.temperature`` (Phantom's temp_in, only a Newton start there) is not needed."""

@@ -1,0 +1,45 @@
+"""The README (issue 12): its first two commands are the set-up the brief asks for and what CI runs,
+its Python lines are the tested quickstart, the links it gives exist, and every speed figure it quotes
+is in a benchmark script's output under docs/perf (so no number is typed by hand)."""
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+
+
+def _blocks(lang: str) -> list[list[str]]:
+    return [b.strip("\n").splitlines() for b in re.findall(rf"^```{lang}\n(.*?)^```", README, flags=re.S | re.M)]
+
+
+def test_first_two_commands_install_in_a_venv_then_run_the_tests():
+    first = _blocks("bash")[0]
+    assert first == ["python3 -m venv .venv && . .venv/bin/activate && pip install -e '.[dev]' && "
+                     "phantom-eos recompute sample_dumps/disc_00000",
+                     "python -m pytest -q"]
+    # the install command is the getting-started page's, which tests/test_docs.py runs after the install
+    assert first[0] in (ROOT / "docs" / "getting-started.md").read_text()
+    assert (ROOT / "sample_dumps" / "disc_00000").is_file()
+    # CI runs exactly the README's test command
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert first[1] in ci
+
+
+def test_python_lines_are_the_tested_quickstart():
+    snippet = (ROOT / "docs" / "snippets" / "quickstart.py").read_text().strip().splitlines()
+    assert _blocks("python")[0] == snippet
+
+
+def test_links_point_at_files_that_exist():
+    links = re.findall(r"\]\(((?!https?:)[^)#]+)\)", README)
+    assert links
+    missing = [link for link in links if not (ROOT / link).exists()]
+    assert not missing, missing
+
+
+def test_speed_figures_come_from_benchmark_output():
+    """Every 'NN x' ratio and ns/particle figure of the README appears in a docs/perf/*.md file."""
+    perf = "\n".join(p.read_text() for p in sorted((ROOT / "docs" / "perf").glob("*.md")))
+    figures = re.findall(r"(\d+(?:\.\d+)?)\s*(?:x\b|ns)", README)
+    for fig in figures:
+        assert fig in perf, f"README quotes {fig} (x or ns) that no docs/perf/*.md holds"
