@@ -6,8 +6,9 @@
 Cases come from ``benchmarks/cases_*.py`` (each defines ``cases(n, rng) -> list[dict]``, see
 docs/DEVELOPING.md).  Timing: best of ``--repeat`` calls of :func:`phantomeos_cli.compute` on one
 core (set OMP/BLAS threads to 1).  "err" is the worst relative error of any returned quantity
-against the case's reference answer (an independent formula, or a high-precision solve);
-"Phantom ns" is Phantom's own gfortran -O3 loop from ../shared/reference/throughput.csv.
+against the case's reference answer (an independent formula, or a high-precision solve).
+No Phantom column: figures of Phantom timed in another session are not compared with (they were
+taken under other loads); benchmarks/bench_vs_phantom.py times Phantom's loop in the same run.
 """
 from __future__ import annotations
 
@@ -81,7 +82,7 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     rng = np.random.default_rng(12345)
     mods = load_case_modules()
-    hdr = f"{'case':<44} {'ieos':>4} {'N':>8} {'Mpart/s':>8} {'ns/part':>8} {'iter mean/max':>13} {'worst err':>10} {'Phantom ns':>10} {'speedup':>7}"
+    hdr = f"{'case':<44} {'ieos':>4} {'N':>8} {'Mpart/s':>8} {'ns/part':>8} {'iter mean/max':>13} {'worst err':>10}"
     print(hdr)
     print("-" * len(hdr))
     for n in args.n:
@@ -106,10 +107,8 @@ def main(argv=None) -> None:
                     it = np.asarray(res.iterations)
                     its = f"{it.mean():.2f}/{it.max()}"
                 err = worst_error(res, case.get("reference"))
-                ph = case.get("phantom_ns")
-                speed = f"{ph / ns:.1f}x" if ph else "-"
                 print(f"{case['label'][:44]:<44} {case['ieos']:>4} {npart:>8} {npart / dt / 1e6:>8.2f} {ns:>8.1f} "
-                      f"{its:>13} {err:>10.2e} {ph if ph else '-':>10} {speed:>7}")
+                      f"{its:>13} {err:>10.2e}")
                 sys.stdout.flush()
 
 

@@ -5,7 +5,7 @@ python benchmarks/bench_gasradrec.py [--n 100000] [--repeat 5] [--solvers kernel
                [--rtol 1e-6 1e-9 1e-12 1e-15]
 Prints, for cold (own guess) and warm (temp_in = converged T) starts, particles/s and ns/particle
 (median over --repeat runs of compute(); wall clock and, in brackets, this process's CPU time, which
-is less sensitive to other jobs on a shared machine), Phantom's ns/particle and the speed-up, the
+is less sensitive to other jobs on a shared machine), the
 iterations mean/max and the worst relative error in T against a bisection reference.  Also the
 one-off cost of the cold-start guess table (built once per composition and process; it is not in
 the timings, which follow a warm-up call)."""
@@ -22,7 +22,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # tests/oracles
-from cases_gasradrec import PHANTOM_NS, STAR, _inputs, refine_reference  # noqa: E402
+from cases_gasradrec import STAR, _inputs, refine_reference  # noqa: E402
 from oracles import gasradrec as oracle  # noqa: E402
 from oracles import model_replaced  # noqa: E402
 
@@ -70,8 +70,8 @@ def main(argv=None):
         t = time.perf_counter()
         build(np.array(0.7), np.array(0.28), ion.eion_for(0))
         print(f"{solver}: guess table built in {1e3 * (time.perf_counter() - t):.1f} ms (once per composition)")
-    print(f"{'solver':<6} {'start':<5} {'rtol':>7} {'Mpart/s':>8} {'ns/part (cpu)':>14} {'Phantom ns':>10} "
-          f"{'speedup':>7} {'iter mean/max':>13} {'worst T err':>11}")
+    print(f"{'solver':<6} {'start':<5} {'rtol':>7} {'Mpart/s':>8} {'ns/part (cpu)':>14} "
+          f"{'iter mean/max':>13} {'worst T err':>11}")
     for solver in a.solvers:
         for rtol in a.rtol:
             for start in ("cold", "warm"):
@@ -83,7 +83,6 @@ def main(argv=None):
                 ns, ns_cpu = wall / a.n * 1e9, cpu / a.n * 1e9
                 err = np.nanmax(np.abs(r["temperature"] / Tref - 1))
                 print(f"{solver:<6} {start:<5} {rtol:>7.0e} {a.n / wall / 1e6:>8.3f} {ns:>6.0f} ({ns_cpu:>5.0f}) "
-                      f"{PHANTOM_NS[start]:>10.0f} {PHANTOM_NS[start] / ns:>6.1f}x "
                       f"{r.iterations.mean():>8.2f}/{r.iterations.max():<4} {err:>11.2e}")
                 sys.stdout.flush()
 

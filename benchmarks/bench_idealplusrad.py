@@ -5,7 +5,7 @@ numpy oracle of the tests (tests/oracles/idealplusrad.py).
 
 Per regime and tolerance: particles/s and ns/particle of phantomeos_cli.compute (one core), mean/max
 Newton iterations, worst relative error of T and of P against a long-double solve of the same inputs
-(benchmarks/cases_idealplusrad.py).  Phantom: ~319-497 ns/particle from its own guess, ~40-90 warm.
+(benchmarks/cases_idealplusrad.py).  Phantom's loop on the same inputs: benchmarks/bench_vs_phantom.py.
 """
 from __future__ import annotations
 
@@ -77,7 +77,6 @@ def main(argv=None):
                       f"{it.mean():>7.2f}/{it.max():<5} {relerr(res['temperature'], ref['temperature'][:n]):>9.2e} "
                       f"{relerr(pres, ref['pressure'][:n]):>9.2e}")
                 sys.stdout.flush()
-    print("\nPhantom (gfortran -O3, 1e7 particles, Phantom's inputs): cold 319-497 ns/particle, warm ~40-90 ns.")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@
     python benchmarks/bench_scale.py [--n 1000000 10000000 100000000] [--ieos 2] [--dir /tmp/bigdumps]
 
 For each N: a native dump with only the columns the EOS needs (benchmarks/make_big_dump.py; kept in --dir),
-then, each in its own process, interleaved and repeated:
+then, each in its own process, interleaved and repeated (a recompute runs twice in its process: cold, paying
+the imports and the loading of the kernels from numba's cache, then warm):
 * the floor: reading the EOS's columns (np.fromfile at the records' offsets) and writing the same number of
   float64 output datasets with h5py, nothing computed;
 * `phantom-eos recompute DUMP --profile` with 1 and 2 threads: wall time, its split (read, density, EOS in
@@ -60,12 +61,16 @@ print(json.dumps({{"seconds": t, "maxrss_kb": resource.getrusage(resource.RUSAGE
 RUN = r"""
 import resource, json, sys, time
 from phantomeos_cli.cli import main
-t0 = time.perf_counter()
-try:
-    main(sys.argv[1:])
-except SystemExit as e:
-    if e.code: raise
-print(json.dumps({"seconds": time.perf_counter() - t0, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+secs = []
+for _ in range(2):  # cold (a fresh process: imports, kernels loaded from numba's cache), then warm
+    t0 = time.perf_counter()
+    try:
+        main(sys.argv[1:])
+    except SystemExit as e:
+        if e.code: raise
+    secs.append(time.perf_counter() - t0)
+print(json.dumps({"seconds": secs[0], "warm_seconds": secs[1],
+                  "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
 """
 
 
@@ -85,12 +90,19 @@ def main() -> None:
     a = ap.parse_args()
     load0 = os.getloadavg()[0]
     base, _ = _child(BASELINE.format(ieos=a.ieos))
+    # an untimed recompute of a small dump first: the first process ever to run a kernel compiles it into
+    # numba's cache (benchmarks/bench_startup.py measures that); the table is what every later run costs
+    small = make(a.dir, 10_000, a.ieos)
+    for th in (1, 2):
+        _child(RUN, "recompute", small, "-o", a.dir / "warmup.h5", "--force", "--quiet", "-j", "1", "--threads", th,
+               "--no-history")
+    (a.dir / "warmup.h5").unlink(missing_ok=True)
     rows = []
     for n in a.n:
         dump = make(a.dir, n, a.ieos)
         out = a.dir / "out.h5"
         nout = 4  # density, pressure, sound_speed, temperature
-        floor, runs = [], {1: [], 2: []}
+        floor, runs, warm = [], {1: [], 2: []}, {1: [], 2: []}
         split = {}
         for _ in range(a.repeats):
             f, _ = _child(FLOOR.format(nout=nout + 1), dump, out)
@@ -99,24 +111,29 @@ def main() -> None:
                 r, text = _child(RUN, "recompute", dump, "-o", out, "--force", "--quiet", "--profile", "-j", "1",
                                  "--threads", th, "--no-history")
                 runs[th].append((r["seconds"], r["maxrss_kb"]))
-                m = re.search(r"read ([\d.]+) s, density ([\d.]+) s, EOS ([\d.]+) s .*write ([\d.]+) s", text)
-                if m:
-                    split[th] = tuple(float(x) for x in m.groups())
+                warm[th].append(r["warm_seconds"])
+                m = re.findall(r"read ([\d.]+) s, density ([\d.]+) s, EOS ([\d.]+) s .*write ([\d.]+) s", text)
+                if m:  # the cold run's split, then the warm run's
+                    split[th] = tuple(float(x) for x in m[0]) + tuple(float(x) for x in m[-1])
         out.unlink(missing_ok=True)
         fl = statistics.median(floor)
         t1 = statistics.median(t for t, _ in runs[1])
         t2 = statistics.median(t for t, _ in runs[2])
+        w1, w2 = statistics.median(warm[1]), statistics.median(warm[2])
         peak = max(kb for th in runs for _, kb in runs[th]) - base["maxrss_kb"]
-        rows.append((n, fl, t1, t2, t1 / fl, t2 / fl, peak / 1024, split.get(1), split.get(2)))
+        rows.append((n, fl, t1, t2, w1, w2, peak / 1024, split.get(1)))
     load1 = os.getloadavg()[0]
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load {load0:.2f} -> "
             f"{load1:.2f}; ieos {a.ieos}; medians of {a.repeats} fresh processes; interpreter baseline "
             f"{base['maxrss_kb'] / 1024:.0f} MB")
-    cols = ["N", "floor s", "recompute 1 thr s", "recompute 2 thr s", "ratio 1 thr", "ratio 2 thr",
-            "peak MB above interpreter", "split 1 thr (read/density/EOS/write s)"]
+    cols = ["N", "floor s", "cold 1 thr s", "cold 2 thr s", "warm 1 thr s", "warm 2 thr s", "cold/floor 1 thr",
+            "warm/floor 1 thr", "warm 1 thr / 2 thr", "peak MB above interpreter",
+            "split 1 thr cold (read/density/EOS/write s)", "split 1 thr warm"]
     fmt_split = lambda s: "/".join(f"{x:.3f}" for x in s) if s else "-"  # noqa: E731
-    lines = [[f"{n:.0e}", f"{fl:.3f}", f"{t1:.3f}", f"{t2:.3f}", f"{r1:.2f}", f"{r2:.2f}", f"{pk:.0f}", fmt_split(s1)]
-             for n, fl, t1, t2, r1, r2, pk, s1, _ in rows]
+    lines = [[f"{n:.0e}", f"{fl:.3f}", f"{t1:.3f}", f"{t2:.3f}", f"{w1:.3f}", f"{w2:.3f}", f"{t1 / fl:.2f}",
+              f"{w1 / fl:.2f}", f"{w1 / w2:.2f}", f"{pk:.0f}", fmt_split(s1[:4] if s1 else None),
+              fmt_split(s1[4:] if s1 else None)]
+             for n, fl, t1, t2, w1, w2, pk, s1 in rows]
     if a.markdown:
         print(head + "\n")
         print("| " + " | ".join(cols) + " |")

@@ -55,6 +55,12 @@ def main() -> None:
     a = ap.parse_args()
     load0 = os.getloadavg()[0]
     dump = make(a.dir, a.n, 3)
+    # an untimed pass of each on a small dump first: the first process ever to run a kernel compiles it
+    # into numba's cache (benchmarks/bench_startup.py measures that); the table is what every later run costs
+    small = make(a.dir, 20_000, 3)
+    for what, out in (("full", a.dir / "w.h5"), ("select", a.dir / "w.h5"), ("map", a.dir / "w.png")):
+        subprocess.run([sys.executable, "-c", CHILD, what, str(small), str(out)], capture_output=True, check=True)
+        out.unlink(missing_ok=True)
     rows = []
     for what, label, out in (("full", "full recompute", a.dir / "full.h5"),
                              ("select", "--select 'R < 10'", a.dir / "sel.h5"),

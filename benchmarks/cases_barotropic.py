@@ -8,27 +8,11 @@ formulas evaluated independently in extended precision (numpy longdouble), round
 """
 from __future__ import annotations
 
-import csv
-from pathlib import Path
-
 import numpy as np
 
 from phantomeos_cli.units import Units
 
-_THROUGHPUT = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "throughput.csv"
 L = np.longdouble
-
-
-def phantom_ns(ieos: int):
-    """Phantom's median ns/particle for ieos from the quietest measurement set (None if absent)."""
-    try:
-        with open(_THROUGHPUT, newline="") as fh:
-            rows = [r for r in csv.DictReader(fh) if r["ieos"] == str(ieos) and r["kind"] == "equationofstate_loop"]
-    except OSError:
-        return None
-    if not rows:
-        return None
-    return min(float(r["ns_per_particle_median"]) for r in rows)
 
 
 def _positions(n, rng, zscale):
@@ -96,17 +80,15 @@ def _out(ponrho, gam, rho, units, mu=2.381):
 def cases(n, rng):
     out = []
     disc = Units.from_dist_mass_G1(1.496e13, 1.9891e33)
-    ns3 = phantom_ns(3)
     strat = dict(polyk=0.0025, polyk2=0.04, qfacdisc=0.5, qfacdisc2=0.25, alpha_z=3.01, beta_z=0.42, z0=0.1)
     for istrat, zscale in ((0, 0.3), (1, 0.3)):
         xyz = _positions(n, rng, zscale)
         rho = 10 ** rng.uniform(-12, -2, n)
         cs2 = _ref_stratified(xyz, istrat, **strat)
         ref = _out(cs2, L(1), rho, disc)
-        out.append({"label": f"ieos7 istrat={istrat} DISC, R=10^U(-1,2), |z|<0.3R (no Phantom timing; "
-                             f"ieos 3 takes {ns3} ns)",
+        out.append({"label": f"ieos7 istrat={istrat} DISC, R=10^U(-1,2), |z|<0.3R",
                     "ieos": 7, "kwargs": dict(rho=rho, xyz=xyz, units=disc, params=dict(strat, istrat=istrat)),
-                    "reference": ref, "phantom_ns": None})
+                    "reference": ref})
 
     cloud = Units.from_dist_mass_G1(1e16, 1.9891e33)
     polyk = (2e4 / cloud.unit_velocity) ** 2
@@ -118,13 +100,12 @@ def cases(n, rng):
         out.append({"label": f"ieos8 CLOUD rho=10^U(-22,0) g/cm^3, {label}", "ieos": 8,
                     "kwargs": dict(rho=rho, units=cloud, params=dict(polyk=polyk, polyk2=polyk2),
                                    quantities=("pressure", "sound_speed", "temperature")),
-                    "reference": _out(ponrho, gam, rho, cloud),
-                    "phantom_ns": phantom_ns(8) if polyk2 == 0 else None})
+                    "reference": _out(ponrho, gam, rho, cloud)})
 
     nsu = Units.from_dist_mass_G1(1e6, 1.9891e33)
     rho = 10 ** rng.uniform(10, 16, n) / nsu.unit_density
     ponrho, gam = _ref_piecewise(rho, nsu)
     out.append({"label": "ieos9 NS rho=10^U(10,16) g/cm^3, default parameters", "ieos": 9,
                 "kwargs": dict(rho=rho, units=nsu, quantities=("pressure", "sound_speed", "temperature")),
-                "reference": _out(ponrho, gam, rho, nsu), "phantom_ns": phantom_ns(9)})
+                "reference": _out(ponrho, gam, rho, nsu)})
     return out

@@ -18,14 +18,7 @@ if _TESTS not in sys.path:
 
 from phantomeos_cli.units import Units
 
-try:
-    from cases_closed_forms import phantom_ns
-except ImportError:  # run from elsewhere
-    def phantom_ns(ieos):
-        return None
-
 STAR = Units(6.9595e10, 1.9891e33, 1593.7103639003628)
-PHANTOM_NS = {"cold": 5383.0, "warm": 624.7}  # set3 (quietest); set1/2: cold 6037/6987, warm 915.5
 
 
 def reference_temperature(d, eint, X, Y, eion, nbis=120):
@@ -87,6 +80,5 @@ def cases(n, rng):
                     "ieos": 20,
                     "kwargs": dict(rho=rho, u=u, units=STAR, params=params, temperature=temp,
                                    quantities=("pressure", "sound_speed", "temperature", "gamma", "mu")),
-                    "reference": {"temperature": Tref},
-                    "phantom_ns": PHANTOM_NS[variant]})
+                    "reference": {"temperature": Tref}})
     return out

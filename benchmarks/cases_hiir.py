@@ -1,7 +1,6 @@
 """Benchmark cases for ieos 21, 22 (HII region two-temperature) and 25 (zero-temperature degenerate gas).
 
-Phantom has no timing for these in ../shared/reference/throughput.csv (phantom_ns = None; ieos 2, the
-closest closed form to 21/22, takes ~13 ns/particle there).  21/22 use DISC units with 30% of the
+benchmarks/bench_vs_phantom.py times Phantom's loop on them in the same run.  21/22 use DISC units with 30% of the
 particles marked ionised exactly as Phantom's H2regions marks them (T = 1e4 K, u = uIon).  25 uses STAR
 units.  Reference answers are the formulas evaluated independently in extended precision (numpy
 longdouble) from physcon constants, rounded to float64.  For ieos 25 below ~1e6 g/cm^3 Phantom's
@@ -36,7 +35,7 @@ def _case21(n, rng, disc):
            "temperature": np.where(ion, L(1e4), tc * L(mu) * ponrho).astype(float)}
     return {"label": "ieos21 DISC rho=10^U(-12,-2), 30% ionised (T=1e4), cs_neutral=0.2 km/s", "ieos": 21,
             "kwargs": dict(rho=rho, temperature=temp, units=disc, params=dict(polyk=polyk, mu=mu)),
-            "reference": ref, "phantom_ns": None}
+            "reference": ref}
 
 
 def _case22(n, rng, disc):
@@ -56,7 +55,7 @@ def _case22(n, rng, disc):
     assert abs(float(uion_l) - uion) <= 2e-16 * uion
     return {"label": "ieos22 DISC rho=10^U(-12,-2), u=10^U(-4,0), 30% ionised (u=uIon), gamma=5/3", "ieos": 22,
             "kwargs": dict(rho=rho, u=u, units=disc, params=dict(gamma=gamma, mu=mu)),
-            "reference": ref, "phantom_ns": None}
+            "reference": ref}
 
 
 def _ref25(rho, units, mu_e=2.0):
@@ -76,7 +75,7 @@ def _ref25(rho, units, mu_e=2.0):
 def _case25(n, rng, star, lo, hi, note):
     rho = 10 ** rng.uniform(lo, hi, n) / star.unit_density
     return {"label": f"ieos25 STAR rho=10^U({lo},{hi}) g/cm^3, C/O 50/50 (mu_e=2){note}", "ieos": 25,
-            "kwargs": dict(rho=rho, units=star), "reference": _ref25(rho, star), "phantom_ns": None}
+            "kwargs": dict(rho=rho, units=star), "reference": _ref25(rho, star)}
 
 
 def cases(n, rng):

@@ -20,7 +20,6 @@ from phantomeos_cli.units import Units
 STAR = Units.from_dist_mass_G1(6.9595e10, 1.9891e33)
 RG = 8.31446261815324e7
 ARAD = 7.5646e-15
-PHANTOM_NS = {"cold": 319.0, "warm": 74.93}  # set3 (quietest); set1/set2: cold 379/497, warm 38/89
 
 
 def reference_solution(rho_code, u_code, mu, units=STAR):
@@ -87,7 +86,7 @@ def cases(n, rng):
     for variant, temp in (("cold", None), ("warm", warm)):
         out.append({"label": f"ieos 12 gas+rad {variant} (Phantom's inputs, STAR)", "ieos": 12,
                     "kwargs": dict(rho=rho, u=u, units=STAR, params=params, temperature=temp),
-                    "reference": ref, "phantom_ns": PHANTOM_NS[variant]})
+                    "reference": ref})
     for name in ("gas", "transition", "radiation"):
         rho, u = regime_inputs(name, n, rng)
         out.append({"label": f"ieos 12 gas+rad {name}-dominated (STAR)" if name != "transition"

@@ -1,7 +1,7 @@
 """Benchmark cases for ieos 10 (MESA tables) on synthetic tables in Phantom's format.
 
-Phantom has no timing for ieos 10 (its tables are not in the repository; see
-../shared/reference/README.md), so ``phantom_ns`` is absent.  The tables tabulate ideal gas +
+Phantom is not timed on ieos 10 (its tables are not in the repository; see
+../shared/reference/README.md).  The tables tabulate ideal gas +
 radiation with mu = 0.6 for every (X, Z) (phantomeos_cli.testing.mesa_tables) on the default grid
 refined 2x (dlogE = 0.1, dlogV = 0.25); the reference answer is that analytic model at the same
 (rho, u), so "worst err" is the table interpolation error (~1e-4 relative; see bench_mesa.py for

@@ -42,12 +42,12 @@ def cases(n, rng):
     T_MeV = 10 ** rng.uniform(0.0, 1.7, n)
     out.append({"label": "ieos16 Shen NL3 synthetic 328x109x53 (n_B 1e-4..1 fm^-3, T 1..50 MeV)", "ieos": 16,
                 "kwargs": {"rho": nb * shen.AMU_FM3, "u": T_MeV * shen.MEVTOK, "tables": str(shen_dir())},
-                "reference": {"pressure": m16.pressure(nb, T_MeV) * shen.MEV_FM3}, "phantom_ns": None})
+                "reference": {"pressure": m16.pressure(nb, T_MeV) * shen.MEV_FM3}})
     m24 = PowerLawGas()
     rho = 10 ** rng.uniform(-22.0, -2.0, n)
     T = 10 ** rng.uniform(1.0, 3.5, n)
     u = m24.energy(rho, T)
     out.append({"label": "ieos24 Lombardi synthetic 100x200 (rho 1e-22..1e-2, T 10..3000 K)", "ieos": 24,
                 "kwargs": {"rho": rho, "u": u, "tables": str(lombardi_dir())},
-                "reference": {"temperature": T, "pressure": kb_on_mh * rho * T / m24.mu(rho)}, "phantom_ns": None})
+                "reference": {"temperature": T, "pressure": kb_on_mh * rho * T / m24.mu(rho)}})
     return out

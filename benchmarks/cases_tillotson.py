@@ -18,7 +18,6 @@ from phantomeos_cli.units import Units
 IMPACT = Units.from_dist_mass_G1(6.371315e8, 5.979e27)
 BASALT = dict(rho_0=2.7, aparam=0.5, bparam=1.5, A=2.67e11, B=2.67e11, alpha_t=5.0, beta_t=5.0, u_0=4.87e12,
               u_iv=4.72e10, u_cv=1.82e11)
-PHANTOM_NS = 55.39  # set3; set1 67.25, set2 78.16
 
 
 def reference(rho_code, u_code, units=IMPACT, m=BASALT):
@@ -53,7 +52,7 @@ def cases(n, rng):
     u_cgs = rng.uniform(0.0, 3.0, n) * 1.82e11
     rho, u = rho_cgs / IMPACT.unit_density, u_cgs / IMPACT.unit_ergg
     out = [{"label": "ieos 23 Tillotson basalt (Phantom's inputs, IMPACT)", "ieos": 23,
-            "kwargs": dict(rho=rho, u=u, units=IMPACT), "reference": reference(rho, u), "phantom_ns": PHANTOM_NS}]
+            "kwargs": dict(rho=rho, u=u, units=IMPACT), "reference": reference(rho, u)}]
     rho2 = 10 ** rng.uniform(-6, 0, n) * 2.7 / IMPACT.unit_density
     u2 = 10 ** rng.uniform(8, 14, n) / IMPACT.unit_ergg
     out.append({"label": "ieos 23 Tillotson basalt expanded (IMPACT)", "ieos": 23,

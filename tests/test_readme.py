@@ -43,3 +43,14 @@ def test_speed_figures_come_from_benchmark_output():
     figures = re.findall(r"(\d+(?:\.\d+)?)\s*(?:x\b|ns)", README)
     for fig in figures:
         assert fig in perf, f"README quotes {fig} (x or ns) that no docs/perf/*.md holds"
+
+
+def test_accuracy_figures_come_from_the_validation_page():
+    """Every e-notation figure of the README's prose (outside code blocks) is on docs/validation.md,
+    the page docs/make_validation.py generates from Phantom's numbers."""
+    prose = re.sub(r"^```.*?^```", "", README, flags=re.S | re.M)
+    figures = re.findall(r"\b\d+(?:\.\d+)?e-\d+\b", prose)
+    assert figures, "the README quotes no accuracy figure"
+    validation = (ROOT / "docs" / "validation.md").read_text()
+    for fig in figures:
+        assert re.search(rf"\| {re.escape(fig)} \|", validation), f"README's {fig} is not in docs/validation.md"

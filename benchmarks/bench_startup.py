@@ -1,0 +1,81 @@
+"""Start-up: `phantom-eos recompute` of a small sample dump in fresh processes, per ieos; prints a table.
+
+    python benchmarks/bench_startup.py [--repeats 5] [--ieos 2 12 20 3] [--markdown]
+
+A small dump costs almost nothing to compute, so the wall time of a fresh process is its start-up:
+the interpreter, the imports (numba's among them) and the loading of the EOS's compiled kernels from
+numba's cache.  For each ieos the sample star (sample_dumps/star_00000, u stored; ``--set ieos=N``, the
+disc's sample for the locally isothermal ones) is recomputed:
+
+* "first process": with an empty numba cache (NUMBA_CACHE_DIR set to a new folder), so the kernels
+  are compiled and written to it;
+* "later processes": the median and min of ``--repeats`` more runs with that cache (each loads the
+  kernels, compiles nothing): what every run after the first pays;
+* "imports only": a process that imports phantomeos_cli's command line and numba and exits.
+
+The kernel cache is numba's; see docs/DEVELOPING.md.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLES = ROOT / "sample_dumps"
+CASES = {2: ("star_00000", []), 12: ("star_00000", ["--set", "ieos=12"]), 20: ("star_00000", ["--set", "ieos=20"]),
+         3: ("disc_00000", []), 14: ("cbdisc_00000", [])}
+
+
+def _timed(cmd: list[str], env: dict) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, env=env, check=True, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--ieos", type=int, nargs="+", default=[2, 12, 20, 3, 14], choices=sorted(CASES))
+    ap.add_argument("--markdown", action="store_true")
+    a = ap.parse_args()
+    load0 = os.getloadavg()[0]
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"))
+        imports = [_timed([sys.executable, "-c", "import numba, phantomeos_cli.cli"], env) for _ in range(a.repeats)]
+        for ieos in a.ieos:
+            dump, extra = CASES[ieos]
+            env_i = dict(env, NUMBA_CACHE_DIR=str(Path(tmp) / f"numba-cache-{ieos}"))
+            cmd = [str(Path(sys.executable).parent / "phantom-eos"), "recompute", str(SAMPLES / dump), "-o",
+                   str(Path(tmp) / f"out{ieos}.h5"), "--force", "--quiet", "--no-history", "-j", "1", *extra]
+            first = _timed(cmd, env_i)
+            later = [_timed(cmd, env_i) for _ in range(a.repeats)]
+            rows.append((ieos, dump + (" " + " ".join(extra) if extra else ""), first, statistics.median(later),
+                         min(later)))
+    load1 = os.getloadavg()[0]
+    head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load {load0:.2f} -> "
+            f"{load1:.2f}; imports only (numba + the command line): median {statistics.median(imports):.2f} s, "
+            f"min {min(imports):.2f} s over {a.repeats} processes")
+    cols = ["ieos", "dump", "first process s (compiles)", "later processes s, median", "min"]
+    lines = [[str(i), d, f"{f:.2f}", f"{m:.2f}", f"{mn:.2f}"] for i, d, f, m, mn in rows]
+    if a.markdown:
+        print(head + "\n")
+        print("| " + " | ".join(cols) + " |")
+        print("|" + "---|" * len(cols))
+        for line in lines:
+            print("| " + " | ".join(line) + " |")
+    else:
+        print("# " + head)
+        for line in lines:
+            print("  ".join(f"{c:>14}" for c in line))
+
+
+if __name__ == "__main__":
+    main()
