@@ -37,7 +37,6 @@ BENCHMARKS: dict[str, tuple[str, list[str], bool, bool]] = {
     "bench_batch": ("bench_batch.py", ["--dumps", "60", "--n", "300000", "--markdown"], True, False),
     "bench_batch_small": ("bench_batch.py", ["--dumps", "60", "--sample", "star_00000", "--markdown"], True, False),
     "bench_selection": ("bench_selection.py", ["--n", "10000000", "--markdown"], True, False),
-    "bench_memory": ("bench_memory.py", ["--n", "1000000"], False, False),
     "bench_idealplusrad": ("bench_idealplusrad.py", ["--n", "1000000"], False, False),
     "bench_gasradrec": ("bench_gasradrec.py", ["--n", "100000"], False, False),
     "bench_helmholtz": ("bench_helmholtz.py", ["--no-plot"], False, False),
@@ -86,7 +85,7 @@ def run(name: str, driver: str | None) -> bool:
     head = (f"*`{shown}`, run {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(t0))} at commit `{_commit()}` "
             f"on {_cpu()} ({os.cpu_count()} cores, {platform.system()} {platform.release()}), "
             f"load average {load0[0]:.2f} before, {load1[0]:.2f} after; {time.time() - t0:.0f} s in all.*\n\n")
-    body = res.stdout.rstrip() + "\n"
+    body = res.stdout.replace(f"{ROOT}/", "").rstrip() + "\n"  # paths relative to the checkout
     if not markdown:
         body = "```text\n" + body + "```\n"
     OUT.mkdir(exist_ok=True)
