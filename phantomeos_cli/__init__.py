@@ -121,4 +121,5 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
     return _run(paths, output, **options)
 
 
-__all__ = ["compute", "read_dump", "recompute", "add_columns", "recompute_run", "EOSResult", "PhantomEOSError", "__version__"]
+__all__ = ["compute", "read_dump", "recompute", "add_columns", "recompute_run", "EOSResult", "PhantomEOSError",
+           "__version__"]

@@ -226,6 +226,10 @@ def test_physical_units_against_the_cgs_factors(run):
     assert display.time_unit(star).name == "hr" and display.time_unit(star).factor == pytest.approx(star.utime / 3600)
     day = Units(1.0e12, 1e33, 2.0e4)
     assert display.time_unit(day).name == "day" and display.time_unit(day).factor == pytest.approx(2e4 / DAY_S)
+    import unyt  # the time units are plain numbers in display._TIMES: they are unyt's
+
+    for name, _label, seconds, _threshold in display._TIMES:
+        assert seconds == float(unyt.unyt_quantity(1.0, name).to("s").value), name
     cs = display.quantity_unit("velocity", disc)
     assert cs.name == "km/s" and cs.factor == pytest.approx(disc.unit_velocity / 1e5, rel=1e-12)
     rho = display.quantity_unit("density", disc)

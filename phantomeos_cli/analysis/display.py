@@ -98,11 +98,17 @@ def time_unit(units, system: str = "physical") -> ShownUnit:
     if system == "cgs":
         return ShownUnit("s", units.utime, "s")
     ut = units.utime
-    for name, label, threshold_s in (("yr", "yr", 0.01 * _unyt_factor(1.0, "yr", "s")),
-                                     ("day", "d", 0.1 * 86400.0), ("hr", "h", 360.0)):
+    for name, label, seconds, threshold_s in _TIMES:
         if ut >= threshold_s:
-            return ShownUnit(label, _unyt_factor(ut, "s", name), name)
+            return ShownUnit(label, ut / seconds, name)
     return ShownUnit("s", ut, "s")
+
+
+#: (unyt name, label, seconds, smallest utime shown in it): plain numbers, not unyt, because every
+#: batch dump's history row needs a time unit and importing unyt (with sympy) costs about a second
+#: per process; the values are unyt's (a year of 365.25 days), which tests/test_plotting.py checks
+_TIMES = (("yr", "yr", 365.25 * 86400.0, 0.01 * 365.25 * 86400.0), ("day", "d", 86400.0, 0.1 * 86400.0),
+          ("hr", "h", 3600.0, 360.0))
 
 
 def quantity_unit(dimension: str, units, system: str = "physical") -> ShownUnit:
