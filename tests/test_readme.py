@@ -38,11 +38,14 @@ def test_links_point_at_files_that_exist():
 
 
 def test_speed_figures_come_from_benchmark_output():
-    """Every 'NN x' ratio and ns/particle figure of the README appears in a docs/perf/*.md file."""
+    """Every ratio ('4.23x'), time ('10.763 s'), ns/particle and MB figure of the README appears in a
+    docs/perf/*.md file (the benchmark scripts' output)."""
     perf = "\n".join(p.read_text() for p in sorted((ROOT / "docs" / "perf").glob("*.md")))
-    figures = re.findall(r"(\d+(?:\.\d+)?)\s*(?:x\b|ns)", README)
-    for fig in figures:
-        assert fig in perf, f"README quotes {fig} (x or ns) that no docs/perf/*.md holds"
+    figures = re.findall(r"(\d+\.\d+|\d+)(?:x\b|\s*ns\b|\s*MB\b|\s+s\b)", README)
+    assert len(figures) >= 10, figures
+    for fig in figures:  # as a whole number: 1.6 is not 1.63
+        assert re.search(rf"(?<![\d.]){re.escape(fig)}(?![\d])", perf), \
+            f"README quotes {fig} that no docs/perf/*.md holds"
 
 
 def test_accuracy_figures_come_from_the_validation_page():
