@@ -26,6 +26,12 @@ DEPARTURE = re.compile(r"deliberate|deviation|differ|unlike Phantom|not as Phant
                        r"Phantom's .* is not", re.I)
 
 
+#: the registry's temperature_input, in words (family pages)
+_T_INPUT = {"guess": "the starting guess of the solve: a dump's stored T when it has one (output attribute "
+                     "`temperature_start` says which)",
+            "state": "part of the particle's state (read from the dump)",
+            "unused": "not needed: the solve starts from its own guess, so a stored T is not read"}
+
 def _src(spec) -> str:
     parts = []
     if spec.infile_key:
@@ -143,6 +149,8 @@ def family_page(name: str, models) -> str:
         if m.temperature_range:
             lo, hi = m.temperature_range
             lines.append(f"| plausible T (`check`) | {lo:g} .. {hi:g} K |")
+        if m.temperature_input:
+            lines.append(f"| a temperature input is | {_T_INPUT[m.temperature_input]} |")
         lines.append(f"| model function | `{m.func.__module__}.{m.func.__name__}` |")
         lines += ["", "### Parameters", ""] + parameter_table(m) + [""]
         doc = inspect.getdoc(m.func) or ""
