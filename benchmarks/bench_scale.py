@@ -31,6 +31,7 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 from make_big_dump import make  # noqa: E402
+from report import print_table  # noqa: E402
 
 PY = sys.executable
 
@@ -134,17 +135,7 @@ def main() -> None:
               f"{w1 / fl:.2f}", f"{w1 / w2:.2f}", f"{pk:.0f}", fmt_split(s1[:4] if s1 else None),
               fmt_split(s1[4:] if s1 else None)]
              for n, fl, t1, t2, w1, w2, pk, s1 in rows]
-    if a.markdown:
-        print(head + "\n")
-        print("| " + " | ".join(cols) + " |")
-        print("|" + "---|" * len(cols))
-        for line in lines:
-            print("| " + " | ".join(line) + " |")
-    else:
-        print("# " + head)
-        print("  ".join(f"{c:>14}" for c in cols))
-        for line in lines:
-            print("  ".join(f"{c:>14}" for c in line))
+    print_table(head, cols, lines, a.markdown)
 
 
 if __name__ == "__main__":

@@ -28,6 +28,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from report import print_table  # noqa: E402
+
 SAMPLES = ROOT / "sample_dumps"
 CASES = {2: ("star_00000", []), 12: ("star_00000", ["--set", "ieos=12"]), 20: ("star_00000", ["--set", "ieos=20"]),
          3: ("disc_00000", []), 14: ("cbdisc_00000", [])}
@@ -65,16 +68,7 @@ def main() -> None:
             f"min {min(imports):.2f} s over {a.repeats} processes")
     cols = ["ieos", "dump", "first process s (compiles)", "later processes s, median", "min"]
     lines = [[str(i), d, f"{f:.2f}", f"{m:.2f}", f"{mn:.2f}"] for i, d, f, m, mn in rows]
-    if a.markdown:
-        print(head + "\n")
-        print("| " + " | ".join(cols) + " |")
-        print("|" + "---|" * len(cols))
-        for line in lines:
-            print("| " + " | ".join(line) + " |")
-    else:
-        print("# " + head)
-        for line in lines:
-            print("  ".join(f"{c:>14}" for c in line))
+    print_table(head, cols, lines, a.markdown)
 
 
 if __name__ == "__main__":

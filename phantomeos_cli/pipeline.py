@@ -344,15 +344,8 @@ class Plan:
 
     @property
     def temperature_start(self) -> str | None:
-        """Where an iterative EOS starts its temperature solve, in words (the output's root attribute
-        ``temperature_start``, and ``info``); None for an EOS that takes no temperature guess."""
-        role = self.model.temperature_input
-        if role == "guess":
-            return ("the dump's stored temperature (a warm start)" if self.use_temperature
-                    else "the EOS's own first guess (a cold start: the dump stores no temperature)")
-        if role == "unused":
-            return "no guess: the solve does not depend on one (a stored temperature is not read)"
-        return None
+        """Where an iterative EOS starts its temperature solve (:func:`temperature_start`)."""
+        return temperature_start(self.model, self.use_temperature)
 
     @property
     def selection_columns(self) -> list[str]:
@@ -516,6 +509,19 @@ def _reflag(res: EOSResult, reason: str, mask: np.ndarray) -> None:
     res.density = np.where(mask, np.nan, res.density)
     res.flag_masks = {k: m for k, m in masks.items() if m.any()}
     res.flags = {k: int(np.count_nonzero(m)) for k, m in res.flag_masks.items()}
+
+
+def temperature_start(model: EOSModel, stored: bool) -> str | None:
+    """Where ``model``'s temperature solve starts, in words, given whether the dump's stored T is read
+    (the output's root attribute ``temperature_start``, and ``info``'s "T start" line); None for an EOS
+    that takes no temperature guess (registry ``temperature_input``)."""
+    role = model.temperature_input
+    if role == "guess":
+        return ("the dump's stored temperature (a warm start)" if stored
+                else "the EOS's own first guess (a cold start: the dump stores no temperature)")
+    if role == "unused":
+        return "no guess: the solve does not depend on one (a stored temperature is not read)"
+    return None
 
 
 def plan(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame], *,

@@ -21,7 +21,7 @@ def info(dump, infile, set_, tables, strict):
     from ..io.infile import infile_for_dump, read_infile
     from ..io.read import read_dump
     from ..params import parse_set_options, resolve
-    from ..pipeline import decide_ieos, gas_mask
+    from ..pipeline import decide_ieos, gas_mask, temperature_start
 
     d = read_dump(dump)
     overrides = parse_set_options(set_)
@@ -73,8 +73,6 @@ def info(dump, infile, set_, tables, strict):
                    f"checkout / data/eos); set with --tables DIR or $PHANTOM_EOS_TABLES")
     echo(f"needs:     {', '.join(sorted(model.needs))}" + (f"; still missing: {', '.join(missing)}" if missing else ""))
     echo(f"yields:    {', '.join(sorted(model.yields))}")
-    if model.temperature_input in ("guess", "unused"):
-        start = ("the dump's stored temperature (a warm start)" if model.temperature_input == "guess" and
-                 d.has("temperature") else "the EOS's own first guess (a cold start)"
-                 if model.temperature_input == "guess" else "no guess (the solve does not depend on one)")
+    start = temperature_start(model, d.has("temperature"))
+    if start is not None:
         echo(f"T start:   {start}")

@@ -1,0 +1,20 @@
+"""Printing a benchmark's table: Markdown (``--markdown``, what docs/perf holds) or aligned text."""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+def print_table(head: str, cols: Sequence[str], lines: Sequence[Sequence[str]], markdown: bool,
+                width: int = 14) -> None:
+    """``head``: the line saying when, where and under what load; ``lines``: rows of formatted cells."""
+    if markdown:
+        print(head + "\n")
+        print("| " + " | ".join(cols) + " |")
+        print("|" + "---|" * len(cols))
+        for line in lines:
+            print("| " + " | ".join(line) + " |")
+    else:
+        print("# " + head)
+        print("  ".join(f"{c:>{width}}" for c in cols))
+        for line in lines:
+            print("  ".join(f"{c:>{width}}" for c in line))
