@@ -260,8 +260,13 @@ def _history_from_output(out: Path, fmt: str) -> dict | None:
 
 def summary_line(s: DumpSummary) -> str:
     """One line per dump: name, ieos, particles, output, temperature range."""
-    left = f" of {s.n_rows} (the others are not gas, or have h <= 0)" if s.n_rows != s.n else ""
-    parts = [f"{s.dump.name}: ieos {s.ieos} ({s.eos_name}), {s.n}{left} particles -> {s.out}"]
+    if s.selection is not None:
+        which = f"{s.n} of {s.n_rows} particles (selected by {s.selection!r}, gas with h > 0)"
+    elif s.n_rows != s.n:
+        which = f"{s.n} of {s.n_rows} particles (the others are not gas, or have h <= 0)"
+    else:
+        which = f"{s.n} particles"
+    parts = [f"{s.dump.name}: ieos {s.ieos} ({s.eos_name}), {which} -> {s.out}"]
     t = s.stats.get("temperature")
     if t is not None and t.n_finite:
         parts.append(f"T {t.min:.4g}..{t.max:.4g} K")

@@ -681,6 +681,7 @@ class DumpSummary:
     params: Params
     units: object = None  # the dump's Units
     tags: dict = field(default_factory=dict)  # --format phantom: {quantity: array tag written}
+    selection: str | None = None  # the --select/--box expression, if one was given
 
     @property
     def particles_per_second(self) -> float:
@@ -777,7 +778,8 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
         summary = DumpSummary(dump=d.path, out=target, ieos=pl.ieos, eos_name=pl.model.name, n_rows=d.n_rows, n=n,
                               flags=flags, flag_ranges=ranges, warnings=warns, stored=rep, stats=acc, seconds=secs,
                               time=float(d.header.get("time", np.nan)), params=pl.params, units=d.units,
-                              tags=getattr(writer, "tags", {}))
+                              tags=getattr(writer, "tags", {}),
+                              selection=pl.selection.text if pl.selection is not None else None)
         attrs = dict(extra_attrs or {})
         if pl.selection is not None:
             attrs["selection"] = pl.selection.text

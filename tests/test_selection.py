@@ -154,6 +154,8 @@ def test_cli_select_and_box(tmp_path):
     with h5py.File(tmp_path / "disc_00000.eos.h5", "r") as f:
         x = f["index"][()]
         assert 0 < x.size < 3000 and "R < 10 au" in f.attrs["selection"] and "<= x <" in f.attrs["selection"]
+    line = [ln for ln in res.output.splitlines() if ln.startswith("disc_00000:")]
+    assert len(line) == 1 and f"{x.size} of 3000 particles (selected by" in line[0] and "R < 10 au" in line[0]
     bad = CliRunner().invoke(cli, ["recompute", str(tmp_path / "disc_00000"), "--select", "open('x')"])
     assert bad.exit_code != 0 and "not allowed" in bad.output and len(bad.output.strip().splitlines()) == 1
 
