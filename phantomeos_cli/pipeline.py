@@ -19,7 +19,7 @@ import os
 import re
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -849,3 +849,26 @@ class LazyDumpResult(Mapping):
     @property
     def index(self) -> np.ndarray:
         return self._ensure().index
+
+    def evaluated(self) -> DumpResult:
+        """Every quantity, those not asked for yet computed together in one more pass: a
+        :class:`DumpResult` (whose ``result`` holds the quantities in the plan's order)."""
+        missing = tuple(q for q in self._plan.quantities if q not in self._values)
+        if missing:
+            dr = recompute_dump(self._plan.dump, quantities=missing, **self._plan_kw)
+            self.evaluations.append(missing)
+            self._values.update(dr.result)
+            self._last = dr
+        dr = self._ensure()
+        res = dr.result
+        full = EOSResult({q: self._values[q] for q in self._plan.quantities})
+        full.__dict__.update(res.__dict__)  # ieos, units, params, flags, ... of the last pass
+        return replace(dr, result=full)
+
+    def to_frame(self, **kwargs: Any) -> pd.DataFrame:
+        """:meth:`DumpResult.to_frame` of :meth:`evaluated` (computes what is not computed yet)."""
+        return self.evaluated().to_frame(**kwargs)
+
+    def with_units(self, system: str = "cgs") -> dict:
+        """:meth:`DumpResult.with_units` of :meth:`evaluated` (computes what is not computed yet)."""
+        return self.evaluated().with_units(system=system)

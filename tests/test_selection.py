@@ -191,6 +191,24 @@ def test_lazy_quantities_compute_only_what_is_asked(monkeypatch):
     assert lazy.evaluations == [("temperature",), ("pressure",)]
 
 
+def test_lazy_result_to_frame_and_with_units_compute_the_rest_once():
+    import pandas as pd
+
+    import phantomeos_cli as pe
+
+    lazy = pe.recompute(SAMPLES / "disc_00000", lazy=True)
+    lazy["temperature"]
+    frame = lazy.to_frame()
+    rest = tuple(q for q in lazy if q != "temperature")
+    assert lazy.evaluations == [("temperature",), rest]  # the rest in one pass
+    full = pe.recompute(SAMPLES / "disc_00000")
+    pd.testing.assert_frame_equal(frame, full.to_frame())
+    lazy.to_frame()
+    assert len(lazy.evaluations) == 2  # nothing left to compute
+    P = lazy.with_units()["pressure"]
+    np.testing.assert_array_equal(P.to("dyn/cm**2").value, full.with_units()["pressure"].to("dyn/cm**2").value)
+
+
 def test_lazy_iterative_eos_computes_its_outputs_together(tmp_path):
     from phantom_reference import DUMPS
 
