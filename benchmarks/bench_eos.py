@@ -21,6 +21,7 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+os.environ.setdefault("PHANTOM_EOS_THREADS", "1")  # compute() on one thread, as the table says
 
 import numpy as np  # noqa: E402
 
