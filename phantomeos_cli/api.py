@@ -96,9 +96,9 @@ def compute(ieos: int, rho: ArrayLike, *, u: ArrayLike | None = None, xyz: Array
     temperature: (N,) initial guess for iterative EOS or state temperature (ieos 16, 21), K.
     Returns an :class:`EOSResult` with the requested ``quantities`` (default: all the model yields):
     pressure, sound_speed in code units, temperature in K, gamma, mu.  ``threads``: particles are
-    split over this many threads (default: :func:`phantomeos_cli.parallel.compute_threads`: every core
-    for an iterative or tabulated EOS, one for a closed form, whose kernel costs less per particle than
-    the split and merge); results are identical for any count.
+    split over this many threads (default: :func:`phantomeos_cli.parallel.compute_threads`: every core,
+    except for the few-ns kernels the registry marks ``thread_split=False``, whose split and merge cost
+    more than the kernel); results are identical for any count.
     """
     model = get_model(ieos)  # refuses 3.7, NaN, text
     units = Units.from_mapping(units)
@@ -140,7 +140,7 @@ def compute(ieos: int, rho: ArrayLike, *, u: ArrayLike | None = None, xyz: Array
         state.extra["composition"] = dict(composition)
     _check_needs(model, state)
     extra_warnings = list(p.warnings) if own else []
-    nthreads = parallel.compute_threads(threads, model.iterative or model.needs_tables)
+    nthreads = parallel.compute_threads(threads, model.thread_split)
     if nthreads > 1 and n >= 2 * parallel.MIN_SPLIT:
         ranges = parallel.split_range(n, nthreads)
         parts = parallel.map_ordered(lambda r: evaluate(model, state_slice(state, *r), params_slice(p, n, *r), qs),

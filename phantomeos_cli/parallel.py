@@ -46,14 +46,14 @@ def thread_count(threads: int | None = None) -> int:
     return threads
 
 
-def compute_threads(threads: int | None, expensive: bool) -> int:
+def compute_threads(threads: int | None, split_pays: bool) -> int:
     """Threads for one ``compute()`` call: ``threads`` or ``$PHANTOM_EOS_THREADS`` when given, else every
-    core for an expensive EOS (iterative or tabulated) and 1 for a closed form.  Splitting a closed
-    form's call does not pay: its kernel costs 2 to 40 ns per particle, and the split, the thread
-    hand-off and the concatenation of every output cost as much or more (benchmarks/bench_vs_phantom.py,
-    column 'ours 2 thr': ieos 2 three times slower on two threads, ieos 20 nearly twice as fast).
-    A dump's streamed recompute runs whole chunks on the threads instead, which pays for every EOS."""
-    if threads is None and not os.environ.get(ENV_VAR, "").strip() and not expensive:
+    core, except 1 where splitting does not pay (the registry's ``thread_split``: kernels of a few ns
+    per particle, memory-bound, whose split, thread hand-off and concatenation of every output cost
+    more than the kernel; benchmarks/bench_vs_phantom.py, column 'ours 2 thr': ieos 2 three times
+    slower on two threads, ieos 20 nearly twice as fast).  A dump's streamed recompute runs whole
+    chunks on the threads instead."""
+    if threads is None and not os.environ.get(ENV_VAR, "").strip() and not split_pays:
         return 1
     return thread_count(threads)
 

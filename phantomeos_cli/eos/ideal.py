@@ -135,7 +135,7 @@ def _ideal_model(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
 
 
 _KW = dict(optional=("u",), yields=("pressure", "sound_speed", "temperature"), parameters=(GAMMA, _POLYK_OPT, MU),
-           from_h=True, temperature_range=(2.7, 1e10))
+           from_h=True, temperature_range=(2.7, 1e10), thread_split=False)
 ideal_gas = register(2, "ideal gas (adiabatic) / polytrope", **_KW)(_ideal_model)
 
 

@@ -153,6 +153,10 @@ class EOSModel:
     #: of the particle's state, e.g. ionised or not), 'unused' (accepted, never read: the solution
     #: does not start from a guess), or '' (no temperature input)
     temperature_input: str = ""
+    #: whether one compute() call is worth splitting over threads: False for the kernels that cost a
+    #: few ns per particle (memory-bound), where the split, the hand-off and the concatenation of every
+    #: output cost more than the kernel (benchmarks/bench_vs_phantom.py, column 'ours 2 thr')
+    thread_split: bool = True
 
     def param_names(self) -> list[str]:
         return [p.name for p in self.parameters]
@@ -177,7 +181,8 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
              description: str = "", iterative: bool = False, tolerance: float = 1e-13,
              centre: str | None = None, geometry: str | None = None, floor: str | None = None,
              tables: str = "", temperature_range: tuple | None = None, phantom_routine: str = "",
-             from_h: bool = False, temperature_input: str = "") -> Callable[[_ModelFunc], _ModelFunc]:
+             from_h: bool = False, temperature_input: str = "",
+             thread_split: bool = True) -> Callable[[_ModelFunc], _ModelFunc]:
     """Decorator adding a model function to the registry under ``ieos``; every keyword is a field
     of :class:`EOSModel` (what the CLI, checks, plots and docs know about the EOS)."""
     if centre is not None and centre not in CENTRES:
@@ -204,7 +209,7 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
                                    frozenset(yields), tuple(parameters), description or (func.__doc__ or "").strip(),
                                    iterative, tolerance, centre, geometry, floor, tables, temperature_range,
                                    phantom_routine or f"eos.f90: equationofstate case({ieos})", from_h,
-                                   temperature_input)
+                                   temperature_input, thread_split)
         return func
 
     return deco
