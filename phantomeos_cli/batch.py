@@ -23,6 +23,7 @@
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import io
@@ -32,7 +33,7 @@ import os
 import re
 import signal
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -477,12 +478,14 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
     old = _install_handlers()
     try:
         if scheduler:
-            _run_dask(tasks, scheduler, take)
+            with _main_not_reimported():
+                _run_dask(tasks, scheduler, take)
         elif nworkers == 1:
             for t in tasks:
                 take(process_dump(t))
         else:
-            _run_processes(tasks, nworkers, take)
+            with _main_not_reimported():
+                _run_processes(tasks, nworkers, take)
     except Interrupted as exc:
         report.interrupted = exc.signame
     finally:
@@ -517,6 +520,31 @@ def _restore_handlers(old) -> None:
     if old:
         for s, h in old.items():
             signal.signal(s, h)
+
+
+@contextlib.contextmanager
+def _main_not_reimported() -> Iterator[None]:
+    """While worker processes start, hide where the caller's ``__main__`` came from.
+
+    multiprocessing's forkserver and spawn workers (ours, and dask's) import the parent's main
+    module first, so a script that calls :func:`recompute_run` without ``if __name__ ==
+    "__main__":`` would run again in every worker, and code read from stdin cannot be imported at
+    all: either way each worker died and every dump failed.  The workers need nothing from that
+    module (their tasks are this module's functions), so they are told there is none to import."""
+    import sys
+
+    main = sys.modules.get("__main__")
+    if main is None:
+        yield
+        return
+    saved = {k: main.__dict__[k] for k in ("__file__", "__spec__") if k in main.__dict__}
+    main.__dict__.pop("__file__", None)
+    main.__spec__ = None
+    try:
+        yield
+    finally:
+        main.__dict__.pop("__spec__", None)
+        main.__dict__.update(saved)
 
 
 def _run_processes(tasks: list, nworkers: int, take: Callable) -> None:

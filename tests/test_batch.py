@@ -249,3 +249,26 @@ def test_history_plot_from_the_run_summary_equals_recomputing(tmp_path):
     res = CliRunner().invoke(cli, ["plot", str(run / HISTORY_NAME), "--kind", "history", "-o", str(tmp_path / "h.png"),
                                    "--size", "300x240", "--dpi", "50"])
     assert res.exit_code == 0 and "[hr]" in res.output
+
+
+def test_recompute_run_from_an_unguarded_script_and_from_stdin(tmp_path):
+    """Worker processes import the caller's __main__ unless told not to: a script calling recompute_run
+    without `if __name__ == "__main__":` (or code read from stdin) used to kill every worker."""
+
+    run = tmp_path / "run"
+    run.mkdir()
+    for i in range(2):
+        shutil.copy(SAMPLES / "star_00000", run / f"star_0000{i}")
+    shutil.copy(SAMPLES / "star.in", run / "star.in")
+    code = ("import phantomeos_cli as pe\n"
+            "r = pe.recompute_run('run', 'OUT', jobs=2)\n"
+            "print('done', len(r.done), 'failed', len(r.failed))\n")
+    script = tmp_path / "unguarded.py"
+    script.write_text(code.replace("OUT", "out_script"))
+    res = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0 and "done 2 failed 0" in res.stdout, res.stdout + res.stderr
+    res = subprocess.run([sys.executable, "-"], input=code.replace("OUT", "out_stdin"), cwd=tmp_path,
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0 and "done 2 failed 0" in res.stdout, res.stdout + res.stderr
+    for out in ("out_script", "out_stdin"):
+        assert sorted(p.name for p in (tmp_path / out).glob("*.eos.h5")) == ["star_00000.eos.h5", "star_00001.eos.h5"]

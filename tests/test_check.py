@@ -408,6 +408,9 @@ def test_exit_status_unreadable_wins_over_failed(run):
     # an EOS that cannot be evaluated (ieos 6 without sinks) is 'could not be evaluated' too
     res = CliRunner().invoke(cli, ["check", "--brief", str(run / "star_00000"), "--set", "ieos=6"])
     assert res.exit_code == chk.EXIT_UNREADABLE and "ERROR" in res.output
+    # without --brief: an unreadable dump's error is said once (its summary line), not again in the details
+    res = CliRunner().invoke(cli, ["check", str(run / "missing_00000"), str(run / "disc_00000")])
+    assert res.output.count("no such file") == 1 and "disc_00000: ieos 3" in res.output
 
 
 def test_help_documents_the_exit_statuses():

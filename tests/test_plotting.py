@@ -137,9 +137,12 @@ def test_profile_of_ieos6_about_its_sink_falls_as_the_law(run, tmp_path):
     # the law by hand: cs = sqrt(polyk) R^-q in the mid-plane, polyk = 2/3 RK2, in km/s
     h = six.header
     kms = h["udist"] / h["utime"] / 1e5
-    R_code = d["bin_centre"][ok] / display.length_unit(six.units, disc=True).factor
+    # the law at each bin's median R, where the median is drawn (at the bin's centre a steep law is off by
+    # its change over half a bin, which read as a mismatch)
+    assert np.all((d["bin_lo"][ok] <= d["r_median"][ok]) & (d["r_median"][ok] <= d["bin_hi"][ok]))
+    R_code = d["r_median"][ok] / display.length_unit(six.units, disc=True).factor
     np.testing.assert_allclose(law, np.sqrt(2 / 3 * h["RK2"]) * R_code ** -h["qfacdisc"] * kms, rtol=1e-12)
-    np.testing.assert_allclose(med, law, rtol=0.02)  # thin disc: spherical r ~ R
+    np.testing.assert_allclose(med, law, rtol=0.005)  # thin disc: spherical r ~ R
     assert d["count"].sum() == 3000
     # about the origin (the wrong centre for ieos 6) no law is drawn and the radii differ
     _, other = plotting.plot(six, tmp_path / "o.png", kind="profile", centre="0,0,0", size=SMALL, dpi=40,

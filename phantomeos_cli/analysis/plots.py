@@ -306,7 +306,10 @@ def radial_profile(r: np.ndarray, values: np.ndarray, *, nbins: int = 30, log: b
 
     Bins are log-spaced when ``log`` (r > 0 required) and linear otherwise, spanning [min r, max r];
     bins with fewer than ``min_count`` particles get NaN.  Returns edges, centres, count, median,
-    p16, p84 (arrays; centres geometric for log bins)."""
+    p16, p84 and r_median, the median r of each bin's particles (arrays; centres geometric for log
+    bins).  Profiles are drawn at r_median: where the values follow a monotonic law of r, the median
+    value is the law at the median r, while at the bin's centre it is off by the law's change across
+    half a bin (1% for a disc's T over 30 log bins)."""
     r = np.asarray(r, dtype=np.float64)
     v = np.asarray(values, dtype=np.float64)
     if edges is None:
@@ -321,12 +324,15 @@ def radial_profile(r: np.ndarray, values: np.ndarray, *, nbins: int = 30, log: b
     order = np.argsort(which, kind="stable")
     counts = np.bincount(which, minlength=nbins)
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    med, p16, p84 = (np.full(nbins, np.nan) for _ in range(3))
-    vs = v[order]
+    med, p16, p84, r_med = (np.full(nbins, np.nan) for _ in range(4))
+    vs, rs = v[order], r[order]
     for b in range(nbins):  # a loop over bins, not particles
         if counts[b] >= min_count:
-            p16[b], med[b], p84[b] = np.percentile(vs[starts[b]:starts[b] + counts[b]], [16.0, 50.0, 84.0])
-    return {"edges": edges, "centres": centres, "count": counts, "median": med, "p16": p16, "p84": p84}
+            sl = slice(starts[b], starts[b] + counts[b])
+            p16[b], med[b], p84[b] = np.percentile(vs[sl], [16.0, 50.0, 84.0])
+            r_med[b] = np.median(rs[sl])
+    return {"edges": edges, "centres": centres, "count": counts, "median": med, "p16": p16, "p84": p84,
+            "r_median": r_med}
 
 
 _AXIS_WORDS = {"R": "cylindrical radius R", "r": "spherical radius r", "x": "x", "y": "y", "z": "z"}
@@ -369,11 +375,13 @@ def profile_figure(g: Gathered, quantity: str = "temperature", *, system: str = 
         scat_label = f"particles ({rk.size})"
     ax.scatter(rk[pick], vk[pick], s=4, c="0.35", alpha=0.3, linewidths=0, rasterized=True, label=scat_label)
     ok = np.isfinite(prof["median"])
-    ax.fill_between(prof["centres"][ok], prof["p16"][ok], prof["p84"][ok], color="tab:blue", alpha=0.3,
+    ax.fill_between(prof["r_median"][ok], prof["p16"][ok], prof["p84"][ok], color="tab:blue", alpha=0.3,
                     linewidth=0, label="16-84 percentile")
-    ax.plot(prof["centres"][ok], prof["median"][ok], color="tab:blue", lw=2, label=f"median ({nbins} bins)")
+    ax.plot(prof["r_median"][ok], prof["median"][ok], color="tab:blue", lw=2,
+            label=f"median ({nbins} bins, at each bin's median {axis})")
     data = {"bin_lo": prof["edges"][:-1], "bin_hi": prof["edges"][1:], "bin_centre": prof["centres"],
-            "count": prof["count"], "median": prof["median"], "p16": prof["p16"], "p84": prof["p84"]}
+            "r_median": prof["r_median"], "count": prof["count"], "median": prof["median"], "p16": prof["p16"],
+            "p84": prof["p84"]}
     # the prescribed law, about the EOS's own centre only, for cs and T (P also depends on rho)
     if has_law(g.model) and axis in "Rr" and q in ("sound_speed", "temperature") \
             and np.allclose(g.centre.position, g.eos_centre.position):
@@ -382,7 +390,7 @@ def profile_figure(g: Gathered, quantity: str = "temperature", *, system: str = 
         law = cs if q == "sound_speed" else g.dump.units.temperature_coef * float(g.plan.params.get("mu")) * cs * cs
         ax.plot(rr, law * unit.factor, color="tab:red", lw=1.5, ls="--",
                 label=f"prescribed: {law_text(g.model).replace('sink isink', g.centre.label)} (mid-plane)")
-        cs_b = midplane_law_cs(g.model, prof["centres"] / length.factor, g.centre.position, g.sinks, g.plan.params)
+        cs_b = midplane_law_cs(g.model, prof["r_median"] / length.factor, g.centre.position, g.sinks, g.plan.params)
         data["law"] = (cs_b if q == "sound_speed" else
                        g.dump.units.temperature_coef * float(g.plan.params.get("mu")) * cs_b * cs_b) * unit.factor
         info["law"] = law_text(g.model)
@@ -688,6 +696,16 @@ def map_figure(dump, quantity: str = "temperature", *, system: str = "physical",
 
 
 # --------------------------------------------------------------------------------------------- history
+
+def _eos_name(ieos) -> str:
+    """The registry's name of ``ieos`` (a run summary CSV stores only the number)."""
+    from ..eos import get_model
+
+    try:
+        return get_model(int(ieos)).name
+    except (ValueError, TypeError, LookupError):
+        return f"ieos {ieos}"
+
 def history_from_summary(path) -> dict:
     """The same table from a run summary CSV written by ``phantom-eos recompute RUN_DIR``
     (phantom-eos-run.csv): nothing is recomputed."""
@@ -705,7 +723,7 @@ def history_from_summary(path) -> dict:
                      **{k: (r.get(c) if r.get(c) is not None else nan) for k, c in
                         (("min", "T_min"), ("p16", "T_p16"), ("median", "T_median"), ("p84", "T_p84"),
                          ("max", "T_max"), ("mean_mass_weighted", "T_mean_mw"))},
-                     "ieos": r["ieos"], "eos": f"ieos {r['ieos']}", "units": u})
+                     "ieos": r["ieos"], "eos": _eos_name(r["ieos"]), "units": u})
     rows.sort(key=lambda r: (r["time"], r["dump"]))
     return {"rows": rows, "units": units}
 
@@ -852,8 +870,8 @@ def plot(dump, out_path=None, *, kind: str = "profile", quantity: str = "tempera
         dumps = list(dump) if isinstance(dump, (list, tuple)) else [dump]
         fig, info = history_figure(dumps, system=system, size=size, dpi=dpi, chunk=chunk, **common)
         first = Path(getattr(dumps[0], "path", dumps[0]))
-        out = Path(out_path) if out_path is not None else first.with_name(
-            f"{first.name.rsplit('_', 1)[0]}.temperature.history.png")
+        stem = first.stem if first.suffix == ".csv" else first.name.rsplit("_", 1)[0]  # a run summary, or dumps
+        out = Path(out_path) if out_path is not None else first.with_name(f"{stem}.temperature.history.png")
         inputs = [Path(getattr(d, "path", d)) for d in dumps]
         head = [f"T statistics [K] of {info['n_dumps']} dumps against time ({info['time_unit']})"]
     elif kind == "map":

@@ -75,6 +75,8 @@ def check(dumps, as_json, tmin, tmax, jump_factor, brief, select, box, infile, s
             click.echo(rep.summary_line())
         if not brief:
             for rep in reports:
+                if rep.error is not None:
+                    continue  # its summary line said all there is
                 click.echo("")
                 click.echo("\n".join(rep.detail_lines()))
     if status:

@@ -29,7 +29,8 @@ def _size(ctx, param, value):
               show_default=True, help="What to plot (density is the gas density the EOS used; phase: T or P).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), default=None,
               help="PNG file to write. Default: DUMP.QUANTITY.KIND.png beside the dump (history: PREFIX.temperature."
-                   "history.png). Only with one dump, or with --kind history.")
+                   "history.png beside the dumps, or phantom-eos-run.temperature.history.png beside a run summary "
+                   "CSV). Only with one dump, or with --kind history.")
 @click.option("--data", type=click.Path(dir_okay=False), default=None,
               help="Also write the numbers drawn as CSV (bin edges and statistics, histogram counts, phase cells, "
                    "map pixels, or the T statistics per dump).")

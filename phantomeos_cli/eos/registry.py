@@ -163,7 +163,8 @@ class EOSModel:
 
     @property
     def needs_tables(self) -> bool:
-        return bool(self.tables)
+        """The model reads table files (declared as the input ``tables``, or described in ``tables``)."""
+        return bool(self.tables) or "tables" in (self.needs | self.optional)
 
 
 #: modules of ``phantomeos_cli.eos`` that hold no model (every other module or subpackage is a family)
