@@ -30,6 +30,21 @@ def test_python_lines_are_the_tested_quickstart():
     assert _blocks("python")[0] == snippet
 
 
+def test_python_section_runs_as_written(tmp_path):
+    """The README's second Python block, in a folder holding a copy of sample_dumps/."""
+    import shutil
+    import subprocess
+    import sys
+
+    shutil.copytree(ROOT / "sample_dumps", tmp_path / "sample_dumps", ignore=shutil.ignore_patterns("*.eos*", "*.png"))
+    block = "\n".join(_blocks("python")[1])
+    assert "pe.compute(" in block and "pe.recompute_run(" in block
+    res = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert sorted(p.name for p in (tmp_path / "eos").glob("*.eos.h5")) == [
+        "cbdisc_00000.eos.h5", "disc_00000.eos.h5", "star_00000.eos.h5"]
+
+
 def test_links_point_at_files_that_exist():
     links = re.findall(r"\]\(((?!https?:)[^)#]+)\)", README)
     assert links
