@@ -456,7 +456,8 @@ class Plan:
             return start, stop, None, {}
         c = next(self.dump.chunks(self.selection_columns, stop - start, start, stop))
         keep = gas_rows(c.columns.get("itype"), c.columns["h"]) & self.selection.mask(
-            c.columns, c.index, self.sinks_all, self.dump.massoftype(), self.dump.units.udist)
+            c.columns, c.index, self.sinks_all, self.dump.massoftype(), self.dump.units.udist,
+            float(self.dump.header.get("hfact", float("nan"))))
         hit = np.flatnonzero(keep)
         if hit.size == 0:
             return start, start, keep[:0], {}

@@ -6,7 +6,8 @@ with numpy; nothing is ever passed to ``eval``.  Names:
 * dump columns (``x``, ``y``, ``z``, ``h``, ``u``, ``itype``, ``vx``, ... whatever the file holds);
 * ``index`` (1-based position in the file);
 * derived positions: ``R`` (cylindrical, sqrt(x^2 + y^2)), ``r`` (spherical), ``r_sinkN`` and
-  ``R_sinkN`` (distance to sink N, spherical and cylindrical), ``m`` (particle mass);
+  ``R_sinkN`` (distance to sink N, spherical and cylindrical), ``m`` (particle mass), ``rho`` (the
+  SPH density m (hfact/|h|)^3 in code units, as Phantom's rhoh: the total density in dusty dumps);
 * functions ``abs``, ``sqrt``, ``log10``, ``log``, ``exp``, ``min``, ``max``; operators
   ``+ - * / ** %``, comparisons (chains too: ``1 < R < 10``), ``and``, ``or``, ``not``, ``&``, ``|``, ``~``;
 * ``index in A:B`` (A <= index < B, as a Python slice), and ``NAME in A:B`` for any name.
@@ -33,7 +34,7 @@ LENGTH_UNITS = {"cm": 1.0, "m": 1e2, "km": 1e5, "au": 1.496e13, "pc": 3.086e18, 
                 "rsun": 6.9595e10, "rearth": 6.371315e8, "rjup": 7.1492e9}
 FUNCTIONS = {"abs": np.abs, "sqrt": np.sqrt, "log10": np.log10, "log": np.log, "exp": np.exp,
              "min": np.minimum, "max": np.maximum}
-DERIVED = re.compile(r"^(?:R|r|m|index|[rR]_sink(\d+))$")
+DERIVED = re.compile(r"^(?:R|r|m|rho|index|[rR]_sink(\d+))$")
 _NUM = r"(?<![\w.])((?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)"
 _UNIT_RE = re.compile(_NUM + r"\s*(" + "|".join(sorted(LENGTH_UNITS, key=len, reverse=True)) + r")\b", re.IGNORECASE)
 _RANGE_RE = re.compile(r"\b([A-Za-z_]\w*)\s+in\s+([^\s:()]+)\s*:\s*([^\s:()]+)")
@@ -66,6 +67,8 @@ class Selection:
                 cols |= {"x", "y", "z"}
             elif n == "m":
                 cols.add("itype")
+            elif n == "rho":
+                cols |= {"itype", "h"}
         return cols
 
     def sinks_needed(self) -> int:
@@ -82,15 +85,15 @@ class Selection:
                 continue
             if n not in available:
                 raise ParameterError(f"{where}: --select uses unknown column '{n}'; the dump has "
-                                     f"{', '.join(sorted(available))}; derived: R, r, m, index, r_sinkN, R_sinkN")
+                                     f"{', '.join(sorted(available))}; derived: R, r, m, rho, index, r_sinkN, R_sinkN")
         need = self.sinks_needed()
         if need > nsink:
             raise ParameterError(f"{where}: --select uses sink {need} but the dump has {nsink} sink(s)")
 
     def mask(self, columns: dict, index: np.ndarray, sinks: np.ndarray | None = None,
-             massoftype: np.ndarray | None = None, udist: float = 1.0) -> np.ndarray:
+             massoftype: np.ndarray | None = None, udist: float = 1.0, hfact: float = float("nan")) -> np.ndarray:
         """Bool mask of the rows (of ``columns``, file positions ``index``) the selection keeps."""
-        env = _Env(columns, index, sinks, massoftype, udist)
+        env = _Env(columns, index, sinks, massoftype, udist, hfact)
         with np.errstate(all="ignore"):
             out = env.eval(self.tree)
         out = np.asarray(out)
@@ -101,8 +104,9 @@ class Selection:
 
 
 class _Env:
-    def __init__(self, columns, index, sinks, massoftype, udist):
-        self.c, self.index, self.sinks, self.mot, self.udist = columns, index, sinks, massoftype, udist
+    def __init__(self, columns, index, sinks, massoftype, udist, hfact):
+        self.c, self.index, self.sinks, self.mot, self.udist, self.hfact = \
+            columns, index, sinks, massoftype, udist, hfact
 
     def name(self, n: str):
         if n == "index":
@@ -114,9 +118,13 @@ class _Env:
             return np.sqrt(x("x") ** 2 + x("y") ** 2)
         if n == "r":
             return np.sqrt(x("x") ** 2 + x("y") ** 2 + x("z") ** 2)
-        if n == "m":
+        if n in ("m", "rho"):
             it = np.asarray(self.c["itype"], dtype=np.int64) if "itype" in self.c else np.ones(len(self.index), int)
-            return np.asarray(self.mot)[np.clip(it, 1, len(self.mot)) - 1]
+            m = np.asarray(self.mot)[np.clip(it, 1, len(self.mot)) - 1]
+            if n == "m":
+                return m
+            q = self.hfact / np.abs(x("h"))  # pipeline.rho_from_h's formula: m (hfact/|h|)^3, cubed as x*x*x
+            return m * (q * q * q)
         m = DERIVED.match(n)
         if m and m.group(1):
             s = self.sinks[int(m.group(1)) - 1]

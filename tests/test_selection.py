@@ -267,3 +267,16 @@ def test_check_and_plot_take_the_same_selection(tmp_path):
     out = CliRunner().invoke(cli, ["plot", str(SAMPLES / "disc_00000"), "--kind", "hist", "--select", "R < 10 au",
                                    "-o", str(tmp_path / "h.png"), "--size", "300x240", "--dpi", "50"])
     assert out.exit_code == 0 and f"{n_sel} particles shown" in out.output
+
+
+def test_rho_is_a_selection_name_and_matches_the_recomputed_density():
+    """'rho' is the SPH density m (hfact/|h|)^3 the EOS uses (code units): selecting on it keeps exactly the
+    rows whose recomputed density passes the same test."""
+    import phantomeos_cli as pe
+
+    full = pe.recompute(SAMPLES / "star_00000")
+    cut = float(np.median(full.density))
+    sel = pe.recompute(SAMPLES / "star_00000", select=f"rho > {cut!r}")
+    np.testing.assert_array_equal(sel.index, full.index[full.density > cut])
+    np.testing.assert_array_equal(sel.result["temperature"], full.result["temperature"][full.density > cut])
+    assert 0 < sel.index.size < full.index.size

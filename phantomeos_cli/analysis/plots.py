@@ -111,7 +111,8 @@ def _positions(dump, select=None, infile=None, overrides=None, tables=None, limi
     for c in pl.dump.chunks(cols, DEFAULT_CHUNK):
         keep = gas_rows(c.columns.get("itype"), c.columns["h"])
         if pl.selection is not None:
-            keep &= pl.selection.mask(c.columns, c.index, pl.sinks_all, mot, pl.dump.units.udist)
+            keep &= pl.selection.mask(c.columns, c.index, pl.sinks_all, mot, pl.dump.units.udist,
+                                      float(pl.dump.header.get("hfact", float("nan"))))
         rows = np.flatnonzero(keep)
         n_gas += rows.size
         rows = rows[(c.start + rows) % step == 0]
