@@ -347,6 +347,15 @@ class Plan:
         """Where an iterative EOS starts its temperature solve (:func:`temperature_start`)."""
         return temperature_start(self.model, self.use_temperature)
 
+    def kept_rows(self, chunk: Chunk) -> np.ndarray:
+        """Bool mask of ``chunk``'s rows that are gas (h > 0) and that the selection, if any, keeps
+        (``chunk`` holds at least :attr:`selection_columns`)."""
+        keep = gas_rows(chunk.columns.get("itype"), chunk.columns["h"])
+        if self.selection is not None:
+            keep &= self.selection.mask(chunk.columns, chunk.index, self.sinks_all, self.dump.massoftype(),
+                                        self.dump.units.udist, float(self.dump.header.get("hfact", float("nan"))))
+        return keep
+
     @property
     def selection_columns(self) -> list[str]:
         """Columns read first, to decide which rows are evaluated (h and itype, and the selection's)."""
@@ -455,9 +464,7 @@ class Plan:
         if self.selection is None:
             return start, stop, None, {}
         c = next(self.dump.chunks(self.selection_columns, stop - start, start, stop))
-        keep = gas_rows(c.columns.get("itype"), c.columns["h"]) & self.selection.mask(
-            c.columns, c.index, self.sinks_all, self.dump.massoftype(), self.dump.units.udist,
-            float(self.dump.header.get("hfact", float("nan"))))
+        keep = self.kept_rows(c)
         hit = np.flatnonzero(keep)
         if hit.size == 0:
             return start, start, keep[:0], {}

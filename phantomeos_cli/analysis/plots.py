@@ -101,7 +101,7 @@ def window_selection(window, select=None) -> str:
 def _positions(dump, select=None, infile=None, overrides=None, tables=None, limit: int = 1_000_000):
     """(plan, xyz, mass, n_gas): positions and masses of the gas rows (a deterministic every-k-th
     subsample of at most ``limit``, enough for percentiles), read without evaluating the EOS."""
-    from ..pipeline import DEFAULT_CHUNK, gas_rows
+    from ..pipeline import DEFAULT_CHUNK
 
     pl = _plan(dump, None, infile, overrides, tables, select)
     cols = list(dict.fromkeys(pl.selection_columns + ["x", "y", "z"]))
@@ -109,10 +109,7 @@ def _positions(dump, select=None, infile=None, overrides=None, tables=None, limi
     xyz, mass, n_gas = [], [], 0
     mot = pl.dump.massoftype()
     for c in pl.dump.chunks(cols, DEFAULT_CHUNK):
-        keep = gas_rows(c.columns.get("itype"), c.columns["h"])
-        if pl.selection is not None:
-            keep &= pl.selection.mask(c.columns, c.index, pl.sinks_all, mot, pl.dump.units.udist,
-                                      float(pl.dump.header.get("hfact", float("nan"))))
+        keep = pl.kept_rows(c)
         rows = np.flatnonzero(keep)
         n_gas += rows.size
         rows = rows[(c.start + rows) % step == 0]
