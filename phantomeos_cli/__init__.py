@@ -13,12 +13,11 @@ Python API::
 """
 from __future__ import annotations
 
-__version__ = "0.1.0"
+from typing import TYPE_CHECKING
 
-from typing import TYPE_CHECKING  # noqa: E402
-
-from .api import EOSResult, compute  # noqa: E402
-from .errors import PhantomEOSError  # noqa: E402
+from ._version import __version__
+from .api import EOSResult, compute
+from .errors import PhantomEOSError
 
 if TYPE_CHECKING:  # for the annotations only: the package namespace stays as it is, these load when used
     import os

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from . import __version__
+from ._version import __version__
 from .errors import OutputError, ParameterError, PhantomEOSError, one_line
 from .io.atomic import Interrupted, clear_stop, raise_if_stopped, request_stop  # noqa: F401 - Interrupted re-exported
 

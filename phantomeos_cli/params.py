@@ -10,19 +10,73 @@ from __future__ import annotations
 import difflib
 import json
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
-from .eos.registry import EOSModel, ParamSpec, all_models
 from .errors import ParameterError
 
 SOURCE_SET = "--set"
 SOURCE_INFILE = ".in"
 SOURCE_HEADER = "header"
 SOURCE_DEFAULT = "default"
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """A parameter of a model: Phantom's name, default, meaning, and where it can come from.
+
+    ``infile_key`` is the name in the .in file (None: not an .in option); ``header_key`` the name
+    in the dump header (None: not in the header).  ``default`` is Phantom's module default
+    (None: no default; the parameter must then be given).
+    """
+
+    name: str
+    default: Any
+    doc: str
+    infile_key: str | None = None
+    header_key: str | None = None
+    kind: type = float
+    #: applied to the header value, e.g. polyk = 2/3 RK2
+    header_transform: Callable[[float], Any] | None = None
+    #: allowed range (inclusive) for values given by the user, or None
+    minimum: float | None = None
+    maximum: float | None = None
+    #: other names users may give it: Phantom's Fortran variable name where it differs
+    #: (``gmw`` for mu, ``X_in``/``Z_in`` for X/Z); the .in name is always accepted too
+    aliases: tuple = ()
+    #: an input whose presence makes the parameter unused (e.g. 'u' for polyk of ieos 2: no warning
+    #: when the header lacks it but the dump stores u)
+    unused_with: str | None = None
+    #: what Phantom does when the header lacks this key (said in the warning), e.g. that it stops
+    missing_header_note: str = ""
+
+    def names(self) -> tuple:
+        """Every name that refers to this parameter: its own, the .in option, the aliases."""
+        return tuple(dict.fromkeys((self.name, *((self.infile_key,) if self.infile_key else ()), *self.aliases)))
+
+
+class Model(Protocol):
+    """What resolution reads of an EOS: the registry's :class:`~phantomeos_cli.eos.registry.EOSModel`
+    (this module sits below the registry and does not import it)."""
+
+    ieos: int
+    name: str
+    parameters: tuple
+
+    def param_names(self) -> list[str]: ...
+
+
+#: {ieos: every name and alias of its parameters, in order} of each registered model; filled by
+#: :func:`note_parameters`, which the registry calls as each model registers
+_DECLARED: dict[int, tuple] = {}
+
+
+def note_parameters(ieos: int, parameters: Iterable[ParamSpec]) -> None:
+    """Record the parameter names of a registered ``ieos`` (the registry's ``register()`` calls this)."""
+    _DECLARED[ieos] = tuple(n for spec in parameters for n in spec.names())
 
 
 @dataclass
@@ -120,10 +174,9 @@ def _check_range(spec: ParamSpec, val: Any, where: str) -> None:
 def known_parameters() -> dict:
     """{name or alias: sorted ieos using it} over every registered model (``ieos`` included)."""
     out: dict = {"ieos": []}
-    for ieos, model in all_models().items():
-        for spec in model.parameters:
-            for n in spec.names():
-                out.setdefault(n, []).append(ieos)
+    for ieos in sorted(_DECLARED):
+        for n in _DECLARED[ieos]:
+            out.setdefault(n, []).append(ieos)
     return out
 
 
@@ -134,7 +187,7 @@ def _suggestion(name: str, known) -> str:
     return f" (did you mean {best}?)" if best else ""
 
 
-def split_overrides(model: EOSModel, overrides: Mapping, *, strict: bool = False,
+def split_overrides(model: Model, overrides: Mapping, *, strict: bool = False,
                     source: str = SOURCE_SET) -> tuple[dict, list]:
     """({parameter name of ``model``: value}, [ignored names]) from user-given names.
 
@@ -171,7 +224,7 @@ def split_overrides(model: EOSModel, overrides: Mapping, *, strict: bool = False
     return used, ignored
 
 
-def resolve(model: EOSModel, *, header: Mapping | None = None, infile: Mapping | None = None,
+def resolve(model: Model, *, header: Mapping | None = None, infile: Mapping | None = None,
             overrides: Mapping | None = None, infile_name: str = ".in file",
             override_source: str = SOURCE_SET, strict: bool = False) -> Params:
     """Resolve each of ``model.parameters``: overrides > .in > header > default.

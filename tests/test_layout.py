@@ -18,14 +18,33 @@ def _modules() -> dict:
     return out
 
 
+def _type_checking_nodes(tree: ast.AST) -> set:
+    """ids of the nodes inside ``if TYPE_CHECKING:`` blocks (never executed: annotations only)."""
+    out = set()
+    for node in ast.walk(tree):
+        t = getattr(node, "test", None)
+        if isinstance(node, ast.If) and ((isinstance(t, ast.Name) and t.id == "TYPE_CHECKING")
+                                         or (isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING")):
+            out.update(id(x) for stmt in node.body for x in ast.walk(stmt))
+    return out
+
+
 def _imports(name: str, path: Path, modules: dict) -> set:
-    """Every module of the package that ``name`` imports, at any depth of the file (static)."""
+    """Every module of the package that ``name`` imports when it runs: module-level and lazy
+    (function-level) imports alike, package ``__init__`` files included (``from .. import x`` where
+    ``x`` is a name defined in the parent's ``__init__`` is an edge to that ``__init__``).  Importing
+    a parent package itself (``from .. import eos``) is no edge: Python has already loaded it.
+    ``if TYPE_CHECKING:`` blocks never run and are not counted."""
     is_pkg = path.name == "__init__.py"
+    tree = ast.parse(path.read_text(), str(path))
+    skip = _type_checking_nodes(tree)
     found = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        targets = []
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
+        targets = []  # (module, whether a name of its namespace is used)
         if isinstance(node, ast.Import):
-            targets = [a.name for a in node.names]
+            targets = [(a.name, True) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = name.split(".") if is_pkg else name.split(".")[:-1]
@@ -33,36 +52,87 @@ def _imports(name: str, path: Path, modules: dict) -> set:
                 mod = ".".join(base + (node.module.split(".") if node.module else []))
             else:
                 mod = node.module or ""
-            targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
-        for t in targets:
+            targets = [(f"{mod}.{a.name}", False) if f"{mod}.{a.name}" in modules else (mod, True)
+                       for a in node.names]
+        for t, uses_namespace in targets:
             while t and t not in modules:
-                t = t.rpartition(".")[0]
-            if t and t != name and not name.startswith(t + "."):
-                found.add(t)
+                t, uses_namespace = t.rpartition(".")[0], True
+            if not t or t == name or (name.startswith(t + ".") and not uses_namespace):
+                continue
+            found.add(t)
+            # importing pkg.sub.mod runs pkg.sub's __init__ first (unless it is a parent of this module)
+            parts = t.split(".")
+            found.update(p for p in (".".join(parts[:i]) for i in range(1, len(parts)))
+                         if p in modules and not name.startswith(p + ".") and p != name)
     return found
 
 
-def test_no_import_cycle():
+def _graph() -> dict:
     modules = _modules()
+    return {m: _imports(m, f, modules) for m, f in modules.items()}
+
+
+def _cycles(graph: dict) -> list:
+    """The strongly connected components of more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def strong(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                strong(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            strong(v)
+    return out
+
+
+def test_no_import_cycle():
+    """No cycle among the package's modules, through package ``__init__`` files and lazy imports too
+    (the version once closed a cycle through the package root: ``__init__`` -> batch -> ``__init__``)."""
+    cycles = _cycles(_graph())
+    assert not cycles, f"modules in an import cycle: {cycles}"
+
+
+def test_the_cycle_finder_sees_init_edges_and_lazy_imports(tmp_path):
+    """The graph counts a function-level import, the ``__init__`` it runs, and a name imported from a
+    parent ``__init__``; and finds the cycle they close."""
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("VERSION = 1\ndef run():\n    from .sub import leaf\n")
+    (pkg / "sub" / "__init__.py").write_text("")
+    (pkg / "sub" / "leaf.py").write_text("from .. import VERSION\nfrom .. import sub\n")
+    modules = {"pkg": pkg / "__init__.py", "pkg.sub": pkg / "sub" / "__init__.py",
+               "pkg.sub.leaf": pkg / "sub" / "leaf.py"}
     graph = {m: _imports(m, f, modules) for m, f in modules.items()}
-    # a package __init__ re-exporting its own submodules is not a cycle of files: drop __init__ nodes
-    files = {m for m, f in modules.items() if f.name != "__init__.py"}
-    reach: dict = {}
+    assert graph["pkg"] == {"pkg.sub", "pkg.sub.leaf"}  # the lazy import, and the __init__ it runs first
+    assert graph["pkg.sub.leaf"] == {"pkg"}  # the name from pkg's __init__; not the parent package sub
+    assert _cycles(graph) == [["pkg", "pkg.sub.leaf"]]
 
-    def closure(m, seen):
-        for n in graph[m]:
-            if n not in seen:
-                seen.add(n)
-                if n in files:
-                    closure(n, seen)
-        return seen
 
-    cycles = []
-    for m in files:
-        reach[m] = closure(m, set())
-        if m in reach[m]:
-            cycles.append(m)
-    assert not cycles, f"modules in an import cycle: {sorted(cycles)}"
+def test_params_sits_below_the_registry():
+    """docs/DEVELOPING.md: eos -> {params, units, errors}; nothing of eos/ is imported by those."""
+    graph = _graph()
+    for low in ("phantomeos_cli.params", "phantomeos_cli.units", "phantomeos_cli.errors",
+                "phantomeos_cli._version"):
+        assert not {m for m in graph[low] if m.startswith("phantomeos_cli.eos")}, low
+    assert graph["phantomeos_cli._version"] == set()
 
 
 def test_the_runtime_never_imports_the_oracles():

@@ -581,7 +581,7 @@ def exit_status(reports, strict: bool = False) -> int:
 
 def to_json(reports, strict: bool = False) -> dict:
     """The JSON document ``check --json`` prints (schema in docs/check.md)."""
-    from .. import __version__
+    from .._version import __version__
 
     return {"schema": SCHEMA, "schema_version": SCHEMA_VERSION, "phantom_eos_version": __version__,
             "strict": bool(strict), "exit_status": exit_status(reports, strict),

@@ -43,17 +43,13 @@ equal.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import phantomeos_cli
-
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ParameterError
+from ..params import Params
 from .backend import kernel
 from .common import (
     BLOCK,
@@ -133,7 +129,7 @@ def clog10(a: float) -> float:
         return -math.inf if a == 0.0 else math.nan
 
 
-def barotropic_setup(p: phantomeos_cli.params.Params, unit_density: float) -> BarotropicSetup:
+def barotropic_setup(p: Params, unit_density: float) -> BarotropicSetup:
     """Phantom's init_eos_barotropic (module state after init), with its resets and order checks."""
     if not unit_density > 0.0:
         raise ParameterError(f"ieos=8: unit_density = {unit_density} must be > 0 (Phantom's init_eos ierr=3)")
@@ -276,7 +272,7 @@ def _barotropic(from_h, d, tables, mu, ms, tcoef, o):
 @register(8, "barotropic (star formation)", yields=("pressure", "sound_speed", "temperature", "gamma"),
           parameters=(POLYK, POLYK2, DRHOCRIT0, RHOCRIT0, RHOCRIT1, RHOCRIT2, RHOCRIT3, RHOCRIT4,
                       GAMMA1, GAMMA2, GAMMA3, GAMMA4, MU), from_h=True, temperature_range=(2.7, 1e10))
-def barotropic(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def barotropic(state: EOSState, p: Params) -> dict:
     """eos.f90 case(8): get_eos_barotropic after init_eos_barotropic."""
     s = barotropic_setup(p, state.units.unit_density)
     if s.warm_medium_reset and WARN_NO_WARM not in p.warnings:  # Phantom: a warning from init_eos

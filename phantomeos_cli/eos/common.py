@@ -2,15 +2,11 @@
 closed-form kernels share (density from h, per-particle parameters, status codes)."""
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import phantomeos_cli
-
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import MissingInputError, ParameterError
+from ..params import Params
 from .backend import kernel
 from .registry import EOSState, ParamSpec
 
@@ -124,7 +120,7 @@ def per_particle(value: ArrayLike, n: int) -> tuple:
     return _native(np.broadcast_to(a, (n,))), 1
 
 
-def scalar(p: phantomeos_cli.params.Params, name: str, ieos: int) -> float:
+def scalar(p: Params, name: str, ieos: int) -> float:
     """A parameter Phantom holds as one module value, as a float (a clear error for an array)."""
     v = p[name]
     if isinstance(v, np.ndarray) and v.size != 1:

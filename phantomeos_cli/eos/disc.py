@@ -14,14 +14,10 @@ test oracle ``tests/oracles/closed_forms.py``; the tests hold the two bit for bi
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import phantomeos_cli
-
 import numpy as np
 
 from ..errors import MissingInputError, ParameterError
+from ..params import Params
 from .backend import kernel
 from .common import (
     BLOCK,
@@ -171,7 +167,7 @@ _DISC = dict(geometry="disc", floor="cs_min", temperature_range=(2.7, 1e10))
 
 @register(3, "locally isothermal disc (about the origin)", needs=("xyz",), yields=_YIELDS, parameters=_PARAMS,
           centre="origin", from_h=True, **_DISC)
-def locally_isothermal(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def locally_isothermal(state: EOSState, p: Params) -> dict:
     """P/rho = max(polyk (x^2+y^2+z^2)^(-qfacdisc), cs_min^2); r is spherical, from the origin."""
     return _run(KIND_POWER_LAW, 3, state, p, reasons={ST_ON_CENTRE: FLAG_ON_CENTRE})
 
@@ -187,7 +183,7 @@ def effective_isink(isink: int, nsink: int) -> int:
 
 @register(6, "locally isothermal disc (about sink isink)", needs=("xyz", "sinks"), yields=_YIELDS,
           parameters=_PARAMS + (ISINK,), centre="sink isink", from_h=True, **_DISC)
-def locally_isothermal_sink(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def locally_isothermal_sink(state: EOSState, p: Params) -> dict:
     """As ieos 3 but r measured from sink ``isink`` (1-based; 0 means 1, as init_eos sets it)."""
     sinks = state.sinks
     if sinks.shape[0] == 0:
@@ -199,7 +195,7 @@ def locally_isothermal_sink(state: EOSState, p: phantomeos_cli.params.Params) ->
 
 @register(13, "locally isothermal, Farris et al. (2014) generalised to N sinks", needs=("xyz", "sinks"),
           yields=_YIELDS, parameters=_PARAMS, centre="all sinks (mass-weighted)", from_h=True, **_DISC)
-def farris_nsinks(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def farris_nsinks(state: EOSState, p: Params) -> dict:
     """Case 13: the Farris prescription summed over every sink."""
     return _run(KIND_FARRIS, 13, state, p, sinks=state.sinks,
                 reasons={ST_ON_CENTRE: FLAG_ON_SINK, ST_NO_SINKS: FLAG_NO_SINKS})
@@ -207,7 +203,7 @@ def farris_nsinks(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
 
 @register(14, "locally isothermal, Farris et al. (2014) binary", needs=("xyz", "sinks"), yields=_YIELDS,
           parameters=_PARAMS, centre="sinks 1 and 2 (mass-weighted)", from_h=True, **_DISC)
-def farris_binary(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def farris_binary(state: EOSState, p: Params) -> dict:
     """Case 14: the Farris prescription with sinks 1 and 2 only, whatever nptmass is.
 
     With a single sink Phantom reads a zeroed second row (m2 = 0 at the origin); we do the same."""
@@ -240,13 +236,13 @@ def _sink_rows(sinks: np.ndarray | None) -> np.ndarray:
     return np.zeros((0, 4)) if sinks is None else np.asarray(sinks, dtype=float).reshape(-1, 4)
 
 
-def prescribed_cs2_origin(xyz: np.ndarray, sinks: np.ndarray | None, p: phantomeos_cli.params.Params) -> np.ndarray:
+def prescribed_cs2_origin(xyz: np.ndarray, sinks: np.ndarray | None, p: Params) -> np.ndarray:
     """ieos 3: cs^2 = polyk r^(-2q), r spherical from the origin."""
     with np.errstate(divide="ignore", over="ignore"):
         return p.polyk * np.power(_r2_from(np.asarray(xyz, dtype=float)), -p.qfacdisc)
 
 
-def prescribed_cs2_sink(xyz: np.ndarray, sinks: np.ndarray | None, p: phantomeos_cli.params.Params) -> np.ndarray:
+def prescribed_cs2_sink(xyz: np.ndarray, sinks: np.ndarray | None, p: Params) -> np.ndarray:
     """ieos 6: cs^2 = polyk r^(-2q), r spherical from sink isink."""
     s = _sink_rows(sinks)
     c = s[effective_isink(p.isink, s.shape[0]) - 1, :3]
@@ -254,20 +250,20 @@ def prescribed_cs2_sink(xyz: np.ndarray, sinks: np.ndarray | None, p: phantomeos
         return p.polyk * np.power(_r2_from(np.asarray(xyz, dtype=float), *c), -p.qfacdisc)
 
 
-def _farris_cs2(xyz: np.ndarray, s: np.ndarray, p: phantomeos_cli.params.Params) -> np.ndarray:
+def _farris_cs2(xyz: np.ndarray, s: np.ndarray, p: Params) -> np.ndarray:
     xyz = np.asarray(xyz, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         mass_r = sum((m / np.sqrt(_r2_from(xyz, x, y, z)) for x, y, z, m in s), np.zeros(xyz.shape[0]))
         return p.polyk * (mass_r / s[:, 3].sum()) ** (2 * p.qfacdisc)
 
 
-def prescribed_cs2_farris_all(xyz: np.ndarray, sinks: np.ndarray | None, p: phantomeos_cli.params.Params) -> np.ndarray:
+def prescribed_cs2_farris_all(xyz: np.ndarray, sinks: np.ndarray | None, p: Params) -> np.ndarray:
     """ieos 13: cs^2 = polyk (sum m_i/r_i / sum m_i)^(2q) over every sink."""
     return _farris_cs2(xyz, _sink_rows(sinks), p)
 
 
 def prescribed_cs2_farris_binary(xyz: np.ndarray, sinks: np.ndarray | None,
-                                 p: phantomeos_cli.params.Params) -> np.ndarray:
+                                 p: Params) -> np.ndarray:
     """ieos 14: as ieos 13 over sinks 1 and 2 (a missing second sink: zero mass at the origin)."""
     s = np.zeros((2, 4))
     rows = _sink_rows(sinks)[:2]

@@ -42,16 +42,12 @@ No transcendental function is involved, so the numpy statement of the same formu
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import phantomeos_cli
-
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import constants
 from ..errors import MissingInputError
+from ..params import Params
 from ..units import Units
 from .backend import kernel
 from .common import (
@@ -225,7 +221,7 @@ def _hiir_adiab(from_h, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv,
 @register(21, "HII region two-temperature, isothermal (ionised iff stored T == 1e4 K)",
           needs=("temperature",), yields=("pressure", "sound_speed", "temperature"),
           parameters=(POLYK, MU, HII_STORED_T), from_h=True, temperature_range=(2.7, 1e10), temperature_input="state")
-def hiir_isothermal(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def hiir_isothermal(state: EOSState, p: Params) -> dict:
     """eos.f90 case(21): get_eos_HIIR_iso.
 
     Decided: the temperature passed in decides, as in Phantom's equationofstate; from a dump that is the
@@ -267,7 +263,7 @@ def hiir_isothermal(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
 @register(22, "HII region two-temperature, adiabatic (ionised iff u == uIon)", needs=("u",),
           yields=("pressure", "sound_speed", "temperature"), parameters=(GAMMA, MU, UION), from_h=True,
           temperature_range=(2.7, 1e10))
-def hiir_adiabatic(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def hiir_adiabatic(state: EOSState, p: Params) -> dict:
     """eos.f90 case(22): get_eos_HIIR_adiab (with u; Phantom segfaults without)."""
     if state.u is None:  # compute() already checks needs; kept for direct calls
         raise MissingInputError("ieos=22 (HII region, adiabatic) needs u; Phantom itself crashes without it")

@@ -14,13 +14,9 @@ AVX-512 machines).  The numpy statement of the same formulas is the test oracle
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import phantomeos_cli
-
 import numpy as np
 
+from ..params import Params
 from .backend import kernel
 from .common import (
     GAMMA,
@@ -115,7 +111,7 @@ def _ideal(from_h, d, has_u, u, gamma, gs, mu, ms, polyk, tcoef, o):
     return _loop(False, False, gs, ms, d, u, gamma, mu, polyk, tcoef, o)
 
 
-def _ideal_model(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def _ideal_model(state: EOSState, p: Params) -> dict:
     """eos.f90 case(2,5), non-GR branch, fused with rho from h."""
     n, from_h, d, dens = density_args(state)
     gamma, gs = per_particle(p.gamma, n)
@@ -140,6 +136,6 @@ ideal_gas = register(2, "ideal gas (adiabatic) / polytrope", **_KW)(_ideal_model
 
 
 @register(5, "ideal gas, varying mu/gamma (Phantom evaluates it as ieos 2)", **_KW)
-def ideal_gas_5(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def ideal_gas_5(state: EOSState, p: Params) -> dict:
     """Phantom's case(2,5): identical to ieos 2."""
     return _ideal_model(state, p)

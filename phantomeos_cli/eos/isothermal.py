@@ -14,13 +14,9 @@ particle.  The numpy statement of the same formulas is the test oracle ``tests/o
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import phantomeos_cli
-
 import numpy as np
 
+from ..params import Params
 from .backend import kernel
 from .common import (
     GAMMA,
@@ -107,14 +103,14 @@ def _evaluate(kind: int, state: EOSState, p) -> dict:
 
 @register(1, "isothermal", yields=("pressure", "sound_speed", "temperature"), parameters=(POLYK, MU), from_h=True,
           temperature_range=(2.7, 1e10), thread_split=False)
-def isothermal(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def isothermal(state: EOSState, p: Params) -> dict:
     """P/rho = polyk; cs = sqrt(polyk); T = temperature_coef mu polyk (case 1)."""
     return _evaluate(1, state, p)
 
 
 @register(4, "GR isothermal", yields=("pressure", "sound_speed", "temperature"), parameters=(POLYK, GAMMA, MU),
           from_h=True, temperature_range=(2.7, 1e13), thread_split=False)
-def gr_isothermal(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def gr_isothermal(state: EOSState, p: Params) -> dict:
     """u = polyk held constant: P/rho = (gamma-1) polyk; cs = sqrt(P/rho / (1 + polyk)) (case 4).
 
     Phantom allows this in non-GR builds too; we reproduce that formula as is."""
@@ -123,6 +119,6 @@ def gr_isothermal(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
 
 @register(11, "isothermal with zero pressure", yields=("pressure", "sound_speed", "temperature"),
           parameters=(POLYK,), from_h=True, thread_split=False)
-def zero_pressure(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def zero_pressure(state: EOSState, p: Params) -> dict:
     """P = 0, T = 0, cs = sqrt(polyk) (case 11); negative polyk gives cs = nan as in Phantom."""
     return _evaluate(11, state, p)

@@ -30,16 +30,13 @@ two bit for bit equal.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import phantomeos_cli
-
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ParameterError
+from ..params import Params
+from ..units import Units
 from .backend import kernel
 from .barotropic import branch, cpow
 from .common import BLOCK, MU, check_types, density_args, density_block, density_of, outputs, per_particle, unclean
@@ -87,7 +84,7 @@ class PiecewiseSetup:
     p2: float
 
 
-def effective_values(p: phantomeos_cli.params.Params) -> dict:
+def effective_values(p: Params) -> dict:
     """p1pwpcgs and gamma0..3pwp after the preset (if any) for values left at Phantom's default."""
     vals = {n: float(p[n]) for n in ("p1pwpcgs", "gamma0pwp", "gamma1pwp", "gamma2pwp", "gamma3pwp")}
     opt = int(p.EOSopt)
@@ -100,7 +97,7 @@ def effective_values(p: phantomeos_cli.params.Params) -> dict:
     return vals
 
 
-def piecewise_setup(p: phantomeos_cli.params.Params, units: phantomeos_cli.units.Units) -> PiecewiseSetup:
+def piecewise_setup(p: Params, units: Units) -> PiecewiseSetup:
     """Phantom's init_eos_piecewise, evaluated in its operation order."""
     if not (units.unit_density > 0.0 and units.unit_pressure > 0.0):
         raise ParameterError("ieos=9: unit_density and unit_pressure must be > 0 (Phantom's init_eos ierr=3)")
@@ -180,7 +177,7 @@ def _piecewise(from_h, d, bounds, k, gam, mu, ms, tcoef, o):
 @register(9, "piecewise polytrope (neutron stars)", yields=("pressure", "sound_speed", "temperature", "gamma"),
           parameters=(RHOCRIT0PWP, RHOCRIT1PWP, RHOCRIT2PWP, P1PWP, GAMMA0PWP, GAMMA1PWP, GAMMA2PWP, GAMMA3PWP,
                       EOSOPT, MU), from_h=True)
-def piecewise(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def piecewise(state: EOSState, p: Params) -> dict:
     """eos.f90 case(9): get_eos_piecewise after init_eos_piecewise."""
     s = piecewise_setup(p, state.units)
     n, from_h, d, dens = density_args(state)

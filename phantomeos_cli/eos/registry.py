@@ -32,6 +32,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from ..errors import UnsupportedEOSError
+from ..params import ParamSpec, note_parameters
 from ..units import Units
 
 #: every input name a model may declare
@@ -42,40 +43,6 @@ OUTPUT_NAMES = ("pressure", "sound_speed", "temperature", "gamma", "mu")
 #: weighted by mass (Farris et al. 2014 generalised), the first two sinks (the Farris binary)
 CENTRES = ("origin", "sink isink", "all sinks (mass-weighted)", "sinks 1 and 2 (mass-weighted)")
 GEOMETRIES = ("disc",)
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """A parameter of a model: Phantom's name, default, meaning, and where it can come from.
-
-    ``infile_key`` is the name in the .in file (None: not an .in option); ``header_key`` the name
-    in the dump header (None: not in the header).  ``default`` is Phantom's module default
-    (None: no default; the parameter must then be given).
-    """
-
-    name: str
-    default: Any
-    doc: str
-    infile_key: str | None = None
-    header_key: str | None = None
-    kind: type = float
-    #: applied to the header value, e.g. polyk = 2/3 RK2
-    header_transform: Callable[[float], Any] | None = None
-    #: allowed range (inclusive) for values given by the user, or None
-    minimum: float | None = None
-    maximum: float | None = None
-    #: other names users may give it: Phantom's Fortran variable name where it differs
-    #: (``gmw`` for mu, ``X_in``/``Z_in`` for X/Z); the .in name is always accepted too
-    aliases: tuple = ()
-    #: an input whose presence makes the parameter unused (e.g. 'u' for polyk of ieos 2: no warning
-    #: when the header lacks it but the dump stores u)
-    unused_with: str | None = None
-    #: what Phantom does when the header lacks this key (said in the warning), e.g. that it stops
-    missing_header_note: str = ""
-
-    def names(self) -> tuple:
-        """Every name that refers to this parameter: its own, the .in option, the aliases."""
-        return tuple(dict.fromkeys((self.name, *((self.infile_key,) if self.infile_key else ()), *self.aliases)))
 
 
 @dataclass
@@ -211,6 +178,7 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
                                    iterative, tolerance, centre, geometry, floor, tables, temperature_range,
                                    phantom_routine or f"eos.f90: equationofstate case({ieos})", from_h,
                                    temperature_input, thread_split)
+        note_parameters(ieos, parameters)
         return func
 
     return deco

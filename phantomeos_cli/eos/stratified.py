@@ -37,15 +37,11 @@ two bit for bit equal.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import phantomeos_cli
-
 import math
 
 import numpy as np
 
+from ..params import Params
 from .backend import kernel
 from .common import (
     BLOCK,
@@ -179,7 +175,7 @@ def _stratified(from_h, d, x, y, z, istrat, polyk, polyk2, qfacdisc, qfacdisc2, 
           parameters=(POLYK, POLYK2, QFACDISC, QFACDISC2, ISTRAT, ALPHA_Z, BETA_Z, Z0, CS_MIN, MU),
           centre="origin", geometry="disc", floor="cs_min", phantom_routine="eos_stratified.f90: get_eos_stratified",
           from_h=True, temperature_range=(2.7, 1e10))
-def stratified(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def stratified(state: EOSState, p: Params) -> dict:
     """eos.f90 case(7): get_eos_stratified, then the cs_min floor."""
     n, from_h, d, dens = density_args(state)
     x, y, z = state.positions()
@@ -222,7 +218,7 @@ def stratified_cs2(x: np.ndarray, y: np.ndarray, z: np.ndarray, *, istrat: int, 
     return cs2, r2
 
 
-def prescribed_cs2(xyz: np.ndarray, sinks: np.ndarray | None, p: phantomeos_cli.params.Params) -> np.ndarray:
+def prescribed_cs2(xyz: np.ndarray, sinks: np.ndarray | None, p: Params) -> np.ndarray:
     """The prescribed law as a function of position (cs^2 before the cs_min floor), for checks and plots."""
     xyz = np.asarray(xyz, dtype=float)
     return stratified_cs2(xyz[:, 0], xyz[:, 1], xyz[:, 2], istrat=p.istrat, polyk=p.polyk, polyk2=p.polyk2,

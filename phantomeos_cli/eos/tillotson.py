@@ -41,13 +41,9 @@ reference are large by nature; Phantom's float64 formula has the same.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import phantomeos_cli
-
 import numpy as np
 
+from ..params import Params
 from .backend import kernel
 from .common import (
     block_size,
@@ -181,7 +177,7 @@ def _tillotson(from_h, d, u, units, material, o):
 
 @register(23, "Tillotson (1962) EOS for solids (basalt defaults)", needs=("u",),
           yields=("pressure", "sound_speed"), parameters=PARAMETERS, from_h=True)
-def tillotson(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def tillotson(state: EOSState, p: Params) -> dict:
     """eos.f90 case(23): Tillotson in cgs, back to code units as Phantom does."""
     n, from_h, d, dens = density_args(state)
     un = state.units

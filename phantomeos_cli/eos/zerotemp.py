@@ -32,19 +32,15 @@ Quirks reproduced on purpose:
 """
 from __future__ import annotations
 
-from collections.abc import Iterable
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import phantomeos_cli
-
 import math
+from collections.abc import Iterable
 from fractions import Fraction
 
 import numpy as np
 
 from .. import constants as k
 from ..errors import ParameterError
+from ..params import Params
 from .backend import kernel
 from .common import (
     block_size,
@@ -184,7 +180,7 @@ def _zerotemp(from_h, d, mu_e, udens, upres, uvel, o):
 
 @register(25, "zero-temperature degenerate electron gas (white dwarfs)",
           yields=("pressure", "sound_speed", "temperature"), parameters=PARAMS, from_h=True)
-def zerotemp(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+def zerotemp(state: EOSState, p: Params) -> dict:
     """eos.f90 case(25): get_zerotemp_pressure and get_zerotemp_spsoundi in cgs, back to code units."""
     units = state.units
     mu_e = mu_e_from([p[s[0]] for s in SPECIES])

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import __version__
+from .._version import __version__
 from ..errors import OutputError
 from ..quantities import QUANTITY_DIMENSIONS
 from ..units import Units, dataset_units

@@ -37,20 +37,17 @@ too (returning the root, unflagged).  Decided behaviours:
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ...params import Params
 from ..common import MU, X_H, Z_METAL
 from ..registry import EOSState, ParamSpec, register
 from . import ionization as ion
 from . import kernels as K
 from .ionization import LN10
 from .kernels import MAXITER
-
-if TYPE_CHECKING:
-    from ...params import Params
 
 IRECOMB = ParamSpec("irecomb", 0, "recombination energy included: 0=H2+H+He, 1=H+He, 2=He, 3=none",
                     infile_key="irecomb", kind=int, minimum=0, maximum=3)

@@ -41,20 +41,18 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ...errors import MissingInputError, ParameterError
+from ...params import Params
 from .. import tables
 from ..registry import EOSState, ParamSpec, register
 from . import kernels
 from .physics import SPECIES_OPTIONS, abar_zbar, mass_fraction_sum
 from .table import HelmTable, load_phantom_table
-
-if TYPE_CHECKING:
-    from ...params import Params
 
 FILENAME = "helm_data.tab"
 SUBDIR = "helmholtz"

@@ -52,14 +52,10 @@ Decided behaviour on hard cases
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
+from ...params import Params
 from ..common import MU
 from ..registry import EOSState, ParamSpec, register
 from .kernels import ST_CGS, ST_OK, ST_RHO_NEG, ST_RHO_ZERO, ST_U_NEG, ST_U_ZERO, ST_UNCONVERGED, evaluate  # noqa: F401
-
-if TYPE_CHECKING:
-    from ...params import Params
 
 EOS_RTOL = ParamSpec("eos_rtol", 1e-15, "phantom-eos temperature solver relative tolerance (not a Phantom option; "
                      "Phantom's own eos_idealplusrad tolerance is 1e-15)", minimum=1e-16, maximum=0.1)

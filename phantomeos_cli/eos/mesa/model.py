@@ -47,18 +47,15 @@ import os
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...errors import MissingInputError, ParameterError
+from ...params import Params
 from .. import tables
 from ..common import X_H, Z_METAL, sqrt_nowarn
 from ..registry import EOSState, register
 from . import kernels
-
-if TYPE_CHECKING:
-    from ...params import Params
 
 #: Phantom's composition grid (get_eos_constants_mesa: repeated addition of dz, dh)
 MESA_Z = (0.0, 0.02, 0.04)

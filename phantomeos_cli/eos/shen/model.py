@@ -53,12 +53,12 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ...errors import MissingInputError
+from ...params import Params
 from .. import tables
 from ..registry import EOSState, register
 from . import kernels
@@ -91,9 +91,6 @@ from .constants import (  # noqa: F401
     YUP,
 )
 from .kernels import log10
-
-if TYPE_CHECKING:
-    from ...params import Params
 
 # -- Phantom's grid (eos_shen.f90); its constants are in .constants, shared with the kernel ----------
 NR, NT, NY = 328, 109, 53

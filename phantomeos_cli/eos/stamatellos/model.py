@@ -39,19 +39,16 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ... import constants
 from ...errors import MissingInputError
+from ...params import Params
 from .. import tables
 from ..registry import EOSState, ParamSpec, register
 from . import kernels
-
-if TYPE_CHECKING:
-    from ...params import Params
 
 SUBDIR = "lombardi"
 DEFAULT_FILE = "eos_lom.dat"
