@@ -123,8 +123,9 @@ class _Env:
             m = np.asarray(self.mot)[np.clip(it, 1, len(self.mot)) - 1]
             if n == "m":
                 return m
-            q = self.hfact / np.abs(x("h"))  # pipeline.rho_from_h's formula: m (hfact/|h|)^3, cubed as x*x*x
-            return m * (q * q * q)
+            from .density import rho_from_h
+
+            return rho_from_h(m, self.hfact, self.c["h"])
         m = DERIVED.match(n)
         if m and m.group(1):
             s = self.sinks[int(m.group(1)) - 1]

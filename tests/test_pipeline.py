@@ -1,5 +1,6 @@
 """Dump-level rules: which particles get EOS values, gas density, ieos from .in vs header."""
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -7,6 +8,8 @@ import pytest
 
 from phantomeos_cli.io.read import read_dump
 from phantomeos_cli.pipeline import recompute_dump
+
+SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"
 
 
 def _write(path, cols, **params):
@@ -84,3 +87,26 @@ def test_no_infile_warns_and_uses_defaults(tmp_path):
     dr = recompute_dump(tmp_path / "lone_00003")
     assert dr.params.sources["mu"] == "default" and dr.params.mu == 2.381
     assert any("no .in file" in w for w in dr.warnings)
+
+
+def test_lazy_result_plans_the_dump_once_for_several_quantities(monkeypatch):
+    """issue 18: LazyDumpResult planned three times for two quantities (once at the start, again in
+    every evaluation); now each evaluation narrows the one plan, and the values are the eager ones."""
+    import phantomeos_cli as pe
+    from phantomeos_cli import results
+
+    calls = []
+    real = results.plan
+
+    def counting(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(results, "plan", counting)
+    lazy = pe.recompute(SAMPLES / "disc_00000", lazy=True)
+    t, p = lazy["temperature"], lazy["pressure"]
+    assert len(calls) == 1 and lazy.evaluations == [("temperature",), ("pressure",)]
+    full = pe.recompute(SAMPLES / "disc_00000")
+    np.testing.assert_array_equal(t, full.result["temperature"])
+    np.testing.assert_array_equal(p, full.result["pressure"])
+    np.testing.assert_array_equal(lazy.density, full.density)

@@ -53,7 +53,7 @@ def sqrt_nowarn(x: ArrayLike) -> np.ndarray:
 #   ``d = (rho, h, itype, istride, massoftype, hfact)``, and the ``density`` output array;
 # * :func:`density_block` (inlined into each loop) forms rho for a block of particles,
 #   ``massoftype[itype-1] * (x*x*x)`` with ``x = hfact/|float64(h)|``, the operations of
-#   ``pipeline.rho_from_h`` in its order, so bit for bit the same; :func:`density_of` reads it (or the
+#   ``density.rho_from_h`` in its order, so bit for bit the same; :func:`density_of` reads it (or the
 #   given rho) in the EOS loop;
 # * :func:`per_particle` turns a parameter that may be per particle (mu, gamma) into an array and a
 #   stride (0: one value for all), :func:`scalar` one that may not into a float.
@@ -159,7 +159,7 @@ def block_size(from_h, n):
 @kernel(inline=True)
 def density_block(from_h, d, dens, b0, m):
     """From h (``from_h``): rho of particles b0 .. b0+m-1 into ``dens``, rho = m (hfact/|h|)^3 with the cube
-    as x*x*x, as pipeline.rho_from_h does it; a type outside 1..len(massoftype) gives NaN.  Returns the
+    as x*x*x, as density.rho_from_h does it; a type outside 1..len(massoftype) gives NaN.  Returns the
     number of such particles (the caller raises).  ``d``: the tuple of :func:`density_args`.
 
     Loops here and in the kernels run ``for blk in range(blocks)`` / ``for j in range(m)`` with

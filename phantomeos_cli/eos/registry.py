@@ -53,7 +53,7 @@ class EOSState:
     dump's own ``h`` (float32 as stored), ``itype`` (None: all type 1), ``massoftype`` and ``hfact``
     are given, for models registered with ``from_h=True``: they form rho = massoftype(itype)
     (hfact/|h|)^3 themselves in the same compiled pass as the EOS (bit for bit as
-    :func:`phantomeos_cli.pipeline.rho_from_h`) and return it as ``density``.  Positions come as
+    :func:`phantomeos_cli.density.rho_from_h`) and return it as ``density``.  Positions come as
     ``xyz`` (N, 3) or as separate ``x``, ``y``, ``z`` columns (:meth:`positions` gives either).
     """
 
