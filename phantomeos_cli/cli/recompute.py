@@ -115,25 +115,30 @@ class _Progress:
                             bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} dumps [{elapsed}<{remaining}{postfix}]")
             self.particles = 0
 
-    def result(self, r: dict, profile: bool) -> None:
-        name = Path(r["dump"]).name
-        if r["status"] == "done":
-            for tag in (r.get("tags") or {}).values():
+    def result(self, r, profile: bool) -> None:
+        """Terminal lines for one :class:`~phantomeos_cli.batch.DumpOutcome`."""
+        from ..analysis.stored import summary_line as stored_line
+        from ..batch import profile_line, summary_line
+
+        name = r.name
+        if r.status == "done":
+            for tag in r.tags.values():
                 if tag.endswith("_eos"):
                     self._line(f"note: {name}: the dump already stores {tag[:-4]}; recomputed values written as "
                                f"{tag}", err=True)
-            for reason, count in (r.get("flags") or {}).items():
+            for reason, count in r.flags.items():
                 self._line(f"warning: {name}: {count} particle(s): {reason}", err=True)
             if not self.quiet:
-                self._line(r["summary_line"])
-                if r.get("stored_line"):
-                    self._line(f"{name}: {r['stored_line']}")
+                self._line(summary_line(r))
+                line = stored_line(r.stored)
+                if line:
+                    self._line(f"{name}: {line}")
             if profile:
-                self._line(r["profile"], err=True)
-        elif r["status"] == "skipped" and not self.quiet:
-            self._line(f"{name}: up to date, skipped ({r['out']})")
+                self._line(profile_line(r), err=True)
+        elif r.status == "skipped" and not self.quiet:
+            self._line(f"{name}: up to date, skipped ({r.out})")
         if self.bar is not None:
-            self.particles += r.get("n", 0)
+            self.particles += r.n
             el = self.bar.format_dict.get("elapsed") or 0
             if el > 0:
                 self.bar.set_postfix_str(f"{self.particles / el:.3g} particles/s", refresh=False)

@@ -1,0 +1,89 @@
+"""The run's history: ``phantom-eos-run.csv``, one row per dump (time, N, and for T, P, cs: min,
+median, max, mass-weighted mean, non-finite and flagged counts), written by the batch after every
+dump and read by ``plot --kind history``."""
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .pipeline import DumpSummary
+
+HISTORY_NAME = "phantom-eos-run.csv"
+#: statistics per dump in the history, and the quantities they are of
+HISTORY_QUANTITIES = {"temperature": "T", "pressure": "P", "sound_speed": "cs"}
+HISTORY_STATS = ("min", "median", "max", "mean_mw", "n_nonfinite", "n_flagged")
+
+
+def _jsonable(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def history_row(s: DumpSummary) -> dict:
+    """The run-summary row of one dump (see :data:`HISTORY_QUANTITIES`)."""
+    from .analysis.display import time_unit
+
+    tu = time_unit(s.units)  # the unit plots and checks show times in, chosen from utime for the whole run
+    tval, tunit = (s.time * tu.factor if math.isfinite(s.time) else math.nan), tu.name
+    row = {"dump": s.dump.name, "time_code": _jsonable(s.time), "time": _jsonable(tval), "time_unit": tunit,
+           "udist": float(s.units.udist), "umass": float(s.units.umass), "utime": float(s.units.utime),
+           "ieos": s.ieos, "n": s.n}
+    n_flagged = sum(s.flags.values())
+    for q, short in HISTORY_QUANTITIES.items():
+        st = s.stats.get(q)
+        if st is None:
+            for k in HISTORY_STATS:
+                row[f"{short}_{k}"] = None
+            continue
+        d = st.as_dict()
+        row[f"{short}_min"] = d["min"]
+        row[f"{short}_median"] = d["median"]
+        row[f"{short}_max"] = d["max"]
+        row[f"{short}_mean_mw"] = d["mean_mass_weighted"]
+        row[f"{short}_n_nonfinite"] = st.n_nonfinite
+        row[f"{short}_n_flagged"] = n_flagged
+        if short == "T":
+            row["T_p16"] = _jsonable(st.quantile(0.16)) if st.n_finite else None
+            row["T_p84"] = _jsonable(st.quantile(0.84)) if st.n_finite else None
+    return row
+
+
+HISTORY_COLUMNS = (["dump", "time_code", "time", "time_unit", "udist", "umass", "utime", "ieos", "n"]
+                   + [f"{short}_{k}" for short in HISTORY_QUANTITIES.values() for k in HISTORY_STATS]
+                   + ["T_p16", "T_p84"])
+
+
+def write_history(path: Path, rows: Iterable[dict]) -> None:
+    """The run summary CSV, atomically (rows in dump order, numbers with 17 significant digits)."""
+    from .io.atomic import write_file_atomically
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(HISTORY_COLUMNS)
+    for r in rows:
+        w.writerow(["" if r.get(c) is None else (repr(float(r[c])) if isinstance(r[c], float) else r[c])
+                    for c in HISTORY_COLUMNS])
+    write_file_atomically(path, buf.getvalue().encode(), [], option="the run folder")
+
+
+def read_history(path: Path) -> list[dict]:
+    """Rows of a run summary CSV as dicts of numbers (empty cells None)."""
+    out = []
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            row = {}
+            for k, v in r.items():
+                if k in ("dump", "time_unit"):
+                    row[k] = v
+                elif v == "":
+                    row[k] = None
+                else:
+                    row[k] = int(v) if k in ("ieos", "n") or k.endswith(("n_nonfinite", "n_flagged")) else float(v)
+            out.append(row)
+    return out
