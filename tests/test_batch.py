@@ -272,3 +272,33 @@ def test_recompute_run_from_an_unguarded_script_and_from_stdin(tmp_path):
     assert res.returncode == 0 and "done 2 failed 0" in res.stdout, res.stdout + res.stderr
     for out in ("out_script", "out_stdin"):
         assert sorted(p.name for p in (tmp_path / out).glob("*.eos.h5")) == ["star_00000.eos.h5", "star_00001.eos.h5"]
+
+
+def test_the_worker_returns_a_typed_outcome_and_scans_the_dump_once(tmp_path, monkeypatch):
+    """issue 18: process_dump gives a DumpOutcome (data, no terminal text), and the provenance hashes
+    the header through the layout plan() scanned (the dump was scanned twice)."""
+    from phantomeos_cli import batch
+    from phantomeos_cli.io import native
+
+    shutil.copy(SAMPLES / "star_00000", tmp_path / "star_00000")
+    shutil.copy(SAMPLES / "star.in", tmp_path / "star.in")
+    scans = []
+    real = native.scan
+
+    def counting(path, *a, **k):
+        scans.append(Path(path).name)
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(native, "scan", counting)
+    r = batch.process_dump({"dump": str(tmp_path / "star_00000"), "out": str(tmp_path / "star_00000.eos.h5"),
+                            "options": {}})
+    assert isinstance(r, batch.DumpOutcome) and r.status == "done", r.error
+    assert scans == ["star_00000"]
+    d = recompute_dump(tmp_path / "star_00000")
+    assert r.n == d.density.size and r.ieos == d.ieos and r.history["n"] == r.n
+    t = d.result["temperature"]
+    assert r.temperature_range == (np.nanmin(t), np.nanmax(t))
+    line = batch.summary_line(r)
+    assert line.startswith("star_00000: ieos") and f"{r.n} particles" in line
+    with h5py.File(tmp_path / "star_00000.eos.h5") as f:
+        assert "provenance" in f.attrs
