@@ -11,7 +11,7 @@ from . import parallel
 from .eos.registry import EOSModel, EOSState, get_model
 from .errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
 from .params import Params, resolve
-from .quantities import QUANTITY_DIMENSIONS, canonical_name
+from .quantities import canonical_name, dimensions
 from .units import Units
 
 
@@ -47,7 +47,7 @@ class EOSResult(dict):
         """Units of an output array, in words (e.g. 'code units (umass/(udist utime^2))', 'K')."""
         from .units import code_unit_text
 
-        return code_unit_text(QUANTITY_DIMENSIONS[canonical_name(quantity) or quantity])
+        return code_unit_text(dimensions()[canonical_name(quantity) or quantity])
 
     def with_units(self, system: str = "cgs") -> dict:
         """{name: unyt array} of density and every output, in ``system`` 'cgs' (the factors of the
@@ -59,7 +59,7 @@ class EOSResult(dict):
 
 
 def default_quantities(model: EOSModel) -> tuple:
-    return tuple(q for q in QUANTITY_DIMENSIONS if q in model.yields)
+    return tuple(q for q in dimensions() if q in model.yields)
 
 
 def normalise_quantities(model: EOSModel, quantities: Iterable[str] | str | None) -> tuple:
@@ -71,8 +71,8 @@ def normalise_quantities(model: EOSModel, quantities: Iterable[str] | str | None
     qs = []
     for q in quantities:
         q = canonical_name(q) or q
-        if q not in QUANTITY_DIMENSIONS:
-            raise UnsupportedEOSError(f"unknown quantity {q!r}; choose from {', '.join(QUANTITY_DIMENSIONS)}")
+        if q not in dimensions():
+            raise UnsupportedEOSError(f"unknown quantity {q!r}; choose from {', '.join(dimensions())}")
         if q not in model.yields:
             raise UnsupportedEOSError(
                 f"ieos={model.ieos} ({model.name}) does not yield {q}; it yields {', '.join(sorted(model.yields))}")
@@ -230,8 +230,9 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *,
     out.model = model
     out.iterations = raw.get("iterations")
     out.converged = raw.get("converged")
+    outputs = dimensions()
     out.extra = {k: v for k, v in raw.items()
-                 if k not in QUANTITY_DIMENSIONS and k not in ("ponrho", "pressure", "flags", "iterations", "converged",
+                 if k not in outputs and k not in ("ponrho", "pressure", "flags", "iterations", "converged",
                                                                "warnings", "density", "nothing_to_flag")}
     out.density = rho
     out.warnings = list(extra_warnings) + list(raw.get("warnings") or ())

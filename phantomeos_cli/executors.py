@@ -33,7 +33,7 @@ def worker_init() -> None:
         install_unraisable_hook()
 
 
-def install_handlers():
+def install_handlers() -> dict | None:
     """SIGINT and SIGTERM note a stop (see :mod:`phantomeos_cli.io.atomic`): the run raises
     :class:`Interrupted` at its next safe point, so every ``finally`` and atomic write cleans up; a
     second signal raises at once.  Returns the old handlers."""
@@ -50,7 +50,7 @@ def install_handlers():
     return {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
 
 
-def restore_handlers(old) -> None:
+def restore_handlers(old: dict | None) -> None:
     if old:
         for s, h in old.items():
             signal.signal(s, h)

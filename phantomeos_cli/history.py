@@ -10,12 +10,18 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .quantities import history_quantities
+
 if TYPE_CHECKING:
     from .pipeline import DumpSummary
 
 HISTORY_NAME = "phantom-eos-run.csv"
 #: statistics per dump in the history, and the quantities they are of
-HISTORY_QUANTITIES = {"temperature": "T", "pressure": "P", "sound_speed": "cs"}
+#: the history's first columns, in the order files have always had (T first); any other quantity
+#: the table marks for the history follows, in table order
+_FIRST = ("temperature", "pressure", "sound_speed")
+HISTORY_QUANTITIES = dict(sorted(history_quantities().items(),
+                                 key=lambda kv: _FIRST.index(kv[0]) if kv[0] in _FIRST else len(_FIRST)))
 HISTORY_STATS = ("min", "median", "max", "mean_mw", "n_nonfinite", "n_flagged")
 
 

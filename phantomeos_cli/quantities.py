@@ -1,13 +1,26 @@
-"""Every quantity the program reads, computes or writes, in one table: its name, physical
-dimension, the aliases users type, and the label plots and reports show.
+"""Every quantity the program reads, computes or writes, in one table (:data:`QUANTITIES`): its name,
+physical dimension, the aliases users type, the labels plots and reports show, the short column name
+of DataFrames, the array tag of a native copy, and where its values come from.
 
-The EOS outputs are the quantities :func:`phantomeos_cli.compute` can return; ``density`` is the
-gas density the EOS used (an input, written beside them).  Dimensions name the unit conversions of
-:mod:`phantomeos_cli.units`.
+Every list of quantities the program uses is built from this table: the outputs ``compute()`` and
+the registry accept, ``recompute -q`` and ``plot -q`` (aliases included: ``-q pres`` works for
+both), the HDF5 and native writers' columns and tags, ``add_columns``' short names, the run history.
+A new quantity is one entry here (and, for an EOS output, the registry entries that ``yields`` it).
+
+``source`` says where the values come from: ``'eos'`` (a model returns it when its registry entry
+``yields`` it), ``'input'`` (density: the gas density the EOS used, written beside the outputs) or
+``'derived'`` (computed from EOS outputs and dump columns after the EOS; ``needs`` names what it
+takes).  :func:`phantomeos_cli.eos.registry.models_yielding` answers which ieos give a quantity.
+Dimensions name the unit conversions of :mod:`phantomeos_cli.units`.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+#: what a quantity may need besides the EOS's own inputs (``Quantity.needs``): other quantities of
+#: the table, or these dump inputs
+NEED_INPUTS = ("velocities", "positions", "sinks", "tables", "u")
+SOURCES = ("eos", "input", "derived")
 
 
 @dataclass(frozen=True)
@@ -17,31 +30,99 @@ class Quantity:
     aliases: tuple
     label: str  # words, for axis labels and reports
     symbol: str  # mathtext symbol, for plots
+    #: 'eos' (a model yields it), 'input' (density), 'derived' (computed after the EOS from ``needs``)
+    source: str = "eos"
+    #: what a 'derived' quantity is computed from: quantities of this table and/or :data:`NEED_INPUTS`
+    needs: tuple = ()
+    #: the ieos that can give it when only some can, whatever they yield (None: any EOS that yields it,
+    #: or, for a derived quantity, any whose outputs and the dump give its ``needs``)
+    ieos: tuple | None = None
+    #: column name in DataFrames with ``names='short'`` (sarracen's style); '' = the name itself
+    short: str = ""
+    #: array tag in a ``--format phantom`` copy; '' = the name itself
+    phantom_tag: str = ""
+    #: symbol of its statistics in the run history (``T_min``, ...); '' = not in the history
+    history: str = ""
+    #: a plot can show it (``plot -q``)
+    plottable: bool = True
+
+    @property
+    def column(self) -> str:
+        """The short DataFrame column name."""
+        return self.short or self.name
+
+    @property
+    def tag(self) -> str:
+        """The array tag of a native copy."""
+        return self.phantom_tag or self.name
 
 
 QUANTITIES: dict[str, Quantity] = {q.name: q for q in (
-    Quantity("density", "density", ("rho",), "gas density", r"\rho"),
-    Quantity("pressure", "pressure", ("P", "pres"), "pressure", "P"),
-    Quantity("sound_speed", "velocity", ("cs", "spsound", "c_s"), "sound speed", "c_s"),
-    Quantity("temperature", "temperature", ("T", "temp"), "temperature", "T"),
+    Quantity("density", "density", ("rho",), "gas density", r"\rho", source="input", short="rho"),
+    Quantity("pressure", "pressure", ("P", "pres"), "pressure", "P", short="P", history="P"),
+    Quantity("sound_speed", "velocity", ("cs", "spsound", "c_s"), "sound speed", "c_s", short="cs",
+             phantom_tag="cs", history="cs"),
+    Quantity("temperature", "temperature", ("T", "temp"), "temperature", "T", short="T", history="T"),
     Quantity("gamma", "dimensionless", (), "adiabatic index", r"\gamma"),
     Quantity("mu", "dimensionless", (), "mean molecular weight", r"\mu"),
 )}
 
-#: what an EOS model may yield (compute()'s outputs), in output order
-EOS_OUTPUTS = ("pressure", "sound_speed", "temperature", "gamma", "mu")
 
-#: output name -> physical dimension
-QUANTITY_DIMENSIONS = {q: QUANTITIES[q].dimension for q in EOS_OUTPUTS}
+def eos_outputs() -> tuple:
+    """What an EOS model may yield (``compute()``'s outputs), in output order."""
+    return tuple(n for n, q in QUANTITIES.items() if q.source == "eos")
 
-_ALIASES = {a: q.name for q in QUANTITIES.values() for a in (q.name, *q.aliases)}
+
+def outputs() -> tuple:
+    """Every quantity that can be asked for as an output (``-q``): the EOS's and the derived ones."""
+    return tuple(n for n, q in QUANTITIES.items() if q.source != "input")
+
+
+def dimensions() -> dict:
+    """{output name: physical dimension} of :func:`outputs`."""
+    return {n: QUANTITIES[n].dimension for n in outputs()}
+
+
+def aliases() -> dict:
+    """{name or alias: name} of every quantity."""
+    return {a: q.name for q in QUANTITIES.values() for a in (q.name, *q.aliases)}
 
 
 def canonical_name(name: str) -> str | None:
     """The quantity's name for a name or alias (``T`` -> ``temperature``); None if unknown."""
-    return _ALIASES.get(str(name).strip())
+    return aliases().get(str(name).strip())
 
 
 def all_names() -> list[str]:
     """Every accepted name and alias, for error messages."""
-    return sorted(_ALIASES)
+    return sorted(aliases())
+
+
+def plottable() -> tuple:
+    """The quantities a plot can show (``plot -q``), in table order."""
+    return tuple(n for n, q in QUANTITIES.items() if q.plottable)
+
+
+def history_quantities() -> dict:
+    """{quantity: its history symbol} of the quantities the run history keeps statistics of."""
+    return {n: q.history for n, q in QUANTITIES.items() if q.history}
+
+
+def short_names() -> dict:
+    """{name: short DataFrame column name} where they differ."""
+    return {n: q.short for n, q in QUANTITIES.items() if q.short}
+
+
+def phantom_tags() -> dict:
+    """{output name: array tag of a native copy}."""
+    return {n: QUANTITIES[n].tag for n in outputs()}
+
+
+def __getattr__(name: str):
+    # the tables of before, computed from QUANTITIES on each access (so a quantity added to the table,
+    # even at run time, is in every one of them)
+    if name == "EOS_OUTPUTS":
+        return eos_outputs()
+    if name == "QUANTITY_DIMENSIONS":
+        return dimensions()
+    raise AttributeError(name)

@@ -10,9 +10,13 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ._version import __version__
 from .errors import PhantomEOSError
+
+if TYPE_CHECKING:
+    from .io.native import NativeLayout
 
 #: Phantom's dump names: a prefix, an underscore, digits; ``.h5`` for phantom2hdf5 twins
 DUMP_NAME = re.compile(r"^(?P<prefix>.+)_(?P<number>\d+)(?P<h5>\.h5)?$")
@@ -56,7 +60,7 @@ def find_dumps(folder: str | os.PathLike) -> RunDumps:
 VALUE_OPTIONS = ("overrides", "quantities", "system", "fmt", "tables", "strict", "select")
 
 
-def header_hash(path: Path, layout=None) -> str:
+def header_hash(path: Path, layout: NativeLayout | None = None) -> str:
     """sha256 of the part of the dump before the particle arrays (native: every header record;
     HDF5: the /header group's values), so an edited header counts as a changed dump.  ``layout``: the
     dump's scanned native layout (``Dump.layout``), reused instead of a second scan."""
@@ -97,7 +101,8 @@ def _file_hash(path) -> str | None:
         return None
 
 
-def provenance(dump: Path, infile_path: str | os.PathLike | None, options: Mapping, layout=None) -> dict:
+def provenance(dump: Path, infile_path: str | os.PathLike | None, options: Mapping,
+               layout: NativeLayout | None = None) -> dict:
     """What an output is made from: the dump (size, mtime, header hash), the .in file (hash), the
     tool's version and the options that change values (``layout``: see :func:`header_hash`)."""
     st = os.stat(dump)

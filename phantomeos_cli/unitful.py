@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from .errors import MissingInputError, ParameterError
 from .io.write_h5 import EXTRA_DIMENSIONS
-from .quantities import QUANTITY_DIMENSIONS
+from .quantities import dimensions
 from .units import Units, dataset_units
 
 if TYPE_CHECKING:
@@ -89,7 +89,7 @@ def with_units(result: phantomeos_cli.api.EOSResult, density: ArrayLike | None =
         out["density"] = array(density, "density", units, system, reg)
         n = np.shape(density)[0]
     for q, arr in result.items():
-        out[q] = array(arr, QUANTITY_DIMENSIONS[q], units, system, reg)
+        out[q] = array(arr, dimensions()[q], units, system, reg)
         n = np.shape(arr)[0] if n is None else n
     for name, arr in (getattr(result, "extra", None) or {}).items():
         arr = np.asarray(arr)

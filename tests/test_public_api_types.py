@@ -98,7 +98,7 @@ def test_the_walk_finds_functions():
     """Guard against a walk that silently checks nothing."""
     found = [q for m in CHECKED for q, _, _ in _public_functions(m)]
     assert len(found) > 100
-    assert "phantomeos_cli.pipeline.plan" in found
+    assert "phantomeos_cli.planning.plan" in found  # plan() moved from pipeline.py (issue 18)
     assert "phantomeos_cli.io.dump.Dump.chunks" in found
     assert "phantomeos_cli.io.write_h5.GuardedFile.seek" in found
     assert "phantomeos_cli.io.atomic.atomic_output" in found  # decorated (contextlib)

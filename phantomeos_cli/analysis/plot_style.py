@@ -3,19 +3,33 @@ ticks without offsets, log-or-linear decisions, titles, the Agg figure (no pyplo
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Mapping
 
 import numpy as np
 
 from ..errors import ParameterError
+from ..quantities import QUANTITIES, canonical_name, plottable
+
+
+class _PlotQuantities(Mapping):
+    """{quantity: (dimension, symbol, words)} of the plottable quantities of quantities.QUANTITIES, read
+    from the table on each access (a quantity added there is plottable here)."""
+
+    def __getitem__(self, q: str) -> tuple:
+        if q not in plottable():
+            raise KeyError(q)
+        x = QUANTITIES[q]
+        return x.dimension, x.symbol, x.label
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(plottable())
+
+    def __len__(self) -> int:
+        return len(plottable())
+
 
 #: quantities a plot can show -> (dimension, symbol, words)
-PLOT_QUANTITIES = {
-    "temperature": ("temperature", "T", "temperature"),
-    "pressure": ("pressure", "P", "pressure"),
-    "sound_speed": ("velocity", "c_s", "sound speed"),
-    "density": ("density", r"\rho", "gas density"),
-}
-_ALIASES = {"T": "temperature", "P": "pressure", "cs": "sound_speed", "rho": "density", "spsound": "sound_speed"}
+PLOT_QUANTITIES = _PlotQuantities()
 #: relative spread (max - min)/max|v| under which a quantity counts as constant
 CONSTANT_RTOL = 1e-6
 DEFAULT_SIZE = (800, 550)  # pixels
@@ -23,7 +37,8 @@ DEFAULT_DPI = 100
 
 
 def canonical_quantity(quantity: str) -> str:
-    q = _ALIASES.get(quantity, quantity)
+    """The plottable quantity a name or alias (``pres``, ``T``, ``rho``) means; a one-line error otherwise."""
+    q = canonical_name(quantity) or quantity
     if q not in PLOT_QUANTITIES:
         raise ParameterError(f"cannot plot {quantity!r}; choose one of {', '.join(PLOT_QUANTITIES)}")
     return q

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
 
-from ..quantities import EOS_OUTPUTS
+from ..quantities import QUANTITIES, canonical_name, outputs, plottable
 
 if TYPE_CHECKING:
     from ..eos.registry import EOSModel
@@ -19,7 +19,23 @@ if TYPE_CHECKING:
 #: a command function (or a click command) the decorators below return as they take it
 _F = TypeVar("_F", bound=Callable[..., Any])
 
-QUANTITY_CHOICES = EOS_OUTPUTS
+#: the outputs -q lists in --help (quantities.QUANTITIES; aliases are accepted too)
+QUANTITY_CHOICES = outputs()
+
+
+def quantity_help(names: Iterable[str]) -> str:
+    """'temperature (T, temp), pressure (P, pres), ...': names with their aliases, for --help."""
+    return ", ".join(f"{n} ({', '.join(QUANTITIES[n].aliases)})" if QUANTITIES[n].aliases else n for n in names)
+
+
+def plot_quantity(ctx: click.Context, param: click.Parameter, value: str) -> str:
+    """``plot -q``: a plottable quantity of quantities.QUANTITIES, by name or alias (``-q pres``), as
+    ``recompute -q`` takes it."""
+    name = canonical_name(value)
+    if name is None or name not in plottable():
+        raise click.BadParameter(f"{value!r} is not a quantity a plot shows; choose one of "
+                                 f"{quantity_help(plottable())}")
+    return name
 _DUMP_NAME = re.compile(r"^.+_\d+(\.h5)?$")
 
 

@@ -5,9 +5,17 @@ import re
 
 import click
 
-from .options import expand_dumps, library_errors, parameter_options, selection_options, selection_text
+from ..quantities import plottable
+from .options import (
+    expand_dumps,
+    library_errors,
+    parameter_options,
+    plot_quantity,
+    quantity_help,
+    selection_options,
+    selection_text,
+)
 
-PLOT_QUANTITY_CHOICES = ("temperature", "pressure", "sound_speed", "density")
 KIND_CHOICES = ("profile", "hist", "phase", "map", "history")
 
 
@@ -25,8 +33,9 @@ def _size(ctx, param, value):
                    "law of locally isothermal EOS, sinks marked; hist: histogram; phase: mass-weighted "
                    "density-T (or -P) diagram; map: SPH cross-section through the centre (sarracen); history: "
                    "T statistics against time over the dumps of a run.")
-@click.option("-q", "--quantity", type=click.Choice(PLOT_QUANTITY_CHOICES), default="temperature",
-              show_default=True, help="What to plot (density is the gas density the EOS used; phase: T or P).")
+@click.option("-q", "--quantity", default="temperature", callback=plot_quantity, show_default=True, metavar="NAME",
+              help="What to plot, by name or alias: " + quantity_help(plottable()) + " (density is the gas "
+                   "density the EOS used; phase: T or P).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False), default=None,
               help="PNG file to write. Default: DUMP.QUANTITY.KIND.png beside the dump (history: PREFIX.temperature."
                    "history.png beside the dumps, or phantom-eos-run.temperature.history.png beside a run summary "

@@ -33,12 +33,11 @@ import numpy as np
 
 from ..errors import UnsupportedEOSError
 from ..params import ParamSpec, note_parameters
+from ..quantities import QUANTITIES, eos_outputs
 from ..units import Units
 
 #: every input name a model may declare
 INPUT_NAMES = ("rho", "u", "xyz", "sinks", "temperature", "tables", "composition")
-#: every output name a model may declare
-OUTPUT_NAMES = ("pressure", "sound_speed", "temperature", "gamma", "mu")
 #: centres an EOS's spatial law can have: the origin, sink ``isink`` (1-based; 0 means 1), every sink
 #: weighted by mass (Farris et al. 2014 generalised), the first two sinks (the Farris binary)
 CENTRES = ("origin", "sink isink", "all sinks (mass-weighted)", "sinks 1 and 2 (mass-weighted)")
@@ -167,8 +166,9 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
         if n not in INPUT_NAMES:
             raise ValueError(f"unknown input name {n!r} for ieos {ieos}")
     for n in yields:
-        if n not in OUTPUT_NAMES:
-            raise ValueError(f"unknown output name {n!r} for ieos {ieos}")
+        if n not in eos_outputs():
+            raise ValueError(f"unknown output name {n!r} for ieos {ieos} (the EOS outputs of quantities.QUANTITIES: "
+                             f"{', '.join(eos_outputs())})")
 
     def deco(func):
         if ieos in _REGISTRY and _REGISTRY[ieos].func is not func:
@@ -233,6 +233,22 @@ def get_model(ieos: Any) -> EOSModel:
         names = ", ".join(f"{k} ({m.name})" for k, m in sorted(_REGISTRY.items()))
         raise UnsupportedEOSError(
             f"ieos={ieos} is not a supported equation of state; supported: {names}") from None
+
+
+def models_yielding(quantity: str) -> list[int]:
+    """The ieos that give ``quantity`` (a name of :data:`~phantomeos_cli.quantities.QUANTITIES`): for an
+    EOS output, the models whose entry ``yields`` it; for a derived quantity, those yielding every
+    quantity it ``needs``; 'density' (an input) every model; limited to the quantity's own ``ieos``."""
+    q = QUANTITIES[quantity]
+    load_all()
+    if q.source == "eos":
+        ok = [i for i, m in _REGISTRY.items() if q.name in m.yields]
+    elif q.source == "derived":
+        wanted = {n for n in q.needs if n in QUANTITIES and QUANTITIES[n].source == "eos"}
+        ok = [i for i, m in _REGISTRY.items() if wanted <= m.yields]
+    else:
+        ok = list(_REGISTRY)
+    return sorted(i for i in ok if q.ieos is None or i in q.ieos)
 
 
 def all_models() -> Mapping[int, EOSModel]:

@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import DumpReadError, ParameterError
+from ..quantities import short_names
 from ..units import Units
 from .dump import Dump, canonical_header, check_header
 
@@ -48,9 +49,6 @@ NO_PATH = Path("<sarracen DataFrame>")
 #: the format name of Dumps made from frames (``dump_format`` in the HDF5 output)
 FORMAT = "dataframe"
 
-#: column names in DataFrames: ``short`` (sarracen's style, ``sdf['P'] = ...``) or ``long`` (the
-#: dataset names of the HDF5 output)
-SHORT_NAMES = {"density": "rho", "pressure": "P", "sound_speed": "cs", "temperature": "T"}
 
 _NO_IN_FILE = ("the DataFrame carries no path, so no .in file was looked for; parameters only in the .in file "
                "(mu, X, Z, ...) take Phantom's defaults; give infile='RUN.in' or path='DUMP' (the dump it was "
@@ -200,7 +198,7 @@ def _column_name(name: str, names: str) -> str:
     if names == "long":
         return name
     if names == "short":
-        return SHORT_NAMES.get(name, name)
+        return short_names().get(name, name)
     raise ParameterError(f"names={names!r}: choose 'short' (rho, P, cs, T) or 'long' (density, pressure, ...)")
 
 

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from .._version import __version__
 from ..errors import OutputError
-from ..quantities import QUANTITY_DIMENSIONS
+from ..quantities import dimensions
 from ..units import Units, dataset_units
 from .atomic import SPACE_MARGIN, atomic_output, check_free_space, raise_if_stopped, reserve_space
 
@@ -77,8 +77,9 @@ def output_path_for(dump_path: Path, out: str | os.PathLike | None, many: bool, 
 def _columns(result, density, units: Units, system: str) -> dict:
     """{name: (array, dimension)} of one chunk (or a whole result), in ``system`` units."""
     cols = {"density": (density, "density")}
+    dims = dimensions()
     for q, arr in result.items():
-        cols[q] = (arr, QUANTITY_DIMENSIONS[q])
+        cols[q] = (arr, dims[q])
     n = np.shape(density)[0]
     for name, arr in result.extra.items():
         arr = np.asarray(arr)

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import OutputError, ParameterError
+from ..quantities import phantom_tags
 from .atomic import atomic_output, check_free_space, raise_if_stopped, reserve_space
 from .native import MAX_SUBRECORD, PARTICLE_KINDS, NativeLayout
 
@@ -43,9 +44,6 @@ if TYPE_CHECKING:
 
     from ..api import EOSResult
 
-#: result quantity -> array tag in the output dump
-PHANTOM_TAGS = {"pressure": "pressure", "sound_speed": "cs", "temperature": "temperature", "mu": "mu",
-                "gamma": "gamma"}
 REAL8_SLOT = 7
 COPY_CHUNK = 1 << 24
 
@@ -54,7 +52,7 @@ def tags_for(quantities: Iterable[str], existing: Container[str]) -> dict:
     """{quantity: tag} for ``quantities``, avoiding tags already in the dump."""
     out = {}
     for q in quantities:
-        tag = PHANTOM_TAGS.get(q, q)
+        tag = phantom_tags().get(q, q)
         if tag in existing:
             tag = tag + "_eos"
         if len(tag) > 16:
