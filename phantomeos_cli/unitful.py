@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import MissingInputError, ParameterError
-from .io.write_h5 import EXTRA_DIMENSIONS
+from .io.write_h5 import extra_dimensions
 from .quantities import dimensions
 from .units import Units, dataset_units
 
@@ -91,8 +91,9 @@ def with_units(result: phantomeos_cli.api.EOSResult, density: ArrayLike | None =
     for q, arr in result.items():
         out[q] = array(arr, dimensions()[q], units, system, reg)
         n = np.shape(arr)[0] if n is None else n
+    extra_dims = extra_dimensions(result)
     for name, arr in (getattr(result, "extra", None) or {}).items():
         arr = np.asarray(arr)
         if arr.ndim == 1 and (n is None or arr.shape[0] == n):
-            out[name] = array(arr, EXTRA_DIMENSIONS.get(name, "dimensionless"), units, system, reg)
+            out[name] = array(arr, extra_dims.get(name, "dimensionless"), units, system, reg)
     return out

@@ -185,17 +185,19 @@ def test_units_of_one_warn_and_skip_the_range(run):
 
 
 def test_law_fails_when_cs_leaves_the_prescribed_law(run, monkeypatch):
-    from phantomeos_cli.eos import get_model
+    import dataclasses
 
-    func = get_model(3).func
-    original = func.prescribed_cs2
+    from phantomeos_cli.eos import get_model, registry
+
+    model = get_model(3)
+    original = model.cs2_law
 
     def off(xyz, sinks, p):
         cs2 = original(xyz, sinks, p)
         cs2[10] *= 1.0 + 1e-6
         return cs2
 
-    monkeypatch.setattr(func, "prescribed_cs2", off)
+    monkeypatch.setitem(registry._REGISTRY, 3, dataclasses.replace(model, cs2_law=off))
     law = chk.check_dump(run / "disc_00000").check("law")
     assert law.status == "fail" and law.numbers["worst_index"] == 11
     assert law.numbers["max_rel_deviation"] == pytest.approx(0.5e-6, rel=1e-3)

@@ -11,6 +11,7 @@ from click.testing import CliRunner
 
 from phantomeos_cli.cli import cli
 from phantomeos_cli.constants import Rg
+from phantomeos_cli.eos.registry import unsupported_ieos
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"
 
@@ -86,7 +87,7 @@ def test_set_overrides_infile(run):
 @pytest.mark.parametrize("args,msg", [
     (["recompute", "{run}/nothere_00001"], "no such file"),
     (["recompute", "{run}/disc.in"], "not a Phantom dump"),
-    (["recompute", "{run}/disc_00000", "--set", "ieos=99"], "not a supported equation of state"),
+    (["recompute", "{run}/disc_00000", "--set", f"ieos={unsupported_ieos()}"], "not a supported equation of state"),
     (["recompute", "{run}/disc_00000", "--set", "ieos=6", "--set", "isink=5"], "isink=5"),
     (["recompute", "{run}/star_00000", "--set", "ieos=14"], "needs sink particles"),
     (["recompute", "{run}/disc_00000", "--set", "bogus=1"], "bogus"),

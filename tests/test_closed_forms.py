@@ -6,6 +6,7 @@ import pytest
 
 import phantomeos_cli as pe
 from phantomeos_cli.constants import Rg
+from phantomeos_cli.eos.registry import unsupported_ieos
 from phantomeos_cli.errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
 
 AU, MSUN = 1.496e13, 1.9891e33
@@ -160,7 +161,7 @@ def test_quantities_subset_and_unknown():
     with pytest.raises(UnsupportedEOSError, match="does not yield gamma"):
         pe.compute(1, [1.0], params={"polyk": 1.0}, quantities=["gamma"])
     with pytest.raises(UnsupportedEOSError, match="not a supported"):
-        pe.compute(99, [1.0])
+        pe.compute(unsupported_ieos(), [1.0])
 
 
 def test_parameter_of_another_ieos_is_ignored_and_listed_or_refused_with_strict():

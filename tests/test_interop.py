@@ -16,7 +16,6 @@ import pytest
 import phantomeos_cli as pe
 from phantomeos_cli.batch import recompute_run
 from phantomeos_cli.io.dump import Dump
-from phantomeos_cli.io.write_h5 import EXTRA_DIMENSIONS
 from phantomeos_cli.pipeline import recompute_to_file
 from phantomeos_cli.units import Units
 
@@ -113,8 +112,11 @@ def test_every_attribute_and_dataset_is_documented_and_nothing_else(tmp_path):
     assert doc_attrs <= attrs, f"in docs/output.md but never written: {sorted(doc_attrs - attrs)}"
     # datasets: every one written is documented; documented extras are the writer's known extra outputs
     assert datasets <= doc_datasets, f"written but not in docs/output.md: {sorted(datasets - doc_datasets)}"
-    assert doc_datasets - datasets <= set(EXTRA_DIMENSIONS), sorted(doc_datasets - datasets)
-    assert set(EXTRA_DIMENSIONS) <= doc_datasets
+    from phantomeos_cli.eos import all_models
+
+    extras = {n for m in all_models().values() for n in m.extra_dimensions}  # registry extra_outputs
+    assert doc_datasets - datasets <= extras, sorted(doc_datasets - datasets)
+    assert extras <= doc_datasets
     assert ds_attrs == _documented("Dataset attributes") == {"units", "unit_cgs"}
 
 

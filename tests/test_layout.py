@@ -162,3 +162,26 @@ def test_every_ieos_lives_in_one_family_module():
         assert mod.startswith("phantomeos_cli.eos."), (ieos, mod)
         top = mod.split(".")[2]
         assert (PKG / "eos" / f"{top}.py").is_file() or (PKG / "eos" / top / "__init__.py").is_file()
+
+
+def test_a_family_law_and_its_extra_outputs_are_registry_fields():
+    """issue 18 item 2: the cs(R) law and the extra outputs' dimensions reach check, plots and writers
+    through the registry entry only (no attributes on model functions, no table in the writer)."""
+    from phantomeos_cli.eos import all_models, get_model
+    from phantomeos_cli.eos.registry import register, supported, unsupported_ieos
+    from phantomeos_cli.errors import UnsupportedEOSError
+
+    for m in all_models().values():
+        assert not hasattr(m.func, "prescribed_cs2") and not hasattr(m.func, "law_text"), m.ieos
+        assert (m.cs2_law is None) == (m.law_text == ""), m.ieos
+    assert {i for i, m in all_models().items() if m.cs2_law is not None} == {3, 6, 7, 13, 14}
+    assert get_model(24).extra_dimensions == {"kappa_bar": "opacity", "kappa_part": "opacity"}
+    bad = unsupported_ieos()
+    assert bad not in supported()
+    with pytest.raises(UnsupportedEOSError, match="not a supported"):
+        get_model(bad)
+    with pytest.raises(ValueError, match="dimension 'furlongs'"):
+        register(bad, "toy", extra_outputs={"k": "furlongs"})
+    with pytest.raises(ValueError, match="cs2_law"):
+        register(bad, "toy", cs2_law=lambda xyz, sinks, p: xyz[:, 0])
+    assert bad not in supported()

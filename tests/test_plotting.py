@@ -15,6 +15,7 @@ from phantomeos_cli.analysis import display, geometry
 from phantomeos_cli.analysis import plots as plotting
 from phantomeos_cli.cli import cli
 from phantomeos_cli.constants import Rg
+from phantomeos_cli.eos.registry import unsupported_ieos
 from phantomeos_cli.errors import PhantomEOSError
 from phantomeos_cli.io.dump import Dump
 from phantomeos_cli.io.read import read_dump
@@ -346,7 +347,7 @@ def test_cli_history(run):
 @pytest.mark.parametrize("args, msg, code", [
     (["plot", "{run}/missing_00000"], "no such file", 1),
     (["plot", "{run}/disc_00000", "-o", "{run}/disc_00000"], "ending in .png", 1),
-    (["plot", "{run}/star_00000", "--set", "ieos=99"], "ieos", 1),
+    (["plot", "{run}/star_00000", "--set", f"ieos={unsupported_ieos()}"], "ieos", 1),
     (["plot", "{run}", "-o", "{run}/x.png"], "one dump", 2),
     (["plot", "{run}/disc_00000", "--size", "big"], "WIDTHxHEIGHT", 2),
     (["plot", "{run}/disc_00000", "--centre", "sink7"], "sink", 1),

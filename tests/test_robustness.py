@@ -20,6 +20,7 @@ import pytest
 from click.testing import CliRunner
 
 from phantomeos_cli.cli import cli
+from phantomeos_cli.eos.registry import unsupported_ieos
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"
 
@@ -251,7 +252,7 @@ def test_non_integer_ieos_is_refused_in_in_file_and_set(run_dir, value):
         assert "not an integer" in error_line(res)
 
 
-@pytest.mark.parametrize("ieos", ["99", "0", "-1"])
+@pytest.mark.parametrize("ieos", [str(unsupported_ieos()), "0", "-1"])
 def test_unknown_ieos_names_the_dump(run_dir, ieos):
     star = run_dir / "star_00000"
     (run_dir / "star.in").write_text(f"ieos = {ieos}\n")
@@ -446,7 +447,7 @@ def test_path_options_of_the_wrong_kind_are_one_line_errors(run_dir):
 def test_info_prints_only_the_error_for_bad_input(run_dir):
     """info printed half its report (dump, units, columns...) before failing on ieos or a parameter."""
     star = run_dir / "star_00000"
-    for args in (["--set", "ieos=99"], ["--set", "mu=abc"], ["--set", "bogus=1"]):
+    for args in (["--set", f"ieos={unsupported_ieos()}"], ["--set", "mu=abc"], ["--set", "bogus=1"]):
         res = run_cli(["info", star, *args], [star])
         assert len(res.output.strip().splitlines()) == 1 and str(star) in res.output
 

@@ -2,8 +2,8 @@
 
 Everything here reads the registry: an entry's ``centre`` (one of
 :data:`~phantomeos_cli.eos.registry.CENTRES`, or None), ``geometry`` and ``floor``, and, for the
-locally isothermal models, the ``prescribed_cs2`` and ``law_text`` their family module attaches to
-the model function (``eos/disc.py``, ``eos/stratified.py``).  No ieos numbers appear here.
+locally isothermal models, the entry's ``cs2_law`` and ``law_text`` (written in ``eos/disc.py`` and
+``eos/stratified.py``).  No ieos numbers appear here.
 
 Centres: 'origin' -> (0, 0, 0); 'sink isink' -> sink ``isink`` (0 means 1, as Phantom's init_eos);
 'all sinks (mass-weighted)' -> the centre of mass of every sink; 'sinks 1 and 2 (mass-weighted)'
@@ -146,12 +146,13 @@ def default_axis(model, xyz: np.ndarray, centre, header=None) -> str:
 
 
 def has_law(model) -> bool:
-    return model.floor is not None and callable(getattr(model.func, "prescribed_cs2", None))
+    """The model has a prescribed cs(R) law (registry ``cs2_law``) to draw and check against."""
+    return model.floor is not None and model.cs2_law is not None
 
 
 def law_cs2(model, xyz, sinks, params) -> np.ndarray:
     """The prescribed cs^2 at ``xyz``, with the floor applied as Phantom does (max(cs2, floor^2))."""
-    cs2 = np.asarray(model.func.prescribed_cs2(xyz, sinks, params), dtype=float)
+    cs2 = np.asarray(model.cs2_law(xyz, sinks, params), dtype=float)
     if model.floor is not None:
         f = float(params.get(model.floor, 0.0))
         cs2 = np.where(cs2 > f * f, cs2, np.where(np.isnan(cs2), cs2, f * f))
@@ -159,7 +160,7 @@ def law_cs2(model, xyz, sinks, params) -> np.ndarray:
 
 
 def law_text(model) -> str:
-    return getattr(model.func, "law_text", "prescribed law")
+    return model.law_text or "prescribed law"
 
 
 def midplane_law_cs(model, radii, centre, sinks, params, n_phi: int = 64) -> np.ndarray:

@@ -165,65 +165,6 @@ def _run(kind: int, ieos: int, state: EOSState, p, centre=(0.0, 0.0, 0.0), sinks
 _DISC = dict(geometry="disc", floor="cs_min", temperature_range=(2.7, 1e10))
 
 
-@register(3, "locally isothermal disc (about the origin)", needs=("xyz",), yields=_YIELDS, parameters=_PARAMS,
-          centre="origin", from_h=True, **_DISC)
-def locally_isothermal(state: EOSState, p: Params) -> dict:
-    """P/rho = max(polyk (x^2+y^2+z^2)^(-qfacdisc), cs_min^2); r is spherical, from the origin."""
-    return _run(KIND_POWER_LAW, 3, state, p, reasons={ST_ON_CENTRE: FLAG_ON_CENTRE})
-
-
-def effective_isink(isink: int, nsink: int) -> int:
-    """Phantom's init_eos turns isink = 0 into 1; anything outside 1..nsink is an error here."""
-    i = 1 if int(isink) == 0 else int(isink)
-    if not 1 <= i <= nsink:
-        raise ParameterError(f"ieos=6: isink={isink} but there are {nsink} sink(s); "
-                             f"set --set isink=N with 1 <= N <= {nsink}")
-    return i
-
-
-@register(6, "locally isothermal disc (about sink isink)", needs=("xyz", "sinks"), yields=_YIELDS,
-          parameters=_PARAMS + (ISINK,), centre="sink isink", from_h=True, **_DISC)
-def locally_isothermal_sink(state: EOSState, p: Params) -> dict:
-    """As ieos 3 but r measured from sink ``isink`` (1-based; 0 means 1, as init_eos sets it)."""
-    sinks = state.sinks
-    if sinks.shape[0] == 0:
-        raise MissingInputError("ieos=6 needs sink particles but there are none; check ieos "
-                                "(--set ieos=3 centres on the origin)")
-    i = effective_isink(p.isink, sinks.shape[0])
-    return _run(KIND_POWER_LAW, 6, state, p, centre=sinks[i - 1, :3], reasons={ST_ON_CENTRE: FLAG_ON_SINK})
-
-
-@register(13, "locally isothermal, Farris et al. (2014) generalised to N sinks", needs=("xyz", "sinks"),
-          yields=_YIELDS, parameters=_PARAMS, centre="all sinks (mass-weighted)", from_h=True, **_DISC)
-def farris_nsinks(state: EOSState, p: Params) -> dict:
-    """Case 13: the Farris prescription summed over every sink."""
-    return _run(KIND_FARRIS, 13, state, p, sinks=state.sinks,
-                reasons={ST_ON_CENTRE: FLAG_ON_SINK, ST_NO_SINKS: FLAG_NO_SINKS})
-
-
-@register(14, "locally isothermal, Farris et al. (2014) binary", needs=("xyz", "sinks"), yields=_YIELDS,
-          parameters=_PARAMS, centre="sinks 1 and 2 (mass-weighted)", from_h=True, **_DISC)
-def farris_binary(state: EOSState, p: Params) -> dict:
-    """Case 14: the Farris prescription with sinks 1 and 2 only, whatever nptmass is.
-
-    With a single sink Phantom reads a zeroed second row (m2 = 0 at the origin); we do the same."""
-    sinks = state.sinks
-    if sinks.shape[0] == 0:
-        raise MissingInputError("ieos=14 needs sink particles (a binary) but there are none; check ieos "
-                                "(--set ieos=3 centres on the origin)")
-    two = np.zeros((2, 4))
-    k = min(2, sinks.shape[0])
-    two[:k] = sinks[:k, :4]
-    out = _run(KIND_FARRIS, 14, state, p, sinks=two, reasons={ST_ON_CENTRE: FLAG_ON_SINK})
-    if k == 1:
-        out["warnings"] = ["ieos=14 with one sink: Phantom uses a zero-mass second sink at the origin; so do we"]
-    return out
-
-
-# -- the prescribed laws, as pure functions of position (checks and plots compare the recomputed values
-# with them, and draw them as lines): cs^2 before the cs_min floor, code units.  They restate the
-# formulas independently of the compiled kernels above (an independent check of them, in numpy).
-
 def _r2_from(xyz: np.ndarray, cx: float = 0.0, cy: float = 0.0, cz: float = 0.0) -> np.ndarray:
     """(x-cx)^2 + (y-cy)^2 + (z-cz)^2 summed in Phantom's order."""
     dx = xyz[:, 0] - cx
@@ -271,11 +212,66 @@ def prescribed_cs2_farris_binary(xyz: np.ndarray, sinks: np.ndarray | None,
     return _farris_cs2(xyz, s, p)
 
 
-locally_isothermal.prescribed_cs2 = prescribed_cs2_origin
-locally_isothermal.law_text = r"$c_s^2 = K\,r^{-2q}$, r from the origin"
-locally_isothermal_sink.prescribed_cs2 = prescribed_cs2_sink
-locally_isothermal_sink.law_text = r"$c_s^2 = K\,r^{-2q}$, r from sink isink"
-farris_nsinks.prescribed_cs2 = prescribed_cs2_farris_all
-farris_nsinks.law_text = r"$c_s^2 = K\,(\sum m_i/r_i\,/\sum m_i)^{2q}$, all sinks"
-farris_binary.prescribed_cs2 = prescribed_cs2_farris_binary
-farris_binary.law_text = r"$c_s^2 = K\,(\sum m_i/r_i\,/\sum m_i)^{2q}$, sinks 1 and 2"
+@register(3, "locally isothermal disc (about the origin)", needs=("xyz",), yields=_YIELDS, parameters=_PARAMS,
+          centre="origin", from_h=True, **_DISC,
+          cs2_law=prescribed_cs2_origin, law_text=r"$c_s^2 = K\,r^{-2q}$, r from the origin")
+def locally_isothermal(state: EOSState, p: Params) -> dict:
+    """P/rho = max(polyk (x^2+y^2+z^2)^(-qfacdisc), cs_min^2); r is spherical, from the origin."""
+    return _run(KIND_POWER_LAW, 3, state, p, reasons={ST_ON_CENTRE: FLAG_ON_CENTRE})
+
+
+def effective_isink(isink: int, nsink: int) -> int:
+    """Phantom's init_eos turns isink = 0 into 1; anything outside 1..nsink is an error here."""
+    i = 1 if int(isink) == 0 else int(isink)
+    if not 1 <= i <= nsink:
+        raise ParameterError(f"ieos=6: isink={isink} but there are {nsink} sink(s); "
+                             f"set --set isink=N with 1 <= N <= {nsink}")
+    return i
+
+
+@register(6, "locally isothermal disc (about sink isink)", needs=("xyz", "sinks"), yields=_YIELDS,
+          parameters=_PARAMS + (ISINK,), centre="sink isink", from_h=True, **_DISC,
+          cs2_law=prescribed_cs2_sink, law_text=r"$c_s^2 = K\,r^{-2q}$, r from sink isink")
+def locally_isothermal_sink(state: EOSState, p: Params) -> dict:
+    """As ieos 3 but r measured from sink ``isink`` (1-based; 0 means 1, as init_eos sets it)."""
+    sinks = state.sinks
+    if sinks.shape[0] == 0:
+        raise MissingInputError("ieos=6 needs sink particles but there are none; check ieos "
+                                "(--set ieos=3 centres on the origin)")
+    i = effective_isink(p.isink, sinks.shape[0])
+    return _run(KIND_POWER_LAW, 6, state, p, centre=sinks[i - 1, :3], reasons={ST_ON_CENTRE: FLAG_ON_SINK})
+
+
+@register(13, "locally isothermal, Farris et al. (2014) generalised to N sinks", needs=("xyz", "sinks"),
+          yields=_YIELDS, parameters=_PARAMS, centre="all sinks (mass-weighted)", from_h=True, **_DISC,
+          cs2_law=prescribed_cs2_farris_all, law_text=r"$c_s^2 = K\,(\sum m_i/r_i\,/\sum m_i)^{2q}$, all sinks")
+def farris_nsinks(state: EOSState, p: Params) -> dict:
+    """Case 13: the Farris prescription summed over every sink."""
+    return _run(KIND_FARRIS, 13, state, p, sinks=state.sinks,
+                reasons={ST_ON_CENTRE: FLAG_ON_SINK, ST_NO_SINKS: FLAG_NO_SINKS})
+
+
+@register(14, "locally isothermal, Farris et al. (2014) binary", needs=("xyz", "sinks"), yields=_YIELDS,
+          parameters=_PARAMS, centre="sinks 1 and 2 (mass-weighted)", from_h=True, **_DISC,
+          cs2_law=prescribed_cs2_farris_binary, law_text=r"$c_s^2 = K\,(\sum m_i/r_i\,/\sum m_i)^{2q}$, sinks 1 and 2")
+def farris_binary(state: EOSState, p: Params) -> dict:
+    """Case 14: the Farris prescription with sinks 1 and 2 only, whatever nptmass is.
+
+    With a single sink Phantom reads a zeroed second row (m2 = 0 at the origin); we do the same."""
+    sinks = state.sinks
+    if sinks.shape[0] == 0:
+        raise MissingInputError("ieos=14 needs sink particles (a binary) but there are none; check ieos "
+                                "(--set ieos=3 centres on the origin)")
+    two = np.zeros((2, 4))
+    k = min(2, sinks.shape[0])
+    two[:k] = sinks[:k, :4]
+    out = _run(KIND_FARRIS, 14, state, p, sinks=two, reasons={ST_ON_CENTRE: FLAG_ON_SINK})
+    if k == 1:
+        out["warnings"] = ["ieos=14 with one sink: Phantom uses a zero-mass second sink at the origin; so do we"]
+    return out
+
+
+# -- the prescribed laws, as pure functions of position (checks and plots compare the recomputed values
+# with them, and draw them as lines): cs^2 before the cs_min floor, code units.  They restate the
+# formulas independently of the compiled kernels above (an independent check of them, in numpy).
+

@@ -34,7 +34,7 @@ import numpy as np
 from ..errors import UnsupportedEOSError
 from ..params import ParamSpec, note_parameters
 from ..quantities import QUANTITIES, eos_outputs
-from ..units import Units
+from ..units import CODE_UNIT_TEXT, Units
 
 #: every input name a model may declare
 INPUT_NAMES = ("rho", "u", "xyz", "sinks", "temperature", "tables", "composition")
@@ -42,6 +42,8 @@ INPUT_NAMES = ("rho", "u", "xyz", "sinks", "temperature", "tables", "composition
 #: weighted by mass (Farris et al. 2014 generalised), the first two sinks (the Farris binary)
 CENTRES = ("origin", "sink isink", "all sinks (mass-weighted)", "sinks 1 and 2 (mass-weighted)")
 GEOMETRIES = ("disc",)
+#: dimensions an extra output may have (units.py's, and opacity: cm^2/g, stored in cgs)
+EXTRA_DIMENSIONS = (*CODE_UNIT_TEXT, "opacity")
 
 
 @dataclass
@@ -123,6 +125,19 @@ class EOSModel:
     #: few ns per particle (memory-bound), where the split, the hand-off and the concatenation of every
     #: output cost more than the kernel (benchmarks/bench_vs_phantom.py, column 'ours 2 thr')
     thread_split: bool = True
+    #: the prescribed sound-speed law of a locally isothermal family, ``cs2_law(xyz, sinks, params) ->
+    #: cs^2`` (code units, before the floor), which plots draw and ``check`` compares with; None: no law
+    cs2_law: Callable[..., np.ndarray] | None = None
+    #: the law in words (mathtext), for plot legends and reports
+    law_text: str = ""
+    #: extra named outputs the model returns besides the quantities, as ((name, dimension), ...):
+    #: the writers and with_units() give them their units (anything unnamed is written dimensionless)
+    extra_outputs: tuple = ()
+
+    @property
+    def extra_dimensions(self) -> dict:
+        """{extra output name: dimension} (:attr:`extra_outputs`)."""
+        return dict(self.extra_outputs)
 
     def param_names(self) -> list[str]:
         return [p.name for p in self.parameters]
@@ -149,7 +164,8 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
              centre: str | None = None, geometry: str | None = None, floor: str | None = None,
              tables: str = "", temperature_range: tuple | None = None, phantom_routine: str = "",
              from_h: bool = False, temperature_input: str = "",
-             thread_split: bool = True) -> Callable[[_ModelFunc], _ModelFunc]:
+             thread_split: bool = True, cs2_law: Callable[..., np.ndarray] | None = None, law_text: str = "",
+             extra_outputs: Mapping[str, str] | None = None) -> Callable[[_ModelFunc], _ModelFunc]:
     """Decorator adding a model function to the registry under ``ieos``; every keyword is a field
     of :class:`EOSModel` (what the CLI, checks, plots and docs know about the EOS)."""
     if centre is not None and centre not in CENTRES:
@@ -165,6 +181,13 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
     for n in tuple(needs) + tuple(optional):
         if n not in INPUT_NAMES:
             raise ValueError(f"unknown input name {n!r} for ieos {ieos}")
+    if cs2_law is not None and (floor is None or not callable(cs2_law) or not law_text):
+        raise ValueError(f"ieos {ieos}: cs2_law needs a callable, its law_text and the floor parameter")
+    extras = tuple((extra_outputs or {}).items())
+    for n, dim in extras:
+        if dim not in EXTRA_DIMENSIONS or n in QUANTITIES:
+            raise ValueError(f"ieos {ieos}: extra output {n!r}: dimension {dim!r} is not one of "
+                             f"{', '.join(EXTRA_DIMENSIONS)} (or the name is a quantity of the table)")
     for n in yields:
         if n not in eos_outputs():
             raise ValueError(f"unknown output name {n!r} for ieos {ieos} (the EOS outputs of quantities.QUANTITIES: "
@@ -177,7 +200,7 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
                                    frozenset(yields), tuple(parameters), description or (func.__doc__ or "").strip(),
                                    iterative, tolerance, centre, geometry, floor, tables, temperature_range,
                                    phantom_routine or f"eos.f90: equationofstate case({ieos})", from_h,
-                                   temperature_input, thread_split)
+                                   temperature_input, thread_split, cs2_law, law_text, extras)
         note_parameters(ieos, parameters)
         return func
 
@@ -249,6 +272,13 @@ def models_yielding(quantity: str) -> list[int]:
     else:
         ok = list(_REGISTRY)
     return sorted(i for i in ok if q.ieos is None or i in q.ieos)
+
+
+def unsupported_ieos() -> int:
+    """The smallest positive integer no model is registered under (an 'unsupported ieos' for tests and
+    examples, which stays unsupported whatever is added)."""
+    load_all()
+    return next(i for i in range(1, len(_REGISTRY) + 2) if i not in _REGISTRY)
 
 
 def all_models() -> Mapping[int, EOSModel]:

@@ -170,34 +170,6 @@ def _stratified(from_h, d, x, y, z, istrat, polyk, polyk2, qfacdisc, qfacdisc2, 
     return _loop(False, 0, ms, d, x, y, z, prm, floor, mu, tcoef, o)
 
 
-@register(7, "vertically stratified locally isothermal disc", needs=("xyz",),
-          yields=("pressure", "sound_speed", "temperature"),
-          parameters=(POLYK, POLYK2, QFACDISC, QFACDISC2, ISTRAT, ALPHA_Z, BETA_Z, Z0, CS_MIN, MU),
-          centre="origin", geometry="disc", floor="cs_min", phantom_routine="eos_stratified.f90: get_eos_stratified",
-          from_h=True, temperature_range=(2.7, 1e10))
-def stratified(state: EOSState, p: Params) -> dict:
-    """eos.f90 case(7): get_eos_stratified, then the cs_min floor."""
-    n, from_h, d, dens = density_args(state)
-    x, y, z = state.positions()
-    mu, ms = per_particle(p.mu, n)
-    f = {k: scalar(p, k, 7) for k in ("polyk", "polyk2", "qfacdisc", "qfacdisc2", "alpha_z", "beta_z", "z0", "cs_min")}
-    pres, cs, temp = outputs(n, 3)
-    status = np.zeros(n, dtype=np.uint8)
-    nflag, nbad_type, nunclean = _stratified(from_h, d, x, y, z, 1 if int(p.istrat) == 1 else 0, f["polyk"],
-                                             f["polyk2"], f["qfacdisc"], f["qfacdisc2"], f["alpha_z"], f["beta_z"],
-                                             f["z0"], f["cs_min"] * f["cs_min"], mu, ms, state.units.temperature_coef,
-                                             (dens, pres, cs, temp, status))
-    check_types(nbad_type, state)
-    out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
-           "flags": flags_from_status(status, nflag, {ST_ON_AXIS: FLAG_ON_AXIS}), "nothing_to_flag": nunclean == 0}
-    if from_h:
-        out["density"] = dens
-    return out
-
-
-# -- the prescribed law as a pure function of position (checks and plots compare the recomputed values
-# with it and draw it): an independent numpy restatement of get_eos_stratified before the cs_min floor.
-
 def stratified_cs2(x: np.ndarray, y: np.ndarray, z: np.ndarray, *, istrat: int, polyk: float, polyk2: float,
                    qfacdisc: float, qfacdisc2: float, alpha_z: float, beta_z: float,
                    z0: float) -> tuple[np.ndarray, np.ndarray]:
@@ -226,5 +198,31 @@ def prescribed_cs2(xyz: np.ndarray, sinks: np.ndarray | None, p: Params) -> np.n
                           z0=p.z0)[0]
 
 
-stratified.prescribed_cs2 = prescribed_cs2
-stratified.law_text = r"stratified $c_s^2(R, z)$, mid-plane $K\,R^{-2q}$"
+@register(7, "vertically stratified locally isothermal disc", needs=("xyz",),
+          yields=("pressure", "sound_speed", "temperature"),
+          parameters=(POLYK, POLYK2, QFACDISC, QFACDISC2, ISTRAT, ALPHA_Z, BETA_Z, Z0, CS_MIN, MU),
+          centre="origin", geometry="disc", floor="cs_min", phantom_routine="eos_stratified.f90: get_eos_stratified",
+          from_h=True, temperature_range=(2.7, 1e10),
+          cs2_law=prescribed_cs2, law_text=r"stratified $c_s^2(R, z)$, mid-plane $K\,R^{-2q}$")
+def stratified(state: EOSState, p: Params) -> dict:
+    """eos.f90 case(7): get_eos_stratified, then the cs_min floor."""
+    n, from_h, d, dens = density_args(state)
+    x, y, z = state.positions()
+    mu, ms = per_particle(p.mu, n)
+    f = {k: scalar(p, k, 7) for k in ("polyk", "polyk2", "qfacdisc", "qfacdisc2", "alpha_z", "beta_z", "z0", "cs_min")}
+    pres, cs, temp = outputs(n, 3)
+    status = np.zeros(n, dtype=np.uint8)
+    nflag, nbad_type, nunclean = _stratified(from_h, d, x, y, z, 1 if int(p.istrat) == 1 else 0, f["polyk"],
+                                             f["polyk2"], f["qfacdisc"], f["qfacdisc2"], f["alpha_z"], f["beta_z"],
+                                             f["z0"], f["cs_min"] * f["cs_min"], mu, ms, state.units.temperature_coef,
+                                             (dens, pres, cs, temp, status))
+    check_types(nbad_type, state)
+    out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
+           "flags": flags_from_status(status, nflag, {ST_ON_AXIS: FLAG_ON_AXIS}), "nothing_to_flag": nunclean == 0}
+    if from_h:
+        out["density"] = dens
+    return out
+
+
+# -- the prescribed law as a pure function of position (checks and plots compare the recomputed values
+# with it and draw it): an independent numpy restatement of get_eos_stratified before the cs_min floor.

@@ -41,8 +41,6 @@ if TYPE_CHECKING:
     from ..params import Params
     from .dump import Dump
 
-#: dimensions of known extra outputs (anything else is written as dimensionless)
-EXTRA_DIMENSIONS = {"kappa_bar": "opacity", "kappa_part": "opacity"}
 
 #: file name suffix of the output per format (``--format``)
 SUFFIXES = {"h5": ".eos.h5", "phantom": ".eos"}
@@ -74,6 +72,17 @@ def output_path_for(dump_path: Path, out: str | os.PathLike | None, many: bool, 
     return out
 
 
+def extra_dimensions(result) -> dict:
+    """{extra output: dimension} the result's model declares (registry ``extra_outputs``; for a result
+    without its model, what any registered model declares); anything else is dimensionless."""
+    model = getattr(result, "model", None)
+    if model is not None:
+        return model.extra_dimensions
+    from ..eos.registry import all_models
+
+    return {n: d for m in all_models().values() for n, d in m.extra_outputs}
+
+
 def _columns(result, density, units: Units, system: str) -> dict:
     """{name: (array, dimension)} of one chunk (or a whole result), in ``system`` units."""
     cols = {"density": (density, "density")}
@@ -81,10 +90,11 @@ def _columns(result, density, units: Units, system: str) -> dict:
     for q, arr in result.items():
         cols[q] = (arr, dims[q])
     n = np.shape(density)[0]
+    extra_dims = extra_dimensions(result)
     for name, arr in result.extra.items():
         arr = np.asarray(arr)
         if arr.shape == (n,):
-            cols[name] = (arr, EXTRA_DIMENSIONS.get(name, "dimensionless"))
+            cols[name] = (arr, extra_dims.get(name, "dimensionless"))
     out = {}
     for name, (arr, dim) in cols.items():
         arr = np.asarray(arr, dtype=np.float64)

@@ -187,7 +187,7 @@ def getintenerg_opdep(tab: LombardiTable, T: ArrayLike, rho_cgs: ArrayLike) -> n
 
 @register(24, "Stamatellos/Lombardi tabulated EOS with opacities (table)", needs=("u",), optional=("tables",),
           yields=("pressure", "sound_speed", "temperature", "mu"), parameters=(EOS_FILE,), tolerance=1e-13,
-          temperature_range=(2.7, 1e10))
+          temperature_range=(2.7, 1e10), extra_outputs={"kappa_bar": "opacity", "kappa_part": "opacity"})
 def stamatellos(state: EOSState, p: Params) -> dict:
     """eos.f90 case(24): T, mu, opacities from the (rho, u) table; P = kB rho T/(mu m_H)."""
     tab = get_table(p.eos_file, state.extra.get("tables"))
