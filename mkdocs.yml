@@ -59,7 +59,7 @@ plugins:
         python:
           paths: ["."]
           options:
-            docstring_style: sphinx
+            docstring_style: numpy
             show_source: false
             show_root_heading: true
             show_root_full_path: true

@@ -32,7 +32,22 @@ if TYPE_CHECKING:  # for the annotations only: the package namespace stays as it
 
 
 def read_dump(path: str | os.PathLike, **kwargs: Any) -> Dump:
-    """Read a Phantom dump (native or HDF5); see :func:`phantomeos_cli.reader.read_dump`."""
+    """Read a Phantom dump (native or HDF5); see :func:`phantomeos_cli.io.read.read_dump`.
+
+    Parameters
+    ----------
+    path : str or path
+        The dump: a native Phantom dump (MPI blocks and subrecords included) or its phantom2hdf5 twin.
+    **kwargs
+        Keywords of :func:`phantomeos_cli.io.read.read_dump`: ``columns`` (names to read at once),
+        ``engine`` ("auto": our native reader; "sarracen": sarracen's, a reference for tests).
+
+    Returns
+    -------
+    Dump
+        The header, units and a row source that reads columns on demand, chunk by chunk (nothing per
+        particle is read yet).
+    """
     from .io.read import read_dump as _read
 
     return _read(path, **kwargs)
@@ -42,14 +57,32 @@ def recompute(dump: str | os.PathLike | Dump | pd.DataFrame | Sequence[pd.DataFr
               sinks: pd.DataFrame | None = None, path: str | os.PathLike | None = None,
               **kwargs: Any) -> DumpResult | LazyDumpResult:
     """Recompute the EOS for a dump: a path, a :class:`~phantomeos_cli.io.dump.Dump`, or a sarracen
-    DataFrame (``sarracen.read_phantom(path)``: the gas frame, or its ``[gas, sinks]`` list); see
-    :func:`phantomeos_cli.pipeline.recompute_dump` for the keywords.
+    DataFrame (``sarracen.read_phantom(path)``: the gas frame, or its ``[gas, sinks]`` list).
 
     A DataFrame's header is its ``params``; its row labels + 1 are the ``index`` (so
-    ``result.to_frame()`` joins back onto it).  ``sinks``: sarracen's sink frame when the gas frame
-    is given alone; ``path``: the dump the frame was read from, to find its .in file as for a path
-    (or give ``infile=``).  ``lazy=True``: a :class:`~phantomeos_cli.pipeline.LazyDumpResult` that
-    computes each quantity on first access."""
+    ``result.to_frame()`` joins back onto it).
+
+    Parameters
+    ----------
+    dump : str, path, Dump, DataFrame or [DataFrame, DataFrame]
+        What to recompute.
+    lazy : bool, default False
+        Return a :class:`~phantomeos_cli.pipeline.LazyDumpResult` that computes each quantity on first
+        access (the dump is planned once).
+    sinks : DataFrame, optional
+        sarracen's sink frame, when the gas frame is given alone.
+    path : str or path, optional
+        The dump a frame was read from, to find its .in file as for a path (or give ``infile=``).
+    **kwargs
+        Keywords of :func:`phantomeos_cli.pipeline.recompute_dump`: ``infile``, ``overrides``,
+        ``quantities``, ``tables``, ``strict``, ``compare_stored``, ``chunk``, ``threads``, ``select``.
+
+    Returns
+    -------
+    DumpResult or LazyDumpResult
+        The gas particles' values (``result``), the density used, their 1-based positions in the dump
+        (``index``), the ieos, the model, the .in file used and the warnings.
+    """
     from .errors import MissingInputError
     from .io.frames import FORMAT, as_dump
     from .pipeline import LazyDumpResult, recompute_dump
@@ -72,13 +105,28 @@ def add_columns(sdf: str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
                 **kwargs: Any) -> pd.DataFrame | list[pd.DataFrame]:
     """``sdf`` with the recomputed EOS columns added, as sarracen users write ``sdf['P'] = ...``.
 
-    ``sdf``: a sarracen DataFrame (or sarracen's ``[gas, sinks]`` list, which is returned as a list), or
-    a dump path (read with ``sarracen.read_phantom``; for dumps written in MPI blocks its labels are
-    replaced by the file positions).  ``quantities``: the outputs to add (default: every one the EOS
-    yields; ``'density'`` adds the gas density the EOS used); ``names``: ``'short'`` (rho, P, cs, T) or
-    ``'long'`` (density, pressure, sound_speed, temperature); ``system``: ``'code'`` (as the dump's own
-    columns) or ``'cgs'``.  Rows without an EOS value (dust, h <= 0) get NaN.  A copy is returned; other
-    keywords are those of :func:`recompute`.
+    Parameters
+    ----------
+    sdf : DataFrame, [DataFrame, DataFrame], str or path
+        A sarracen DataFrame (or sarracen's ``[gas, sinks]`` list, which is returned as a list), or a
+        dump path (read with ``sarracen.read_phantom``; for dumps written in MPI blocks its labels are
+        replaced by the file positions).
+    quantities : str or iterable of str, optional
+        The outputs to add, by name or alias (default: every one the EOS yields; ``'density'`` adds the
+        gas density the EOS used).
+    names : {'short', 'long'}, default 'short'
+        Column names: rho, P, cs, T, or density, pressure, sound_speed, temperature.
+    system : {'code', 'cgs'}, default 'code'
+        Units of the added columns (code: as the dump's own columns).
+    sinks, path
+        As for :func:`recompute`, when ``sdf`` is a DataFrame.
+    **kwargs
+        The keywords of :func:`recompute`.
+
+    Returns
+    -------
+    DataFrame or list of DataFrame
+        A copy of ``sdf`` with the columns added; rows without an EOS value (dust, h <= 0) get NaN.
 
     Example::
 
@@ -111,7 +159,26 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
                   **options: Any) -> RunReport:
     """Every dump of a run folder (or of several folders and dump files), as ``phantom-eos recompute RUN/``:
     resumable, in ``jobs`` worker processes or on a dask cluster (``scheduler=``), with the run's history
-    CSV.  See :func:`phantomeos_cli.batch.recompute_run` for the options; returns its ``RunReport``.
+    CSV.
+
+    Parameters
+    ----------
+    paths : str, path or iterable of them
+        Run folders and/or dump files.
+    output : str or path, optional
+        A folder for the outputs (default: beside each dump); a file name for a single dump.
+    **options
+        The keywords of :func:`phantomeos_cli.batch.recompute_run`: ``jobs``, ``scheduler``, ``force``,
+        ``history``, ``infile``, ``overrides``, ``quantities``, ``system``, ``fmt``, ``tables``,
+        ``strict``, ``chunk``, ``threads``, ``select``, ``on_result``, ``on_start``.
+
+    Returns
+    -------
+    RunReport
+        The dumps done, skipped (up to date) and failed (with their one-line errors), the history's
+        path, the warnings counted over the run, and whether it was interrupted.
+
+    Example::
 
         pe.recompute_run("run/", "eos/", jobs=2)
     """

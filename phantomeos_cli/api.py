@@ -90,15 +90,48 @@ def compute(ieos: int, rho: ArrayLike, *, u: ArrayLike | None = None, xyz: Array
             resolved: Params | None = None, threads: int | None = None) -> EOSResult:
     """Evaluate Phantom's ``ieos`` on N particles.
 
-    rho, u: (N,) code units (rho is the *gas* density); xyz: (N, 3) code units; sinks: (nsink, 4)
-    x, y, z, m code units; params: Phantom parameter names -> values (scalars, or (N,) arrays for
-    per-particle mu/gamma/X/Z); units: {udist, umass, utime} cgs (default: code units = cgs);
-    temperature: (N,) initial guess for iterative EOS or state temperature (ieos 16, 21), K.
-    Returns an :class:`EOSResult` with the requested ``quantities`` (default: all the model yields):
-    pressure, sound_speed in code units, temperature in K, gamma, mu.  ``threads``: particles are
-    split over this many threads (default: :func:`phantomeos_cli.parallel.compute_threads`: every core,
-    except for the few-ns kernels the registry marks ``thread_split=False``, whose split and merge cost
-    more than the kernel); results are identical for any count.
+    Parameters
+    ----------
+    ieos : int
+        Phantom's equation-of-state number (``phantom-eos list-eos``); 3.0 and '3' are accepted.
+    rho : array_like, shape (N,)
+        The *gas* density, code units.
+    u : array_like, shape (N,), optional
+        Specific internal energy, code units (for the EOS that need it).
+    xyz : array_like, shape (N, 3), optional
+        Positions, code units (for the EOS with a spatial law).
+    sinks : array_like, shape (nsink, 4), optional
+        Sink particles' x, y, z, m, code units.
+    params : mapping, optional
+        Phantom parameter names (or aliases, e.g. ``gmw``) -> values: scalars, or (N,) arrays for
+        per-particle mu, gamma, X, Z.  Resolved over ``infile``, ``header`` and Phantom's defaults.
+    units : mapping or Units, optional
+        ``{udist, umass, utime}`` in cgs (default: code units are cgs).
+    quantities : iterable of str, optional
+        The outputs wanted, by name or alias (default: every one the model yields).
+    temperature : array_like, shape (N,), optional
+        K: the initial guess of an iterative EOS, or the state temperature (ieos 16, 21).
+    header, infile : mapping, optional
+        A dump header and a parsed .in file to take parameters from (lower priority than ``params``).
+    tables : str or path, optional
+        Folder of the EOS's table files (tabulated ieos).
+    composition : mapping, optional
+        Per-particle abundances for the EOS that read them.
+    strict : bool, default False
+        Turn any flagged particle into an error, and refuse parameters of another ieos.
+    resolved : Params, optional
+        Parameters already resolved (skips the resolution).
+    threads : int, optional
+        Threads the particles are split over (default :func:`phantomeos_cli.parallel.compute_threads`:
+        every core, except for the few-ns kernels the registry marks ``thread_split=False``); the
+        results are identical for any count.
+
+    Returns
+    -------
+    EOSResult
+        ``{quantity: (N,) array}``: pressure and sound_speed in code units, temperature in K, gamma,
+        mu; with the flags (``{reason: count}``), the resolved parameters, the density used and the
+        units.
     """
     model = get_model(ieos)  # refuses 3.7, NaN, text
     units = Units.from_mapping(units)

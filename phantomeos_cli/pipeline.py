@@ -53,9 +53,36 @@ def recompute_dump(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.D
                    chunk: int = DEFAULT_CHUNK, threads: int | None = None,
                    select: str | Selection | None = None) -> DumpResult:
     """EOS values for the gas particles of ``dump`` (a :class:`Dump` or a path), as whole arrays.
+    For dumps too large to hold, use :func:`recompute_to_file`.
 
-    Arguments as for :func:`plan`; ``chunk`` rows are evaluated at a time on ``threads`` threads (the
-    arrays are the same for any choice).  For dumps too large to hold, use :func:`recompute_to_file`.
+    Parameters
+    ----------
+    dump : Dump, str, path, DataFrame or [DataFrame, DataFrame]
+        The dump (a path is read; a sarracen frame converted).
+    infile : str, path, mapping or bool, optional
+        The run's .in file, a parsed one, False to ignore any, or None to find it beside the dump.
+    overrides : mapping, optional
+        ``{name: value}`` as ``--set`` (``ieos`` included); they win over .in, header and defaults.
+    quantities : iterable of str, optional
+        The outputs wanted, by name or alias (default: every one the EOS yields).
+    tables : str or path, optional
+        Folder of the EOS's table files.
+    strict : bool, default False
+        Any flagged particle is an error; parameters of another ieos are refused.
+    compare_stored : bool, default True
+        Compare with the pressure/temperature the dump stores, if any (``DumpResult.stored``).
+    chunk : int, default DEFAULT_CHUNK
+        Rows evaluated at a time.
+    threads : int, optional
+        Threads the chunks run on (the arrays are the same for any ``chunk`` and ``threads``).
+    select : str or Selection, optional
+        A ``--select``/``--box`` expression: only the particles it keeps are evaluated.
+
+    Returns
+    -------
+    DumpResult
+        The values (``result``), the density used, the rows' 1-based dump positions (``index``), their
+        masses, the ieos, the model, the .in file, the warnings and the stored-vs-recomputed report.
     """
     pl = plan(dump, infile=infile, overrides=overrides, quantities=quantities, tables=tables, strict=strict,
               compare_stored=compare_stored, select=select)
