@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Iterable, Mapping
 
 import numpy as np
@@ -10,6 +11,7 @@ from numpy.typing import ArrayLike
 from . import parallel
 from .eos.registry import EOSModel, EOSState, get_model
 from .errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
+from .memory import keep_block_memory
 from .params import Params, resolve
 from .quantities import canonical_name, dimensions
 from .units import Units
@@ -87,7 +89,8 @@ def compute(ieos: int, rho: ArrayLike, *, u: ArrayLike | None = None, xyz: Array
             temperature: ArrayLike | None = None,
             header: Mapping | None = None, infile: Mapping | None = None, tables: str | os.PathLike | None = None,
             composition: Mapping | None = None, strict: bool = False,
-            resolved: Params | None = None, threads: int | None = None) -> EOSResult:
+            resolved: Params | None = None, threads: int | None = None,
+            out: Mapping[str, np.ndarray] | None = None) -> EOSResult:
     """Evaluate Phantom's ``ieos`` on N particles.
 
     Parameters
@@ -125,6 +128,11 @@ def compute(ieos: int, rho: ArrayLike, *, u: ArrayLike | None = None, xyz: Array
         Threads the particles are split over (default :func:`phantomeos_cli.parallel.compute_threads`:
         every core, except for the few-ns kernels the registry marks ``thread_split=False``); the
         results are identical for any count.
+    out : mapping of str to ndarray, optional
+        Arrays to write outputs into, ``{quantity: float64 (N,) C-contiguous writeable array}``
+        (names or aliases of quantities asked for; any not given are allocated).  The result holds
+        these very arrays.  Reusing them across calls avoids the kernel's page faults of fresh
+        memory (first touch) on every call; see :func:`output_buffers`.
 
     Returns
     -------
@@ -173,19 +181,137 @@ def compute(ieos: int, rho: ArrayLike, *, u: ArrayLike | None = None, xyz: Array
         state.extra["composition"] = dict(composition)
     _check_needs(model, state)
     extra_warnings = list(p.warnings) if own else []
+    dest = _output_arrays(out, qs, n)
     nthreads = parallel.compute_threads(threads, model.thread_split)
-    if nthreads > 1 and n >= 2 * parallel.MIN_SPLIT:
-        ranges = parallel.split_range(n, nthreads)
-        parts = parallel.map_ordered(lambda r: evaluate(model, state_slice(state, *r), params_slice(p, n, *r), qs),
-                                     ranges, nthreads)
-        out = merge_results(parts, model, units, p)
-        out.warnings = extra_warnings + [w for w in out.warnings if w not in extra_warnings]
+    split = nthreads > 1 and n >= 2 * parallel.MIN_SPLIT
+    nblocks = max(-(-n // BLOCK), nthreads if split else 1)
+    if nblocks == 1 and not dest:
+        res = evaluate(model, state, p, qs, extra_warnings=extra_warnings)
     else:
-        out = evaluate(model, state, p, qs, extra_warnings=extra_warnings)
-    if strict and out.flags:
-        detail = "; ".join(f"{v} particle(s): {k}" for k, v in out.flags.items())
+        res = evaluate_blocks(model, state, p, qs, parallel.split_range(n, nblocks), dest,
+                              nthreads if split else 1, extra_warnings)
+    if strict and res.flags:
+        detail = "; ".join(f"{v} particle(s): {k}" for k, v in res.flags.items())
         raise StrictModeError(f"ieos={model.ieos}: {detail} (drop --strict to get NaN for these particles)")
-    return out
+    return res
+
+
+#: particles per block of a compute() call: every array of a block is 1 MB (the L2 cache of a core; a
+#: block's inputs, outputs and the kernel's temporaries, a few MB, stay in L3), and the same few block-sized
+#: temporaries are reused by the allocator from block to block, where one call on the whole of N (at
+#: N = 1e7, 80 MB per array) mapped and first-touched fresh pages for every array of every call.  Large
+#: enough that the Python work per block (~30 us) is a few percent of the few-ns kernels' block.
+BLOCK = 1 << 17
+
+
+#: per-particle solver diagnostics compute()'s ``out=`` may also hold (integer and bool arrays)
+DIAGNOSTICS = ("iterations", "converged")
+
+
+def output_buffers(quantities: Iterable[str], n: int, diagnostics: bool = False) -> dict:
+    """``{quantity: np.empty(n)}`` for compute()'s ``out=`` (canonical names), with ``iterations``
+    (int64) and ``converged`` (bool) when ``diagnostics`` (iterative EOS): allocate once, reuse for
+    every call of that size (a streamed recompute, a time loop)."""
+    bufs = {canonical_name(q) or q: np.empty(n, dtype=np.float64) for q in quantities}
+    if diagnostics:
+        bufs["iterations"] = np.empty(n, dtype=np.int64)
+        bufs["converged"] = np.empty(n, dtype=bool)
+    return bufs
+
+
+def _output_arrays(out: Mapping | None, qs: tuple, n: int) -> dict:
+    """compute()'s ``out=`` checked: {canonical quantity: array}, each float64, (n,), C-contiguous and
+    writeable, each a quantity asked for; a one-line error otherwise."""
+    if out is None:
+        return {}
+    if not isinstance(out, Mapping):
+        raise ParameterError(f"out must be a mapping of quantity names to arrays, not {type(out).__name__}")
+    dest = {}
+    for name, arr in out.items():
+        if name in DIAGNOSTICS:
+            kind = "b" if name == "converged" else "iu"
+            if not (isinstance(arr, np.ndarray) and arr.dtype.kind in kind and arr.shape == (n,)
+                    and arr.flags.c_contiguous and arr.flags.writeable):
+                raise ParameterError(f"out[{name!r}] must be a writeable C-contiguous "
+                                     f"{'bool' if kind == 'b' else 'integer'} array of shape ({n},)")
+            dest[name] = arr
+            continue
+        q = canonical_name(name) or name
+        if q not in qs:
+            raise ParameterError(f"out[{name!r}]: not one of the quantities computed ({', '.join(qs)})")
+        if not (isinstance(arr, np.ndarray) and arr.dtype == np.float64 and arr.shape == (n,)
+                and arr.flags.c_contiguous and arr.flags.writeable):
+            raise ParameterError(f"out[{name!r}] must be a writeable C-contiguous float64 array of shape ({n},); "
+                                 f"got {getattr(arr, 'dtype', type(arr).__name__)} {getattr(arr, 'shape', '')}"
+                                 f" (make it with phantomeos_cli.api.output_buffers)")
+        dest[q] = arr
+    return dest
+
+
+def evaluate_blocks(model: EOSModel, state: EOSState, p: Params, qs: tuple, bounds: list, dest: dict,
+                    threads: int = 1, extra_warnings: Iterable[str] = ()) -> EOSResult:
+    """:func:`evaluate` on consecutive particle ranges ``bounds`` (on ``threads`` threads), each range's
+    outputs written into ``dest`` (allocated where a quantity is missing) as soon as it is done: only one
+    block's temporaries live per thread.  Identical values to one evaluate() on everything (every
+    particle's value depends on that particle alone)."""
+    n = state.n
+    keep_block_memory()
+    dest = dict(dest)
+    for q in qs:
+        if q not in dest:
+            dest[q] = np.empty(n, dtype=np.float64)
+
+    lock = threading.Lock()
+
+    def one(r):
+        a, b = r
+        res = evaluate(model, state_slice(state, a, b), params_slice(p, n, a, b), qs)
+        for q in qs:
+            dest[q][a:b] = res[q]
+            del res[q]  # (the block's arrays go back to the allocator now, for the next block)
+        for name in DIAGNOSTICS:  # the solver's per-particle diagnostics, likewise
+            v = getattr(res, name)
+            if v is not None:
+                with lock:
+                    if name not in dest:
+                        dest[name] = np.empty(n, dtype=v.dtype)
+                dest[name][a:b] = v
+                setattr(res, name, True)
+        return res
+
+    if threads > 1 and len(bounds) > 1:
+        parts = parallel.map_ordered(one, bounds, threads)
+    else:
+        parts = [one(r) for r in bounds]
+    res = EOSResult()
+    for q in qs:
+        res[q] = dest[q]
+    res.ieos, res.units, res.params, res.model = model.ieos, state.units, p, model
+    _merge_bookkeeping(res, parts, [b - a for a, b in bounds], diagnostics=False)
+    for name in DIAGNOSTICS:
+        setattr(res, name, dest.get(name) if all(getattr(r, name) is True for r in parts) else None)
+    res.density = state.rho if state.rho is not None else _cat([r.density for r in parts])
+    warnings = list(extra_warnings)
+    for r in parts:
+        warnings += [w for w in r.warnings if w not in warnings]
+    res.warnings = warnings
+    return res
+
+
+def _cat(vals: list):
+    return None if any(v is None for v in vals) else np.concatenate(vals)
+
+
+def _merge_bookkeeping(out: EOSResult, parts: list, sizes: list, diagnostics: bool = True) -> None:
+    """(iterations, converged,) extra outputs and flags of consecutive parts, joined into ``out``."""
+    if diagnostics:
+        out.iterations, out.converged = _cat([r.iterations for r in parts]), _cat([r.converged for r in parts])
+    out.extra = {k: np.concatenate([r.extra[k] for r in parts]) if np.ndim(parts[0].extra[k]) else parts[0].extra[k]
+                 for k in parts[0].extra}
+    reasons = list(dict.fromkeys(k for r in parts for k in r.flag_masks))
+    out.flag_masks = {k: np.concatenate([r.flag_masks.get(k, np.zeros(sz, dtype=bool)) for r, sz in zip(parts, sizes)])
+                      for k in reasons}
+    out.flags = {k: int(sum(r.flags.get(k, 0) for r in parts)) for k in reasons}
 
 
 #: reasons compute() itself adds to the model's flags (the same for every EOS)
@@ -317,24 +443,12 @@ def merge_results(parts: list, model: EOSModel, units: Units, p: Params) -> EOSR
     for q in parts[0]:
         out[q] = np.concatenate([r[q] for r in parts])
     out.ieos, out.units, out.params, out.model = model.ieos, units, p, model
-
-    def cat(name):
-        vals = [getattr(r, name) for r in parts]
-        return None if any(v is None for v in vals) else np.concatenate(vals)
-
-    out.iterations, out.converged = cat("iterations"), cat("converged")
-    out.density = cat("density")
-    out.extra = {k: np.concatenate([r.extra[k] for r in parts]) if np.ndim(parts[0].extra[k]) else parts[0].extra[k]
-                 for k in parts[0].extra}
+    out.density = _cat([r.density for r in parts])
     warnings: list = []
     for r in parts:
         warnings += [w for w in r.warnings if w not in warnings]
     out.warnings = warnings
-    reasons = list(dict.fromkeys(k for r in parts for k in r.flag_masks))
-    sizes = [len(r[next(iter(r))]) if len(r) else 0 for r in parts]
-    out.flag_masks = {k: np.concatenate([r.flag_masks.get(k, np.zeros(sz, dtype=bool)) for r, sz in zip(parts, sizes)])
-                      for k in reasons}
-    out.flags = {k: int(sum(r.flags.get(k, 0) for r in parts)) for k in reasons}
+    _merge_bookkeeping(out, parts, [len(r[next(iter(r))]) if len(r) else 0 for r in parts])
     return out
 
 
