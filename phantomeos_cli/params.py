@@ -171,8 +171,19 @@ def _check_range(spec: ParamSpec, val: Any, where: str) -> None:
             raise ParameterError(f"{where}: {spec.name}={val} is above its maximum {spec.maximum}")
 
 
+#: how to register every model (the registry sets it: it may have loaded only the family a dump needs)
+_LOAD_ALL: list = []
+
+
+def set_model_loader(load_all) -> None:
+    """The registry's ``load_all``, called before :func:`known_parameters` answers."""
+    _LOAD_ALL[:] = [load_all]
+
+
 def known_parameters() -> dict:
     """{name or alias: sorted ieos using it} over every registered model (``ieos`` included)."""
+    for load in _LOAD_ALL:
+        load()
     out: dict = {"ieos": []}
     for ieos in sorted(_DECLARED):
         for n in _DECLARED[ieos]:
@@ -195,7 +206,8 @@ def split_overrides(model: Model, overrides: Mapping, *, strict: bool = False,
     Phantom EOS parameter that ``model`` does not use is ignored (listed), or refused when
     ``strict``; a name no EOS knows is refused, suggesting the nearest known one."""
     canon = {n: spec.name for spec in model.parameters for n in spec.names()}
-    known = known_parameters()
+    # every model's names only when some name is not this model's (they mean loading every family)
+    known = known_parameters() if any(k != "ieos" and k not in canon for k in overrides) else {}
     source = "compute() params" if source == "argument" else source
     used: dict = {}
     given_as: dict = {}

@@ -12,20 +12,73 @@ CHILD = r"""
 import json, sys
 from phantomeos_cli.cli import main
 try:
-    main(["recompute", sys.argv[1], "-o", sys.argv[2], "--quiet", "-j", "1"])
+    main(["recompute", sys.argv[1], "-o", sys.argv[2], "--quiet", "-j", "1", *sys.argv[3:]])
 except SystemExit as e:
     assert not e.code, e.code
-print(json.dumps(sorted(m.split(".")[0] for m in sys.modules)))
+print(json.dumps(sorted(sys.modules)))
 """
+#: never needed by a recompute of a native dump (plots, DataFrames, clusters, unit arrays)
+HEAVY = {"unyt", "sympy", "matplotlib", "dask", "distributed", "astropy", "sarracen", "pandas"}
+
+
+def child_modules(tmp_path, dump, out, *args):
+    res = subprocess.run([sys.executable, "-c", CHILD, str(SAMPLES / dump), str(tmp_path / out), *args],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert (tmp_path / out).is_file()
+    return set(json.loads(res.stdout.strip().splitlines()[-1]))
+
+
+def family(module: str) -> str:
+    return ".".join(module.split(".")[:3])
 
 
 def test_recompute_imports_no_optional_heavy_package(tmp_path):
     for dump in ("star_00000", "disc_00000"):
-        res = subprocess.run([sys.executable, "-c", CHILD, str(SAMPLES / dump), str(tmp_path / f"{dump}.eos.h5")],
-                             capture_output=True, text=True, timeout=300)
-        assert res.returncode == 0, res.stderr[-2000:]
-        mods = set(json.loads(res.stdout.strip().splitlines()[-1]))
+        mods = {m.split(".")[0] for m in child_modules(tmp_path, dump, f"{dump}.eos.h5")}
         assert "numba" in mods and "h5py" in mods  # the test sees what was imported
-        assert not mods & {"unyt", "sympy", "matplotlib", "dask", "distributed", "astropy"}, \
-            sorted(mods & {"unyt", "sympy", "matplotlib", "dask", "distributed", "astropy"})
-        assert (tmp_path / f"{dump}.eos.h5").is_file()
+        assert not mods & HEAVY, sorted(mods & HEAVY)
+
+
+def test_recompute_loads_only_the_dumps_eos_family(tmp_path):
+    """A recompute imports the family module of the dump's ieos and no other family (their modules
+    define every other kernel); the registry still knows every ieos when asked (list-eos, errors)."""
+    from phantomeos_cli.eos.registry import NOT_FAMILIES, all_models, get_model
+    from phantomeos_cli.io.read import read_dump
+
+    families = {family(m.func.__module__) for m in all_models().values()}
+    assert len(families) > 10
+    for dump in ("star_00000", "disc_00000"):
+        ieos = int(read_dump(SAMPLES / dump).header["ieos"])
+        own = family(get_model(ieos).func.__module__)
+        mods = child_modules(tmp_path, dump, f"{dump}.eos.h5")
+        loaded = {family(m) for m in mods if m.startswith("phantomeos_cli.eos.")
+                  and m.split(".")[2] not in NOT_FAMILIES}
+        assert loaded == {own}, (dump, sorted(loaded))
+
+
+def test_native_copy_imports_no_h5py(tmp_path):
+    """--format phantom writes a native copy: h5py (and every heavy optional package) stays unimported."""
+    mods = {m.split(".")[0] for m in child_modules(tmp_path, "star_00000", "star_00000.eos", "--format", "phantom")}
+    assert "numba" in mods and "phantomeos_cli" in mods
+    assert not mods & (HEAVY | {"h5py"}), sorted(mods & (HEAVY | {"h5py"}))
+
+
+def test_unknown_parameter_still_named_with_one_family_loaded():
+    """Loading one family does not narrow what --set accepts: a parameter of another ieos is ignored (listed),
+    a name no EOS knows is refused with a suggestion, in a fresh process (only ieos 2 imported before)."""
+    code = r"""
+import numpy as np
+from phantomeos_cli import compute
+from phantomeos_cli.errors import ParameterError
+r = compute(2, np.ones(3), u=np.ones(3), params={"gamma": 5 / 3, "qfacdisc": 0.25})
+assert r.params.ignored == ["qfacdisc"], r.params.ignored
+try:
+    compute(2, np.ones(3), u=np.ones(3), params={"gamma": 5 / 3, "qfacdsic": 0.25})
+except ParameterError as e:
+    assert "qfacdisc" in str(e), e
+else:
+    raise SystemExit("not refused")
+"""
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]

@@ -25,14 +25,16 @@ from __future__ import annotations
 import importlib
 import math
 import pkgutil
+import re
 from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
 
 from ..errors import UnsupportedEOSError
-from ..params import ParamSpec, note_parameters
+from ..params import ParamSpec, note_parameters, set_model_loader
 from ..quantities import QUANTITIES, eos_outputs
 from ..units import CODE_UNIT_TEXT, Units
 
@@ -221,6 +223,33 @@ def load_all() -> None:
     _LOADED = True
 
 
+set_model_loader(load_all)
+
+#: ``register(N, ...)`` in a family's source: where :func:`get_model` finds ieos N without importing the others
+_REGISTER_CALL = re.compile(r"\bregister\(\s*(\d+)\s*,")
+
+
+def _load_family_of(ieos: int) -> None:
+    """Import only the family module whose source registers ``ieos`` (a fresh ``recompute`` of one dump pays
+    for its own EOS's module and kernels, not every family's); nothing if no source says so (the caller
+    then falls back to :func:`load_all`)."""
+    from .. import eos as pkg
+
+    root = Path(pkg.__path__[0])
+    for info in pkgutil.iter_modules(pkg.__path__):
+        if info.name.startswith("_") or info.name in NOT_FAMILIES:
+            continue
+        files = sorted((root / info.name).glob("*.py")) if info.ispkg else [root / f"{info.name}.py"]
+        for f in files:
+            try:
+                text = f.read_text(encoding="utf-8")
+            except OSError:
+                continue
+            if any(int(m) == ieos for m in _REGISTER_CALL.findall(text)):
+                importlib.import_module(f"{pkg.__name__}.{info.name}")
+                return
+
+
 def supported() -> list[int]:
     load_all()
     return sorted(_REGISTRY)
@@ -248,8 +277,11 @@ def as_ieos(value: Any, where: str = "ieos") -> int:
 
 def get_model(ieos: Any) -> EOSModel:
     """The model for ``ieos`` (see :func:`as_ieos`); a clear error listing the supported ones otherwise."""
-    load_all()
     i = as_ieos(ieos)
+    if i not in _REGISTRY and not _LOADED:
+        _load_family_of(i)
+    if i not in _REGISTRY:
+        load_all()
     try:
         return _REGISTRY[i]
     except KeyError:
