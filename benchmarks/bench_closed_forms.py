@@ -1,5 +1,5 @@
-"""Closed-form EOS: ns/particle of the fused compiled kernels against the numpy code they replaced, a
-numpy memory floor, and Phantom.
+"""Closed-form EOS: ns/particle of the fused compiled kernels against the numpy code they replaced and a
+numpy memory floor.
 
     python benchmarks/bench_closed_forms.py                    # N = 1e6 and 1e7, every closed form
     python benchmarks/bench_closed_forms.py --n 1000000 --ieos 2 3 --rounds 7
@@ -16,9 +16,10 @@ cases_hiir.py, cases_tillotson.py) and N, the columns are ``min/median`` ns per 
 * ``numpy``: the numpy code the kernels replaced (tests/oracles/closed_forms.py with numpy's ufuncs)
   through compute(), one thread;
 * ``floor``: numpy passes that read the same inputs once and write the same outputs once into
-  preallocated arrays (e.g. ieos 2: P = rho*u; cs = sqrt(u); T = 2u): the memory traffic alone;
-* ``Phantom``: Phantom's own loop on this machine, side by side at N = 1e6 (../shared/reference/
-  throughput.csv, 'side_by_side' rows; quieter earlier sets for other rows where there is none).
+  preallocated arrays (e.g. ieos 2: P = rho*u; cs = sqrt(u); T = 2u): the memory traffic alone.
+
+No Phantom column: figures of Phantom timed in another session are not compared with;
+benchmarks/bench_vs_phantom.py times Phantom's own loop in the same run (docs/benchmarks.md).
 
 ``cat /proc/loadavg`` is printed before and after each N.
 """
@@ -49,8 +50,6 @@ from phantomeos_cli.units import Units  # noqa: E402
 
 CLOSED_FORMS = (1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 13, 14, 21, 22, 23, 25)
 CASE_FILES = ("cases_closed_forms", "cases_barotropic", "cases_hiir", "cases_tillotson")
-#: Phantom's loop, same machine, side by side with phantom-eos at N = 1e6 (throughput.csv)
-PHANTOM_SIDE_BY_SIDE = {2: 7.8, 3: 20.1, 6: 21.7, 8: 20.1, 9: 25.3, 14: 47.6, 23: 28.3}
 METHODS = ("compute 1t", "compute 2t", "fused 1t", "fused 2t", "numpy", "floor")
 HFACT = 1.2
 
@@ -179,7 +178,7 @@ def main(argv=None) -> None:
     for n in (int(x) for x in args.n):
         cases = load_cases(n, rng)
         print(f"\nN = {n:.0e}   loadavg before: {loadavg()}")
-        hdr = f"{'ieos':>4} " + " ".join(f"{m:>13}" for m in args.methods) + f" {'Phantom':>8}"
+        hdr = f"{'ieos':>4} " + " ".join(f"{m:>13}" for m in args.methods)
         print(hdr + "\n" + "-" * len(hdr))
         for ieos, case in cases.items():
             if args.ieos and ieos not in args.ieos:
@@ -195,13 +194,12 @@ def main(argv=None) -> None:
                     run()
                     times[m].append((time.perf_counter() - t0) / b.n * 1e9)
             cells = [f"{min(t):6.1f}/{np.median(t):<6.1f}" for t in times.values()]
-            ph = PHANTOM_SIDE_BY_SIDE.get(ieos) if n == 1_000_000 else None
-            print(f"{ieos:>4} " + " ".join(f"{c:>13}" for c in cells) + f" {ph if ph else '-':>8}")
+            print(f"{ieos:>4} " + " ".join(f"{c:>13}" for c in cells))
             sys.stdout.flush()
             del b, runs
         print(f"loadavg after: {loadavg()}")
-    print("\nns/particle, min/median over rounds.  Phantom: its equationofstate loop at N = 1e6, same machine "
-          "(throughput.csv side_by_side).")
+    print("\nns/particle, min/median over rounds.  Against Phantom's own loop, timed in the same run: "
+          "benchmarks/bench_vs_phantom.py.")
 
 
 if __name__ == "__main__":

@@ -30,9 +30,9 @@ where Phantom would not read them), so other materials (granite, ice, iron) can 
 
 Implementation: one compiled pass (:func:`_tillotson`) does everything per particle: rho from h when the
 state carries h (``from_h``), the cgs conversion, the branch, P and c^2 of the form(s) it needs, the floor,
-the conversion back (P/rho = P_cgs/(unit_pressure rho), then P = P/rho*rho), cs and a status code; ~20-30
-ns/particle against Phantom's ~28-78 (benchmarks/bench_closed_forms.py).  exp is the C library's, as
-gfortran's code calls it; numpy's vectorised exp, which the masked numpy version used before this kernel
+the conversion back (P/rho = P_cgs/(unit_pressure rho), then P = P/rho*rho), cs and a status code (its
+speed, and Phantom's loop timed in the same run: docs/performance.md, docs/benchmarks.md).  exp is the C
+library's, as gfortran's code calls it; numpy's vectorised exp, which the masked numpy version used before this kernel
 (run below a size threshold) differs from libm in the last bit for a few percent of arguments on AVX-512
 machines.  That numpy version is now the test oracle ``tests/oracles/closed_forms.py``, with libm's exp the
 tests hold the two bit for bit equal; the kernel reproduces Phantom's reference table to its tolerance.

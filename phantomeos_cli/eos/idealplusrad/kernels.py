@@ -4,8 +4,8 @@ The algorithm is described in :mod:`.model`.  Here it is one fused, branch-light
 (so that LLVM vectorises it): classification of the inputs, the polynomial first guess, the first
 ``nfix`` Newton steps unrolled, the outputs; then a scalar pass continues Newton under its stopping
 test for the rare particles whose test failed after ``nfix`` steps (none in practice), up to
-``maxiter``.  ~20 ns per particle on one core (benchmarks/bench_idealplusrad.py), against Phantom's
-320-500 ns (cold) / 40-90 ns (warm).
+``maxiter``.  Timings: docs/performance.md (benchmarks/bench_idealplusrad.py) and, against Phantom's
+own loop in the same run, docs/benchmarks.md (benchmarks/bench_vs_phantom.py).
 
 Every kernel is a module-level :func:`~phantomeos_cli.eos.backend.kernel` (compiled once, cached on
 disk); the numerical constants are module globals, frozen into the kernels at compile time.  The

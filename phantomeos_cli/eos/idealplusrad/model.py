@@ -30,10 +30,10 @@ or overflow in T^4 and return NaN.  We solve the same equation, scaled so that t
 The result does not depend on any initial guess, so ``temperature`` (Phantom's temp_in) is not used.
 ``eos_rtol`` (default 1e-15, Phantom's own tolerance) is a phantom-eos solver setting, not a Phantom
 option.  The one implementation is the compiled kernel in :mod:`.kernels` (one fused loop that LLVM
-vectorises, for every N): ~20 ns per particle (benchmarks/bench_idealplusrad.py) against Phantom's
-320-500 ns (cold) / 40-90 ns (warm).  The readable numpy statement of the same algorithm, the same
-operations in the same order, is the test oracle ``tests/oracles/idealplusrad.py`` (held bit-for-bit
-equal to the kernel by the tests).
+vectorises, for every N); its speed, and Phantom's own loop timed in the same run, are in
+docs/performance.md and docs/benchmarks.md (benchmarks/bench_idealplusrad.py, bench_vs_phantom.py).
+The readable numpy statement of the same algorithm, the same operations in the same order, is the test
+oracle ``tests/oracles/idealplusrad.py`` (held bit-for-bit equal to the kernel by the tests).
 
 Decided behaviour on hard cases
 -------------------------------
