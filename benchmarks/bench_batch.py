@@ -38,6 +38,7 @@ def main() -> None:
     a = ap.parse_args()
     load0 = os.getloadavg()[0]
     rows = []
+    failures: list[str] = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         run = tmp / "run"
@@ -64,8 +65,9 @@ def main() -> None:
                 res = subprocess.run(EXE + ["recompute", str(run), "-o", str(out), "--quiet", *args],
                                      capture_output=True, text=True)
                 dt = time.perf_counter() - t0
-                if res.returncode != 0:
-                    print(f"# {name} failed: {res.stderr[-300:]}")
+                if res.returncode != 0:  # reported, and the script exits 1 at the end
+                    print(f"# {name} failed: {res.stderr[-300:]}", file=sys.stderr)
+                    failures.append(name)
                     continue
                 times[name].append(dt)
                 if n_particles is None:
@@ -92,6 +94,8 @@ def main() -> None:
         print("# " + head)
         for name, t, d, p in rows:
             print(f"{name:>30}  {t:8.2f} s  {d:8.2f} dumps/s  {p:10.3g} particles/s")
+    if failures:
+        sys.exit(f"bench_batch: {len(failures)} run(s) failed: {'; '.join(failures)}")
 
 
 if __name__ == "__main__":

@@ -9,6 +9,11 @@ core (set OMP/BLAS threads to 1).  "err" is the worst relative error of any retu
 against the case's reference answer (an independent formula, or a high-precision solve).
 No Phantom column: figures of Phantom timed in another session are not compared with (they were
 taken under other loads); benchmarks/bench_vs_phantom.py times Phantom's loop in the same run.
+
+A case that fails (a case file that does not load, ``cases()`` raising, ``compute`` raising) is reported
+on stderr and the other cases go on; the script then exits 1, naming every failed case, so that
+benchmarks/make_perf_docs.py refuses to write the table.  ``--cases-dir`` reads the ``cases_*.py`` of
+another folder (the tests use it).
 """
 from __future__ import annotations
 
@@ -31,15 +36,17 @@ sys.path.insert(0, str(HERE.parent))
 import phantomeos_cli as pe  # noqa: E402
 
 
-def load_case_modules(only=None):
+def load_case_modules(folder: Path = HERE, failures: list | None = None):
     mods = []
-    for path in sorted(HERE.glob("cases_*.py")):
+    for path in sorted(Path(folder).glob("cases_*.py")):
         spec = importlib.util.spec_from_file_location(path.stem, path)
         mod = importlib.util.module_from_spec(spec)
         try:
             spec.loader.exec_module(mod)
-        except Exception as exc:  # a broken case file should not stop the others
-            print(f"# skipping {path.name}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        except Exception as exc:  # a broken case file should not stop the others, but fails the run
+            print(f"# {path.name} failed to load: {type(exc).__name__}: {exc}", file=sys.stderr)
+            if failures is not None:
+                failures.append(path.name)
             continue
         mods.append(mod)
     return mods
@@ -80,9 +87,11 @@ def main(argv=None) -> None:
     ap.add_argument("--n", type=int, nargs="+", default=[100_000, 1_000_000])
     ap.add_argument("--ieos", type=int, nargs="*", default=None)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--cases-dir", type=Path, default=HERE, help="folder of the cases_*.py files (default: benchmarks/)")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(12345)
-    mods = load_case_modules()
+    failures: list[str] = []
+    mods = load_case_modules(args.cases_dir, failures)
     hdr = f"{'case':<44} {'ieos':>4} {'N':>8} {'Mpart/s':>8} {'ns/part':>8} {'iter mean/max':>13} {'worst err':>10}"
     print(hdr)
     print("-" * len(hdr))
@@ -92,6 +101,7 @@ def main(argv=None) -> None:
                 cases = mod.cases(n, rng)
             except Exception as exc:
                 print(f"# {mod.__name__}: cases() failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+                failures.append(f"{mod.__name__}.cases(n={n})")
                 continue
             for case in cases:
                 if args.ieos and case["ieos"] not in args.ieos:
@@ -100,6 +110,7 @@ def main(argv=None) -> None:
                     dt, res = time_case(case, args.repeat)
                 except Exception as exc:
                     print(f"# {case['label']}: {type(exc).__name__}: {exc}", file=sys.stderr)
+                    failures.append(f"{case['label']} (N={n})")
                     continue
                 npart = len(np.atleast_1d(case["kwargs"]["rho"]))
                 ns = dt / npart * 1e9
@@ -111,6 +122,8 @@ def main(argv=None) -> None:
                 print(f"{case['label'][:44]:<44} {case['ieos']:>4} {npart:>8} {npart / dt / 1e6:>8.2f} {ns:>8.1f} "
                       f"{its:>13} {err:>10.2e}")
                 sys.stdout.flush()
+    if failures:
+        sys.exit(f"bench_eos: {len(failures)} case(s) failed: {'; '.join(failures)}")
 
 
 if __name__ == "__main__":

@@ -62,12 +62,14 @@ def main() -> None:
         subprocess.run([sys.executable, "-c", CHILD, what, str(small), str(out)], capture_output=True, check=True)
         out.unlink(missing_ok=True)
     rows = []
+    failures: list[str] = []
     for what, label, out in (("full", "full recompute", a.dir / "full.h5"),
                              ("select", "--select 'R < 10'", a.dir / "sel.h5"),
                              ("map", "map of the window x in [10, 40], y in [-15, 15]", a.dir / "map.png")):
         res = subprocess.run([sys.executable, "-c", CHILD, what, str(dump), str(out)], capture_output=True, text=True)
-        if res.returncode:
-            print(f"# {label} failed: {res.stderr[-400:]}")
+        if res.returncode:  # reported, and the script exits 1 at the end
+            print(f"# {label} failed: {res.stderr[-400:]}", file=sys.stderr)
+            failures.append(label)
             continue
         r = json.loads(res.stdout.strip().splitlines()[-1])
         rows.append((label, r["n"], r["seconds"], (r["peak_kb"] - r["base_kb"]) / 1024))
@@ -85,6 +87,8 @@ def main() -> None:
         print("# " + head)
         for label, n, t, mb in rows:
             print(f"{label:>36}  {n:>10} particles  {t:7.2f} s  {mb:7.0f} MB")
+    if failures:
+        sys.exit(f"bench_selection: {len(failures)} run(s) failed: {'; '.join(failures)}")
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ in the same run, interleaved; prints a table (ns/particle, min and median) and t
 
 The driver is ../shared/phantom_driver (a small Fortran program of ours linked against Phantom's objects:
 build it with ../shared/phantom_driver/build.sh, outside the project).  Without one the script says so
-and exits 0.  Cases are the project's benchmark cases (benchmarks/cases_*.py) whose parameters the driver
+and exits 1 (benchmarks/make_perf_docs.py then writes nothing).  Cases are the project's benchmark cases (benchmarks/cases_*.py) whose parameters the driver
 can set (polyk, polyk2, gamma, qfacdisc, mu, X, Z, isink, irecomb, cs_min, sinks) and whose units are
 Phantom's set_units(dist, mass, G=1); ieos 12 and 20 also run warm (temperature guess 1.01 x converged T).
 Columns: Phantom (the driver's loop), ours with 1 and 2 threads (compute(threads=...)), and the numpy floor
@@ -172,10 +172,9 @@ def main() -> None:
     ap.add_argument("--ieos", type=int, nargs="*")
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args()
-    if not a.driver or not Path(a.driver).is_file():
-        print("# no Phantom driver given (--driver or $PHANTOM_EOS_DRIVER): build ../shared/phantom_driver with its "
-              "build.sh outside the project; nothing to compare")
-        return
+    if not a.driver or not Path(a.driver).is_file():  # exit 1: nothing to compare is not a table
+        sys.exit("bench_vs_phantom: no Phantom driver given (--driver or $PHANTOM_EOS_DRIVER): build "
+                 "../shared/phantom_driver with its build.sh outside the project; nothing to compare")
     load0 = os.getloadavg()[0]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -15,8 +15,10 @@ complete output.  Outcomes are counted per class (printed at the end of the run)
   another valid number; Phantom's format has no checksum, so this cannot be detected (see
   docs/robustness.md).
 
-Size: ``--fuzz-cases N`` / $PHANTOM_EOS_FUZZ_CASES (default 200, ~15 s), seed ``--fuzz-seed`` /
-$PHANTOM_EOS_FUZZ_SEED.
+Size: the default run tries ``--fuzz-cases N`` / $PHANTOM_EOS_FUZZ_CASES mutated dumps (default 64, spread
+over the 2 formats x 4 classes); the slow tier (``test_fuzz_long``, marked ``slow``: ``pytest --slow`` or
+``pytest -m slow``) ``--fuzz-slow-cases N`` / $PHANTOM_EOS_FUZZ_SLOW_CASES more (default 400) from other
+seeds.  Seed ``--fuzz-seed`` / $PHANTOM_EOS_FUZZ_SEED.
 """
 from __future__ import annotations
 
@@ -30,7 +32,7 @@ import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from conftest import fuzz_settings
+from conftest import fuzz_settings, fuzz_slow_cases
 from fault_tools import SAMPLES, SHARED, h5_twin
 
 from phantomeos_cli.cli import cli
@@ -183,8 +185,10 @@ def _invoke(args: list):
 
 
 # ------------------------------------------------------------------ the test
-def _cases(config, fmt: str, cls: str) -> tuple[int, int]:
+def _cases(config, fmt: str, cls: str, long: bool = False) -> tuple[int, int]:
     total, seed = fuzz_settings(config)
+    if long:  # the slow tier: more cases, from seeds the default run does not use
+        total, seed = fuzz_slow_cases(config), seed + 500
     per = max(1, total // (len(FORMATS) * len(CLASSES)))
     return per, seed * 1000 + FORMATS.index(fmt) * 10 + CLASSES.index(cls)
 
@@ -192,7 +196,18 @@ def _cases(config, fmt: str, cls: str) -> tuple[int, int]:
 @pytest.mark.parametrize("cls", CLASSES)
 @pytest.mark.parametrize("fmt", FORMATS)
 def test_fuzz(fmt, cls, fuzz_inputs, tmp_path, request):
-    n, seed = _cases(request.config, fmt, cls)
+    _fuzz(fmt, cls, fuzz_inputs, tmp_path, *_cases(request.config, fmt, cls))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cls", CLASSES)
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_fuzz_long(fmt, cls, fuzz_inputs, tmp_path, request):
+    """The slow tier: the same checks on more mutated dumps (``--fuzz-slow-cases``)."""
+    _fuzz(fmt, cls, fuzz_inputs, tmp_path, *_cases(request.config, fmt, cls, long=True))
+
+
+def _fuzz(fmt, cls, fuzz_inputs, tmp_path, n: int, seed: int) -> None:
     rng = random.Random(seed)
     counts = OUTCOMES.setdefault((fmt, cls), Counter())
     baselines, baselines_copy = {}, {}
