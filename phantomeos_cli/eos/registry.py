@@ -32,50 +32,16 @@ from typing import Any, TypeVar
 import numpy as np
 
 from ..errors import UnsupportedEOSError
+from ..params import ParamSpec, note_parameters
+from ..quantities import QUANTITIES, eos_outputs
 from ..units import Units
 
 #: every input name a model may declare
 INPUT_NAMES = ("rho", "u", "xyz", "sinks", "temperature", "tables", "composition")
-#: every output name a model may declare
-OUTPUT_NAMES = ("pressure", "sound_speed", "temperature", "gamma", "mu")
 #: centres an EOS's spatial law can have: the origin, sink ``isink`` (1-based; 0 means 1), every sink
 #: weighted by mass (Farris et al. 2014 generalised), the first two sinks (the Farris binary)
 CENTRES = ("origin", "sink isink", "all sinks (mass-weighted)", "sinks 1 and 2 (mass-weighted)")
 GEOMETRIES = ("disc",)
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """A parameter of a model: Phantom's name, default, meaning, and where it can come from.
-
-    ``infile_key`` is the name in the .in file (None: not an .in option); ``header_key`` the name
-    in the dump header (None: not in the header).  ``default`` is Phantom's module default
-    (None: no default; the parameter must then be given).
-    """
-
-    name: str
-    default: Any
-    doc: str
-    infile_key: str | None = None
-    header_key: str | None = None
-    kind: type = float
-    #: applied to the header value, e.g. polyk = 2/3 RK2
-    header_transform: Callable[[float], Any] | None = None
-    #: allowed range (inclusive) for values given by the user, or None
-    minimum: float | None = None
-    maximum: float | None = None
-    #: other names users may give it: Phantom's Fortran variable name where it differs
-    #: (``gmw`` for mu, ``X_in``/``Z_in`` for X/Z); the .in name is always accepted too
-    aliases: tuple = ()
-    #: an input whose presence makes the parameter unused (e.g. 'u' for polyk of ieos 2: no warning
-    #: when the header lacks it but the dump stores u)
-    unused_with: str | None = None
-    #: what Phantom does when the header lacks this key (said in the warning), e.g. that it stops
-    missing_header_note: str = ""
-
-    def names(self) -> tuple:
-        """Every name that refers to this parameter: its own, the .in option, the aliases."""
-        return tuple(dict.fromkeys((self.name, *((self.infile_key,) if self.infile_key else ()), *self.aliases)))
 
 
 @dataclass
@@ -86,7 +52,7 @@ class EOSState:
     dump's own ``h`` (float32 as stored), ``itype`` (None: all type 1), ``massoftype`` and ``hfact``
     are given, for models registered with ``from_h=True``: they form rho = massoftype(itype)
     (hfact/|h|)^3 themselves in the same compiled pass as the EOS (bit for bit as
-    :func:`phantomeos_cli.pipeline.rho_from_h`) and return it as ``density``.  Positions come as
+    :func:`phantomeos_cli.density.rho_from_h`) and return it as ``density``.  Positions come as
     ``xyz`` (N, 3) or as separate ``x``, ``y``, ``z`` columns (:meth:`positions` gives either).
     """
 
@@ -200,8 +166,9 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
         if n not in INPUT_NAMES:
             raise ValueError(f"unknown input name {n!r} for ieos {ieos}")
     for n in yields:
-        if n not in OUTPUT_NAMES:
-            raise ValueError(f"unknown output name {n!r} for ieos {ieos}")
+        if n not in eos_outputs():
+            raise ValueError(f"unknown output name {n!r} for ieos {ieos} (the EOS outputs of quantities.QUANTITIES: "
+                             f"{', '.join(eos_outputs())})")
 
     def deco(func):
         if ieos in _REGISTRY and _REGISTRY[ieos].func is not func:
@@ -211,6 +178,7 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
                                    iterative, tolerance, centre, geometry, floor, tables, temperature_range,
                                    phantom_routine or f"eos.f90: equationofstate case({ieos})", from_h,
                                    temperature_input, thread_split)
+        note_parameters(ieos, parameters)
         return func
 
     return deco
@@ -265,6 +233,22 @@ def get_model(ieos: Any) -> EOSModel:
         names = ", ".join(f"{k} ({m.name})" for k, m in sorted(_REGISTRY.items()))
         raise UnsupportedEOSError(
             f"ieos={ieos} is not a supported equation of state; supported: {names}") from None
+
+
+def models_yielding(quantity: str) -> list[int]:
+    """The ieos that give ``quantity`` (a name of :data:`~phantomeos_cli.quantities.QUANTITIES`): for an
+    EOS output, the models whose entry ``yields`` it; for a derived quantity, those yielding every
+    quantity it ``needs``; 'density' (an input) every model; limited to the quantity's own ``ieos``."""
+    q = QUANTITIES[quantity]
+    load_all()
+    if q.source == "eos":
+        ok = [i for i, m in _REGISTRY.items() if q.name in m.yields]
+    elif q.source == "derived":
+        wanted = {n for n in q.needs if n in QUANTITIES and QUANTITIES[n].source == "eos"}
+        ok = [i for i, m in _REGISTRY.items() if wanted <= m.yields]
+    else:
+        ok = list(_REGISTRY)
+    return sorted(i for i in ok if q.ieos is None or i in q.ieos)
 
 
 def all_models() -> Mapping[int, EOSModel]:
