@@ -94,6 +94,9 @@ JOBS: dict[str, Job] = {
     "bench_helmholtz": Job("benchmarks/bench_helmholtz.py", ("--no-plot",), ("--n", "500", "--no-plot")),
     "bench_mesa": Job("benchmarks/bench_mesa.py", (), ("--n", "500", "--refine", "1", "2")),
     "bench_tabulated_small": Job("benchmarks/bench_tabulated_small.py", (), ("--n", "500", "--kernel-n", "1000")),
+    "bench_suite": Job("benchmarks/bench_suite.py", ("--markdown",),
+                       ("--select", "tests/test_kernel_warmup.py::test_slow_marker_is_registered", "--markdown"),
+                       markdown=True),
     "validation": Job("docs/make_validation.py", (), (), markdown=True, target="docs/validation.md",
                       writes_file=True),
 }
