@@ -1,10 +1,16 @@
 """The compiled kernels hit numba's on-disk cache: a second process compiles nothing.
 
-Two fresh processes share one empty ``NUMBA_CACHE_DIR``; each evaluates every family below on a few
-particles through :func:`phantomeos_cli.compute` and prints
-:func:`phantomeos_cli.eos.backend.cache_statistics`.  The first must compile (misses > 0), the second
-must load everything from the cache (misses == 0, hits > 0).  A kernel built at run time (a closure,
-a factory) never reaches the cache and fails this test.
+Two checks, each in fresh processes that evaluate families through :func:`phantomeos_cli.compute` and
+print :func:`phantomeos_cli.eos.backend.cache_statistics`:
+
+* the mechanism, in an empty ``NUMBA_CACHE_DIR``: the first process must compile (misses > 0) and write
+  the cache, the second must load everything from it (misses == 0, hits > 0).  One cheap family
+  (ieos 2) is enough to show that the cache is written and read;
+* every family below, in the suite's own cache (beside the sources, or ``$NUMBA_CACHE_DIR``; the session's
+  kernel warm-up, tests/kernel_warmup.py, has filled it in a full run, so nothing is compiled again
+  here): after a first process (which compiles only what the cache lacks), a second one must load every
+  kernel it runs (misses == 0, hits > 0).  A kernel built at run time (a closure, a factory) never
+  reaches the cache and fails this test.
 
 Adding a family is one line in ``FAMILIES``: the keyword arguments of ``compute`` (JSON).
 """
@@ -40,18 +46,32 @@ print(json.dumps(cache_statistics()))
 """
 
 
-def _run(cache_dir) -> dict:
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
-    out = subprocess.run([sys.executable, "-c", SCRIPT, json.dumps(FAMILIES)], env=env, capture_output=True,
+def _run(cache_dir, families=FAMILIES) -> dict:
+    """cache_statistics() of a fresh process running ``families``; cache_dir None: the suite's own cache."""
+    env = dict(os.environ)
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = str(cache_dir)
+    out = subprocess.run([sys.executable, "-c", SCRIPT, json.dumps(families)], env=env, capture_output=True,
                          text=True, timeout=600, check=False)
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="JIT disabled")
-def test_second_process_loads_every_kernel_from_the_cache(tmp_path):
-    first = _run(tmp_path)
+JIT_OFF = pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="JIT disabled")
+
+
+@JIT_OFF
+def test_an_empty_cache_is_written_by_the_first_process_and_read_by_the_second(tmp_path):
+    cheap = [f for f in FAMILIES if f["ieos"] == 2]
+    first = _run(tmp_path, cheap)
     assert first["misses"] > 0, first
     assert any(tmp_path.rglob("*.nbi")), "numba wrote no cache index"
-    second = _run(tmp_path)
+    second = _run(tmp_path, cheap)
+    assert second["misses"] == 0 and second["hits"] > 0, second
+
+
+@JIT_OFF
+def test_second_process_loads_every_kernel_from_the_cache():
+    _run(None)  # compiles what the suite's cache lacks (nothing after the session's warm-up)
+    second = _run(None)
     assert second["misses"] == 0 and second["hits"] > 0, second

@@ -1,6 +1,10 @@
 """The tabulated families' kernels (ieos 10, 15, 16, 24) are compiled once and then loaded from
-numba's on-disk cache: two fresh processes share one empty NUMBA_CACHE_DIR; the first compiles
-(cache misses), the second loads every kernel it runs from the cache (hits, no misses).
+numba's on-disk cache: two fresh processes share the suite's own cache (beside the sources, or
+$NUMBA_CACHE_DIR, filled by the session's kernel warm-up in a full run); the first compiles what the
+cache lacks, the second loads every kernel it runs from the cache (hits, no misses) and gives the same
+answers.  That an empty cache is written by a first process and read by a second is shown by
+tests/test_kernel_cache.py (compiling these four families again in an empty folder cost about a minute
+of CPU and showed nothing more).
 
 Each process evaluates all four families on a few particles through ``phantomeos_cli.compute``
 with synthetic tables from phantomeos_cli.testing, then prints backend.cache_statistics().
@@ -50,9 +54,8 @@ def table_dir(tmp_path_factory):
     return d
 
 
-def _run(script, table_dir, cache_dir):
+def _run(script, table_dir):
     env = dict(os.environ)
-    env["NUMBA_CACHE_DIR"] = str(cache_dir)
     env.pop(tables.ENV_VAR, None)
     env.pop("NUMBA_DISABLE_JIT", None)
     proc = subprocess.run([sys.executable, str(script), str(table_dir)], env=env, capture_output=True, text=True,
@@ -64,13 +67,10 @@ def _run(script, table_dir, cache_dir):
 def test_second_process_loads_every_kernel_from_the_cache(tmp_path, table_dir):
     script = tmp_path / "run_tabulated.py"
     script.write_text(SCRIPT)
-    cache = tmp_path / "numba_cache"
-    cache.mkdir()
-    first = _run(script, table_dir, cache)
-    second = _run(script, table_dir, cache)
-    assert first["stats"]["misses"] > 0, first
+    first = _run(script, table_dir)
+    second = _run(script, table_dir)
     assert second["stats"]["misses"] == 0 and second["stats"]["hits"] > 0, second
-    assert any(cache.rglob("*.nbi")), "nothing written to NUMBA_CACHE_DIR"
+    assert first["stats"]["hits"] + first["stats"]["misses"] > 0, first  # the first ran compiled kernels
     # same answers from compiled and cached code, and real ones
     assert first["pressure"] == second["pressure"]
     for ieos, p in first["pressure"].items():
