@@ -2,7 +2,7 @@
 docs/perf/NAME.md (the files docs/performance.md and docs/benchmarks.md show) and docs/validation.md
 (docs/make_validation.py, the worst errors against Phantom's own numbers).
 
-    python benchmarks/make_perf_docs.py --driver PATH/TO/eosdrv   # everything (about an hour, quiet machine)
+    python benchmarks/make_perf_docs.py --driver PATH/TO/eosdrv   # everything (under an hour, quiet machine)
     python benchmarks/make_perf_docs.py bench_scale validation    # some of them
     python benchmarks/make_perf_docs.py --quick                   # a smoke test of the machinery: tiny sizes,
                                                                   # into benchmarks/results/perf-quick, never docs/
@@ -25,7 +25,9 @@ hand: to change a number, rerun its benchmark.  ``bench_vs_phantom*`` need Phant
 one the script refuses before running anything (``--no-phantom`` leaves those two files as they are,
 saying so); ``--quick`` skips them.  ``validation`` needs ``../shared`` (or ``$PHANTOM_EOS_SHARED``):
 a page made without it fails the regeneration, except in ``--quick``.  Run on a quiet machine; the jobs
-run one at a time.
+run one at a time.  ``--list`` adds up how long the files now in docs/ took (their stamps): the benchmarks'
+last runs took 26 minutes in all; bench_suite (three runs of the suite on a fresh clone) and the validation
+page come on top.
 """
 from __future__ import annotations
 
