@@ -25,9 +25,7 @@ hand: to change a number, rerun its benchmark.  ``bench_vs_phantom*`` need Phant
 one the script refuses before running anything (``--no-phantom`` leaves those two files as they are,
 saying so); ``--quick`` skips them.  ``validation`` needs ``../shared`` (or ``$PHANTOM_EOS_SHARED``):
 a page made without it fails the regeneration, except in ``--quick``.  Run on a quiet machine; the jobs
-run one at a time.  ``--list`` adds up how long the files now in docs/ took (their stamps): the benchmarks'
-last runs took 26 minutes in all; bench_suite (three runs of the suite on a fresh clone) and the validation
-page come on top.
+run one at a time.  ``--list`` adds up how long the files now in docs/ took to make (their stamps say).
 """
 from __future__ import annotations
 
