@@ -11,7 +11,7 @@
   is slow (e.g. one named on the command line) runs them, so that no selection ends with "no tests ran".
   README.md ("Developing") says what each tier costs.
 * **Fuzzing.**  ``--fuzz-cases N`` (or $PHANTOM_EOS_FUZZ_CASES) sets how many mutated dumps
-  tests/test_fuzz.py tries in the default run (60); its slow tier tries ``--fuzz-slow-cases`` (or
+  tests/test_fuzz.py tries in the default run (64); its slow tier tries ``--fuzz-slow-cases`` (or
   $PHANTOM_EOS_FUZZ_SLOW_CASES, 400) more with other seeds; ``--fuzz-seed S`` (or $PHANTOM_EOS_FUZZ_SEED)
   the seed.  The fuzz outcome counts are printed at the end of the run.
 """
@@ -34,7 +34,7 @@ _WARMUP: dict = {}
 def pytest_addoption(parser):
     g = parser.getgroup("phantom-eos")
     g.addoption("--fuzz-cases", type=int, default=None,
-                help="mutated dumps the default fuzz test tries (default $PHANTOM_EOS_FUZZ_CASES or 60)")
+                help="mutated dumps the default fuzz test tries (default $PHANTOM_EOS_FUZZ_CASES or 64)")
     g.addoption("--fuzz-slow-cases", type=int, default=None,
                 help="mutated dumps the slow fuzz tier tries (default $PHANTOM_EOS_FUZZ_SLOW_CASES or 400)")
     g.addoption("--fuzz-seed", type=int, default=None,
@@ -56,7 +56,7 @@ def fuzz_settings(config) -> tuple[int, int]:
     """(cases, seed) of the default fuzz run."""
     cases = config.getoption("--fuzz-cases")
     if cases is None:
-        cases = int(os.environ.get("PHANTOM_EOS_FUZZ_CASES", "60"))
+        cases = int(os.environ.get("PHANTOM_EOS_FUZZ_CASES", "64"))
     seed = config.getoption("--fuzz-seed")
     if seed is None:
         seed = int(os.environ.get("PHANTOM_EOS_FUZZ_SEED", "11"))
