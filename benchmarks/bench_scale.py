@@ -1,17 +1,23 @@
 """Scale: a streamed `phantom-eos recompute` against N, end to end, in fresh processes; prints a table.
 
-    python benchmarks/bench_scale.py [--n 1000000 10000000 100000000] [--ieos 2] [--dir /tmp/bigdumps]
+    python benchmarks/bench_scale.py [--n 1000000 10000000 100000000] [--ieos 2 12 20] [--dir /tmp/bigdumps]
+                                     [--drop-cache]
 
 For each N: a native dump with only the columns the EOS needs (benchmarks/make_big_dump.py; kept in --dir),
 then, each in its own process, interleaved and repeated (a recompute runs twice in its process: cold, paying
 the imports and the loading of the kernels from numba's cache, then warm):
-* the floor: reading the EOS's columns (np.fromfile at the records' offsets) and writing the same number of
-  float64 output datasets with h5py, nothing computed;
+* the I/O floor, the same minute: `cat DUMP > /dev/null` (every byte of the dump) plus `dd` writing as many
+  bytes as the recompute's output has, each a fresh process; the page cache state of the dump before each
+  timed read is measured (fincore) and printed; --drop-cache drops the dump's pages first (posix_fadvise,
+  this file only, no root);
+* the no-EOS pass: our reader's columns (np.fromfile at the records' offsets) written as float64 datasets
+  with h5py, nothing computed (what the table called the floor before: it is not one);
 * `phantom-eos recompute DUMP --profile` with 1 and 2 threads: wall time, its split (read, density, EOS in
   thread-seconds; write), and peak memory: the child's max RSS minus the RSS of a process that imported
   the same modules and loaded the kernels (the interpreter's share).
-Columns: N, floor s, recompute s (1 thread, 2 threads), ratio to the floor, peak MB above the
-interpreter, the split.  Quote with the date, machine and load printed in the header.
+Columns: ieos, N, sizes, floor s (read + write), the no-EOS pass, recompute s (cold and warm, 1 and 2
+threads), ratios to the floor, the 1-to-2-thread speedup (issue 23 target 4: >= 1.6 for ieos 12 and 20, >= 1
+for ieos 2), peak MB above the interpreter, the warm split, and how much of the dump was cached.  Quote with the date, machine and load printed in the header.
 """
 from __future__ import annotations
 
@@ -81,60 +87,110 @@ def _child(code: str, *args) -> tuple[dict, str]:
     return json.loads(last), res.stdout + res.stderr
 
 
+def resident(path: Path) -> str:
+    """The share of ``path``'s bytes in the page cache now (util-linux fincore), or 'unknown'."""
+    try:
+        res = subprocess.run(["fincore", "--bytes", "--noheadings", "--output", "RES", str(path)],
+                             capture_output=True, text=True, check=True)
+        return f"{100 * int(res.stdout.split()[0]) / max(path.stat().st_size, 1):.0f}%"
+    except (OSError, ValueError, IndexError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def drop_cache(path: Path) -> None:
+    """Ask the kernel to drop ``path``'s pages from the page cache (this file only: posix_fadvise DONTNEED;
+    no root needed, other processes' caches untouched; the kernel may keep some, the table says how much)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.posix_fadvise(fd, 0, 0, os.POSIX_FADV_DONTNEED)
+    finally:
+        os.close(fd)
+
+
+def io_floor(dump: Path, nbytes: int, scratch: Path) -> tuple[float, float]:
+    """Seconds to read the dump's bytes (cat to /dev/null) and to write ``nbytes`` (dd from /dev/zero, 1 MiB
+    blocks, no fsync: the recompute does not fsync either), each a fresh process, as a shell would."""
+    t0 = time.perf_counter()
+    subprocess.run(["cat", str(dump)], stdout=subprocess.DEVNULL, check=True)
+    t1 = time.perf_counter()
+    count = max(-(-nbytes // (1 << 20)), 1)
+    subprocess.run(["dd", "if=/dev/zero", f"of={scratch}", "bs=1M", f"count={count}", "status=none"], check=True)
+    t2 = time.perf_counter()
+    scratch.unlink(missing_ok=True)
+    return t1 - t0, t2 - t1
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, nargs="+", default=[1_000_000, 10_000_000])
-    ap.add_argument("--ieos", type=int, default=2)
+    ap.add_argument("--ieos", type=int, nargs="+", default=[2])
     ap.add_argument("--dir", type=Path, default=Path("/tmp/phantom-eos-bigdumps"))
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--drop-cache", action="store_true",
+                    help="drop the dump's pages from the page cache before every timed read (cat and recompute)")
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args()
     load0 = os.getloadavg()[0]
-    base, _ = _child(BASELINE.format(ieos=a.ieos))
-    # an untimed recompute of a small dump first: the first process ever to run a kernel compiles it into
-    # numba's cache (benchmarks/bench_startup.py measures that); the table is what every later run costs
-    small = make(a.dir, 10_000, a.ieos)
-    for th in (1, 2):
-        _child(RUN, "recompute", small, "-o", a.dir / "warmup.h5", "--force", "--quiet", "-j", "1", "--threads", th,
-               "--no-history")
-    (a.dir / "warmup.h5").unlink(missing_ok=True)
     rows = []
-    for n in a.n:
-        dump = make(a.dir, n, a.ieos)
-        out = a.dir / "out.h5"
-        nout = 4  # density, pressure, sound_speed, temperature
-        floor, runs, warm = [], {1: [], 2: []}, {1: [], 2: []}
-        split = {}
-        for _ in range(a.repeats):
-            f, _ = _child(FLOOR.format(nout=nout + 1), dump, out)
-            floor.append(f["seconds"])
-            for th in (1, 2):
-                r, text = _child(RUN, "recompute", dump, "-o", out, "--force", "--quiet", "--profile", "-j", "1",
-                                 "--threads", th, "--no-history")
-                runs[th].append((r["seconds"], r["maxrss_kb"]))
-                warm[th].append(r["warm_seconds"])
-                m = re.findall(r"read ([\d.]+) s, density ([\d.]+) s, EOS ([\d.]+) s .*write ([\d.]+) s", text)
-                if m:  # the cold run's split, then the warm run's
-                    split[th] = tuple(float(x) for x in m[0]) + tuple(float(x) for x in m[-1])
-        out.unlink(missing_ok=True)
-        fl = statistics.median(floor)
-        t1 = statistics.median(t for t, _ in runs[1])
-        t2 = statistics.median(t for t, _ in runs[2])
-        w1, w2 = statistics.median(warm[1]), statistics.median(warm[2])
-        peak = max(kb for th in runs for _, kb in runs[th]) - base["maxrss_kb"]
-        rows.append((n, fl, t1, t2, w1, w2, peak / 1024, split.get(1)))
+    base = {}
+    for ieos in a.ieos:
+        base[ieos], _ = _child(BASELINE.format(ieos=ieos))
+        # an untimed recompute of a small dump first: the first process ever to run a kernel compiles it into
+        # numba's cache (benchmarks/bench_startup.py measures that); the table is what every later run costs
+        small = make(a.dir, 10_000, ieos)
+        for th in (1, 2):
+            _child(RUN, "recompute", small, "-o", a.dir / "warmup.h5", "--force", "--quiet", "-j", "1",
+                   "--threads", th, "--no-history")
+        (a.dir / "warmup.h5").unlink(missing_ok=True)
+        for n in a.n:
+            dump = make(a.dir, n, ieos)
+            out = a.dir / "out.h5"
+            nout = 4  # density, pressure, sound_speed, temperature
+            floor, nopass, runs, warm, cached = [], [], {1: [], 2: []}, {1: [], 2: []}, []
+            split = {}
+            for _ in range(a.repeats):
+                for th in (1, 2):
+                    if a.drop_cache:
+                        drop_cache(dump)
+                    cached.append(resident(dump))
+                    r, text = _child(RUN, "recompute", dump, "-o", out, "--force", "--quiet", "--profile", "-j",
+                                     "1", "--threads", th, "--no-history")
+                    runs[th].append((r["seconds"], r["maxrss_kb"]))
+                    warm[th].append(r["warm_seconds"])
+                    m = re.findall(r"read ([\d.]+) s, density ([\d.]+) s, EOS ([\d.]+) s .*write ([\d.]+) s", text)
+                    if m:  # the cold run's split, then the warm run's
+                        split[th] = tuple(float(x) for x in m[0]) + tuple(float(x) for x in m[-1])
+                nbytes = out.stat().st_size
+                if a.drop_cache:
+                    drop_cache(dump)
+                cached.append(resident(dump))
+                floor.append(io_floor(dump, nbytes, a.dir / "dd.out"))
+                f, _ = _child(FLOOR.format(nout=nout + 1), dump, out)
+                nopass.append(f["seconds"])
+            out.unlink(missing_ok=True)
+            rd, wr = statistics.median(x for x, _ in floor), statistics.median(y for _, y in floor)
+            fl = statistics.median(x + y for x, y in floor)
+            t1 = statistics.median(t for t, _ in runs[1])
+            t2 = statistics.median(t for t, _ in runs[2])
+            w1, w2 = statistics.median(warm[1]), statistics.median(warm[2])
+            peak = max(kb for th in runs for _, kb in runs[th]) - base[ieos]["maxrss_kb"]
+            rows.append((ieos, n, dump.stat().st_size, nbytes, rd, wr, fl, statistics.median(nopass), t1, t2, w1, w2,
+                         peak / 1024, split.get(1), sorted(set(cached))))
     load1 = os.getloadavg()[0]
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load {load0:.2f} -> "
-            f"{load1:.2f}; ieos {a.ieos}; medians of {a.repeats} fresh processes; interpreter baseline "
-            f"{base['maxrss_kb'] / 1024:.0f} MB")
-    cols = ["N", "floor s", "cold 1 thr s", "cold 2 thr s", "warm 1 thr s", "warm 2 thr s", "cold/floor 1 thr",
-            "warm/floor 1 thr", "warm 1 thr / 2 thr", "peak MB above interpreter",
-            "split 1 thr cold (read/density/EOS/write s)", "split 1 thr warm"]
+            f"{load1:.2f}; medians of {a.repeats} fresh processes per cell; page cache: "
+            f"{'the dump dropped (posix_fadvise) before every timed read' if a.drop_cache else 'as left by the previous read (not dropped)'}"
+            f"; the I/O floor is `cat DUMP > /dev/null` plus `dd` of the output's bytes, the same minute; interpreter "
+            f"baseline {max(b['maxrss_kb'] for b in base.values()) / 1024:.0f} MB")
+    cols = ["ieos", "N", "dump MB", "output MB", "floor s (cat + dd)", "no-EOS pass s", "cold 1 thr s", "cold 2 thr s",
+            "warm 1 thr s", "warm 2 thr s", "cold/floor 1 thr", "warm/floor 1 thr", "warm/floor 2 thr",
+            "warm 1 thr / 2 thr", "peak MB above interpreter", "split 1 thr warm (read/density/EOS/write s)",
+            "dump cached before reads"]
     fmt_split = lambda s: "/".join(f"{x:.3f}" for x in s) if s else "-"  # noqa: E731
-    lines = [[f"{n:.0e}", f"{fl:.3f}", f"{t1:.3f}", f"{t2:.3f}", f"{w1:.3f}", f"{w2:.3f}", f"{t1 / fl:.2f}",
-              f"{w1 / fl:.2f}", f"{w1 / w2:.2f}", f"{pk:.0f}", fmt_split(s1[:4] if s1 else None),
-              fmt_split(s1[4:] if s1 else None)]
-             for n, fl, t1, t2, w1, w2, pk, s1 in rows]
+    lines = [[str(ieos), f"{n:.0e}", f"{db / 1e6:.0f}", f"{ob / 1e6:.0f}", f"{fl:.3f} ({rd:.3f} + {wr:.3f})",
+              f"{npass:.3f}", f"{t1:.3f}", f"{t2:.3f}", f"{w1:.3f}", f"{w2:.3f}", f"{t1 / fl:.2f}", f"{w1 / fl:.2f}",
+              f"{w2 / fl:.2f}", f"{w1 / w2:.2f}", f"{pk:.0f}", fmt_split(s1[4:] if s1 else None), ", ".join(c)]
+             for ieos, n, db, ob, rd, wr, fl, npass, t1, t2, w1, w2, pk, s1, c in rows]
     print_table(head, cols, lines, a.markdown)
 
 
