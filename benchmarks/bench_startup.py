@@ -11,7 +11,12 @@ disc's sample for the locally isothermal ones) is recomputed:
   are compiled and written to it;
 * "later processes": the median and min of ``--repeats`` more runs with that cache (each loads the
   kernels, compiles nothing): what every run after the first pays;
-* "imports only": a process that imports phantomeos_cli's command line and numba and exits.
+* "imports only": a process that imports phantomeos_cli's command line and numba and exits;
+* load-independent columns: the CPU time (user + system) of the later processes, and the modules a
+  recompute imports (all, and the EOS modules: only the dump's family is loaded).
+
+Bytecode is written once under a private PYTHONPYCACHEPREFIX (PYTHONDONTWRITEBYTECODE is dropped for the
+children), as an installed package has it.
 
 The kernel cache is numba's; see docs/DEVELOPING.md.
 """
@@ -20,6 +25,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -36,10 +42,27 @@ CASES = {2: ("star_00000", []), 12: ("star_00000", ["--set", "ieos=12"]), 20: ("
          3: ("disc_00000", []), 14: ("cbdisc_00000", [])}
 
 
+CPU: list = []  # user + system seconds of each timed child (load-independent, unlike wall time)
+
+COUNT = r"""
+import sys
+from phantomeos_cli.cli.main import main
+try:
+    main(sys.argv[1:])
+except SystemExit as e:
+    assert not e.code, e.code
+print(len(sys.modules), sum(m.startswith("phantomeos_cli.eos.") for m in sys.modules))
+"""
+
+
 def _timed(cmd: list[str], env: dict) -> float:
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, env=env, check=True, capture_output=True)
-    return time.perf_counter() - t0
+    t = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    CPU.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
+    return t
 
 
 def main() -> None:
@@ -51,7 +74,10 @@ def main() -> None:
     load0 = os.getloadavg()[0]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"))
+        # bytecode as an installed package has it (PYTHONDONTWRITEBYTECODE would recompile every module of
+        # the project in every process): written once under a private prefix, nothing written in the tree
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env.update(NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"), PYTHONPYCACHEPREFIX=str(Path(tmp) / "pyc"))
         imports = [_timed([sys.executable, "-c", "import numba, phantomeos_cli.cli"], env) for _ in range(a.repeats)]
         for ieos in a.ieos:
             dump, extra = CASES[ieos]
@@ -59,15 +85,21 @@ def main() -> None:
             cmd = [str(Path(sys.executable).parent / "phantom-eos"), "recompute", str(SAMPLES / dump), "-o",
                    str(Path(tmp) / f"out{ieos}.h5"), "--force", "--quiet", "--no-history", "-j", "1", *extra]
             first = _timed(cmd, env_i)
+            CPU.clear()
             later = [_timed(cmd, env_i) for _ in range(a.repeats)]
+            cpu = statistics.median(CPU)
+            counted = subprocess.run([sys.executable, "-c", COUNT, *cmd[1:]], env=env_i, check=True,
+                                     capture_output=True, text=True).stdout.split()
             rows.append((ieos, dump + (" " + " ".join(extra) if extra else ""), first, statistics.median(later),
-                         min(later)))
+                         min(later), cpu, counted[-2], counted[-1]))
     load1 = os.getloadavg()[0]
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load {load0:.2f} -> "
             f"{load1:.2f}; imports only (numba + the command line): median {statistics.median(imports):.2f} s, "
             f"min {min(imports):.2f} s over {a.repeats} processes")
-    cols = ["ieos", "dump", "first process s (compiles)", "later processes s, median", "min"]
-    lines = [[str(i), d, f"{f:.2f}", f"{m:.2f}", f"{mn:.2f}"] for i, d, f, m, mn in rows]
+    cols = ["ieos", "dump", "first process s (compiles)", "later processes s, median", "min",
+            "later CPU s (user + sys), median", "modules imported", "of them phantomeos_cli.eos.*"]
+    lines = [[str(i), d, f"{f:.2f}", f"{m:.2f}", f"{mn:.2f}", f"{c:.2f}", nm, ne]
+             for i, d, f, m, mn, c, nm, ne in rows]
     print_table(head, cols, lines, a.markdown)
 
 
