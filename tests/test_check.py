@@ -174,13 +174,16 @@ def test_every_temperature_bearing_model_has_a_range():
         assert all_models()[none].temperature_range is None
 
 
-def test_units_of_one_warn_and_skip_the_range(run):
+def test_units_of_one_say_what_is_not_tested(run):
+    # units of 1 (a dimensionless test such as a Sod tube) is a healthy run: T is not tested, the report
+    # says so (n/a, and in the assumptions), and --strict does not fail it for that alone
     dump = read_dump(run / "star_00000")
     rep = chk.check_dump(_variant(dump, header={"udist": 1.0, "umass": 1.0, "utime": 1.0}))
     st = _status(rep)
-    assert st["units"] == "warn" and "only meaningful with physical units" in rep.check("units").message
-    assert st["temperature"] == "n/a"
-    assert rep.status == "warn" and rep.exit_status() == 0 and rep.exit_status(strict=True) == chk.EXIT_FAILED
+    assert st["units"] == "n/a" and "only meaningful with physical units" in rep.check("units").message
+    assert st["temperature"] == "n/a" and st["composition"] == "n/a"
+    assert any(a["kind"] == "not_applied" and a["name"] == "units" for a in rep.assumptions)
+    assert rep.exit_status() == 0
     assert rep.time["unit"] is None and "(code units)" in rep.time_text
 
 
@@ -342,9 +345,12 @@ def test_json_output_follows_the_documented_schema(run):
     res = CliRunner().invoke(cli, ["check", "--json", str(run)])
     assert res.exit_code == chk.EXIT_UNREADABLE
     doc = json.loads(res.output)
-    schema = json.loads((DOCS / "check-schema-v1.json").read_text())
+    schema = json.loads((DOCS / "check-schema-v2.json").read_text())
     _validate(doc, schema)
-    assert doc["schema"] == "phantom-eos-check" and doc["schema_version"] == chk.SCHEMA_VERSION == 1
+    assert doc["schema"] == "phantom-eos-check" and doc["schema_version"] == chk.SCHEMA_VERSION == 2
+    # version 1 stays documented for readers of older output; it lacks what v2 added
+    with pytest.raises(AssertionError):
+        _validate(doc, json.loads((DOCS / "check-schema-v1.json").read_text()))
     by_name = {d["name"]: d for d in doc["dumps"]}
     assert set(by_name) == {"bad_00000", "cbdisc_00000", "disc_00000", "star_00000", "junk_00001"}
     assert by_name["junk_00001"]["status"] == "error" and by_name["junk_00001"]["error"]
@@ -356,7 +362,7 @@ def test_json_output_follows_the_documented_schema(run):
     assert f"version {chk.SCHEMA_VERSION}" in (DOCS / "check.md").read_text()
     # the validator itself rejects a wrong document
     with pytest.raises(AssertionError):
-        _validate({**doc, "schema_version": "1"}, schema)
+        _validate({**doc, "schema_version": 1}, schema)
 
 
 # ------------------------------------------------------------------------------------------ exit status
@@ -376,11 +382,21 @@ def test_exit_status_pass_and_fail(run):
 
 
 def test_exit_status_strict_counts_warnings(run):
-    (run / "star.in").unlink()
-    res = CliRunner().invoke(cli, ["check", "--brief", str(run / "star_00000")])
+    # without its .in the disc takes Phantom's default mu (2.381, right for this disc): a warning only
+    (run / "disc.in").unlink()
+    res = CliRunner().invoke(cli, ["check", "--brief", str(run / "disc_00000")])
     assert res.exit_code == 0 and "WARN" in res.output
-    res = CliRunner().invoke(cli, ["check", "--brief", "--strict", str(run / "star_00000")])
+    res = CliRunner().invoke(cli, ["check", "--brief", "--strict", str(run / "disc_00000")])
     assert res.exit_code == chk.EXIT_FAILED
+
+
+def test_a_star_without_its_in_file_fails_on_the_default_mu(run):
+    # Phantom's default mu (2.381, molecular) on a 1e6 K star: the composition check names the default
+    (run / "star.in").unlink()
+    rep = chk.check_dump(run / "star_00000")
+    comp = rep.check("composition")
+    assert comp.status == "fail" and "Phantom's default 2.381: no .in file" in comp.message
+    assert any(a["kind"] == "default" and a["name"] == "mu" for a in rep.assumptions)
 
 
 @pytest.mark.parametrize("args", [["check", "{run}/disc_00000", "--set", "mu"], ["check"],

@@ -35,10 +35,13 @@ class StoredComparison:
         self.rtol = float(rtol)
         self._q: dict = {}
 
-    def update(self, stored: dict, result, index) -> None:
+    def update(self, stored: dict, result, index, scale: dict | None = None) -> None:
         """``stored``: {quantity: stored values}; ``result``: {quantity: recomputed values}, same rows;
-        ``index``: their 1-based dump positions."""
+        ``index``: their 1-based dump positions; ``scale``: {quantity: (name, values)}, a floor under
+        |stored| in the denominator (``check`` gives P the pressure scale rho cs^2, where P crosses
+        zero); without it the difference is relative to |stored|."""
         index = np.asarray(index)
+        scale = scale or {}
         for q, sv in stored.items():
             if q not in result:
                 continue
@@ -46,11 +49,15 @@ class StoredComparison:
             ours = np.asarray(result[q], dtype=np.float64)
             ok = np.isfinite(sv) & np.isfinite(ours)
             diff = np.abs(ours[ok] - sv[ok])
-            scale = np.abs(sv[ok])
+            den = np.abs(sv[ok])
+            if q in scale:
+                den = np.maximum(den, np.abs(np.asarray(scale[q][1], dtype=np.float64)[ok]))
             with np.errstate(divide="ignore", invalid="ignore"):
-                rel = np.where(scale > 0, diff / np.where(scale > 0, scale, 1.0), np.where(diff > 0, np.inf, 0.0))
+                rel = np.where(den > 0, diff / np.where(den > 0, den, 1.0), np.where(diff > 0, np.inf, 0.0))
             acc = self._q.setdefault(q, {"max_rel_diff": float("nan"), "n_over": 0, "n_compared": 0,
                                          "n_skipped": 0, "rtol": self.rtol, "worst_index": -1})
+            if q in scale:
+                acc["scale"] = f"max(|stored|, {scale[q][0]})"
             if rel.size:
                 k = int(np.argmax(rel))
                 if not (acc["max_rel_diff"] >= rel[k]):  # NaN start or a larger one
