@@ -5,7 +5,8 @@
 Three runs a user meets first:
 * ``disc_00000``   locally isothermal disc around one 1 Msun star (ieos 3), au / Msun units, 3000 gas;
 * ``cbdisc_00000`` circumbinary disc around a 1 + 0.5 Msun binary (ieos 14), 3000 gas, 2 sinks;
-* ``star_00000``   adiabatic n=1.5 polytropic star with stored u (ieos 2), Rsun / Msun units, 3000 gas.
+* ``star_00000``   adiabatic star with stored u (ieos 2), Rsun / Msun units, 3000 gas: rho ~ (1 - r^2)^1.5
+  (close to an n = 1.5 polytrope) and u from its hydrostatic equilibrium (``check``'s virial ratio ~1).
 The particle distributions are random draws from smooth models (deterministic seed); h is set
 from the model density, h = hfact (m/rho)^(1/3), and stored as float32 as Phantom does.
 """
@@ -101,13 +102,30 @@ def make_cbdisc(rng) -> None:
             _opt("ieos", 14, "eqn of state (14=Farris binary)"), _opt("mu", 2.381, "mean molecular weight")])
 
 
+def _hydrostatic_u(r, gamma, n_grid=20001):
+    """u = P / ((gamma - 1) rho) with P(r) = int_r^1 G M(r') rho(r') / r'^2 dr' for rho ~ (1 - r^2)^1.5
+    (code units, G = M = R = 1): the star is in hydrostatic equilibrium (virial ratio 1), as a relaxed
+    Phantom star is; a floor of 1e-6 at the surface, where P and u go to 0."""
+    grid = np.linspace(0.0, 1.0, n_grid)
+    rho = (1 - grid ** 2) ** 1.5
+    shell = 4 * np.pi * grid ** 2 * rho
+    m = np.concatenate([[0.0], np.cumsum(0.5 * (shell[1:] + shell[:-1]) * np.diff(grid))])
+    rho, m = rho / m[-1], m / m[-1]  # normalised to M = 1
+    g = np.where(grid > 0, m * rho / np.where(grid > 0, grid, 1.0) ** 2, 0.0)
+    p = np.concatenate([np.cumsum((0.5 * (g[1:] + g[:-1]) * np.diff(grid))[::-1])[::-1], [0.0]])
+    rho_r = np.interp(r, grid, rho)
+    return np.maximum(np.interp(r, grid, p) / ((gamma - 1.0) * np.maximum(rho_r, 1e-300)), 1e-6)
+
+
 def make_star(rng) -> None:
-    """n = 1.5 polytrope approximated by rho ~ (1 - r^2)^1.5, u from hydrostatic-ish K rho^(2/3)."""
+    """n = 1.5 polytrope approximated by rho ~ (1 - r^2)^1.5, u from hydrostatic equilibrium of that profile."""
     mass = 1.0 / N
     r = []
     while sum(map(len, r)) < N:  # rejection sampling of the density profile
         cand = rng.random(4 * N)
-        keep = rng.random(4 * N) < (1 - cand ** 2) ** 1.5
+        # radii drawn from dM/dr ~ r^2 rho(r) (max of r^2 (1 - r^2)^1.5 is 0.1859 at r^2 = 0.4), so the
+        # particles follow the density that sets their h
+        keep = rng.random(4 * N) * 0.186 < cand ** 2 * (1 - cand ** 2) ** 1.5
         r.append(cand[keep])
     r = np.concatenate(r)[:N]
     cost = 2 * rng.random(N) - 1
@@ -115,7 +133,7 @@ def make_star(rng) -> None:
     sint = np.sqrt(1 - cost ** 2)
     x, y, z = r * sint * np.cos(phi), r * sint * np.sin(phi), r * cost
     rho = 1.0 / (4 * np.pi * 0.0953) * (1 - r ** 2) ** 1.5  # normalised to M = 1
-    u = 0.55 * rho ** (2.0 / 3.0) + 1e-3
+    u = _hydrostatic_u(r, 1.66666667)
     h = (HFACT * (mass / rho) ** (1.0 / 3.0)).astype(np.float32)
     params = _header(2, RSUN, MSUN, mass, gamma=1.66666667)
     cols = {"x": x, "y": y, "z": z, "h": h, "u": u}

@@ -82,7 +82,10 @@ def check_dump(dump, *, infile=None, overrides=None, tables=None, tmin: float | 
             except (PhantomEOSError, OSError):
                 infile_dict = {}
         physical = has_physical_units(pl.dump.units)
-        acc = Accumulator(pl, centre, sinks, infile=infile_dict, overrides=dict(overrides or {}), physical=physical)
+        units = pl.dump.units
+        gcode = gg * units.umass * units.utime ** 2 / units.udist ** 3  # G in code units (Phantom's get_G_code)
+        acc = Accumulator(pl, centre, sinks, infile=infile_dict, overrides=dict(overrides or {}), physical=physical,
+                          gcode=gcode)
         for cr in pl.results(chunk or DEFAULT_CHUNK, threads):
             acc.update(cr, t_range)
     except (PhantomEOSError, OSError) as exc:
@@ -109,7 +112,6 @@ def check_dump(dump, *, infile=None, overrides=None, tables=None, tmin: float | 
         d["cgs_factor"] = units.cgs_factor(dim)
         rep.statistics[q] = d
     infile_check, covered = basic.infile_check(pl)
-    gcode = gg * units.umass * units.utime ** 2 / units.udist ** 3
     rep.checks = [basic.finite_check(acc), basic.negative_check(acc), basic.flag_check(acc, length),
                   basic.temperature_check(acc, t_range, physical), basic.units_check(pl), law_check(acc, length),
                   stored_check(acc, asm.suspects(pl, "all")),

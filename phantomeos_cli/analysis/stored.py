@@ -35,13 +35,15 @@ class StoredComparison:
         self.rtol = float(rtol)
         self._q: dict = {}
 
-    def update(self, stored: dict, result, index, scale: dict | None = None) -> None:
+    def update(self, stored: dict, result, index, scale: dict | None = None, allow: dict | None = None) -> None:
         """``stored``: {quantity: stored values}; ``result``: {quantity: recomputed values}, same rows;
         ``index``: their 1-based dump positions; ``scale``: {quantity: (name, values)}, a floor under
         |stored| in the denominator (``check`` gives P the pressure scale rho cs^2, where P crosses
-        zero); without it the difference is relative to |stored|."""
+        zero); without it the difference is relative to |stored|.  ``allow``: {quantity: (name, values)},
+        a per-particle allowance added to ``rtol`` (``check``: the pressure change one step may make)."""
         index = np.asarray(index)
         scale = scale or {}
+        allow = allow or {}
         for q, sv in stored.items():
             if q not in result:
                 continue
@@ -62,7 +64,14 @@ class StoredComparison:
                 k = int(np.argmax(rel))
                 if not (acc["max_rel_diff"] >= rel[k]):  # NaN start or a larger one
                     acc["max_rel_diff"], acc["worst_index"] = float(rel[k]), int(index[ok][k])
-            acc["n_over"] += int(np.count_nonzero(rel > self.rtol))
+            tol = self.rtol
+            if q in allow:
+                extra = np.asarray(allow[q][1], dtype=np.float64)[ok]
+                tol = self.rtol + extra
+                acc["allowance"] = allow[q][0]
+                if extra.size:
+                    acc["max_allowance"] = max(acc.get("max_allowance", 0.0), float(extra.max()))
+            acc["n_over"] += int(np.count_nonzero(rel > tol))
             acc["n_compared"] += int(rel.size)
             acc["n_skipped"] += int(np.count_nonzero(~ok))
 

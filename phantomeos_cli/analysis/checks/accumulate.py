@@ -17,9 +17,8 @@ from ..stats import RunningStats
 from .composition import X_DEFAULT, Z_DEFAULT, CompositionAccumulator
 from .disc import DiscAccumulator
 from .law import LawAccumulator
-from .stored_check import pressure_scale
-from .virial import COLUMNS as VIRIAL_COLUMNS
-from .virial import VirialAccumulator
+from .stored_check import pressure_scale, step_allowance
+from .virial import VELOCITIES, VirialAccumulator, not_expected
 
 #: outputs checked for NaN/inf and negative values, with density (the gas density the EOS used)
 CHECKED = ("density", "pressure", "sound_speed", "temperature", "gamma", "mu")
@@ -52,7 +51,7 @@ def composition_inputs(pl, overrides, infile) -> tuple[float, float, list]:
 
 
 class Accumulator:
-    def __init__(self, pl, centre, sinks, *, infile: dict, overrides: dict, physical: bool):
+    def __init__(self, pl, centre, sinks, *, infile: dict, overrides: dict, physical: bool, gcode: float = 1.0):
         from ..geometry import has_law
         from ..stored import StoredComparison
 
@@ -88,8 +87,16 @@ class Accumulator:
             self.assumptions += notes
             mu = None if "mu" in m.yields else float(pl.params["mu"])
             self.composition = CompositionAccumulator(pl.dump.units.unit_density, X, Z, mu)
-        self.virial = (VirialAccumulator() if all(k in have for k in VIRIAL_COLUMNS) and "pressure" in pl.quantities
-                       else None)
+        self.step_columns = ("divv", "h") if "divv" in have and "pressure" in pl.stored_columns else ()
+        self.virial = None
+        if "pressure" in pl.quantities:
+            vel = all(k in have for k in VELOCITIES)
+            if "poten" in have:
+                self.virial = VirialAccumulator("poten", gcode, vel)
+            elif xyz_ok and physical and not_expected(pl, sinks, infile) is None:
+                # an isolated adiabatic gas body whose dump holds no poten (the sample star): shells; not in
+                # units of 1, where G in code units (6.67e-8, or 1 in a dimensionless test) is unknown
+                self.virial = VirialAccumulator("shells", gcode, vel)
 
     def columns(self, cr, names) -> dict:
         chunk = next(self.pl.dump.chunks(list(names), cr.stop - cr.start, cr.start, cr.stop))
@@ -117,9 +124,14 @@ class Accumulator:
             self.t_out["below"] += int(np.count_nonzero(t < t_range[0]))
             self.t_out["above"] += int(np.count_nonzero(t > t_range[1]))
         if cr.stored:
-            self.stored.update(cr.stored, res, cr.index, pressure_scale(cr))
+            scale = pressure_scale(cr) if "pressure" in cr.stored else {}
+            allow = {}
+            if scale and self.step_columns:
+                allow = step_allowance(self.pl, cr, self.columns(cr, self.step_columns), scale)
+            self.stored.update(cr.stored, res, cr.index, scale, allow)
         xyz = None
-        if self.law is not None or self.disc is not None or res.flag_masks:
+        shells = self.virial is not None and self.virial.mode == "shells"
+        if self.law is not None or self.disc is not None or res.flag_masks or shells:
             xyz = self.positions(cr)
         self._flags(cr, xyz)
         if self.law is not None:
@@ -129,7 +141,8 @@ class Accumulator:
         if self.composition is not None:
             self.composition.update(cr.density, res, mass)
         if self.virial is not None and "pressure" in res:
-            self.virial.update(self.columns(cr, VIRIAL_COLUMNS), mass, cr.density, res["pressure"])
+            vcols = self.virial.columns()
+            self.virial.update(self.columns(cr, vcols) if vcols else {}, xyz, mass, cr.density, res["pressure"])
 
     def _flags(self, cr, xyz) -> None:
         for reason, m in cr.result.flag_masks.items():

@@ -56,10 +56,13 @@ def parameter_assumptions(pl) -> list:
                         "run_source": rv[1] if rv else None, "text": f"{name} = {_v(val)} from --set ({was})"})
         elif src == SOURCE_DEFAULT:
             spec = next((s for s in pl.model.parameters if s.name == name), None)
-            where = (f".in option {spec.infile_key!r}" if spec is not None and spec.infile_key else "the run")
-            why = "no .in file" if pl.infile_path is None else f"{pl.infile_path.name} has no {where}"
-            if spec is not None and not spec.infile_key and spec.header_key:
+            if spec is not None and spec.infile_key:
+                why = ("no .in file" if pl.infile_path is None
+                       else f"{pl.infile_path.name} has no {spec.infile_key!r}")
+            elif spec is not None and spec.header_key:
                 why = f"the header has no {spec.header_key!r}"
+            else:
+                why = "neither the .in nor the header carries it: fixed in Phantom"
             out.append({"kind": "default", "name": name, "value": val,
                         "text": f"{name} = {_v(val)}: Phantom's default ({why})"})
     for name in pl.params.ignored:
@@ -84,7 +87,8 @@ def suspects(pl, which: str) -> str:
     names.append("ieos")
     src = pl.params.sources
     over = [n for n in names if src.get(n) == "--set"]
-    dflt = [n for n in names if src.get(n) == "default" and n not in over]
+    fixed = {sp.name for sp in pl.model.parameters if not sp.infile_key and not sp.header_key}
+    dflt = [n for n in names if src.get(n) == "default" and n not in over and n not in fixed]
     rest = [n for n in names if n not in over and n not in dflt]
     where = "no .in file" if pl.infile_path is None else f"not in {pl.infile_path.name}"
     words = ([f"{n} (--set {n}={_v(pl.params.values[n])} replaced the run's value)" for n in over]

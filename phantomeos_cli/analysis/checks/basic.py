@@ -26,12 +26,14 @@ def negative_check(acc) -> Check:
     numbers = {q: acc.stats[q].n_negative for q in ("density", "pressure", "sound_speed", "temperature")
                if q in acc.stats}
     hard = [f"{n} negative {q}" for q, n in numbers.items() if n and (q != "pressure" or yields_t)]
-    soft = [f"{numbers['pressure']} negative pressure (tension: possible for an EOS of solids)"] \
+    soft = [f"{numbers['pressure']} negative pressure (tension, physical for an EOS of solids)"] \
         if numbers.get("pressure") and not yields_t else []
     if hard:
         return Check("negative", FAIL, "; ".join(hard + soft), numbers)
     if soft:
-        return Check("negative", WARN, soft[0], numbers)
+        # a pass, not a warning: a healthy Tillotson body below rho_0 is in tension (measured: 942 of 2206
+        # particles at t = 0 of a Phantom run), and --strict must stay usable on such runs
+        return Check("negative", PASS, soft[0] + "; no negative density, cs", numbers)
     return Check("negative", PASS, "no negative density, P, cs or T", numbers)
 
 
