@@ -83,6 +83,17 @@ def _signature(rep) -> tuple:
                  for k in ("min", "median", "max"))
 
 
+def change(rep, base) -> str:
+    """How far the wrong choice moved the mass-weighted mean of P, cs, T (ratios to the run's own)."""
+    out = []
+    for q, short in (("pressure", "P"), ("sound_speed", "cs"), ("temperature", "T")):
+        a = base.statistics.get(q, {}).get("mean_mass_weighted")
+        b = rep.statistics.get(q, {}).get("mean_mass_weighted")
+        if a and b and a != b:
+            out.append(f"{short} x{b / a:.3g}")
+    return ", ".join(out) or "none"
+
+
 def caught(rep) -> str:
     return ", ".join(f"{c.name} ({c.status})" for c in rep.problems()) or "-"
 
@@ -94,8 +105,8 @@ def names_parameter(rep, over: dict) -> str:
 
 def table() -> tuple[str, str, list]:
     healthy = ["| run | dump | status | exit | exit --strict | notes |", "|---|---|---|---|---|---|"]
-    wrong = ["| run (last dump) | wrong choice | changes P, cs or T | status | exit | exit --strict | caught by | "
-             "names it |", "|---|---|---|---|---|---|---|---|"]
+    wrong = ["| run (last dump) | wrong choice | change (mass-weighted means) | status | exit | exit --strict | "
+             "caught by | names it |", "|---|---|---|---|---|---|---|---|"]
     problems = []
     for label, dumps in runs():
         for d in dumps:
@@ -111,11 +122,12 @@ def table() -> tuple[str, str, list]:
             rep = check_dump(last, overrides=over)
             setting = ", ".join(f"{k}={v}" for k, v in over.items())
             if rep.error is not None:
-                wrong.append(f"| {label} | {what} (`{setting}`) | error | error | 3 | 3 | {rep.error[:80]} | - |")
+                wrong.append(f"| {label} | {what} (`{setting}`) | - | error | 3 | 3 | {rep.error[:80]} | - |")
                 continue
             changes = _signature(rep) != _signature(base) or (what == "ieos")
             e, es = rep.exit_status(), rep.exit_status(strict=True)
-            wrong.append(f"| {label} | {what} (`{setting}`) | {'yes' if changes else 'no'} | {rep.status} | {e} | "
+            wrong.append(f"| {label} | {what} (`{setting}`) | {change(rep, base) if changes else 'none'} | "
+                         f"{rep.status} | {e} | "
                          f"{es} | {caught(rep)} | {names_parameter(rep, over) if rep.problems() else '-'} |")
             if changes and es != 1:
                 problems.append(f"undetected: {label} {what} ({setting})")

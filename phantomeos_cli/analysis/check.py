@@ -113,7 +113,8 @@ def check_dump(dump, *, infile=None, overrides=None, tables=None, tmin: float | 
         rep.statistics[q] = d
     infile_check, covered = basic.infile_check(pl)
     rep.checks = [basic.finite_check(acc), basic.negative_check(acc), basic.flag_check(acc, length),
-                  basic.temperature_check(acc, t_range, physical), basic.units_check(pl), law_check(acc, length),
+                  basic.temperature_check(acc, t_range, physical, asm.suspects(pl, "all")), basic.units_check(pl),
+                  law_check(acc, length, asm.suspects(pl, "cs")),
                   stored_check(acc, asm.suspects(pl, "all")),
                   disc_check(acc, pl, sinks, infile_dict, gcode, length, asm.suspects(pl, "cs")),
                   composition_check(acc, pl, physical, asm.suspects(pl, "T")),

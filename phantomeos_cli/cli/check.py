@@ -18,8 +18,8 @@ def _runs(files) -> list[list]:
 @click.command()
 @click.argument("dumps", nargs=-1, required=True, type=click.Path())
 @click.option("--json", "as_json", is_flag=True,
-              help="Print the report as JSON (schema phantom-eos-check, version in 'schema_version'; "
-                   "docs/check.md) instead of text.")
+              help="Print the report as JSON (schema phantom-eos-check, version 2 in 'schema_version'; "
+                   "docs/check.md, docs/check-schema-v2.json) instead of text.")
 @click.option("--tmin", type=float, default=None, metavar="K",
               help="Lowest plausible temperature [K]. Default: the EOS family's (e.g. 2.7 K for ideal gas).")
 @click.option("--tmax", type=float, default=None, metavar="K",
@@ -38,13 +38,22 @@ def check(dumps, as_json, tmin, tmax, jump_factor, brief, select, box, infile, s
     particles (counts, index and radius ranges), temperature within [tmin, tmax], units (T needs
     physical units), law (locally isothermal EOS: cs against the prescribed law about the EOS's
     centre, the cs_min floor), stored vs recomputed P and T, header vs .in, the EOS's needs, and
-    over a run the jumps of the T statistics. docs/check.md gives every threshold.
+    over a run the jumps of the T statistics.
+
+    The physics the dump carries catches a wrong parameter even without a stored T:
+    disc_hydrostatic (a disc's measured scale height against cs/Omega), composition (the mean
+    molecular weight against the gas's T and density) and virial (a self-gravitating body's
+    balance). Each report ends with what it assumed: every --set override with the run's own
+    value, every Phantom default used, every check that did not apply and why. docs/check.md
+    gives every threshold and the calibration behind it.
 
     \b
     Exit status:
       0  every check passed (warnings allowed)
       1  a check failed: NaN/inf, negative T or cs, T outside [tmin, tmax], stored vs
-         recomputed beyond tolerance, cs off the prescribed law (with --strict: also warnings)
+         recomputed beyond tolerance, cs off the prescribed law, a disc out of vertical
+         equilibrium, an implausible mu, a body out of virial balance (with --strict: also
+         warnings)
       2  usage error (bad option or argument)
       3  a dump could not be read or evaluated (wins over 1)
     """

@@ -78,7 +78,9 @@ class Accumulator:
             k = int(np.argmax(sinks[:, 3]))
             disc_centre, disc_label = np.asarray(sinks[k, :3], dtype=float), f"sink {k + 1} (the heaviest)"
         orbits = has_law(pl.model) or sinks.shape[0] > 0 or point_mass
-        self.disc = DiscAccumulator(disc_centre, disc_label) if xyz_ok and cs_ok and orbits else None
+        floor = pl.model.floor
+        cs_floor = float(pl.params.get(floor, 0.0) or 0.0) if floor else None
+        self.disc = DiscAccumulator(disc_centre, disc_label, cs_floor) if xyz_ok and cs_ok and orbits else None
         self.composition = None
         m = pl.model
         if (physical and "temperature" in m.yields and m.temperature_range is not None

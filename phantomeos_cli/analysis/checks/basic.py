@@ -50,7 +50,7 @@ def flag_check(acc, length) -> Check:
     return Check("flagged", WARN, "; ".join(parts), numbers)
 
 
-def temperature_check(acc, t_range, physical: bool) -> Check:
+def temperature_check(acc, t_range, physical: bool, suspects: str = "") -> Check:
     model = acc.model
     if "temperature" not in acc.stats:
         return Check("temperature", NA, f"ieos {model.ieos} yields no temperature", {})
@@ -66,8 +66,8 @@ def temperature_check(acc, t_range, physical: bool) -> Check:
     rng = f"[{t_range[0]:g}, {t_range[1]:g}] K"
     if bad:
         return Check("temperature", FAIL, f"{bad} particle(s) ({100 * bad / max(s.n, 1):.3g}%) outside {rng}: "
-                     f"{acc.t_out['below']} below, {acc.t_out['above']} above (T {s.min:.4g} .. {s.max:.4g} K)",
-                     numbers)
+                     f"{acc.t_out['below']} below, {acc.t_out['above']} above (T {s.min:.4g} .. {s.max:.4g} K)"
+                     + (f": check {suspects}" if suspects else ""), numbers)
     return Check("temperature", PASS, f"T {s.min:.4g} .. {s.max:.4g} K, within {rng}", numbers)
 
 

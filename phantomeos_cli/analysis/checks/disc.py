@@ -48,15 +48,19 @@ SELF_GRAVITY = 0.1
 #: the external forces whose central point mass is the .in's mass1 (Phantom writes mass1 for them)
 POINT_MASS_FORCES = {1: "star", 4: "prdrag", 9: "Lense-Thirring", 11: "Einstein precession", 14: "gnewton"}
 
-_NMOM = 13
+_NMOM = 14
+#: bins where more than this mass fraction sits at the EOS's cs floor are left out: there cs is the
+#: floor (a numerical device), which Phantom's disc setup does not use for H (mpidisc_ieos3: 60 % of the gas)
+FLOOR_BIN = 0.5
 
 
 class DiscAccumulator:
     """The fine-shell moments of one dump (see the module docstring)."""
 
-    def __init__(self, centre, label: str = "the centre"):
+    def __init__(self, centre, label: str = "the centre", cs_floor: float | None = None):
         self.centre = np.asarray(centre, dtype=float)
         self.label = label
+        self.cs_floor = float(cs_floor) if cs_floor else 0.0
         self.mom = np.zeros((_NMOM, FINE_BINS))
         self.n_outside = 0
 
@@ -76,8 +80,9 @@ class DiscAccumulator:
         self.n_outside += int(np.count_nonzero(~inside))
         k, d, m, r, cs = k[inside], d[inside], m[inside], r[inside], cs[inside]
         x, y, z = d[:, 0], d[:, 1], d[:, 2]
+        floor = m * (cs <= self.cs_floor * (1.0 + 1e-12)) if self.cs_floor > 0 else np.zeros_like(m)
         weights = (None, m, m * x, m * y, m * z, m * x * x, m * x * y, m * x * z, m * y * y, m * y * z, m * z * z,
-                   m * r, m * cs * cs * r * r * r)
+                   m * r, m * cs * cs * r * r * r, floor)
         for j, w in enumerate(weights):
             self.mom[j] += np.bincount(k, weights=w, minlength=FINE_BINS)
 
@@ -119,6 +124,7 @@ def _bin(mom, gm) -> dict:
     ratio = h_meas / h_exp if h_exp > 0 else math.nan
     return {"r": r, "n": int(n), "mass": m, "H_measured": h_meas, "H_expected": h_exp, "ratio": ratio,
             "aspect": h_meas / r if r > 0 else math.nan, "normal": v[:, 0].tolist(),
+            "floor_fraction": mom[13] / m,
             "thick": bool(h_meas > THICK * r), "_mom": mom.copy()}
 
 
@@ -183,10 +189,15 @@ def disc_check(acc, pl, sinks, infile, gcode, length, suspects: str) -> Check:
     if not (aspect < FLAT):
         return Check(name, NA, f"the gas is not a thin disc about {D.label} (median H/r {aspect:.2g} "
                      f">= {FLAT:g})", numbers)
-    good = [b for b in bins if not b["thick"] and math.isfinite(b["ratio"]) and b["ratio"] > 0]
-    numbers["n_thick_bins"] = len(bins) - len(good)
-    if not good:
+    thin = [b for b in bins if not b["thick"] and math.isfinite(b["ratio"]) and b["ratio"] > 0]
+    good = [b for b in thin if b["floor_fraction"] <= FLOOR_BIN]
+    numbers["n_thick_bins"] = len(bins) - len(thin)
+    numbers["n_floor_bins"] = len(thin) - len(good)
+    if not thin:
         return Check(name, NA, f"every radial bin is thick (H > {THICK:g} r): not a thin disc", numbers)
+    if not good:
+        return Check(name, NA, "every thin radial bin is mostly at the cs floor: cs there is the floor, not "
+                     "what the disc was set up with", numbers)
     w = np.array([b["mass"] for b in good])
     ratio = float(np.exp(np.average(np.log([b["ratio"] for b in good]), weights=w)))
     slope = _fit_slope(good)
@@ -197,7 +208,9 @@ def disc_check(acc, pl, sinks, infile, gcode, length, suspects: str) -> Check:
     f = length.factor
     text = (f"H_measured/(cs/Omega) = {ratio:.3g} over the mass ({len(good)} radial bins, "
             f"{lo_b['ratio']:.3g} at r = {lo_b['r'] * f:.3g} .. {hi_b['ratio']:.3g} at r = {hi_b['r'] * f:.3g} "
-            f"{length.name}), d ln ratio/d ln r = {slope:.3g}; Omega from {what} about {D.label}")
+            f"{length.name}), d ln ratio/d ln r = {slope:.3g}; Omega from {what} about {D.label}"
+            + (f"; {numbers['n_floor_bins']} bin(s) mostly at the cs floor left out" if numbers["n_floor_bins"]
+               else ""))
     bad_fail, bad_warn = [], []
     if ratio > FAIL_RATIO or ratio < 1 / FAIL_RATIO:
         bad_fail.append(_ratio_words(ratio))

@@ -69,7 +69,7 @@ class LawAccumulator:
         self.radius.update(np.sqrt((d * d).sum(axis=1)))
 
 
-def law_check(acc, length) -> Check:
+def law_check(acc, length, suspects: str = "") -> Check:
     from ..geometry import law_text
 
     model, p = acc.model, acc.pl.params
@@ -112,5 +112,6 @@ def law_check(acc, length) -> Check:
         warns.append(f"the gas centre of mass is {offset * length.factor:.3g} {length.name} from {acc.centre_label} "
                      f"({offset / median_r:.2g} median radii): the gas is not centred where the EOS is")
     if warns:
-        return Check("law", WARN, "; ".join(warns) + f" ({text})", numbers)
+        return Check("law", WARN, "; ".join(warns) + (f": check {suspects}" if suspects else "") + f" ({text})",
+                     numbers)
     return Check("law", PASS, text, numbers)
