@@ -16,8 +16,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import MissingInputError, ParameterError
-from .io.write_h5 import EXTRA_DIMENSIONS
-from .quantities import QUANTITY_DIMENSIONS
+from .io.write_h5 import extra_dimensions
+from .quantities import dimensions
 from .units import Units, dataset_units
 
 if TYPE_CHECKING:
@@ -89,10 +89,11 @@ def with_units(result: phantomeos_cli.api.EOSResult, density: ArrayLike | None =
         out["density"] = array(density, "density", units, system, reg)
         n = np.shape(density)[0]
     for q, arr in result.items():
-        out[q] = array(arr, QUANTITY_DIMENSIONS[q], units, system, reg)
+        out[q] = array(arr, dimensions()[q], units, system, reg)
         n = np.shape(arr)[0] if n is None else n
+    extra_dims = extra_dimensions(result)
     for name, arr in (getattr(result, "extra", None) or {}).items():
         arr = np.asarray(arr)
         if arr.ndim == 1 and (n is None or arr.shape[0] == n):
-            out[name] = array(arr, EXTRA_DIMENSIONS.get(name, "dimensionless"), units, system, reg)
+            out[name] = array(arr, extra_dims.get(name, "dimensionless"), units, system, reg)
     return out

@@ -37,15 +37,11 @@ two bit for bit equal.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import phantomeos_cli
-
 import math
 
 import numpy as np
 
+from ..params import Params
 from .backend import kernel
 from .common import (
     BLOCK,
@@ -174,12 +170,41 @@ def _stratified(from_h, d, x, y, z, istrat, polyk, polyk2, qfacdisc, qfacdisc2, 
     return _loop(False, 0, ms, d, x, y, z, prm, floor, mu, tcoef, o)
 
 
+def stratified_cs2(x: np.ndarray, y: np.ndarray, z: np.ndarray, *, istrat: int, polyk: float, polyk2: float,
+                   qfacdisc: float, qfacdisc2: float, alpha_z: float, beta_z: float,
+                   z0: float) -> tuple[np.ndarray, np.ndarray]:
+    """cs^2 before the cs_min floor (get_eos_stratified), evaluated in Phantom's operation order."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        r2 = x * x + y * y
+        cs2mid = polyk * np.power(r2, -qfacdisc)
+        cs2atm = polyk2 * np.power(r2, -qfacdisc2)
+        zq = z0 * np.power(r2, 0.5 * beta_z)
+        if int(istrat) == 1:
+            c = np.cos((_PI / 2.0) * (z / zq))
+            cs2 = np.where(z < zq, cs2atm + (cs2mid - cs2atm) * (c * c), cs2atm)
+        else:
+            m2 = cs2mid * cs2mid  # x**4 is (x*x)*(x*x) in gfortran
+            a2 = cs2atm * cs2atm
+            switch = 0.5 * (1.0 + np.tanh((np.abs(z) - alpha_z * zq) / zq))
+            cs2 = np.power(m2 * m2 + switch * (a2 * a2), 0.25)
+    return cs2, r2
+
+
+def prescribed_cs2(xyz: np.ndarray, sinks: np.ndarray | None, p: Params) -> np.ndarray:
+    """The prescribed law as a function of position (cs^2 before the cs_min floor), for checks and plots."""
+    xyz = np.asarray(xyz, dtype=float)
+    return stratified_cs2(xyz[:, 0], xyz[:, 1], xyz[:, 2], istrat=p.istrat, polyk=p.polyk, polyk2=p.polyk2,
+                          qfacdisc=p.qfacdisc, qfacdisc2=p.qfacdisc2, alpha_z=p.alpha_z, beta_z=p.beta_z,
+                          z0=p.z0)[0]
+
+
 @register(7, "vertically stratified locally isothermal disc", needs=("xyz",),
           yields=("pressure", "sound_speed", "temperature"),
           parameters=(POLYK, POLYK2, QFACDISC, QFACDISC2, ISTRAT, ALPHA_Z, BETA_Z, Z0, CS_MIN, MU),
           centre="origin", geometry="disc", floor="cs_min", phantom_routine="eos_stratified.f90: get_eos_stratified",
-          from_h=True, temperature_range=(2.7, 1e10))
-def stratified(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
+          from_h=True, temperature_range=(2.7, 1e10),
+          cs2_law=prescribed_cs2, law_text=r"stratified $c_s^2(R, z)$, mid-plane $K\,R^{-2q}$")
+def stratified(state: EOSState, p: Params) -> dict:
     """eos.f90 case(7): get_eos_stratified, then the cs_min floor."""
     n, from_h, d, dens = density_args(state)
     x, y, z = state.positions()
@@ -201,34 +226,3 @@ def stratified(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
 
 # -- the prescribed law as a pure function of position (checks and plots compare the recomputed values
 # with it and draw it): an independent numpy restatement of get_eos_stratified before the cs_min floor.
-
-def stratified_cs2(x: np.ndarray, y: np.ndarray, z: np.ndarray, *, istrat: int, polyk: float, polyk2: float,
-                   qfacdisc: float, qfacdisc2: float, alpha_z: float, beta_z: float,
-                   z0: float) -> tuple[np.ndarray, np.ndarray]:
-    """cs^2 before the cs_min floor (get_eos_stratified), evaluated in Phantom's operation order."""
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        r2 = x * x + y * y
-        cs2mid = polyk * np.power(r2, -qfacdisc)
-        cs2atm = polyk2 * np.power(r2, -qfacdisc2)
-        zq = z0 * np.power(r2, 0.5 * beta_z)
-        if int(istrat) == 1:
-            c = np.cos((_PI / 2.0) * (z / zq))
-            cs2 = np.where(z < zq, cs2atm + (cs2mid - cs2atm) * (c * c), cs2atm)
-        else:
-            m2 = cs2mid * cs2mid  # x**4 is (x*x)*(x*x) in gfortran
-            a2 = cs2atm * cs2atm
-            switch = 0.5 * (1.0 + np.tanh((np.abs(z) - alpha_z * zq) / zq))
-            cs2 = np.power(m2 * m2 + switch * (a2 * a2), 0.25)
-    return cs2, r2
-
-
-def prescribed_cs2(xyz: np.ndarray, sinks: np.ndarray | None, p: phantomeos_cli.params.Params) -> np.ndarray:
-    """The prescribed law as a function of position (cs^2 before the cs_min floor), for checks and plots."""
-    xyz = np.asarray(xyz, dtype=float)
-    return stratified_cs2(xyz[:, 0], xyz[:, 1], xyz[:, 2], istrat=p.istrat, polyk=p.polyk, polyk2=p.polyk2,
-                          qfacdisc=p.qfacdisc, qfacdisc2=p.qfacdisc2, alpha_z=p.alpha_z, beta_z=p.beta_z,
-                          z0=p.z0)[0]
-
-
-stratified.prescribed_cs2 = prescribed_cs2
-stratified.law_text = r"stratified $c_s^2(R, z)$, mid-plane $K\,R^{-2q}$"
