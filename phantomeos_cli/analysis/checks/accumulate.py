@@ -101,12 +101,25 @@ class Accumulator:
                 self.virial = VirialAccumulator("shells", gcode, vel)
 
     def columns(self, cr, names) -> dict:
-        chunk = next(self.pl.dump.chunks(list(names), cr.stop - cr.start, cr.start, cr.stop))
+        """The gas rows of ``names`` in the chunk of ``cr``, in one read (float64)."""
+        names = list(dict.fromkeys(names))
+        if not names:
+            return {}
+        chunk = next(self.pl.dump.chunks(names, cr.stop - cr.start, cr.start, cr.stop))
         return {k: np.asarray(chunk.columns[k], dtype=np.float64)[cr.rows] for k in names}
 
-    def positions(self, cr) -> np.ndarray:
-        c = self.columns(cr, "xyz")
-        return np.column_stack([c[k] for k in "xyz"])
+    def _wanted(self, cr) -> list:
+        """Every extra column this chunk's checks read (one read per chunk)."""
+        res = cr.result
+        shells = self.virial is not None and self.virial.mode == "shells"
+        want = []
+        if self.law is not None or self.disc is not None or res.flag_masks or shells:
+            want += list("xyz")
+        if cr.stored and "pressure" in cr.stored:
+            want += list(self.step_columns)
+        if self.virial is not None and "pressure" in res:
+            want += list(self.virial.columns())
+        return want
 
     def update(self, cr, t_range) -> None:
         res = cr.result
@@ -125,16 +138,12 @@ class Accumulator:
             t = np.asarray(res["temperature"], dtype=float)
             self.t_out["below"] += int(np.count_nonzero(t < t_range[0]))
             self.t_out["above"] += int(np.count_nonzero(t > t_range[1]))
+        extra = self.columns(cr, self._wanted(cr))
         if cr.stored:
             scale = pressure_scale(cr) if "pressure" in cr.stored else {}
-            allow = {}
-            if scale and self.step_columns:
-                allow = step_allowance(self.pl, cr, self.columns(cr, self.step_columns), scale)
+            allow = step_allowance(self.pl, cr, extra, scale) if scale and self.step_columns else {}
             self.stored.update(cr.stored, res, cr.index, scale, allow)
-        xyz = None
-        shells = self.virial is not None and self.virial.mode == "shells"
-        if self.law is not None or self.disc is not None or res.flag_masks or shells:
-            xyz = self.positions(cr)
+        xyz = np.column_stack([extra[k] for k in "xyz"]) if "x" in extra else None
         self._flags(cr, xyz)
         if self.law is not None:
             self.law.update(cr, xyz, mass)
@@ -143,8 +152,7 @@ class Accumulator:
         if self.composition is not None:
             self.composition.update(cr.density, res, mass)
         if self.virial is not None and "pressure" in res:
-            vcols = self.virial.columns()
-            self.virial.update(self.columns(cr, vcols) if vcols else {}, xyz, mass, cr.density, res["pressure"])
+            self.virial.update(extra, xyz, mass, cr.density, res["pressure"])
 
     def _flags(self, cr, xyz) -> None:
         for reason, m in cr.result.flag_masks.items():
