@@ -21,6 +21,7 @@ from phantomeos_cli.pipeline import recompute_dump
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "sample_dumps"
 TILL = ROOT / "tests" / "data" / "tillotson_ieos23"
+STAR12 = ROOT / "tests" / "data" / "star_ieos12_small"
 SHARED = ROOT.parent / "shared" / "dumps"
 shared = pytest.mark.skipif(not SHARED.is_dir(), reason="needs ../shared/dumps")
 
@@ -151,6 +152,33 @@ def test_wrong_tillotson_parameter_fails_and_names_its_own_parameters():
     for absent in ("mu", "gamma", "X", "Z"):  # issue 21 item 17: not an EOS parameter of Tillotson
         assert f" {absent}," not in st.message and f" {absent} " not in st.message
     assert rep.exit_status() == chk.EXIT_FAILED
+
+
+def test_a_wrong_mu_on_a_dump_that_stores_T_still_fails_on_stored():
+    for name in ("star_00000", "star_00002"):
+        assert chk.check_dump(STAR12 / name).exit_status(strict=True) == 0
+    rep = chk.check_dump(STAR12 / "star_00002", overrides={"mu": "1.0"})  # the run's is 0.5988
+    st = rep.check("stored")
+    assert st.status == "fail" and st.numbers["temperature"]["n_over"] == 518
+    assert "mu (--set mu=1" in st.message and "gamma" not in st.message  # ieos 12 has no gamma parameter
+
+
+def test_a_wrong_X_on_an_ieos20_dump_fails_on_stored(run):
+    # crafted (Phantom's star setup cannot make an ieos 20 polytrope): the sample star with stored P, T
+    # equal to ieos 20 of its own state, as Phantom's t = 0 dump holds them; X is the run's
+    dump = read_dump(run / "star_00000")
+    own = recompute_dump(dump, overrides={"ieos": "20", "X": "0.74", "Z": "0.02"})
+    cols = {k: np.asarray(dump.column(k)) for k in dump.columns}
+    cols["pressure"] = np.asarray(own.result["pressure"])
+    cols["temperature"] = np.asarray(own.result["temperature"])
+    hdr = {**dump.header, "ieos": np.int32(20)}
+    crafted = Dump(dump.path.with_name("gasrec_00000"), dump.format, hdr, dump.units, columns=cols,
+                   index=dump.index, sinks=dump.sinks)
+    ok = chk.check_dump(crafted, infile=False, overrides={"X": "0.74", "Z": "0.02"})
+    assert ok.check("stored").status == "pass" and ok.check("composition").status == "pass"
+    bad = chk.check_dump(crafted, infile=False, overrides={"X": "0.3", "Z": "0.02"})
+    st = bad.check("stored")
+    assert st.status == "fail" and "X (--set X=0.3" in st.message
 
 
 # ------------------------------------------------------------------------------------------ assumptions
