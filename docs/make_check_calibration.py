@@ -4,8 +4,9 @@
     python docs/make_check_calibration.py --print    # prints the tables only
 
 Healthy runs: every native dump in ../shared/dumps (when present), sample_dumps/ and the real Phantom runs
-in tests/data (mpistar2_ieos2, mpidisc_ieos3, subrecords_ieos2, tillotson_ieos23, star_ieos12_small).  Each must give exit 0
-with and without --strict.  Wrong choices, on the last dump of each run (``--set`` on the run's own value):
+in tests/data (mpistar2_ieos2, mpidisc_ieos3, subrecords_ieos2, tillotson_ieos23, star_ieos12_small).
+Each must give exit 0 (and, but for a warning it explains, with --strict).  Wrong choices, on the last
+dump of each run (``--set`` on the run's own value):
 mu (0.6 for a molecular run, 2.381 for an ionised one), polyk x100 and x0.01, qfacdisc + 0.25, gamma
 (5/3 <-> 1.4), ieos (a neighbour family), X = 0.3.  A choice "changes the physics" when the recomputed
 P, cs or T change at all (their min, median, max); one that changes nothing (a parameter the EOS does not
