@@ -221,3 +221,13 @@ def test_every_healthy_shared_run_exits_0_even_with_strict():
     assert len(dumps) >= 18
     res = CliRunner().invoke(cli, ["check", "--brief", "--strict", *map(str, dumps)])
     assert res.exit_code == 0, res.output
+
+
+def test_recompute_stored_advice_names_the_eos_own_parameters():
+    # issue 21 item 17: no advice about mu, gamma, X, Z for an EOS without them
+    from phantomeos_cli.analysis.stored import summary_line
+
+    report = {"pressure": {"max_rel_diff": 0.5, "n_over": 3, "rtol": 0.01}}
+    line = summary_line(report, 23)
+    assert "(rho_0, aparam, bparam, A, B" in line and "mu" not in line and "gamma" not in line
+    assert "(mu, eos_rtol)" in summary_line(report, 12)

@@ -111,9 +111,10 @@ def to_json(report: dict) -> str:
     return json.dumps({q: {k: clean(v) for k, v in r.items()} for q, r in report.items()}, sort_keys=True)
 
 
-def summary_line(report: dict) -> str | None:
+def summary_line(report: dict, ieos: int | None = None) -> str | None:
     """One line for a human: the numbers, and why small differences are expected (or a hint when
-    particles exceed the tolerance).  None when nothing was compared."""
+    particles exceed the tolerance, naming ``ieos``'s own parameters when it is given).  None when
+    nothing was compared."""
     if not report:
         return None
     qs = list(report)
@@ -123,6 +124,14 @@ def summary_line(report: dict) -> str | None:
     head = f"stored vs recomputed, max rel diff: {diffs}"
     if over:
         detail = ", ".join(f"{n} {q}" for q, n in over.items())
+        names = "mu, gamma, X, Z"
+        if ieos is not None:
+            from ..eos.registry import get_model
+
+            try:
+                names = ", ".join(p.name for p in get_model(int(ieos)).parameters) or "none"
+            except Exception:  # noqa: BLE001 - an unknown ieos: keep the generic advice
+                pass
         return (f"{head}; {detail} particle value(s) differ by more than {rtol:g}: more than expected, "
-                f"check ieos and the parameters (mu, gamma, X, Z) against the run")
+                f"check ieos and its parameters ({names}) against the run")
     return f"{head} (all within {rtol:g}; expected: {EXPECTED_WHY})"

@@ -132,7 +132,7 @@ class _Progress:
                 self._line(f"warning: {name}: {count} particle(s): {reason}", err=True)
             if not self.quiet:
                 self._line(summary_line(r))
-                line = stored_line(r.stored)
+                line = stored_line(r.stored, r.ieos)
                 if line:
                     self._line(f"{name}: {line}")
             if profile:
