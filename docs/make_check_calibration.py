@@ -143,7 +143,8 @@ def main() -> None:
     shared = "with" if SHARED.is_dir() else "WITHOUT"
     body = (f"{START}\n_Made by `python docs/make_check_calibration.py` ({shared} ../shared/dumps); do not edit by "
             f"hand._\n\n#### Healthy runs\n\n{healthy}\n\n#### Deliberately wrong choices\n\n{wrong}\n\n"
-            f"Changes that alter P, cs or T and are not caught with --strict: "
+            f"Changes that alter P, cs or T and are not caught with --strict (each is discussed under "
+            f"'What cannot be checked from a dump'): "
             f"{len([p for p in problems if p.startswith('undetected')])} "
             f"({'; '.join(p for p in problems if p.startswith('undetected')) or 'none'}).\n{END}")
     if args.print:
