@@ -1,27 +1,35 @@
 """Selections: which particles a command reads and evaluates (``--select EXPR``, ``--box``).
 
-An expression is parsed once into a tree of allowed operations and evaluated on chunks of rows
-with numpy; nothing is ever passed to ``eval``.  Names:
+An expression is parsed once, by the small parser below (not Python's: nothing is ever passed to
+``eval`` or ``ast``), into a tree of allowed operations and evaluated on chunks of rows with numpy.
+Names:
 
 * dump columns (``x``, ``y``, ``z``, ``h``, ``u``, ``itype``, ``vx``, ... whatever the file holds);
 * ``index`` (1-based position in the file);
 * derived positions: ``R`` (cylindrical, sqrt(x^2 + y^2)), ``r`` (spherical), ``r_sinkN`` and
-  ``R_sinkN`` (distance to sink N, spherical and cylindrical), ``m`` (particle mass), ``rho`` (the
-  SPH density m (hfact/|h|)^3 in code units, as Phantom's rhoh: the total density in dusty dumps);
-* functions ``abs``, ``sqrt``, ``log10``, ``log``, ``exp``, ``min``, ``max``; operators
-  ``+ - * / ** %``, comparisons (chains too: ``1 < R < 10``), ``and``, ``or``, ``not``, ``&``, ``|``, ``~``;
+  ``R_sinkN`` (distance to sink N, spherical and cylindrical; sinks are numbered from 1), ``m``
+  (particle mass), ``rho`` (the SPH density m (hfact/|h|)^3 in code units, as Phantom's rhoh: the
+  total density in dusty dumps);
+* functions ``abs``, ``sqrt``, ``log10``, ``log``, ``exp`` (one argument), ``min``, ``max`` (two or
+  more); operators ``+ - * / ** %``, comparisons (chains too: ``1 < R < 10``), ``and``, ``or``,
+  ``not``, ``&``, ``|``, ``~`` (with Python's precedence);
 * ``index in A:B`` (A <= index < B, as a Python slice), and ``NAME in A:B`` for any name.
 
-Numbers are in code units, or carry a unit where the dump has physical units: ``R < 10 au``,
-``r < 2 rsun`` (lengths: cm, m, km, au, pc, kpc, rsun, rearth, rjup).  ``--box xmin,xmax,ymin,ymax[,zmin,zmax]``
-is shorthand for ``xmin <= x < xmax and ...``.
+Numbers are decimal (``12``, ``0.5``, ``1e-3``) and evaluated as float64, as every value is: an
+integer literal of any size is its nearest double (``2**64`` is 1.8e19, ``10**400`` is inf), never
+a wrapped int64.  They are in code units, or carry a unit where the dump has physical units:
+``R < 10 au``, ``r < 2 rsun`` (lengths: cm, m, km, au, pc, kpc, rsun, rearth, rjup).
+``--box xmin,xmax,ymin,ymax[,zmin,zmax]`` is shorthand for ``xmin <= x < xmax and ...``.
+
+Parsing takes time linear in the text; the text is at most :data:`MAX_LENGTH` characters and
+parentheses, calls and ``**`` nest at most :data:`MAX_DEPTH` deep, so no input can exhaust the
+stack or the memory: anything outside the grammar is a one-line :class:`ParameterError`.
 
 :func:`parse` gives a :class:`Selection`; ``Selection.mask(columns, ...)`` the rows it keeps;
 ``Selection.columns`` the file columns it needs (read first, before any EOS input).
 """
 from __future__ import annotations
 
-import ast
 import re
 from dataclasses import dataclass, field
 
@@ -32,16 +40,39 @@ from .errors import ParameterError
 #: length units accepted after a number, in cm
 LENGTH_UNITS = {"cm": 1.0, "m": 1e2, "km": 1e5, "au": 1.496e13, "pc": 3.086e18, "kpc": 3.086e21,
                 "rsun": 6.9595e10, "rearth": 6.371315e8, "rjup": 7.1492e9}
-FUNCTIONS = {"abs": np.abs, "sqrt": np.sqrt, "log10": np.log10, "log": np.log, "exp": np.exp,
-             "min": np.minimum, "max": np.maximum}
-DERIVED = re.compile(r"^(?:R|r|m|rho|index|[rR]_sink(\d+))$")
-_NUM = r"(?<![\w.])((?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)"
-_UNIT_RE = re.compile(_NUM + r"\s*(" + "|".join(sorted(LENGTH_UNITS, key=len, reverse=True)) + r")\b", re.IGNORECASE)
-_RANGE_RE = re.compile(r"\b([A-Za-z_]\w*)\s+in\s+([^\s:()]+)\s*:\s*([^\s:()]+)")
-_BIN = {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply, ast.Div: np.true_divide,
-        ast.Pow: np.power, ast.Mod: np.mod, ast.BitAnd: np.logical_and, ast.BitOr: np.logical_or}
-_CMP = {ast.Lt: np.less, ast.LtE: np.less_equal, ast.Gt: np.greater, ast.GtE: np.greater_equal,
-        ast.Eq: np.equal, ast.NotEq: np.not_equal}
+#: functions of one argument
+UNARY_FUNCTIONS = {"abs": np.abs, "sqrt": np.sqrt, "log10": np.log10, "log": np.log, "exp": np.exp}
+#: functions of two or more arguments (folded pairwise: never a third positional argument, which
+#: numpy would take as ``out=`` and write into)
+NARY_FUNCTIONS = {"min": np.minimum, "max": np.maximum}
+FUNCTIONS = {**UNARY_FUNCTIONS, **NARY_FUNCTIONS}
+DERIVED = re.compile(r"^(?:R|r|m|rho|index|[rR]_sink([0-9]+))$", re.ASCII)
+#: the longest expression accepted (characters)
+MAX_LENGTH = 100_000
+#: how deep parentheses, function calls and ``**`` may nest
+MAX_DEPTH = 32
+#: the most unary operators in a row (after ``--`` and ``~~~`` cancel)
+MAX_PREFIX = 64
+#: the longest sink number (digits)
+_MAX_SINK_DIGITS = 9
+
+_TOKEN = re.compile(r"""
+    (?P<ws>[ \t\r\n\f\v]+)
+  | (?P<num>(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)
+  | (?P<name>[A-Za-z_][A-Za-z0-9_]*)
+  | (?P<op>\*\*|<=|>=|==|!=|[-+*/%<>()&|~,:])
+  | (?P<str>'[^']*'|"[^"]*")
+  | (?P<bad>.)
+""", re.VERBOSE | re.DOTALL | re.ASCII)
+_KEYWORDS = {"and", "or", "not", "in"}
+_CMP = {"<": np.less, "<=": np.less_equal, ">": np.greater, ">=": np.greater_equal, "==": np.equal,
+        "!=": np.not_equal}
+_ARITH = {"+": np.add, "-": np.subtract, "*": np.multiply, "/": np.true_divide, "%": np.mod}
+
+
+def _show(text: str, limit: int = 60) -> str:
+    """``text`` for a one-line message: repr, shortened to about ``limit`` characters."""
+    return repr(text if len(text) <= limit else text[: limit - 3] + "...")
 
 
 @dataclass
@@ -49,7 +80,7 @@ class Selection:
     """A parsed selection (see the module docstring)."""
 
     text: str
-    tree: ast.AST
+    tree: tuple
     names: set = field(default_factory=set)  # every name used
     uses_units: bool = False
 
@@ -78,8 +109,8 @@ class Selection:
     def check(self, available: set, nsink: int, where: str, udist: float = 1.0) -> None:
         """One-line errors for names the dump does not have, and for units without physical units."""
         if self.uses_units and udist == 1.0:
-            raise ParameterError(f"{where}: --select {self.text!r} gives a length unit but the dump is in units of 1 "
-                                 f"(udist = 1): give plain numbers in code units")
+            raise ParameterError(f"{where}: --select {_show(self.text)} gives a length unit but the dump is in units "
+                                 f"of 1 (udist = 1): give plain numbers in code units")
         for n in sorted(self.names):
             if DERIVED.match(n):
                 continue
@@ -98,9 +129,21 @@ class Selection:
             out = env.eval(self.tree)
         out = np.asarray(out)
         if out.dtype != bool:
-            raise ParameterError(f"--select {self.text!r} is not a condition (it gives numbers, not true/false); "
-                                 f"compare it, e.g. '{self.text} < 1'")
+            raise ParameterError(f"--select {_show(self.text)} is not a condition (it gives numbers, not true/false);"
+                                 f" compare it, e.g. '{self.text if len(self.text) < 40 else 'EXPR'} < 1'")
         return np.broadcast_to(out, (len(index),))
+
+
+def _number(v):
+    """``v`` as numbers (a bool array as 0/1 floats: numpy refuses arithmetic on bools)."""
+    v = np.asarray(v)
+    return v.astype(np.float64) if v.dtype == bool else v
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    v = a.view()
+    v.flags.writeable = False
+    return v
 
 
 class _Env:
@@ -109,10 +152,12 @@ class _Env:
             columns, index, sinks, massoftype, udist, hfact
 
     def name(self, n: str):
+        # every value is float64 (integer columns and index too: no int64 wrap-around), and a column
+        # of the caller's is only ever handed on read-only
         if n == "index":
-            return self.index
+            return _readonly(np.asarray(self.index, dtype=np.float64))
         if n in self.c:
-            return np.asarray(self.c[n], dtype=np.float64) if self.c[n].dtype.kind == "f" else self.c[n]
+            return _readonly(np.asarray(self.c[n], dtype=np.float64))
         x = lambda k: np.asarray(self.c[k], dtype=np.float64)  # noqa: E731
         if n == "R":
             return np.sqrt(x("x") ** 2 + x("y") ** 2)
@@ -127,7 +172,11 @@ class _Env:
             return m * (q * q * q)
         m = DERIVED.match(n)
         if m and m.group(1):
-            s = self.sinks[int(m.group(1)) - 1]
+            k = int(m.group(1))
+            if self.sinks is None or not 1 <= k <= len(self.sinks):
+                raise ParameterError(f"--select uses sink {k} but the dump has "
+                                     f"{0 if self.sinks is None else len(self.sinks)} sink(s)")
+            s = self.sinks[k - 1]
             d2 = (x("x") - s[0]) ** 2 + (x("y") - s[1]) ** 2
             if n.startswith("r"):
                 d2 = d2 + (x("z") - s[2]) ** 2
@@ -135,44 +184,271 @@ class _Env:
         raise ParameterError(f"--select: unknown name '{n}'")
 
     def eval(self, node):
-        if isinstance(node, ast.Expression):
-            return self.eval(node.body)
-        if isinstance(node, ast.Constant):
-            return node.value
-        if isinstance(node, ast.Name):
-            return self.name(node.id)
-        if isinstance(node, ast.UnaryOp):
-            v = self.eval(node.operand)
-            if isinstance(node.op, ast.USub):
-                return -v
-            if isinstance(node.op, ast.UAdd):
-                return v
-            return np.logical_not(v)  # not, ~
-        if isinstance(node, ast.BinOp):
-            return _BIN[type(node.op)](self.eval(node.left), self.eval(node.right))
-        if isinstance(node, ast.BoolOp):
-            vals = [self.eval(v) for v in node.values]
-            f = np.logical_and if isinstance(node.op, ast.And) else np.logical_or
-            out = vals[0]
-            for v in vals[1:]:
-                out = f(out, v)
-            return out
-        if isinstance(node, ast.Compare):
-            left = self.eval(node.left)
+        kind = node[0]
+        if kind == "num":
+            return node[1]
+        if kind == "unit":
+            return node[1] * LENGTH_UNITS[node[2]] / self.udist
+        if kind == "name":
+            return self.name(node[1])
+        if kind == "prefix":  # ops applied right to left
+            v = self.eval(node[2])
+            for op in reversed(node[1]):
+                v = np.logical_not(v) if op == "~" else np.negative(_number(v))
+            return v
+        if kind == "arith":
+            acc = self.eval(node[1])
+            for op, operand in node[2]:
+                acc = _ARITH[op](_number(acc), _number(self.eval(operand)))
+            return acc
+        if kind == "pow":  # a0 ** P1 (a1 ** P2 (a2 ...)), right to left
+            operands, prefixes = node[1], node[2]
+            v = self.eval(operands[-1])
+            for i in range(len(operands) - 2, -1, -1):
+                for op in reversed(prefixes[i]):
+                    v = np.logical_not(v) if op == "~" else np.negative(_number(v))
+                v = np.power(_number(self.eval(operands[i])), _number(v))
+            return v
+        if kind in ("and", "or"):
+            f = np.logical_and if kind == "and" else np.logical_or
+            acc = self.eval(node[1][0])
+            for v in node[1][1:]:
+                acc = f(acc, self.eval(v))
+            return acc
+        if kind == "cmp":
+            left = self.eval(node[1])
             out = True
-            for op, right in zip(node.ops, node.comparators):
+            for op, right in node[2]:
                 r = self.eval(right)
-                out = np.logical_and(out, _CMP[type(op)](left, r))
+                out = np.logical_and(out, _CMP[op](_number(left), _number(r)))
                 left = r
             return out
-        if isinstance(node, ast.Call):
-            if node.func.id == "_unit":
-                return LENGTH_UNITS[node.args[1].value.lower()] * float(node.args[0].value) / self.udist
-            if node.func.id == "_in_range":
-                v, a, b = (self.eval(x) for x in node.args)
-                return np.logical_and(v >= a, v < b)
-            return FUNCTIONS[node.func.id](*(self.eval(a) for a in node.args))
-        raise AssertionError(type(node))  # parse() admits nothing else
+        if kind == "range":
+            v, a, b = (_number(self.eval(x)) for x in node[1:])
+            return np.logical_and(v >= a, v < b)
+        if kind == "call":
+            fname, args = node[1], node[2]
+            if fname in UNARY_FUNCTIONS:
+                return UNARY_FUNCTIONS[fname](_number(self.eval(args[0])))
+            f = NARY_FUNCTIONS[fname]
+            acc = _number(self.eval(args[0]))
+            for a in args[1:]:
+                acc = f(acc, _number(self.eval(a)))  # exactly two arguments, never out=
+            return acc
+        raise AssertionError(kind)  # parse() builds nothing else
+
+
+class _Parser:
+    """Recursive descent over Python's precedence levels; same-level operators are collected into
+    one flat node (a sum of 4,000 terms is one node, not 4,000 nested ones), unary operators in a
+    row are counted in a loop, and only parentheses, calls and ``**`` nest (at most MAX_DEPTH)."""
+
+    def __init__(self, src: str):
+        self.src = src
+        self.toks = []  # (kind, text, position)
+        for m in _TOKEN.finditer(src):
+            kind = m.lastgroup
+            if kind == "ws":
+                continue
+            if kind == "bad":
+                ch = m.group()
+                hint = "; compare with ==" if ch == "=" else ""
+                raise self.error(f"{ch!r} (character {m.start() + 1}) is not allowed{hint}; use column names, "
+                                 f"numbers, + - * / ** %, comparisons, and/or/not")
+            if kind == "str":
+                raise self.error("text is not allowed; use numbers and column names")
+            if kind == "name" and m.group() in _KEYWORDS:
+                kind = "kw"
+            self.toks.append((kind, m.group(), m.start()))
+        self.toks.append(("end", "", len(src)))
+        self.i = 0
+        self.depth = 0
+        self.names: set = set()
+        self.uses_units = False
+
+    def error(self, what: str) -> ParameterError:
+        return ParameterError(f"--select {_show(self.src)}: {what}")
+
+    def syntax(self, what: str = "") -> ParameterError:
+        kind, text, pos = self.toks[self.i]
+        at = "the end" if kind == "end" else f"{_show(text, 20)} (character {pos + 1})"
+        return self.error(f"not a valid expression ({what or 'unexpected ' + at}); "
+                          f"e.g. 'R < 10 and abs(z) < 0.1*R'")
+
+    def peek(self, *texts) -> bool:
+        kind, text, _ = self.toks[self.i]
+        return kind in ("op", "kw") and text in texts
+
+    def take(self, text: str) -> None:
+        if not self.peek(text):
+            raise self.syntax(f"expected {text!r} at " + ("the end" if self.toks[self.i][0] == "end" else
+                                                          f"character {self.toks[self.i][2] + 1}"))
+        self.i += 1
+
+    def nest(self):
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise self.error(f"nested more than {MAX_DEPTH} levels deep (parentheses, calls, **); simplify it")
+
+    def parse(self) -> tuple:
+        tree = self.or_()
+        if self.toks[self.i][0] != "end":
+            raise self.syntax()
+        return tree
+
+    def _flat(self, kind, sub, word):
+        first = sub()
+        items = [first]
+        while self.peek(word):
+            self.i += 1
+            items.append(sub())
+        return first if len(items) == 1 else (kind, items)
+
+    def or_(self):
+        return self._flat("or", self.and_, "or")
+
+    def and_(self):
+        return self._flat("and", self.not_, "and")
+
+    def not_(self):
+        n = 0
+        while self.peek("not"):
+            self.i += 1
+            n += 1
+        v = self.comparison()
+        return _prefix(["~"] * n, v, self) if n else v
+
+    def comparison(self):
+        left = self.bitor()
+        if self.peek("in"):
+            self.i += 1
+            a = self.bitor()
+            self.take(":")
+            b = self.bitor()
+            if self.peek(*_CMP, "in"):
+                raise self.syntax("'NAME in A:B' cannot be chained; join conditions with and")
+            return ("range", left, a, b)
+        pairs = []
+        while self.peek(*_CMP):
+            op = self.toks[self.i][1]
+            self.i += 1
+            pairs.append((op, self.bitor()))
+        if pairs and self.peek("in"):
+            raise self.syntax("'NAME in A:B' cannot be chained; join conditions with and")
+        return ("cmp", left, pairs) if pairs else left
+
+    def bitor(self):
+        return self._flat("or", self.bitand, "|")
+
+    def bitand(self):
+        return self._flat("and", self.arith, "&")
+
+    def _arith(self, sub, ops):
+        first = sub()
+        rest = []
+        while self.peek(*ops):
+            op = self.toks[self.i][1]
+            self.i += 1
+            rest.append((op, sub()))
+        return ("arith", first, rest) if rest else first
+
+    def arith(self):
+        return self._arith(self.term, ("+", "-"))
+
+    def term(self):
+        return self._arith(self.unary, ("*", "/", "%"))
+
+    def prefixes(self) -> list:
+        ops = []
+        while self.peek("-", "+", "~"):
+            op = self.toks[self.i][1]
+            self.i += 1
+            if op == "+":
+                continue
+            if op == "-" and ops and ops[-1] == "-":
+                ops.pop()  # -(-v) is v
+            elif op == "~" and len(ops) >= 2 and ops[-1] == ops[-2] == "~":
+                ops.pop()  # not not not v is not v
+            else:
+                ops.append(op)
+            if len(ops) > MAX_PREFIX:
+                raise self.error(f"more than {MAX_PREFIX} unary operators in a row")
+        return ops
+
+    def unary(self):
+        ops = self.prefixes()
+        return _prefix(ops, self.power(), self)
+
+    def power(self):
+        operands = [self.atom()]
+        prefixes = []
+        start = self.depth
+        while self.peek("**"):
+            self.i += 1
+            self.nest()
+            prefixes.append(self.prefixes())
+            operands.append(self.atom())
+        self.depth = start
+        return ("pow", operands, prefixes) if prefixes else operands[0]
+
+    def atom(self):
+        kind, text, pos = self.toks[self.i]
+        if kind == "num":
+            self.i += 1
+            value = float(text)  # any length: the nearest double (inf past 1.8e308), never an OverflowError
+            nk, nt, _ = self.toks[self.i]
+            if nk == "name" and nt.lower() in LENGTH_UNITS:
+                self.i += 1
+                self.uses_units = True
+                return ("unit", value, nt.lower())
+            if nk in ("name", "num"):
+                raise self.syntax()
+            return ("num", value)
+        if kind == "name":
+            self.i += 1
+            if self.peek("("):
+                return self.call(text)
+            m = DERIVED.match(text)
+            if m and m.group(1) is not None:
+                digits = m.group(1)
+                if len(digits) > _MAX_SINK_DIGITS:
+                    raise self.error(f"sink number {_show(digits, 20)} is too large; sinks are numbered 1 to the "
+                                     f"dump's nptmass")
+                if int(digits) == 0:
+                    raise self.error(f"{text}: sinks are numbered from 1 (r_sink1 is the first)")
+            self.names.add(text)
+            return ("name", text)
+        if self.peek("("):
+            self.i += 1
+            self.nest()
+            v = self.or_()
+            self.take(")")
+            self.depth -= 1
+            return v
+        raise self.syntax()
+
+    def call(self, fname: str):
+        if fname not in FUNCTIONS:
+            raise self.error(f"function {fname}() is not allowed; use {', '.join(FUNCTIONS)}")
+        self.take("(")
+        self.nest()
+        args = []
+        if not self.peek(")"):
+            args.append(self.or_())
+            while self.peek(","):
+                self.i += 1
+                args.append(self.or_())
+        self.take(")")
+        self.depth -= 1
+        if fname in UNARY_FUNCTIONS and len(args) != 1:
+            raise self.error(f"{fname}() takes one argument ({len(args)} given)")
+        if fname in NARY_FUNCTIONS and len(args) < 2:
+            raise self.error(f"{fname}() takes two or more arguments ({len(args)} given), e.g. {fname}(x, y)")
+        return ("call", fname, args)
+
+
+def _prefix(ops: list, v: tuple, parser: _Parser) -> tuple:
+    return ("prefix", ops, v) if ops else v
 
 
 def parse(text: str) -> Selection:
@@ -181,42 +457,14 @@ def parse(text: str) -> Selection:
     src = str(text).strip()
     if not src:
         raise ParameterError("--select: empty expression; e.g. --select 'R < 10'")
-    uses_units = bool(_UNIT_RE.search(src))
-    prepared = _UNIT_RE.sub(lambda m: f"_unit({m.group(1)}, '{m.group(2)}')", src)
-    prepared = _RANGE_RE.sub(lambda m: f"_in_range({m.group(1)}, {m.group(2)}, {m.group(3)})", prepared)
+    if len(src) > MAX_LENGTH:
+        raise ParameterError(f"--select {_show(src)}: {len(src)} characters; the limit is {MAX_LENGTH}")
+    p = _Parser(src)
     try:
-        tree = ast.parse(prepared, mode="eval")
-    except SyntaxError as exc:
-        raise ParameterError(f"--select {src!r}: not a valid expression ({exc.msg}); e.g. 'R < 10 and abs(z) < 0.1*R'")\
-            from None
-    names: set = set()
-    for node in ast.walk(tree):
-        ok = isinstance(node, (ast.Expression, ast.Constant, ast.Name, ast.UnaryOp, ast.BinOp, ast.BoolOp,
-                               ast.Compare, ast.Call, ast.Load, ast.And, ast.Or, ast.Not, ast.USub, ast.UAdd,
-                               ast.Invert)) or type(node) in _BIN or type(node) in _CMP
-        if isinstance(node, ast.Constant) and not isinstance(node.value, (int, float, str)) or \
-                isinstance(node, ast.Constant) and isinstance(node.value, bool):
-            ok = False
-        if isinstance(node, ast.Call):
-            fname = getattr(node.func, "id", None)
-            ok = isinstance(node.func, ast.Name) and (fname in FUNCTIONS or fname in ("_unit", "_in_range")) \
-                and not node.keywords
-            if ok and fname in ("abs", "sqrt", "log10", "log", "exp") and len(node.args) != 1:
-                raise ParameterError(f"--select {src!r}: {fname}() takes one argument")
-            if not ok:
-                raise ParameterError(f"--select {src!r}: function {fname or '?'}() is not allowed; use "
-                                     f"{', '.join(FUNCTIONS)}")
-        if not ok:
-            raise ParameterError(f"--select {src!r}: '{ast.unparse(node) if hasattr(ast, 'unparse') else node}' is "
-                                 f"not allowed; use column names, numbers, + - * / ** %, comparisons, and/or/not")
-        if isinstance(node, ast.Name) and node.id not in FUNCTIONS and node.id not in ("_unit", "_in_range"):
-            names.add(node.id)
-        if isinstance(node, ast.Constant) and isinstance(node.value, str):
-            parent_ok = any(isinstance(p, ast.Call) and getattr(p.func, "id", "") == "_unit" and node in p.args
-                            for p in ast.walk(tree))
-            if not parent_ok:
-                raise ParameterError(f"--select {src!r}: text is not allowed; use numbers and column names")
-    return Selection(text=src, tree=tree, names=names, uses_units=uses_units)
+        tree = p.parse()
+    except RecursionError:  # MAX_DEPTH keeps this out of reach; kept so that no stack can turn it into a traceback
+        raise p.error(f"nested too deeply; at most {MAX_DEPTH} levels of parentheses, calls and **") from None
+    return Selection(text=src, tree=tree, names=p.names, uses_units=p.uses_units)
 
 
 _BOX_PART = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?(?:\s*(?:" + "|".join(LENGTH_UNITS) + r"))?$",
