@@ -18,6 +18,7 @@ import numpy as np
 
 from .eos.registry import EOSModel, ParamSpec, all_models
 from .errors import ParameterError
+from .validation import check_composition, check_value, fortran_real, shown
 
 SOURCE_SET = "--set"
 SOURCE_INFILE = ".in"
@@ -83,7 +84,7 @@ def convert_value(spec: ParamSpec, raw: Any, where: str) -> Any:
         return raw.astype(np.int64 if spec.kind is int else np.float64)
     try:
         if spec.kind is int:
-            x = float(raw.replace("d", "e").replace("D", "e")) if isinstance(raw, str) else raw
+            x = fortran_real(raw) if isinstance(raw, str) else raw
             if isinstance(x, (float, np.floating)) and not (math.isfinite(x) and x == int(x)):
                 raise ValueError(x)  # 1.5, inf, nan: not an integer (int() truncated 1.5, raised on inf)
             val = int(x)
@@ -92,29 +93,17 @@ def convert_value(spec: ParamSpec, raw: Any, where: str) -> Any:
         elif spec.kind is str:
             val = str(raw)
         else:
-            val = float(raw.replace("d", "e").replace("D", "e")) if isinstance(raw, str) else float(raw)
+            val = fortran_real(raw) if isinstance(raw, str) else float(raw)
     except (TypeError, ValueError, OverflowError):
-        raise ParameterError(f"{where}: parameter {spec.name}={raw!r} is not a valid {spec.kind.__name__}; "
+        raise ParameterError(f"{where}: parameter {spec.name}={shown(raw)} is not a valid {spec.kind.__name__}; "
                              f"give e.g. {spec.name}={spec.default if spec.default is not None else 1}") from None
     return val
 
 
-def _check_finite(spec: ParamSpec, val: Any, where: str) -> None:
-    """Refuse NaN/inf for a scalar float parameter from --set, the .in file or compute()'s params:
-    a deliberate deviation (Phantom's read would take 'NaN'/'Inf' and give NaN/inf for every particle)."""
-    if isinstance(val, float) and not math.isfinite(val):
-        raise ParameterError(f"{where}: {spec.name}={val} is not a finite number; give e.g. "
-                             f"{spec.name}={spec.default if spec.default is not None else 1}")
-
-
 def _check_range(spec: ParamSpec, val: Any, where: str) -> None:
-    """Range checks of values given with --set or compute()'s params (and the finite check below)."""
-    _check_finite(spec, val, where)
-    if isinstance(val, (int, float)) and not isinstance(val, bool):
-        if spec.minimum is not None and val < spec.minimum:
-            raise ParameterError(f"{where}: {spec.name}={val} is below its minimum {spec.minimum}")
-        if spec.maximum is not None and val > spec.maximum:
-            raise ParameterError(f"{where}: {spec.name}={val} is above its maximum {spec.maximum}")
+    """Finite and range checks of a value from --set, the .in file or compute()'s params, scalar or
+    per-particle (validation.check_value)."""
+    check_value(spec, val, where)
 
 
 def known_parameters() -> dict:
@@ -192,7 +181,7 @@ def resolve(model: EOSModel, *, header: Mapping | None = None, infile: Mapping |
             _check_range(spec, val, override_source)
         elif spec.infile_key and _infile_has(infile, spec.infile_key):
             val, src = convert_value(spec, _infile_get(infile, spec.infile_key), infile_name), SOURCE_INFILE
-            _check_finite(spec, val, infile_name)
+            _check_range(spec, val, infile_name)  # the same checks as --set (gmw = -0.6 gave T < 0)
         elif spec.header_key and spec.header_key in header:
             raw = header[spec.header_key]
             if spec.header_transform is not None:
@@ -208,6 +197,8 @@ def resolve(model: EOSModel, *, header: Mapping | None = None, infile: Mapping |
                 f"{' or '.join(places) or 'source'} gives it; pass --set {name}=VALUE")
         p.values[name] = val
         p.sources[name] = src
+    where = {SOURCE_INFILE: infile_name}
+    check_composition(p.values, lambda n: where.get(p.sources.get(n), p.sources.get(n, SOURCE_DEFAULT)))
     p.ignored = ignored
     if ignored:
         p.warnings.append(f"{', '.join(ignored)}: not used by ieos={model.ieos} ({model.name}); ignored "

@@ -101,3 +101,145 @@ def test_item21_the_grammar_keeps_pythons_precedence():
     assert _mask("(x > 0) - (y > 0) == 0", c).tolist() == [False, False, True]  # bools as 0/1
     assert _mask("--x == x and ~~~(x > 0) == (x <= 0)", c).all()
     assert _mask("x % 2 == 1", c).tolist() == [False, False, True]
+
+
+# ------------------------------------------------------------------ 10. .in values checked like --set
+def _star_with_in(tmp_path, line: str):
+    import shutil
+
+    shutil.copy(SAMPLES / "star_00000", tmp_path / "star_00000")
+    text = (SAMPLES / "star.in").read_text()
+    (tmp_path / "star.in").write_text(text.replace("mu =          0.6", line, 1))
+    assert line in (tmp_path / "star.in").read_text()
+    return tmp_path / "star_00000"
+
+
+@pytest.mark.parametrize("line,what", [("mu = -0.6", "minimum 0"), ("mu = 0", "minimum 0"),
+                                       ("mu = 1_000", "not a valid float"),
+                                       ("mu = \u0661.\u0662", "not a valid float"), ("mu = 0x10", "not a valid"),
+                                       ("mu = NaN", "not a finite")])
+def test_item10_infile_values_are_checked_like_set(tmp_path, line, what):
+    """gmw = -0.6 in the .in gave T down to -7.4e6 K with exit 0; mu = 0 gave T = 0; 1_000 and Unicode
+    digits were read as numbers (Python's float(); Fortran reads neither)."""
+    from fault_tools import run
+
+    from phantomeos_cli.pipeline import recompute_dump
+
+    dump = _star_with_in(tmp_path, line)
+    with pytest.raises(ParameterError, match=what) as info:
+        recompute_dump(dump)
+    assert "star.in" in str(info.value) and "\n" not in str(info.value)
+    proc = run(["recompute", dump, "-o", tmp_path / "o.h5"])
+    assert proc.returncode == 1 and "star.in" in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "o.h5").exists()
+
+
+@pytest.mark.parametrize("text,value", [("1.2", 1.2), ("1.2d0", 1.2), ("12D-1", 1.2), ("0.12e+1", 1.2),
+                                        (".12E1", 1.2), ("1.2q0", 1.2), ("12.-1", 1.2)])
+def test_item10_fortran_number_syntax_is_read(tmp_path, text, value):
+    """What Fortran's list-directed read takes (d and q exponents, a signed exponent without a
+    letter) gives the same answer as --set mu=1.2."""
+    import phantomeos_cli as pe
+
+    dump = _star_with_in(tmp_path, f"mu = {text}")
+    a = pe.recompute(dump)
+    b = pe.recompute(dump, overrides={"mu": value})
+    assert a.params.sources["mu"] == ".in"
+    np.testing.assert_array_equal(a.result["temperature"], b.result["temperature"])
+
+
+def test_item10_ieos_text_uses_fortran_syntax():
+    from phantomeos_cli.eos.registry import as_ieos
+    from phantomeos_cli.errors import UnsupportedEOSError
+
+    assert as_ieos("2") == 2 and as_ieos("2d0") == 2 and as_ieos(" 12 ") == 12
+    for bad in ("1_2", "\u0661\u0662", "0x2", "2.5"):
+        with pytest.raises(UnsupportedEOSError):
+            as_ieos(bad)
+
+
+# ------------------------------------------------------------------ 11. per-particle parameters checked
+def test_item11_per_particle_parameters_are_checked():
+    from phantomeos_cli import compute
+
+    rho, u = np.full(3, 1e-6), np.full(3, 1e12)
+    with pytest.raises(ParameterError, match=r"mu: 2 of 3 per-particle value\(s\) .* index 1"):
+        compute(12, rho, u=u, params={"mu": np.array([0.6, -1.0, 0.0])})  # gave T = -8018 K, unflagged
+    with pytest.raises(ParameterError, match="not finite"):
+        compute(12, rho, u=u, params={"mu": np.array([0.6, np.nan, 0.6])})
+    for X in (np.array([0.7, 1.2, 0.7]), np.array([0.7, -0.1, 0.7])):
+        with pytest.raises(ParameterError, match="X: 1 of 3"):
+            compute(20, rho, u=u, params={"X": X, "Z": 0.02})
+    with pytest.raises(ParameterError, match=r"Y = 1 - X - Z = -0.2"):
+        compute(20, rho, u=u, params={"X": 0.7, "Z": 0.5})
+    with pytest.raises(ParameterError, match="1 of 3 particle"):
+        compute(20, rho, u=u, params={"X": np.array([0.7, 0.9, 0.7]), "Z": 0.02 + np.array([0, 0.2, 0])})
+    ok = compute(20, rho, u=u, params={"X": 0.7, "Z": 0.3})  # Y = -5.6e-17 in floating point: allowed
+    assert np.isfinite(ok["temperature"]).all()
+    good = compute(12, rho, u=u, params={"mu": np.array([0.6, 1.2, 2.4])})
+    assert np.isfinite(good["temperature"]).all() and not good.flags
+
+
+# ------------------------------------------------------------------ 12. ieos 20 tests the residual
+UNITS_SUN = {"udist": 6.9595e10, "umass": 1.9891e33, "utime": 1593.7103639003628}
+
+
+def test_item12_a_tiny_guess_is_not_returned_as_a_root():
+    """A guess of 1e-30 K came back as the converged temperature (the Newton step was tiny where the
+    fit is flat); the root is 103194 K, the same as a cold start's."""
+    from phantomeos_cli import compute
+
+    kw = dict(u=[0.017229158977209644], params={"mu": 0.6, "X": 0.7, "Z": 0.02}, units=UNITS_SUN)
+    warm = compute(20, [9.667353498374565], temperature=[1e-30], **kw)
+    cold = compute(20, [9.667353498374565], **kw)
+    assert warm.converged.all() and not warm.flags
+    assert warm["temperature"][0] == pytest.approx(103194.11, rel=1e-6)
+    assert warm["temperature"][0] == pytest.approx(cold["temperature"][0], rel=1e-11)
+
+
+def test_item12_cold_start_at_tiny_u_meets_the_energy():
+    """u below ~3e-9 erg/g: 6,106 of 40,000 points came back at T ~ 2e-27 K holding a quarter of the
+    energy.  Now every point returned meets e(T) = rho u (to the residual bound, 1e-8 in ln e)."""
+    from oracles.gasradrec import internal_energy
+
+    from phantomeos_cli import compute
+    from phantomeos_cli.eos.gasradrec import ionization as ion
+
+    rng = np.random.default_rng(1)
+    rho = 10 ** rng.uniform(-20, 6, 4000)
+    u = 10 ** rng.uniform(-20, -8, 4000)
+    r = compute(20, rho, u=u, params={"mu": 0.6, "X": 0.7, "Z": 0.02})
+    T = r["temperature"]
+    ok = np.isfinite(T)
+    assert ok.sum() + sum(r.flags.values()) == rho.size and ok.sum() > 0.9 * rho.size
+    e = internal_energy(rho[ok], T[ok], 0.7, 0.28, ion.eion_for(0))
+    assert np.max(np.abs(np.log(e / (rho[ok] * u[ok])))) <= 1.01e-8
+
+
+@pytest.mark.parametrize("rtol", ["0", "1e-16", "1e-15", "0.01"])
+def test_item12_eos_rtol_is_bounded(rtol):
+    from phantomeos_cli import compute
+
+    with pytest.raises(ParameterError, match="eos_rtol"):
+        compute(20, [1e-6], u=[1e12], params={"X": 0.7, "eos_rtol": rtol})
+
+
+def test_item12_the_tightest_eos_rtol_converges_everywhere():
+    from phantomeos_cli import compute
+
+    rng = np.random.default_rng(2)
+    rho, u = 10 ** rng.uniform(-20, 6, 4000), 10 ** rng.uniform(6, 20, 4000)
+    r = compute(20, rho, u=u, params={"mu": 0.6, "X": 0.7, "Z": 0.02, "eos_rtol": 1e-14})
+    assert r.converged.all() and not r.flags
+
+
+# ------------------------------------------------------------------ 26. an .in line without '='
+def test_item26_a_huge_bad_infile_line_is_quoted_short(tmp_path):
+    from phantomeos_cli.io.infile import read_infile
+
+    p = tmp_path / "run.in"
+    p.write_text("ieos = 2\n" + "x" * 5_000_000 + "\n")
+    with pytest.raises(ParameterError) as info:
+        read_infile(p)
+    msg = str(info.value)
+    assert "run.in:2" in msg and "expected 'name = value'" in msg and len(msg) < 300

@@ -22,7 +22,7 @@ def _polyk_from_rk2(rk2: float) -> float:
 
 # -- parameters many families share (Phantom's names; defaults from eos.f90 module variables) ----
 MU = ParamSpec("mu", 2.381, "mean molecular weight (Phantom's gmw); only in the .in file", infile_key="mu",
-               minimum=0.0, aliases=("gmw",))
+               minimum=0.0, minimum_exclusive=True, aliases=("gmw",))
 GAMMA = ParamSpec("gamma", None, "adiabatic index (header 'gamma')", header_key="gamma")
 POLYK = ParamSpec("polyk", None, "sound speed squared / polytropic constant K, code units (header RK2 = 1.5 polyk)",
                   header_key="RK2", header_transform=_polyk_from_rk2)

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..errors import UnsupportedEOSError
 from ..units import Units
+from ..validation import fortran_real
 
 #: every input name a model may declare
 INPUT_NAMES = ("rho", "u", "xyz", "sinks", "temperature", "tables", "composition")
@@ -64,6 +65,8 @@ class ParamSpec:
     #: allowed range (inclusive) for values given by the user, or None
     minimum: float | None = None
     maximum: float | None = None
+    #: the minimum itself is not allowed (mu > 0: mu = 0 gave T = 0)
+    minimum_exclusive: bool = False
     #: other names users may give it: Phantom's Fortran variable name where it differs
     #: (``gmw`` for mu, ``X_in``/``Z_in`` for X/Z); the .in name is always accepted too
     aliases: tuple = ()
@@ -237,15 +240,14 @@ def supported() -> list[int]:
 
 def as_ieos(value: Any, where: str = "ieos") -> int:
     """An ieos number as an int: integers, integral floats (3.0) and their text ('3', '3.0', '3d0');
-    3.7, NaN, inf, True and other text are refused (Phantom reads ieos as an integer)."""
+    3.7, NaN, inf, True and other text (1_0, Unicode digits) are refused (Phantom reads ieos as an integer)."""
     if isinstance(value, (bool, np.bool_)):
         ok, x = False, float("nan")
     elif isinstance(value, (int, np.integer)):
         return int(value)
     else:
         try:
-            text = str(value).strip().replace("d", "e").replace("D", "e")
-            x = float(text) if isinstance(value, str) else float(value)
+            x = fortran_real(value) if isinstance(value, str) else float(value)  # not '3_0', not Unicode digits
             ok = math.isfinite(x) and x == int(x) and abs(x) < 2 ** 31
         except (TypeError, ValueError, OverflowError):
             ok = False

@@ -9,6 +9,7 @@ import os
 from pathlib import Path
 
 from ..errors import InfileError, ParameterError
+from ..validation import shown
 
 
 def parse_infile_text(text: str, name: str = ".in file") -> dict:
@@ -16,6 +17,8 @@ def parse_infile_text(text: str, name: str = ".in file") -> dict:
 
     Tolerates lines without a ``!`` comment, blank lines, ``#`` sections and Windows line ends;
     a ``!`` inside a quoted string is kept.  A later duplicate key wins (as Phantom's reader does).
+    A bad line is quoted in the error shortened to about 60 characters (a 50 MB line was echoed whole).
+    Values stay text; :mod:`phantomeos_cli.validation` reads them with Fortran's number syntax.
     """
     out: dict[str, str] = {}
     for lineno, raw in enumerate(text.splitlines(), 1):
@@ -24,12 +27,12 @@ def parse_infile_text(text: str, name: str = ".in file") -> dict:
             continue
         line = _strip_comment(line)
         if "=" not in line:
-            raise ParameterError(f"{name}:{lineno}: expected 'name = value', got {raw.strip()!r}; "
+            raise ParameterError(f"{name}:{lineno}: expected 'name = value', got {shown(raw.strip())}; "
                                  f"fix the line or pass --infile with a valid Phantom .in file")
         key, value = line.split("=", 1)
         key, value = key.strip(), value.strip().strip("'\"")
         if not key:
-            raise ParameterError(f"{name}:{lineno}: missing option name in {raw.strip()!r}")
+            raise ParameterError(f"{name}:{lineno}: missing option name in {shown(raw.strip())}")
         out[key] = value
     return out
 

@@ -42,7 +42,7 @@ from phantomeos_cli.eos.gasradrec.ionization import (
     TROT,
     TVIB,
 )
-from phantomeos_cli.eos.gasradrec.kernels import CVEFF_MIN, DLNT_MAX, MAXITER, T_MIN
+from phantomeos_cli.eos.gasradrec.kernels import CVEFF_MIN, DLNT_MAX, FTOL, MAXITER, T_MIN
 from phantomeos_cli.eos.gasradrec.model import (
     FLAG_NEGX,
     FLAG_NOCONV,
@@ -276,8 +276,9 @@ def solve_temperature_numpy(d, eint, T0, X, Y, eion, rtol=1e-12, maxiter=MAXITER
     Newton on g(ln T) = ln e(T) - ln eint with the exact slope; the bracket [lo, hi] comes from the
     signs of g seen so far (hi starts at :func:`upper_bound`).  As in Numerical Recipes' rtsafe, a
     step is replaced by bisection in ln T when it leaves the bracket or is not at most half the step
-    before last.  Converged when the Newton step |d ln T| < rtol (that step is taken) or the
-    bracket is narrower than rtol.  Returns (T, iterations, status): 0 ok, 1 no solution, 2 not
+    before last.  Converged when the Newton step |d ln T| < rtol (that step is taken) and the energy
+    is met (|g| <= FTOL; a tiny step with the energy off is replaced by bisection), or the bracket
+    is narrower than rtol and the energy is met at its midpoint (else: no solution, a jump of the fit).  Returns (T, iterations, status): 0 ok, 1 no solution, 2 not
     converged."""
     n = d.shape[0]
     X = np.broadcast_to(np.asarray(X, dtype=float), (n,))
@@ -307,19 +308,26 @@ def solve_temperature_numpy(d, eint, T0, X, Y, eion, rtol=1e-12, maxiter=MAXITER
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             dy = -f / s
         dy = np.where(np.isfinite(dy), dy, -DLNT_MAX)
-        small = np.abs(dy) < rtol
+        small = (np.abs(dy) < rtol) & (np.abs(f) <= FTOL)  # a root meets the energy too
+        stalled = (np.abs(dy) < rtol) & ~small
         dyc = np.clip(dy, -DLNT_MAX, DLNT_MAX)
         Tn = Ta * np.exp(dyc)
         two_sided = lo > 0.0
         with np.errstate(invalid="ignore", divide="ignore"):
-            bis = ~((Tn > lo) & (Tn < hi)) | (two_sided & (np.abs(dyc) > 0.5 * np.abs(dy2[act])))
+            bis = stalled | ~((Tn > lo) & (Tn < hi)) | (two_sided & (np.abs(dyc) > 0.5 * np.abs(dy2[act])))
             Tb = np.where(two_sided, np.sqrt(lo * hi), hi * np.exp(-DLNT_MAX))
             narrow = two_sided & (np.log(hi / lo) < rtol)
         bis &= ~small  # a converged Newton step is always taken (|dy| < rtol, so dyc == dy)
         Tn = np.where(bis, Tb, Tn)
-        done = (small | narrow) & ~broken
-        nosol = ~done & (f > 0.0) & (Ta <= T_MIN)
         Tn = np.where(Tn < T_MIN, T_MIN, Tn)
+        if narrow.any():  # the bracket closed: a root only if the energy is met there (not a jump of the fit)
+            en = energy_and_slope(logd[act], d[act], Tn, X[act], Y[act], ek[:, act])[0]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                jump = narrow & ~small & ~(np.abs(np.log(en) - lnE[act]) <= FTOL)
+        else:
+            jump = np.zeros(act.size, bool)
+        done = (small | (narrow & ~jump)) & ~broken
+        nosol = ~done & (((f > 0.0) & (Ta <= T_MIN)) | jump) & ~broken
         dy2[act] = dy1[act]
         dy1[act] = np.log(Tn / Ta)
         T[act], tlo[act], thi[act] = Tn, lo, hi

@@ -84,6 +84,10 @@ CVEFF_MIN = 0.37
 T_MIN = 1e-300  # below this we declare "no solution"
 DLNT_MAX = 4.6  # largest Newton step in ln T (a factor 100)
 MAXITER = 200
+#: a root must also meet the energy: |ln e(T) - ln eint| <= FTOL (a Newton step below eos_rtol is not
+#: enough: where the fit is flat or its floor jumps, e.g. a guess of 1e-30 K or u < 3e-9 erg/g, the step
+#: is tiny far from any root); a true root has |ln e - ln eint| ~ slope * eos_rtol, far below this
+FTOL = 1e-8
 #: largest final Newton step |d ln T| for which the outputs of the evaluation before it are used
 DY_REUSE = 1e-14
 #: evaluate the outputs together with the energy when the last Newton step was below this
@@ -276,7 +280,10 @@ def _particle(d, logd, eint, T0, X, Y, eion, rtol, maxiter, tmin, dmax, cvmin, w
         dy = -f / s
         if not math.isfinite(dy):
             dy = -dmax
-        if abs(dy) < rtol:
+        stalled = False
+        if abs(dy) < rtol and abs(f) > FTOL:
+            stalled = True  # a tiny step with the energy still off: not a root; bisect instead
+        elif abs(dy) < rtol:
             Tf = T * math.exp(dy)
             if want and abs(dy) <= DY_REUSE:
                 p = p + dp * dy
@@ -289,13 +296,15 @@ def _particle(d, logd, eint, T0, X, Y, eion, rtol, maxiter, tmin, dmax, cvmin, w
         Tn = T * math.exp(dyc)
         two = lo > 0.0
         newton = True
-        if not (Tn > lo and Tn < hi) or (two and abs(dyc) > 0.5 * abs(dy2)):
+        if stalled or not (Tn > lo and Tn < hi) or (two and abs(dyc) > 0.5 * abs(dy2)):
             Tn = math.sqrt(lo * hi) if two else hi * math.exp(-dmax)
             newton = False
         if two and hi < lo * ertol:  # log(hi/lo) < rtol
             T = Tn if Tn > tmin else tmin
-            _, _, p, cs2, imu, xmin, _, _ = _evaluate(T, d, X, Y, lq, lqs, e0, e1, e2, e3, b0, bb0, bs0, bbs0,
+            e, _, p, cs2, imu, xmin, _, _ = _evaluate(T, d, X, Y, lq, lqs, e0, e1, e2, e3, b0, bb0, bs0, bbs0,
                                                       b1, b2, b3, True)
+            if not abs(math.log(e) - lnE) <= FTOL:  # the bracket closed on a jump of the fit, not a root
+                return T, it, ST_NOSOL, math.nan, math.nan, math.nan, math.nan
             return T, it, ST_OK, p, cs2, imu, xmin
         if f > 0.0 and T <= tmin:
             return T, it, ST_NOSOL, math.nan, math.nan, math.nan, math.nan

@@ -24,7 +24,11 @@ fit (:func:`guess_table`; Phantom's own guess outside the table and for per-part
 safeguarded Newton on ln e(ln T) - ln eint with the exact derivative, inside a bracket [Tlo, Thi]
 kept from the signs of the residual (Thi starts at min((eint/a)^(1/4), eint/(Rg d cveff_min)), a
 guaranteed upper bound), with bisection in ln T whenever a step leaves the bracket.  It stops when
-the ln T step is below ``eos_rtol`` (a phantom-eos option, not Phantom's).  It converges at Phantom's fatal points
+the ln T step is below ``eos_rtol`` (a phantom-eos option, not Phantom's; 1e-14 to 1e-3) *and* the
+energy is met, |ln e(T) - ln eint| <= 1e-8 (``kernels.FTOL``): a tiny step alone is not a root where
+the fit is flat or its floor jumps (a guess of 1e-30 K returned the guess; u < 3e-9 erg/g stopped at
+a quarter of the energy), so such a step is replaced by bisection, and a bracket that closes on a
+jump of the fit gives "no solution".  It converges at Phantom's fatal points
 too (returning the root, unflagged).  Decided behaviours:
 
 * u <= 0 (Phantom: fatal, the d*erec >= eint floor shrinks T forever) -> NaN, flagged;
@@ -55,8 +59,9 @@ if TYPE_CHECKING:
 IRECOMB = ParamSpec("irecomb", 0, "recombination energy included: 0=H2+H+He, 1=H+He, 2=He, 3=none",
                     infile_key="irecomb", kind=int, minimum=0, maximum=3)
 EOS_RTOL = ParamSpec("eos_rtol", 1e-12, "phantom-eos solver option, not a Phantom option: relative "
-                     "tolerance on T of the ieos 20 temperature solve (|dlnT| of the last Newton step)",
-                     kind=float, minimum=0.0, maximum=1e-3)
+                     "tolerance on T of the ieos 20 temperature solve (|dlnT| of the last Newton step; 1e-14 .. 1e-3: "
+                     "below ~1e-15 round-off in ln e cannot meet it)",
+                     kind=float, minimum=1e-14, maximum=1e-3)
 
 FLAG_U = "u <= 0 (Phantom stops: no temperature solution, 'Failed to converge'); set to NaN"
 FLAG_RHO = "rho <= 0 (Phantom stops: log10(rho) undefined); set to NaN"
