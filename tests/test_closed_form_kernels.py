@@ -59,7 +59,8 @@ def zerotemp_oracle(state, p):
         ponrho = (pres_cgs / units.unit_pressure) / rho
         out = {"ponrho": ponrho, "sound_speed": cs_cgs / units.unit_velocity, "temperature": np.zeros(rho.shape[0])}
     out["flags"] = {zt.FLAG_RHO_ZERO: rho == 0.0, zt.FLAG_RHO_NEGATIVE: rho < 0.0,
-                    zt.FLAG_OVERFLOW: np.isinf(pres_cgs) & (rho > 0.0)}
+                    zt.FLAG_OVERFLOW: np.isinf(pres_cgs) & (rho > 0.0),
+                    zt.FLAG_P_NEGATIVE: (rho > 0.0) & ~np.isinf(pres_cgs) & (ponrho * rho < 0.0)}
     out["mu_e"] = mu_e
     return out
 

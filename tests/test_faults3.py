@@ -243,3 +243,24 @@ def test_item26_a_huge_bad_infile_line_is_quoted_short(tmp_path):
         read_infile(p)
     msg = str(info.value)
     assert "run.in:2" in msg and "expected 'name = value'" in msg and len(msg) < 300
+
+
+# ------------------------------------------------------------------ 13. ieos 25: negative P flagged
+def test_item13_zerotemp_negative_pressure_is_flagged_and_kept():
+    """Below ~1e-2 g/cm^3 Phantom's degenerate-electron formula gives P < 0 from round-off (documented as
+    Phantom's): the value is kept (Phantom's) and now counted under a flag; --strict refuses it."""
+    from phantomeos_cli import compute
+    from phantomeos_cli.eos import zerotemp
+    from phantomeos_cli.errors import StrictModeError
+
+    rho = np.logspace(-8, 4, 2000)
+    r = compute(25, rho)
+    neg = r["pressure"] < 0
+    assert 0 < neg.sum() < rho.size and rho[neg].max() < 1e-2
+    assert r.flags == {zerotemp.FLAG_P_NEGATIVE: int(neg.sum())}
+    np.testing.assert_array_equal(r.flag_masks[zerotemp.FLAG_P_NEGATIVE], neg)
+    P, _ = zerotemp.zerotemp_cgs(rho, 2.0)  # the formula itself: the value is Phantom's, not replaced
+    np.testing.assert_array_equal(r["pressure"], P / rho * rho)  # P/rho * rho, as Phantom's ponrho
+    with pytest.raises(StrictModeError, match="P < 0"):
+        compute(25, rho, strict=True)
+    assert not compute(25, np.logspace(3, 8, 50)).flags

@@ -18,7 +18,8 @@ Quirks reproduced on purpose:
 
 * **Cancellation at low density.** For x << 1 (rho_cgs below ~1e2 g/cm^3) f(x) ~ 8/5 x^5 is the tiny
   difference of two O(x) terms, so Phantom's P is dominated by round-off and can even be negative (e.g.
-  P/rho < 0 near 3e-4 g/cm^3). We reproduce Phantom's numbers bit for bit there, which needs the same libm
+  P/rho < 0 near 3e-4 g/cm^3). Such particles keep Phantom's negative P and are flagged (``P < 0: round-off
+  ...``; ``--strict`` refuses them). We reproduce Phantom's numbers bit for bit there, which needs the same libm
   ``pow``/``log`` as gfortran: the compiled kernel (numba, calling the C library; ~50 ns/particle), the
   only run-time path, does that. It is one pass per particle (:func:`_zerotemp`): rho from h when the
   state carries h (``from_h``), the cgs formulas, code units, P, cs, T and a status code. numpy's own
@@ -102,7 +103,9 @@ def mu_e_from(fractions: Iterable[float]) -> float:
     return 1.0 / s
 
 
-ST_RHO_ZERO, ST_RHO_NEGATIVE, ST_OVERFLOW = 1, 2, 3
+ST_RHO_ZERO, ST_RHO_NEGATIVE, ST_OVERFLOW, ST_P_NEGATIVE = 1, 2, 3, 4
+FLAG_P_NEGATIVE = ("P < 0: round-off of Phantom's formula at low density (f(x) ~ 8/5 x^5 is the difference of "
+                   "two O(x) terms below ~1e2 g/cm^3); Phantom's value kept, as Phantom computes it")
 
 
 @kernel(inline=True)
@@ -165,7 +168,8 @@ def _loop(from_h, d, mu_e, udens, upres, uvel, o):
             cs[i] = c
             temp[i] = 0.0  # Phantom: tempi = 0.
             overflow = (abs(p_cgs) == math.inf) & (r > 0.0)
-            st = ST_RHO_ZERO if r == 0.0 else (ST_RHO_NEGATIVE if r < 0.0 else (ST_OVERFLOW if overflow else 0))
+            st = ST_RHO_ZERO if r == 0.0 else (ST_RHO_NEGATIVE if r < 0.0 else (ST_OVERFLOW if overflow else (
+                ST_P_NEGATIVE if P < 0.0 else 0)))
             if st != 0:  # status is zeroed (calloc: untouched pages cost nothing)
                 status[i] = st
             nflag += st != 0
@@ -196,7 +200,7 @@ def zerotemp(state: EOSState, p: phantomeos_cli.params.Params) -> dict:
     check_types(nbad_type, state)
     out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
            "flags": flags_from_status(status, nflag, {ST_RHO_ZERO: FLAG_RHO_ZERO, ST_RHO_NEGATIVE: FLAG_RHO_NEGATIVE,
-                                                      ST_OVERFLOW: FLAG_OVERFLOW}),
+                                                      ST_OVERFLOW: FLAG_OVERFLOW, ST_P_NEGATIVE: FLAG_P_NEGATIVE}),
            "mu_e": mu_e, "nothing_to_flag": nunclean == 0}
     if from_h:
         out["density"] = dens
