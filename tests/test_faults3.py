@@ -264,3 +264,26 @@ def test_item13_zerotemp_negative_pressure_is_flagged_and_kept():
     with pytest.raises(StrictModeError, match="P < 0"):
         compute(25, rho, strict=True)
     assert not compute(25, np.logspace(3, 8, 50)).flags
+
+
+# ------------------------------------------------------------------ 15. check's numeric options
+@pytest.mark.parametrize("opt", ["--tmin", "--tmax", "--jump-factor"])
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "NaN"])
+def test_item15_check_refuses_nonfinite_thresholds(opt, value):
+    from click.testing import CliRunner
+
+    from phantomeos_cli.cli import cli
+
+    res = CliRunner().invoke(cli, ["check", str(SAMPLES / "star_00000"), opt, value])
+    assert res.exit_code == 2 and "not a finite number" in res.output and "within" not in res.output
+
+
+def test_item15_check_jump_factor_must_exceed_one():
+    from click.testing import CliRunner
+
+    from phantomeos_cli.cli import cli
+
+    assert CliRunner().invoke(cli, ["check", str(SAMPLES / "star_00000"), "--jump-factor", "1"]).exit_code == 2
+    ok = CliRunner().invoke(cli, ["check", str(SAMPLES / "star_00000"), "--tmin", "1", "--tmax", "1e9",
+                                  "--jump-factor", "3"])
+    assert ok.exit_code == 0, ok.output

@@ -7,6 +7,29 @@ import click
 from .options import expand_dumps, parameter_options, selection_options, selection_text
 
 
+class _Finite(click.ParamType):
+    """A finite float (``nan``, ``inf`` refused: 'within [2.7, nan] K' passed every dump), above
+    ``above`` when given."""
+
+    name = "float"
+
+    def __init__(self, above: float | None = None):
+        self.above = above
+
+    def convert(self, value, param, ctx):
+        import math
+
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number", param, ctx)
+        if not math.isfinite(x):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        if self.above is not None and not x > self.above:
+            self.fail(f"{value!r} must be above {self.above:g}", param, ctx)
+        return x
+
+
 def _runs(files) -> list[list]:
     """Dumps grouped into runs: same folder and prefix (disc_00000, disc_00001 -> one run), in order."""
     runs: dict = {}
@@ -20,11 +43,11 @@ def _runs(files) -> list[list]:
 @click.option("--json", "as_json", is_flag=True,
               help="Print the report as JSON (schema phantom-eos-check, version in 'schema_version'; "
                    "docs/check.md) instead of text.")
-@click.option("--tmin", type=float, default=None, metavar="K",
+@click.option("--tmin", type=_Finite(), default=None, metavar="K",
               help="Lowest plausible temperature [K]. Default: the EOS family's (e.g. 2.7 K for ideal gas).")
-@click.option("--tmax", type=float, default=None, metavar="K",
+@click.option("--tmax", type=_Finite(), default=None, metavar="K",
               help="Highest plausible temperature [K]. Default: the EOS family's (e.g. 1e10 K for ideal gas).")
-@click.option("--jump-factor", type=click.FloatRange(min=1.0, min_open=True), default=10.0, show_default=True,
+@click.option("--jump-factor", type=_Finite(above=1.0), default=10.0, show_default=True,
               help="Run level: warn when a T statistic changes by this factor between consecutive dumps.")
 @click.option("--brief", is_flag=True, help="Only the one-line summary per dump.")
 @selection_options
