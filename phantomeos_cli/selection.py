@@ -501,3 +501,39 @@ def combine(select: str | None, box: str | None) -> Selection | None:
     """The selection of ``--select`` and ``--box`` together (both must hold), or None."""
     texts = [t for t in ((f"({select})" if select else None), (box_expression(box) if box else None)) if t]
     return parse(" and ".join(texts)) if texts else None
+
+
+#: the most a map window may be wider than high (or higher than wide): a map needs pixels both ways
+MAX_WINDOW_ASPECT = 1e4
+
+
+def check_window(win, what: str = "the map window") -> tuple:
+    """``win`` = (xmin, xmax, ymin, ymax) as floats if it can be drawn: finite bounds, xmin < xmax and
+    ymin < ymax, a finite width and height, an aspect ratio within :data:`MAX_WINDOW_ASPECT`; a
+    one-line ParameterError otherwise (a reversed or zero box, 1e300 or -1e999 bounds, a centre at
+    1e308 were internal errors)."""
+    try:
+        x0, x1, y0, y1 = (float(v) for v in win)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{what}: give xmin,xmax,ymin,ymax") from None
+    if not all(np.isfinite((x0, x1, y0, y1))):
+        raise ParameterError(f"{what}: bounds ({x0:g}, {x1:g}, {y0:g}, {y1:g}) must be finite numbers")
+    if not (x0 < x1 and y0 < y1):
+        raise ParameterError(f"{what}: give xmin < xmax and ymin < ymax (got x {x0:g}..{x1:g}, y {y0:g}..{y1:g})")
+    w, h = x1 - x0, y1 - y0
+    if not (np.isfinite(w) and np.isfinite(h)) or max(w / h, h / w) > MAX_WINDOW_ASPECT:
+        raise ParameterError(f"{what}: x {x0:g}..{x1:g} by y {y0:g}..{y1:g} cannot be drawn (width and height "
+                             f"must be finite and within a factor {MAX_WINDOW_ASPECT:g} of each other)")
+    return (x0, x1, y0, y1)
+
+
+def empty_window_error(where: str, win: tuple, xyz: np.ndarray) -> ParameterError:
+    """The one-line error of a map window that holds no gas particle: where the gas is."""
+    x0, x1, y0, y1 = win
+    span = ""
+    ok = np.isfinite(xyz).all(axis=1) if len(xyz) else np.zeros(0, bool)
+    if ok.any():
+        lo, hi = xyz[ok, :2].min(axis=0), xyz[ok, :2].max(axis=0)
+        span = f"; the gas spans x {lo[0]:.4g}..{hi[0]:.4g}, y {lo[1]:.4g}..{hi[1]:.4g} (code units)"
+    return ParameterError(f"{where}: the map window x {x0:.4g}..{x1:.4g}, y {y0:.4g}..{y1:.4g} (code units) holds "
+                          f"no gas particle, not even within 2h{span}; give a --box over the gas")

@@ -287,3 +287,35 @@ def test_item15_check_jump_factor_must_exceed_one():
     ok = CliRunner().invoke(cli, ["check", str(SAMPLES / "star_00000"), "--tmin", "1", "--tmax", "1e9",
                                   "--jump-factor", "3"])
     assert ok.exit_code == 0, ok.output
+
+
+# ------------------------------------------------------------------ 22. plot --kind map windows
+@pytest.mark.parametrize("args,what", [
+    (["--box", "100,200,100,200"], "holds no gas particle"),
+    (["--box", "10,0,0,10"], "xmin < xmax"),
+    (["--box", "0,0,0,0"], "xmin < xmax"),
+    (["--box", "0,1e300,0,10"], "cannot be drawn"),
+    (["--box", "-1e999,10,0,10"], "must be finite"),
+    (["--box", "-1e308,1e308,0,10"], "cannot be drawn"),
+    (["--centre", "1e308,0,0"], "must be finite"),
+])
+def test_item22_map_windows_that_cannot_be_drawn_are_one_line_errors(tmp_path, args, what):
+    from fault_tools import run
+
+    out = tmp_path / "m.png"
+    proc = run(["plot", SAMPLES / "disc_00000", "--kind", "map", *args, "-o", out, "--size", "300x240",
+                "--dpi", "50"])
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr and "internal error" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and what in lines[0] and "disc_00000" in lines[0], proc.stderr
+    assert not out.exists()
+
+
+def test_item22_check_window_accepts_what_can_be_drawn():
+    from phantomeos_cli.selection import check_window
+
+    assert check_window(("0", 1, -1, 1.5)) == (0.0, 1.0, -1.0, 1.5)
+    assert check_window((0, 1e300, 0, 1e300)) == (0.0, 1e300, 0.0, 1e300)
+    for bad in ((0, 1, 1, 1), (0, float("nan"), 0, 1), (0, 1, 0, 1e5), (1, 2, 3)):
+        with pytest.raises(ParameterError):
+            check_window(bad)

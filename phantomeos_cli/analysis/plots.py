@@ -604,9 +604,18 @@ def map_figure(dump, quantity: str = "temperature", *, system: str = "physical",
         win = box_window(window, pos_plan.dump.units.udist)
     else:
         win = tuple(float(v) for v in window)
+    from ..selection import check_window, empty_window_error
+
+    win = check_window(win, f"{pos_plan.dump.path}: " + (f"--box {window}" if isinstance(window, str) else
+                                                         "the map window" + (f" about --centre {centre}" if centre
+                                                                             else "")))
+    gas_xyz = xyz
     del xyz, mass
     g = gather(pos_plan.dump, q, infile=infile, overrides=overrides, tables=tables, centre=centre, window=win,
                chunk=chunk, select=select)
+    if np.asarray(g.values[q]).size == 0:
+        raise empty_window_error(str(pos_plan.dump.path), win, gas_xyz)
+    del gas_xyz
     unit = _unit_for(g, PLOT_QUANTITIES[q][0], system)
     length = _length(g, system)
     good = np.isfinite(g.values[q]) & np.isfinite(g.h) & (g.h > 0)
