@@ -19,7 +19,21 @@ def one_line(text: str) -> str:
     library message) written as escapes (``\\n``), so an error is always one line and the name in
     it is unambiguous."""
     named = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
-    return _CONTROL.sub(lambda m: named.get(m.group(), f"\\x{ord(m.group()):02x}"), str(text))
+    return escape_undecodable(_CONTROL.sub(lambda m: named.get(m.group(), f"\\x{ord(m.group()):02x}"), str(text)))
+
+
+def escape_undecodable(text: str) -> str:
+    """``text`` with the bytes of a file name that are not UTF-8 (kept by Python as lone surrogates,
+    which no UTF-8 writer takes) as backslash escapes: ``run\\xff``."""
+    try:
+        text.encode("utf-8")
+        return text
+    except UnicodeEncodeError:
+        pass
+    try:
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    except UnicodeEncodeError:  # a surrogate that is no escaped byte (not from a file name)
+        return text.encode("utf-8", "backslashreplace").decode("utf-8")
 
 
 class PhantomEOSError(Exception):

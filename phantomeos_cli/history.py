@@ -60,30 +60,94 @@ HISTORY_COLUMNS = (["dump", "time_code", "time", "time_unit", "udist", "umass", 
 
 
 def write_history(path: Path, rows: Iterable[dict]) -> None:
-    """The run summary CSV, atomically (rows in dump order, numbers with 17 significant digits)."""
+    """The run summary CSV, atomically (rows in dump order, numbers with 17 significant digits; text
+    cells through :func:`phantomeos_cli.io.text.csv_text`: no spreadsheet formulas, no undecodable
+    bytes)."""
     from .io.atomic import write_file_atomically
+    from .io.text import csv_text
 
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(HISTORY_COLUMNS)
     for r in rows:
-        w.writerow(["" if r.get(c) is None else (repr(float(r[c])) if isinstance(r[c], float) else r[c])
+        w.writerow(["" if r.get(c) is None else (repr(float(r[c])) if isinstance(r[c], float) else csv_text(r[c]))
                     for c in HISTORY_COLUMNS])
     write_file_atomically(path, buf.getvalue().encode(), [], option="the run folder")
 
 
+#: the columns a run summary must have to be read (plot --kind history uses them)
+REQUIRED_COLUMNS = ("dump", "time_code", "ieos", "n")
+#: text columns; the rest are numbers (integers: ieos, n and the counts)
+TEXT_COLUMNS = ("dump", "time_unit")
+
+
+def _is_int_column(k: str) -> bool:
+    return k in ("ieos", "n") or k.endswith(("n_nonfinite", "n_flagged"))
+
+
 def read_history(path: Path) -> list[dict]:
-    """Rows of a run summary CSV as dicts of numbers (empty cells None)."""
+    """Rows of a run summary CSV as dicts of numbers (empty cells None).  Anything else (an empty,
+    header-only, truncated, binary or non-numeric file, a CSV of something else) is one
+    :class:`~phantomeos_cli.errors.DumpReadError` line naming the file, the line and the fix."""
+    from .errors import DumpReadError, one_line
+    from .io.files import open_regular
+    from .io.text import csv_text_back
+
+    path = Path(path)
+    fix = f"give the {HISTORY_NAME} that 'phantom-eos recompute RUN_DIR' writes, or the dumps themselves"
+
+    def bad(what: str) -> DumpReadError:
+        return DumpReadError(one_line(f"{path}: {what}; {fix}"))
+
+    try:
+        with open_regular(path, "run summary (CSV)") as fh:
+            raw = fh.read()
+    except OSError as exc:
+        if isinstance(exc, DumpReadError):
+            raise
+        raise bad(f"cannot read ({exc.strerror or exc})") from None
+    if b"\0" in raw:
+        raise bad("is binary (NUL bytes), not a CSV text file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise bad(f"is not UTF-8 text (byte {exc.start})") from None
+    if not text.strip():
+        raise bad("is empty")
+    try:
+        table = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise bad(f"is not a readable CSV ({exc})") from None
+    header = [h.strip() for h in table[0]]
+    missing = [c for c in REQUIRED_COLUMNS if c not in header]
+    if missing:
+        raise bad(f"is not a run summary (no column {', '.join(missing)})")
     out = []
-    with open(path, newline="") as fh:
-        for r in csv.DictReader(fh):
-            row = {}
-            for k, v in r.items():
-                if k in ("dump", "time_unit"):
-                    row[k] = v
-                elif v == "":
-                    row[k] = None
-                else:
-                    row[k] = int(v) if k in ("ieos", "n") or k.endswith(("n_nonfinite", "n_flagged")) else float(v)
-            out.append(row)
+    for lineno, cells in enumerate(table[1:], start=2):
+        if not cells:
+            continue
+        if len(cells) != len(header):
+            raise bad(f"line {lineno} has {len(cells)} fields but the header has {len(header)} (truncated?)")
+        row = {}
+        for k, v in zip(header, cells):
+            if k in TEXT_COLUMNS:
+                row[k] = csv_text_back(v)
+            elif v == "":
+                row[k] = None
+            else:
+                try:
+                    x = float(v)
+                    if _is_int_column(k):
+                        if not (math.isfinite(x) and x == int(x)):
+                            raise ValueError(v)
+                        x = int(x)
+                except (ValueError, OverflowError):
+                    kind = "an integer" if _is_int_column(k) else "a number"
+                    raise bad(f"line {lineno}, column {k}: {v[:40]!r} is not {kind}") from None
+                row[k] = x
+        if row.get("n") is None or row.get("ieos") is None:
+            raise bad(f"line {lineno}: n and ieos must not be empty")
+        out.append(row)
+    if not out:
+        raise bad("has a header but no rows (no dump was recomputed into it)")
     return out

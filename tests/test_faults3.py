@@ -3,6 +3,7 @@ named ``test_itemNN_...``.  docs/robustness.md says what each guarantees and wha
 safe."""
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -319,3 +320,132 @@ def test_item22_check_window_accepts_what_can_be_drawn():
     for bad in ((0, 1, 1, 1), (0, float("nan"), 0, 1), (0, 1, 0, 1e5), (1, 2, 3)):
         with pytest.raises(ParameterError):
             check_window(bad)
+
+
+# ------------------------------------------------------------------ 23. non-UTF-8 bytes in names
+def _bytes_run(args, **kw):
+    import subprocess
+
+    from fault_tools import EXE
+
+    return subprocess.run([a.encode() if isinstance(a, str) else bytes(a) for a in EXE + args], capture_output=True,
+                          timeout=300, **kw)
+
+
+def test_item23_non_utf8_dump_and_folder_names(tmp_path):
+    """A folder b'run\\xff' with dumps b'st\\xfe_0000N': HDF5 output was 'cannot write ... check the free
+    space' (h5py refused the name in the provenance attributes), plot a TypeError (matplotlib refused
+    it in the title).  Now every command works; text shows the bytes as escapes."""
+    import shutil
+
+    import h5py
+
+    from phantomeos_cli.history import read_history
+
+    run_dir = os.fsencode(tmp_path) + b"/run\xff"
+    os.mkdir(run_dir)
+    for i in (0, 1):
+        shutil.copy(SAMPLES / "star_00000", run_dir + b"/st\xfe_0000%d" % i)
+    shutil.copy(SAMPLES / "star.in", run_dir + b"/st\xfe.in")
+    out = run_dir + b"/o/"
+    p = _bytes_run(["recompute", run_dir, "-o", out])
+    assert p.returncode == 0, p.stderr
+    assert b"st\\xfe_00000" in p.stdout and b"Traceback" not in p.stderr
+    assert sorted(os.listdir(out)) == [b"phantom-eos-run.csv", b"st\xfe_00000.eos.h5", b"st\xfe_00001.eos.h5"]
+    with h5py.File(out + b"st\xfe_00000.eos.h5", "r") as f:
+        assert f["temperature"].shape == (3000,)
+    rows = read_history(os.fsdecode(out + b"phantom-eos-run.csv"))
+    assert [r["dump"] for r in rows] == ["st\\xfe_00000", "st\\xfe_00001"]
+    p = _bytes_run(["plot", run_dir + b"/st\xfe_00000", "-o", run_dir + b"/p\xfc.png", "--data",
+                    run_dir + b"/p\xfc.csv", "--size", "300x240", "--dpi", "50"])
+    assert p.returncode == 0, p.stderr
+    assert os.path.getsize(run_dir + b"/p\xfc.png") > 0
+    assert open(run_dir + b"/p\xfc.csv", "rb").read().decode("utf-8").startswith("#")
+    p = _bytes_run(["plot", out + b"phantom-eos-run.csv", "--kind", "history", "-o", run_dir + b"/h.png",
+                    "--size", "300x240", "--dpi", "50"])
+    assert p.returncode == 0, p.stderr
+    p = _bytes_run(["info", run_dir + b"/missing\xff_00000"])
+    assert p.returncode != 0 and b"missing\\xff_00000" in p.stderr and b"\\udc" not in p.stderr
+
+
+# ------------------------------------------------------------------ 24. history CSV reader
+def _history_csv(tmp_path) -> bytes:
+    from phantomeos_cli.history import HISTORY_COLUMNS, write_history
+
+    rows = [{c: None for c in HISTORY_COLUMNS} | {"dump": f"disc_0000{i}", "time_code": float(i), "ieos": 3,
+                                                  "n": 100, "T_min": 10.0, "T_median": 20.0 + i, "T_max": 30.0}
+            for i in range(3)]
+    p = tmp_path / "good.csv"
+    write_history(p, rows)
+    return p.read_bytes()
+
+
+@pytest.mark.parametrize("case,what", [
+    ("empty", "is empty"), ("blank", "is empty"), ("header", "no rows"), ("truncated", "truncated"),
+    ("text", "is not a number"), ("binary", "binary"), ("latin1", "not UTF-8"), ("other", "not a run summary"),
+    ("intfloat", "is not an integer"),
+])
+def test_item24_history_plot_of_a_bad_csv_is_one_line(tmp_path, case, what):
+    from click.testing import CliRunner
+
+    from phantomeos_cli.cli import cli
+
+    good = _history_csv(tmp_path)
+    header, body = good.split(b"\n", 1)
+    raw = {"empty": b"", "blank": b"\n\n  \n", "header": header + b"\n", "truncated": good[: len(good) - 40],
+           "text": good.replace(b",20.0,", b",warm,", 1), "binary": bytes(range(256)) * 4,
+           "latin1": good.replace(b"disc_00001", b"disc_\xe90001"), "other": b"a,b,c\n1,2,3\n",
+           "intfloat": good.replace(b",3,100,", b",3,100.5,", 1)}[case]
+    assert raw != good
+    bad = tmp_path / f"{case}.csv"
+    bad.write_bytes(raw)
+    out = tmp_path / "h.png"
+    res = CliRunner().invoke(cli, ["plot", str(bad), "--kind", "history", "-o", str(out)])
+    assert res.exit_code == 1 and not out.exists(), res.output
+    errors = [ln for ln in res.output.splitlines() if ln.startswith("Error:")]
+    assert len(errors) == 1 and what in errors[0] and bad.name in errors[0], res.output
+    assert "internal error" not in res.output and "Traceback" not in res.output
+
+
+def test_item24_a_good_history_reads_back(tmp_path):
+    from phantomeos_cli.history import read_history
+
+    (tmp_path / "g.csv").write_bytes(_history_csv(tmp_path))
+    rows = read_history(tmp_path / "g.csv")
+    assert [r["T_median"] for r in rows] == [20.0, 21.0, 22.0] and rows[0]["n"] == 100 and rows[0]["P_min"] is None
+
+
+# ------------------------------------------------------------------ 28. CSV formula injection
+@pytest.mark.parametrize("name", ["=HYPERLINK(\"http://x\")", "+1", "-2+3", "@SUM(A1)", "'=quoted"])
+def test_item28_formula_names_are_escaped_in_csvs_and_read_back(tmp_path, name):
+    import csv
+
+    from phantomeos_cli.analysis.plots import write_data
+    from phantomeos_cli.history import HISTORY_COLUMNS, read_history, write_history
+
+    p = tmp_path / "run.csv"
+    write_history(p, [{c: None for c in HISTORY_COLUMNS} | {"dump": name + "_00000", "time_code": -1.5, "ieos": 2,
+                                                            "n": 3}])
+    cells = list(csv.reader(p.open()))[1]
+    assert cells[0] == "'" + name + "_00000" and cells[1] == "-1.5"  # text escaped, numbers not
+    assert read_history(p)[0]["dump"] == name + "_00000"
+    write_data({"dump": [name], "T": [-3.0]}, tmp_path / "d.csv")
+    cells = list(csv.reader(line for line in (tmp_path / "d.csv").open() if not line.startswith("#")))[1]
+    assert cells == ["'" + name, "-3.0"]
+
+
+def test_item28_a_run_of_formula_named_dumps(tmp_path):
+    import csv
+    import shutil
+
+    from click.testing import CliRunner
+
+    from phantomeos_cli.cli import cli
+
+    for i in (0, 1):
+        shutil.copy(SAMPLES / "star_00000", tmp_path / f"=cmd_0000{i}")
+    shutil.copy(SAMPLES / "star.in", tmp_path / "=cmd.in")
+    res = CliRunner().invoke(cli, ["recompute", str(tmp_path), "-o", str(tmp_path / "o") + "/"])
+    assert res.exit_code == 0, res.output
+    rows = list(csv.DictReader((tmp_path / "o" / "phantom-eos-run.csv").open()))
+    assert [r["dump"] for r in rows] == ["'=cmd_00000", "'=cmd_00001"]

@@ -104,7 +104,10 @@ def history_figure(dumps, *, system: str = "physical", size=DEFAULT_SIZE, dpi: i
             v0 = float(np.median(allv))
             ax.set_ylim(v0 - 0.05 * abs(v0), v0 + 0.05 * abs(v0))
     _plain_axis(ax.xaxis)
-    names = f"{rows[0]['dump']} .. {rows[-1]['dump']}" if len(rows) > 1 else rows[0]["dump"]
+    from .plot_style import shown_name
+
+    names = (f"{shown_name(rows[0]['dump'])} .. {shown_name(rows[-1]['dump'])}" if len(rows) > 1
+             else shown_name(rows[0]["dump"]))
     ieos = sorted({r["ieos"] for r in rows})
     eos = rows[0]["eos"] if len(ieos) == 1 else "several EOS"
     ax.set_title(f"{names} ({len(rows)} dumps): temperature statistics against time\n"

@@ -113,12 +113,20 @@ def _subtitle(n_shown: int, excluded: dict) -> str:
     return f"{n_shown} particles shown (none NaN or inf)"
 
 
+def shown_name(name) -> str:
+    """A file name as figure text: undecodable bytes as escapes (matplotlib refused them: TypeError)
+    and '$' escaped (two of them started mathtext)."""
+    from ..io.text import safe_text
+
+    return safe_text(name).replace("$", r"\$")
+
+
 def _title(g, what: str, system: str) -> str:
     from .display import has_physical_units, time_text
 
     note = ("; units of 1: T is not a physical temperature" if not has_physical_units(g.dump.units)
             and "temperature" in what else "")
-    return (f"{g.dump.path.name}, {time_text(g.dump.header.get('time'), g.dump.units, system)}: {what}\n"
+    return (f"{shown_name(g.dump.path.name)}, {time_text(g.dump.header.get('time'), g.dump.units, system)}: {what}\n"
             f"ieos {g.plan.ieos}, {g.model.name}{note}")
 
 

@@ -82,18 +82,25 @@ def write_data(data: dict, out_path, header_lines=(), inputs=()) -> Path:
     names = list(data)
     n = len(data[names[0]]) if names else 0
     buf = io.StringIO()
+    from ..errors import one_line
+    from ..io.text import csv_text, safe_text
+
     for line in header_lines:
-        buf.write(f"# {line}\n")
+        buf.write(f"# {one_line(safe_text(line))}\n")  # a newline or undecodable byte of a name stays in its line
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(names)
+    w.writerow([csv_text(k) for k in names])
     for i in range(n):
         w.writerow([_csv(data[k][i]) for k in names])
     with atomic_output(out_path, inputs) as tmp:
-        Path(tmp).write_text(buf.getvalue())
+        Path(tmp).write_text(buf.getvalue(), encoding="utf-8")
     return out_path
 
 
 def _csv(v):
+    from ..io.text import csv_text
+
+    if isinstance(v, str):
+        return csv_text(v)  # text cells: no spreadsheet formulas, no undecodable bytes
     if isinstance(v, (float, np.floating)):
         return repr(float(v)) if math.isfinite(v) else "nan"
     if isinstance(v, (np.integer,)):

@@ -22,8 +22,8 @@ def check_regular_file(path: Path, what: str = "dump", error: type[Exception] = 
     try:
         st = os.stat(path)
     except FileNotFoundError:
-        example = "disc_00100" if what == "dump" else "disc.in"
-        raise error(f"{path}: no such file; check the path (a {what} such as {example})") from None
+        example = {"dump": " such as disc_00100"}.get(what, " such as disc.in" if ".in" in what else "")
+        raise error(f"{path}: no such file; check the path (a {what}{example})") from None
     except OSError as exc:
         raise error(f"{path}: cannot open ({exc.strerror or exc})") from None
     if stat.S_ISDIR(st.st_mode):

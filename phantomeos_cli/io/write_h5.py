@@ -28,6 +28,7 @@ from ..errors import OutputError
 from ..quantities import QUANTITY_DIMENSIONS
 from ..units import Units, dataset_units
 from .atomic import SPACE_MARGIN, atomic_output, check_free_space, raise_if_stopped, reserve_space
+from .text import safe_text
 
 if TYPE_CHECKING:
     from typing_extensions import Buffer  # collections.abc.Buffer from Python 3.12 on
@@ -346,7 +347,7 @@ class H5Writer:
         try:
             a = self._file.attrs
             for k, v in attrs.items():
-                a[k] = v
+                a[k] = safe_text(v) if isinstance(v, str) else v  # a non-UTF-8 byte of a name: an escape
             if not self._ds:  # no rows at all: still a valid file with the usual datasets
                 for name in ("density", "index"):
                     self._dataset(name, np.int64 if name == "index" else np.float64, "", 1.0)
