@@ -199,12 +199,21 @@ class RunReport:
     history: Path | None = None
     interrupted: str | None = None  # 'SIGINT' / 'SIGTERM' when stopped
     warnings: dict = field(default_factory=dict)  # {warning text with the dump name taken out: count}
+    #: {generic warning text: the first dump's own text} (a warning of one dump is shown with its name)
+    warning_examples: dict = field(default_factory=dict)
+    history_written: bool = False  # the run summary was written at least once by this run
     particles: int = 0
     seconds: float = 0.0
 
     @property
     def left(self) -> int:
         return self.total - len(self.done) - len(self.skipped) - len(self.failed)
+
+
+def too_many_jobs(jobs: int, cores: int) -> str:
+    """The message of a -j above the cores this process may use (-j 20 on 2 cores started 20 workers, 2.6 GB)."""
+    return (f"-j {jobs}: this process may use {cores} core(s); running {cores} worker process(es) (more would only "
+            f"share the cores and multiply the memory)")
 
 
 def _generic_warning(text: str, dump: Path) -> str:
@@ -288,12 +297,14 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
         for w in res.warnings:
             g = _generic_warning(w, Path(res.dump))
             report.warnings[g] = report.warnings.get(g, 0) + 1
+            report.warning_examples.setdefault(g, w)
         if res.history is not None:
             rows[name] = res.history
             if report.history is not None:
                 try:
                     write_history(report.history, [rows[Path(t["dump"]).name] for t in tasks
                                                    if Path(t["dump"]).name in rows])
+                    report.history_written = True
                 except PhantomEOSError as exc:  # a full disk: the outputs matter more than their summary
                     report.warnings[f"run summary not updated: {one_line(str(exc))}"] = 1
         if on_result is not None:
@@ -305,6 +316,10 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
     nworkers = parallel.available_cores() if jobs is None else int(jobs)
     if nworkers < 1:
         raise ParameterError(f"-j {jobs}: give a number of worker processes >= 1")
+    cores = parallel.available_cores()
+    if jobs is not None and nworkers > cores and not scheduler:
+        report.warnings[too_many_jobs(nworkers, cores)] = 1
+        nworkers = cores
     nworkers = min(nworkers, max(len(tasks), 1))
     clear_stop()
     old = install_handlers()

@@ -449,3 +449,111 @@ def test_item28_a_run_of_formula_named_dumps(tmp_path):
     assert res.exit_code == 0, res.output
     rows = list(csv.DictReader((tmp_path / "o" / "phantom-eos-run.csv").open()))
     assert [r["dump"] for r in rows] == ["'=cmd_00000", "'=cmd_00001"]
+
+
+# ------------------------------------------------------------------ 27. messages
+def test_item27_plot_data_with_a_wrong_suffix_writes_nothing(tmp_path):
+    from click.testing import CliRunner
+
+    from phantomeos_cli.cli import cli
+
+    res = CliRunner().invoke(cli, ["plot", str(SAMPLES / "star_00000"), "--data", str(tmp_path / "x.png"),
+                                   "-o", str(tmp_path / "y.png"), "--size", "300x240", "--dpi", "50"])
+    assert res.exit_code == 1 and "ending in .csv" in res.output
+    assert list(tmp_path.iterdir()) == []
+
+
+def _two_bad_dumps(tmp_path):
+    d = tmp_path / "run"
+    d.mkdir()
+    for i in (0, 1):
+        (d / f"star_0000{i}").write_bytes(b"\0" * 100)
+    return d
+
+
+def test_item27_all_failed_says_nothing_was_written_and_names_no_summary(tmp_path):
+    from fault_tools import run
+
+    d = _two_bad_dumps(tmp_path)
+    p = run(["recompute", d, "-o", tmp_path / "o3/"])
+    assert p.returncode == 1
+    assert "2 of 2 dumps failed" in p.stderr and "nothing was written" in p.stderr
+    assert "the others were written" not in p.stderr + p.stdout
+    assert "run summary" not in p.stderr + p.stdout and not (tmp_path / "o3" / "phantom-eos-run.csv").exists()
+
+
+def test_item27_a_warning_of_one_dump_names_it_and_of_several_says_each(tmp_path):
+    import shutil
+
+    from fault_tools import run
+
+    one = tmp_path / "one"
+    one.mkdir()
+    shutil.copy(SAMPLES / "star_00000", one / "star_00000")
+    shutil.copy(SAMPLES / "disc_00000", one / "disc_00000")
+    shutil.copy(SAMPLES / "disc.in", one / "disc.in")
+    p = run(["recompute", one])
+    assert p.returncode == 0, p.stderr
+    assert "no .in file found beside star_00000" in p.stderr and "DUMP" not in p.stderr
+    for i in (0, 1):
+        shutil.copy(SAMPLES / "star_00000", tmp_path / f"s_0000{i}")
+    p = run(["recompute", tmp_path / "s_00000", tmp_path / "s_00001", "-o", tmp_path / "o/"])
+    assert p.returncode == 0, p.stderr
+    assert "no .in file found beside each dump" in p.stderr and "(2 dumps)" in p.stderr and "DUMP" not in p.stderr
+
+
+def test_item27_a_missing_path_hint_does_not_repeat_it(tmp_path):
+    from fault_tools import run
+
+    p = run(["info", tmp_path / "disc_00100"])
+    assert p.returncode == 1 and "such as disc_00100" not in p.stderr and "disc_00100: no such file" in p.stderr
+    (tmp_path / "disc_00100").write_bytes((SAMPLES / "disc_00000").read_bytes())
+    p = run(["info", tmp_path / "disc_0010"])
+    assert p.returncode == 1 and f"did you mean {tmp_path / 'disc_00100'}?" in p.stderr
+
+
+def test_item27_check_of_a_missing_folder_is_a_usage_error(tmp_path):
+    from fault_tools import run
+
+    p = run(["check", tmp_path / "nosuch/"])
+    assert p.returncode == 2 and "no such file or folder" in p.stderr and "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("cmd", ["recompute", "info", "plot", "check"])
+def test_item27_an_unknown_set_name_is_a_usage_error(tmp_path, cmd):
+    from fault_tools import run
+
+    out = ["-o", tmp_path / "o.png"] if cmd == "plot" else (["-o", tmp_path / "o.h5"] if cmd == "recompute" else [])
+    p = run([cmd, SAMPLES / "star_00000", "--set", "gamm=1.4", *out])
+    assert p.returncode == 2 and "gamm" in p.stderr and "did you mean gamma?" in p.stderr, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and "Usage:" not in p.stderr
+    assert not list(tmp_path.iterdir())
+
+
+# ------------------------------------------------------------------ 29. -j capped at the cores
+def test_item29_jobs_are_capped_at_the_cores_with_a_message(tmp_path, monkeypatch):
+    import shutil
+
+    from click.testing import CliRunner
+
+    from phantomeos_cli import batch, parallel
+    from phantomeos_cli.cli import cli
+
+    for i in range(4):
+        shutil.copy(SAMPLES / "star_00000", tmp_path / f"star_0000{i}")
+    shutil.copy(SAMPLES / "star.in", tmp_path / "star.in")
+    seen = []
+
+    def serial(tasks, nworkers, take, work, lost):
+        seen.append(nworkers)
+        for t in tasks:
+            take(work(t))
+
+    monkeypatch.setattr(batch, "run_processes", serial)
+    monkeypatch.setattr(parallel, "available_cores", lambda: 2)
+    res = CliRunner().invoke(cli, ["recompute", str(tmp_path), "-o", str(tmp_path / "o") + "/", "-j", "20"])
+    assert res.exit_code == 0, res.output
+    assert seen == [2] and "-j 20: this process may use 2 core(s); running 2 worker process(es)" in res.output
+    rep = batch.recompute_run(tmp_path, tmp_path / "p", jobs=20)  # the Python API caps it too, and says so
+    assert seen == [2, 2] and any(w.startswith("-j 20:") for w in rep.warnings) and len(rep.done) == 4

@@ -446,9 +446,12 @@ def test_path_options_of_the_wrong_kind_are_one_line_errors(run_dir):
 def test_info_prints_only_the_error_for_bad_input(run_dir):
     """info printed half its report (dump, units, columns...) before failing on ieos or a parameter."""
     star = run_dir / "star_00000"
-    for args in (["--set", "ieos=99"], ["--set", "mu=abc"], ["--set", "bogus=1"]):
+    for args in (["--set", "ieos=99"], ["--set", "mu=abc"]):
         res = run_cli(["info", star, *args], [star])
         assert len(res.output.strip().splitlines()) == 1 and str(star) in res.output
+    # a name no EOS has is a usage error of the option, before any dump is read (issue 21 item 27)
+    res = run_cli(["info", star, "--set", "bogus=1"], [star])
+    assert res.exit_code == 2 and len(res.output.strip().splitlines()) == 1 and "--set bogus" in res.output
 
 
 def test_folders_without_dumps_or_with_text_named_like_dumps(tmp_path):

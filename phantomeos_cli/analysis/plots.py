@@ -120,6 +120,10 @@ def plot(dump, out_path=None, *, kind: str = "profile", quantity: str = "tempera
     ``data``: a CSV path for the numbers drawn."""
     if kind not in KINDS:
         raise ParameterError(f"plot kind {kind!r}: choose one of {', '.join(KINDS)}")
+    if data is not None and Path(data).suffix.lower() != ".csv":  # before anything is drawn or written
+        raise ParameterError(f"{data}: --data is written as CSV; give a name ending in .csv")
+    if data is not None and out_path is not None and Path(data) == Path(out_path):
+        raise ParameterError(f"{data}: --data and -o name the same file; give two names")
     q = canonical_quantity(quantity)
     common = dict(infile=infile, overrides=overrides, tables=tables)
     if kind == "history":
@@ -156,7 +160,11 @@ def plot(dump, out_path=None, *, kind: str = "profile", quantity: str = "tempera
         inputs = _inputs(g)
     png = save_png(fig, out, inputs)
     if data is not None and info.get("data") is not None:
-        info["data_path"] = write_data(info["data"], data, head, inputs + [png])
+        try:
+            info["data_path"] = write_data(info["data"], data, head, inputs + [png])
+        except BaseException:  # the command failed: it leaves no half of its output behind
+            Path(png).unlink(missing_ok=True)
+            raise
     return png, info
 
 

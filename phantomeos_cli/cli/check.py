@@ -2,9 +2,20 @@
 (a thin wrapper over :mod:`phantomeos_cli.analysis.check`)."""
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import click
 
-from .options import expand_dumps, parameter_options, selection_options, selection_text
+from .options import (
+    _DUMP_NAME,
+    OneLineUsageError,
+    expand_dumps,
+    parameter_options,
+    selection_options,
+    selection_text,
+    set_overrides,
+)
 
 
 class _Finite(click.ParamType):
@@ -75,13 +86,17 @@ def check(dumps, as_json, tmin, tmax, jump_factor, brief, select, box, infile, s
 
     from ..analysis.check import check_run, exit_status, to_json
     from ..errors import PhantomEOSError
-    from ..params import parse_set_options
 
+    overrides = set_overrides(set_)
     try:
-        overrides = parse_set_options(set_)
         sel = selection_text(select, box)
     except PhantomEOSError as exc:
         raise click.UsageError(str(exc)) from None
+    for d in dumps:  # a missing folder is a usage error (exit 2); a missing dump stays unreadable (3)
+        if not os.path.lexists(d) and (str(d).endswith(("/", os.sep)) or not _DUMP_NAME.match(Path(d).name)):
+            from ..io.files import _missing_hint
+
+            raise OneLineUsageError(f"{d}: no such file or folder; {_missing_hint(Path(d), 'dump')}")
     try:
         files = expand_dumps(dumps)
     except click.ClickException as exc:

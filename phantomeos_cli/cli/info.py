@@ -5,7 +5,7 @@ from pathlib import Path
 
 import click
 
-from .options import echo, library_errors, parameter_options
+from .options import echo, library_errors, parameter_options, set_overrides
 
 
 @click.command()
@@ -20,11 +20,11 @@ def info(dump, infile, set_, tables, strict):
     from ..errors import PhantomEOSError
     from ..io.infile import infile_for_dump, read_infile
     from ..io.read import read_dump
-    from ..params import parse_set_options, resolve
+    from ..params import resolve
     from ..pipeline import decide_ieos, gas_mask, temperature_start
 
     d = read_dump(dump)
-    overrides = parse_set_options(set_)
+    overrides = set_overrides(set_)
     inpath = Path(infile) if infile else infile_for_dump(d.path)
     indict = read_infile(inpath) if inpath else {}
     warns = []

@@ -82,6 +82,32 @@ def _check_infile(ctx, param, value):
     return value
 
 
+class OneLineUsageError(click.ClickException):
+    """A usage error (exit 2) in one line: click's UsageError also prints the usage block."""
+
+    exit_code = 2
+
+
+def set_overrides(items) -> dict:
+    """``--set NAME=VALUE ...`` as {name: text}; a malformed item or a name no EOS knows is a usage
+    error (exit 2) before any work (an unknown name failed every dump, exit 1)."""
+    from ..eos.registry import all_models
+    from ..errors import PhantomEOSError, one_line
+    from ..params import _suggestion, known_parameters, parse_set_options
+
+    try:
+        out = parse_set_options(items)
+    except PhantomEOSError as exc:
+        raise OneLineUsageError(one_line(str(exc))) from None
+    all_models()  # every family registered: their parameter names are known
+    known = known_parameters()
+    for key in out:
+        if key not in known:
+            raise OneLineUsageError(one_line(f"--set {key}=...: no EOS has a parameter {key!r}{_suggestion(key, known)}"
+                                            f"; 'phantom-eos list-eos' lists each EOS's parameters"))
+    return out
+
+
 def echo(text: str, err: bool = False) -> None:
     """click.echo that survives a closed pipe (``phantom-eos ... | head -1``): once stdout or stderr
     is gone, further output to it is dropped and the work goes on.  ``text`` is one line: control

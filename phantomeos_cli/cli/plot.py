@@ -5,7 +5,14 @@ import re
 
 import click
 
-from .options import expand_dumps, library_errors, parameter_options, selection_options, selection_text
+from .options import (
+    expand_dumps,
+    library_errors,
+    parameter_options,
+    selection_options,
+    selection_text,
+    set_overrides,
+)
 
 PLOT_QUANTITY_CHOICES = ("temperature", "pressure", "sound_speed", "density")
 KIND_CHOICES = ("profile", "hist", "phase", "map", "history")
@@ -73,10 +80,9 @@ def plot(dumps, kind, quantity, output, data, units_system, centre, axis, column
     EOS is evaluated only for the particles within 2h of it (the title says how many).
     """
     from ..analysis.plots import plot as make_plot
-    from ..params import parse_set_options
     from ..selection import box_expression
 
-    overrides = parse_set_options(set_)
+    overrides = set_overrides(set_)
     files = expand_dumps(dumps)
     window = box_expression(box) and box if (kind == "map" and box) else None  # checked here, resolved per dump
     sel = selection_text(select, None if window is not None else box)

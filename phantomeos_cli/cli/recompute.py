@@ -14,6 +14,7 @@ from .options import (
     run_options,
     selection_options,
     selection_text,
+    set_overrides,
 )
 
 
@@ -62,20 +63,28 @@ def recompute(dumps, output, quantities, units_system, fmt, force, no_history, s
       phantom-eos recompute disc_00100 --select 'R < 10 au and abs(z) < 0.1*R'
     """
     from ..batch import recompute_run
-    from ..params import parse_set_options
 
-    overrides = parse_set_options(set_)
+    overrides = set_overrides(set_)
     qs = [q.strip() for q in quantities.split(",") if q.strip()] if quantities else None
     options = {"infile": infile, "overrides": overrides, "quantities": qs, "system": units_system, "fmt": fmt,
                "tables": tables, "strict": strict, "chunk": chunk, "threads": threads,
                "select": selection_text(select, box)}
     files = [Path(d) for d in dumps]
+    from ..batch import too_many_jobs
+    from ..parallel import available_cores
+
+    if jobs is not None and not scheduler and jobs > available_cores():  # said before the work starts
+        echo(f"warning: {too_many_jobs(jobs, available_cores())}", err=True)
+        jobs = available_cores()
     bar = _Progress(quiet)
     report = recompute_run(files, output, jobs=jobs, scheduler=scheduler, force=force, history=not no_history,
                            on_result=lambda r: bar.result(r, profile), on_start=bar.start, **options)
     bar.close()
     for text, count in report.warnings.items():
-        echo(f"warning: {text}" + (f" ({count} dumps)" if count > 1 else ""), err=True)
+        if count == 1:  # one dump's warning, with its name (the generic text says DUMP)
+            echo(f"warning: {report.warning_examples.get(text, text)}", err=True)
+        else:
+            echo(f"warning: {text.replace('DUMP', 'each dump')} ({count} dumps)", err=True)
     single = report.total == 1
     if report.failed and single and not report.interrupted:
         raise click.ClickException(report.failed[0][1])  # one dump: its error is the one line
@@ -86,7 +95,8 @@ def recompute(dumps, output, quantities, units_system, fmt, force, no_history, s
         rate = (f"; {report.particles / report.seconds:.3g} particles/s"
                 if report.seconds > 0 and report.particles else "")
         echo(f"{report.total} dump(s): {', '.join(parts)}{rate}"
-             + (f"; run summary: {report.history}" if report.history else ""), err=bool(quiet))
+             + (f"; run summary: {report.history}" if report.history and report.history_written else ""),
+             err=bool(quiet))
     if report.interrupted:
         echo(f"stopped by {report.interrupted}: {len(report.done) + len(report.skipped)} dump(s) done, "
              f"{report.left} left; no partial files remain; rerun the same command to finish", err=True)
@@ -95,8 +105,13 @@ def recompute(dumps, output, quantities, units_system, fmt, force, no_history, s
         echo(f"error: {error}", err=True)
     if report.failed:
         names = ", ".join(n for n, _ in report.failed[:5]) + (", ..." if len(report.failed) > 5 else "")
-        raise click.ClickException(f"{len(report.failed)} of {report.total} dumps failed ({names}); the others "
-                                   f"were written")
+        others = []
+        if report.done:
+            others.append(f"{len(report.done)} written")
+        if report.skipped:
+            others.append(f"{len(report.skipped)} up to date")
+        rest = f"; the others: {', '.join(others)}" if others else "; nothing was written"
+        raise click.ClickException(f"{len(report.failed)} of {report.total} dumps failed ({names}){rest}")
 
 
 class _Progress:

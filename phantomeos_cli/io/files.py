@@ -16,14 +16,32 @@ def _kind(mode: int) -> str:
             else "a device" if (stat.S_ISCHR(mode) or stat.S_ISBLK(mode)) else "not a regular file")
 
 
+def _missing_hint(path: Path, what: str) -> str:
+    """What to check for a path that does not exist: a missing folder, the nearest name in the folder,
+    or an example name (never the rejected name itself)."""
+    import difflib
+
+    parent = path.parent
+    if not parent.is_dir():
+        return f"the folder {parent} does not exist either; check the path"
+    try:
+        names = sorted(e.name for e in os.scandir(parent) if not e.name.startswith("."))[:10000]
+    except OSError:
+        names = []
+    close = difflib.get_close_matches(path.name, names, n=1, cutoff=0.75)
+    if close and close[0] != path.name:
+        return f"did you mean {parent / close[0]}?"
+    example = {"dump": "disc_00100"}.get(what, "disc.in" if ".in" in what else "")
+    return f"check the path (a {what}" + (f" such as {example})" if example and example != path.name else ")")
+
+
 def check_regular_file(path: Path, what: str = "dump", error: type[Exception] = DumpReadError) -> None:
     """A one-line error unless ``path`` is an existing regular file: a FIFO would block forever in
     open(), a device or socket is never a dump.  Checked with stat, before anything opens it."""
     try:
         st = os.stat(path)
     except FileNotFoundError:
-        example = {"dump": " such as disc_00100"}.get(what, " such as disc.in" if ".in" in what else "")
-        raise error(f"{path}: no such file; check the path (a {what}{example})") from None
+        raise error(f"{path}: no such file; {_missing_hint(Path(path), what)}") from None
     except OSError as exc:
         raise error(f"{path}: cannot open ({exc.strerror or exc})") from None
     if stat.S_ISDIR(st.st_mode):
