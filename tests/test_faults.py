@@ -501,8 +501,8 @@ def test_item06_sigkill_leftovers_are_removed_a_day_later_and_said(star):
     """A SIGKILLed run's temporaries stayed forever; the next run removes ours older than a day
     (younger ones may belong to a run still going) and says so."""
     run_dir = star.parent
-    old = run_dir / ".star_00000.eos.h5.AbCd1234.tmp"
-    young = run_dir / ".star_00000.eos.h5.ZyXw9876.tmp"
+    old = run_dir / ".star_00000.eos.h5.phantom-eos-AbCd1234.tmp"
+    young = run_dir / ".star_00000.eos.h5.phantom-eos-ZyXw9876.tmp"
     other = run_dir / ".notes.txt.swp"
     for p in (old, young, other):
         p.write_bytes(b"\0" * 1000)

@@ -557,3 +557,47 @@ def test_item29_jobs_are_capped_at_the_cores_with_a_message(tmp_path, monkeypatc
     assert seen == [2] and "-j 20: this process may use 2 core(s); running 2 worker process(es)" in res.output
     rep = batch.recompute_run(tmp_path, tmp_path / "p", jobs=20)  # the Python API caps it too, and says so
     assert seen == [2, 2] and any(w.startswith("-j 20:") for w in rep.warnings) and len(rep.done) == 4
+
+
+# ------------------------------------------------------------------ 1. stale temporaries: only ours
+def test_item01_stale_cleanup_removes_only_what_it_can_prove_is_ours(tmp_path):
+    """'.thesis.20251201.tmp' three days old in the run folder was deleted by the next recompute
+    (any .X.<8 chars>.tmp older than a day).  Now only our marked name, owned by this user."""
+    import shutil
+
+    from fault_tools import run
+
+    shutil.copy(SAMPLES / "star_00000", tmp_path / "star_00000")
+    shutil.copy(SAMPLES / "star.in", tmp_path / "star.in")
+    theirs = [tmp_path / ".thesis.20251201.tmp", tmp_path / ".star_00000.eos.h5.AbCd1234.tmp",
+              tmp_path / ".x.phantom-eos-short.tmp"]
+    ours = tmp_path / ".star_00000.eos.h5.phantom-eos-AbCd1234.tmp"
+    three_days = time.time() - 3 * 86400
+    for p in (*theirs, ours):
+        p.write_bytes(b"mine")
+        os.utime(p, (three_days, three_days))
+    proc = run(["recompute", tmp_path / "star_00000"])
+    assert proc.returncode == 0, proc.stderr
+    assert all(p.read_bytes() == b"mine" for p in theirs) and not ours.exists()
+    assert "removed 1 stale temporary file(s)" in proc.stderr
+
+
+def test_item01_another_users_marked_file_is_left_alone(tmp_path):
+    from phantomeos_cli.io.atomic import remove_stale_temporaries
+
+    if os.geteuid() != 0:
+        pytest.skip("needs root to give a file to another user")
+    p = tmp_path / ".out.eos.h5.phantom-eos-AbCd1234.tmp"
+    p.write_bytes(b"x")
+    os.chown(p, 12345, 12345)
+    os.utime(p, (time.time() - 3 * 86400,) * 2)
+    assert remove_stale_temporaries(tmp_path) == [] and p.exists()
+
+
+def test_item01_our_temporaries_carry_the_marker(tmp_path):
+    from phantomeos_cli.io.atomic import TMP_PATTERN, atomic_output
+
+    with atomic_output(tmp_path / "o.bin") as tmp:
+        assert TMP_PATTERN.match(tmp.name) and ".phantom-eos-" in tmp.name
+        tmp.write_bytes(b"1")
+    assert (tmp_path / "o.bin").read_bytes() == b"1"

@@ -63,8 +63,11 @@ def _run_file_kind(path: Path) -> str | None:
 
 #: temporary files of ours being written in this process (removed on any exit path we see)
 _LIVE: set = set()
-#: our temporary files are named .<target>.<8 random characters>.tmp; left behind only by SIGKILL or a crash
-TMP_PATTERN = re.compile(r"^\..+\.[A-Za-z0-9_]{8}\.tmp$")
+#: our temporary files are named .<target>.phantom-eos-<8 random characters>.tmp (the marker is ours: a
+#: bare .<name>.<8 characters>.tmp, e.g. .thesis.20251201.tmp, may be anyone's); left behind only by SIGKILL
+#: or a crash
+TMP_MARKER = "phantom-eos-"
+TMP_PATTERN = re.compile(r"^\..+\." + TMP_MARKER + r"[A-Za-z0-9]{8}\.tmp$")
 STALE_SECONDS = 24 * 3600
 
 
@@ -152,8 +155,10 @@ def remove_live_temporaries() -> None:
 
 
 def remove_stale_temporaries(folder: str | os.PathLike, now: float | None = None) -> list:
-    """Remove temporary files of our naming older than a day in ``folder`` (what a SIGKILL leaves);
-    returns their names, so the caller can say so.  Younger ones may belong to a run still going."""
+    """Remove temporary files that can only be ours, older than a day, in ``folder`` (what a SIGKILL
+    leaves): our name with its marker (:data:`TMP_PATTERN`), a regular file, owned by this user.
+    Returns their names, so the caller can say so.  Younger ones may belong to a run still going;
+    anything else (another program's ``.X.12345678.tmp``, another user's file) is never touched."""
     import time
 
     now = time.time() if now is None else now
@@ -165,7 +170,10 @@ def remove_stale_temporaries(folder: str | os.PathLike, now: float | None = None
     for e in entries:
         if TMP_PATTERN.match(e.name) and e.is_file(follow_symlinks=False):
             try:
-                if now - e.stat(follow_symlinks=False).st_mtime > STALE_SECONDS:
+                st = e.stat(follow_symlinks=False)
+                if hasattr(os, "getuid") and st.st_uid != os.getuid():
+                    continue  # another user's: not ours to remove
+                if now - st.st_mtime > STALE_SECONDS:
                     os.unlink(e.path)
                     removed.append(e.name)
             except OSError:
@@ -245,7 +253,7 @@ def _new_temporary(out_path: Path, parent: Path, option: str) -> str:
     umask = os.umask(0)
     os.umask(umask)
     for _ in range(100):
-        tmp = str(parent / f".{out_path.name}.{''.join(secrets.choice(alphabet) for _ in range(8))}.tmp")
+        tmp = str(parent / f".{out_path.name}.{TMP_MARKER}{''.join(secrets.choice(alphabet) for _ in range(8))}.tmp")
         _LIVE.add(tmp)
         try:
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666 & ~umask)
