@@ -601,3 +601,29 @@ def test_item01_our_temporaries_carry_the_marker(tmp_path):
         assert TMP_PATTERN.match(tmp.name) and ".phantom-eos-" in tmp.name
         tmp.write_bytes(b"1")
     assert (tmp_path / "o.bin").read_bytes() == b"1"
+
+
+# ------------------------------------------------------------------ 5. outputs onto EOS tables
+@pytest.mark.parametrize("fmt", ["h5", "phantom"])
+def test_item05_output_onto_the_eos_table_the_run_reads_is_refused(tmp_path, fmt):
+    """-o aimed at a MESA table the same run reads replaced the table.  Tables read are inputs."""
+    import shutil
+
+    from fault_tools import run, sha
+
+    from phantomeos_cli.testing import mesa_tables
+
+    tables = tmp_path / "tables"
+    tables.mkdir()
+    mesa_tables.write_uniform_tables(tables)
+    table = tables / "output_DE_z0.02x0.60.bindata"  # one the star's X = 0.7, Z = 0.02 reads
+    before = sha(table)
+    shutil.copy(SAMPLES / "star_00000", tmp_path / "star_00000")
+    shutil.copy(SAMPLES / "star.in", tmp_path / "star.in")
+    proc = run(["recompute", tmp_path / "star_00000", "--set", "ieos=10", "--tables", tables, "-o", table,
+                "--format", fmt])
+    assert proc.returncode == 1 and "EOS table this run reads" in proc.stderr, proc.stderr
+    assert sha(table) == before and not [p for p in tables.iterdir() if p.name.endswith(".tmp")]
+    ok = run(["recompute", tmp_path / "star_00000", "--set", "ieos=10", "--tables", tables, "-o",
+              tmp_path / "out.eos.h5"])
+    assert ok.returncode == 0, ok.stderr

@@ -79,8 +79,11 @@ def find_tables(ieos: int, filenames: Iterable[str], subdir: str, tables_dir: st
 
 def cached(path: str | os.PathLike, loader: Callable[[Path], _T]) -> _T:
     """Load a table once per process (keyed by path, size and mtime)."""
+    from ..io.atomic import note_input
+
     path = Path(path)
     st = path.stat()
+    note_input(path)  # an input: no output of this process may replace it
     key = (str(path.resolve()), st.st_size, st.st_mtime_ns, loader.__module__, loader.__qualname__)
     with _lock:
         if key not in _cache:

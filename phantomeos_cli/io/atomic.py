@@ -63,6 +63,24 @@ def _run_file_kind(path: Path) -> str | None:
 
 #: temporary files of ours being written in this process (removed on any exit path we see)
 _LIVE: set = set()
+#: other files this process has read as inputs (EOS tables): no output may replace them
+_READ_INPUTS: set = set()
+
+
+def note_input(path: str | os.PathLike) -> None:
+    """Record ``path`` (an EOS table, ...) as an input of this process: :func:`atomic_output` refuses to
+    rename an output onto it (``-o`` aimed at the table the run reads replaced the table)."""
+    try:
+        _READ_INPUTS.add(str(Path(path).resolve()))
+    except OSError:
+        pass
+
+
+def _noted_input(out_path: Path) -> bool:
+    try:
+        return bool(_READ_INPUTS) and str(out_path.resolve()) in _READ_INPUTS
+    except OSError:
+        return False
 #: our temporary files are named .<target>.phantom-eos-<8 random characters>.tmp (the marker is ours: a
 #: bare .<name>.<8 characters>.tmp, e.g. .thesis.20251201.tmp, may be anyone's); left behind only by SIGKILL
 #: or a crash
@@ -287,6 +305,8 @@ def atomic_output(out_path: str | os.PathLike, inputs: Iterable[str | os.PathLik
     kind = _run_file_kind(out_path)
     if kind:
         raise OutputError(f"{out_path}: refusing to overwrite {kind}; choose another {option}")
+    if _noted_input(out_path):
+        raise OutputError(f"{out_path}: refusing to overwrite an EOS table this run reads; choose another {option}")
     parent = out_path.parent if str(out_path.parent) else Path(".")
     if not parent.is_dir():
         raise OutputError(f"{out_path}: output folder {parent} does not exist; create it or choose another {option}")
@@ -296,6 +316,9 @@ def atomic_output(out_path: str | os.PathLike, inputs: Iterable[str | os.PathLik
     try:
         yield Path(tmp)
         check_target(out_path, option)  # a FIFO or device put there meanwhile is still never replaced
+        if _noted_input(out_path):  # a table read while the output was being written
+            raise OutputError(f"{out_path}: refusing to overwrite an EOS table this run reads; choose another "
+                              f"{option}")
         try:
             os.replace(tmp, out_path)
         except OSError as exc:
