@@ -242,3 +242,287 @@ def test_fuzz(fmt, cls, fuzz_inputs, tmp_path, request):
         assert (_sha(dump.read_bytes()), _sha(inf.read_bytes())) == before, f"case {i}: an input was modified"
         assert not [p for p in work.iterdir() if p.name.endswith(".tmp")], f"case {i}: a temporary file is left"
         shutil.rmtree(work)
+
+
+# ================================================================== text inputs (issue 21)
+# Seeded generators (no extra dependency) over the --select grammar, the .in reader, the run-history
+# CSV reader and the CLI's options.  Each case must end in a result or one PhantomEOSError line (a
+# click usage error on the command line), never another exception; the CLI cases also leave inputs
+# unchanged and no temporary file.  Size: $PHANTOM_EOS_FUZZ_TEXT_CASES per target (default 150; the CLI
+# target runs a tenth of that, at least 8), seed from --fuzz-seed.
+
+def _text_cases(config, target: str) -> tuple[int, random.Random]:
+    import os
+
+    total, seed = fuzz_settings(config)
+    n = int(os.environ.get("PHANTOM_EOS_FUZZ_TEXT_CASES", "150"))
+    if target == "cli":
+        n = max(8, n // 10)
+    return n, random.Random(f"{seed}-{target}")
+
+
+def _one_line_error(exc: Exception) -> None:
+    from phantomeos_cli.errors import PhantomEOSError
+
+    assert isinstance(exc, PhantomEOSError), repr(exc)
+    msg = str(exc)
+    assert "\n" not in msg and len(msg) < 2000, msg[:300]
+
+
+_SEL_ATOMS = ["x", "y", "z", "h", "u", "R", "r", "m", "rho", "index", "r_sink1", "R_sink1", "r_sink0", "r_sink99",
+              "itype", "nosuch", "1", "0", "-1", "2.5", "1e3", "1e-300", "1e400", "10 au", "2rsun", "3 pc", ".5",
+              "5.", "2**64", "10**400", "1" * 400, "1_000", "0x10", "1j", "'a'", "True", "None", "_unit(1,'au')",
+              "\u0661", "nan", "inf"]
+_SEL_OPS = ["+", "-", "*", "/", "**", "%", "<", "<=", ">", ">=", "==", "!=", " and ", " or ", "&", "|", "=", "//",
+            "^", ",", ":", " in ", "."]
+_SEL_FUNCS = ["abs", "sqrt", "log10", "log", "exp", "min", "max", "open", "eval", "__import__", "_in_range"]
+
+
+def _random_selection(rng: random.Random, depth: int = 0) -> str:
+    k = rng.random()
+    if depth > 6 or k < 0.3:
+        return rng.choice(_SEL_ATOMS)
+    if k < 0.55:
+        return f"{_random_selection(rng, depth + 1)} {rng.choice(_SEL_OPS)} {_random_selection(rng, depth + 1)}"
+    if k < 0.65:
+        return rng.choice(["-", "+", "~", "not ", "--", "not not "]) * rng.choice((1, 1, 2, 50)) + \
+            _random_selection(rng, depth + 1)
+    if k < 0.8:
+        nargs = rng.choice((0, 1, 1, 2, 3, 5))
+        return f"{rng.choice(_SEL_FUNCS)}({', '.join(_random_selection(rng, depth + 1) for _ in range(nargs))})"
+    if k < 0.88:
+        return f"({_random_selection(rng, depth + 1)})"
+    if k < 0.93:
+        return f"{rng.choice(_SEL_ATOMS)} in {rng.choice(_SEL_ATOMS)}:{rng.choice(_SEL_ATOMS)}"
+    if k < 0.97:  # long chains and deep nesting
+        n = rng.choice((50, 500, 3000))
+        return rng.choice(["(" * n + "x" + ")" * n, " + ".join(["1au"] * n), "2" + "**2" * n, "-" * n + "x"])
+    s = list(_random_selection(rng, depth + 1))  # a mangled one
+    for _ in range(rng.randrange(1, 4)):
+        if s:
+            s[rng.randrange(len(s))] = rng.choice("()[]{}:;,.'\"\\\0\n\t=<>!@#$")
+    return "".join(s)
+
+
+_OK_ATOMS = ["x", "y", "z", "h", "u", "R", "r", "m", "rho", "index", "r_sink1", "R_sink1", "itype", "1", "0.5",
+             "1e3", "2**64", "10**400", "1e-300", "2 au", "3"]
+
+
+def _valid_arith(rng: random.Random, depth: int = 0) -> str:
+    k = rng.random()
+    if depth > 4 or k < 0.4:
+        return rng.choice(_OK_ATOMS)
+    if k < 0.7:
+        return f"{_valid_arith(rng, depth + 1)} {rng.choice(['+', '-', '*', '/', '**', '%'])} {_valid_arith(rng, depth + 1)}"
+    if k < 0.8:
+        return f"-{_valid_arith(rng, depth + 1)}"
+    if k < 0.9:
+        f = rng.choice(["abs", "sqrt", "log10", "log", "exp", "min", "max"])
+        nargs = 1 if f not in ("min", "max") else rng.choice((2, 3, 4))
+        return f"{f}({', '.join(_valid_arith(rng, depth + 1) for _ in range(nargs))})"
+    return f"({_valid_arith(rng, depth + 1)})"
+
+
+def _valid_selection(rng: random.Random) -> str:
+    parts = []
+    for _ in range(rng.choice((1, 1, 2, 3))):
+        if rng.random() < 0.2:
+            parts.append(f"{rng.choice(_OK_ATOMS)} in {rng.choice(['0', '-1', '1'])}:{rng.choice(['2', '10', '1e9'])}")
+        else:
+            ops = rng.sample(["<", "<=", ">", ">=", "==", "!="], rng.choice((1, 1, 2)))
+            parts.append(" ".join(x for op in ops for x in (_valid_arith(rng), op)) + " " + _valid_arith(rng))
+        if rng.random() < 0.2:
+            parts[-1] = "not " + parts[-1]
+    return rng.choice([" and ", " or "]).join(parts)
+
+
+def test_fuzz_selection_grammar(request):
+    from phantomeos_cli.errors import PhantomEOSError
+    from phantomeos_cli.selection import parse
+
+    n, rng = _text_cases(request.config, "select")
+    counts = OUTCOMES.setdefault(("text", "select"), Counter())
+    cols = {c: np.linspace(-3.0, 3.0, 16) for c in ("x", "y", "z", "u", "vx")}
+    cols["h"] = np.full(16, 0.5, dtype=np.float32)
+    cols["itype"] = np.ones(16, dtype=np.int8)
+    keep = {k: v.copy() for k, v in cols.items()}
+    sinks = np.array([[0.5, 0.0, 0.0, 1.0]])
+    for i in range(n):
+        expr = _valid_selection(rng) if rng.random() < 0.5 else _random_selection(rng)
+        try:
+            sel = parse(expr)
+        except PhantomEOSError as exc:
+            _one_line_error(exc)
+            counts["parse error"] += 1
+            continue
+        except Exception as exc:  # noqa: BLE001 - the point of the test
+            raise AssertionError(f"case {i}: parse({expr[:200]!r}) raised {exc!r}") from None
+        try:
+            sel.check(set(cols), 1, "fuzz", udist=1.496e13)
+            m = sel.mask(cols, np.arange(1, 17), sinks=sinks, massoftype=np.array([1e-3]), udist=1.496e13, hfact=1.2)
+            assert m.dtype == bool and m.shape == (16,)
+            counts["kept " + ("none" if not m.any() else "all" if m.all() else "some")] += 1
+        except PhantomEOSError as exc:
+            _one_line_error(exc)
+            counts["error"] += 1
+        except Exception as exc:  # noqa: BLE001
+            raise AssertionError(f"case {i}: mask of {expr[:200]!r} raised {exc!r}") from None
+        for k in cols:
+            np.testing.assert_array_equal(cols[k], keep[k], err_msg=f"case {i}: {expr[:100]!r} wrote into {k}")
+
+
+def _random_infile(rng: random.Random) -> str:
+    lines = []
+    for _ in range(rng.randrange(0, 12)):
+        key = rng.choice(["mu", "gmw", "X", "Z", "ieos", "gamma", "irecomb", "eos_rtol", "", " ", "mu mu", "MU",
+                          "x" * 300, "\u00b5", "logfile"])
+        val = rng.choice(["0.6", "-0.6", "0", "1.2d0", "12D-1", "1.5+3", "1_000", "\u0661.\u0662", "0x10", "nan",
+                          "Inf", "1e400", "abc", "'quoted'", "\"0.7\"", "T", ".true.", "", "0.7 0.8", "2.", ".5",
+                          "1e-16", "1e-3", "5"])
+        form = rng.random()
+        if form < 0.7:
+            lines.append(f"  {key} = {val}   ! a comment")
+        elif form < 0.8:
+            lines.append(f"# section {val}")
+        elif form < 0.9:
+            lines.append(f"{key}{val}")  # no '='
+        else:
+            lines.append(rng.choice(["", "!", "= 1", "\0\0", "a" * rng.choice((10, 100_000)), "k = 'x ! y'"]))
+    return "\n".join(lines) + rng.choice(["", "\n", "\r\n"])
+
+
+def test_fuzz_infile_reader_and_parameters():
+    import os
+
+    from phantomeos_cli.eos import get_model
+    from phantomeos_cli.errors import PhantomEOSError
+    from phantomeos_cli.io.infile import parse_infile_text
+    from phantomeos_cli.params import resolve
+    n = int(os.environ.get("PHANTOM_EOS_FUZZ_TEXT_CASES", "150"))
+    rng = random.Random(f"{os.environ.get('PHANTOM_EOS_FUZZ_SEED', '11')}-infile")
+    counts = OUTCOMES.setdefault(("text", "infile"), Counter())
+    models = [get_model(i) for i in (2, 12, 20, 25)]
+    for i in range(n):
+        text = _random_infile(rng)
+        try:
+            inf = parse_infile_text(text, "fuzz.in")
+        except PhantomEOSError as exc:
+            _one_line_error(exc)
+            counts["read error"] += 1
+            continue
+        except Exception as exc:  # noqa: BLE001
+            raise AssertionError(f"case {i}: parse_infile_text raised {exc!r}") from None
+        model = rng.choice(models)
+        try:
+            p = resolve(model, infile=inf, header={"gamma": 5 / 3, "RK2": 0.0}, infile_name="fuzz.in")
+        except PhantomEOSError as exc:
+            _one_line_error(exc)
+            counts["parameter error"] += 1
+            continue
+        except Exception as exc:  # noqa: BLE001
+            raise AssertionError(f"case {i}: resolve raised {exc!r} for {inf!r}") from None
+        for spec in model.parameters:  # every value accepted from the .in is finite and in range
+            v = p.values[spec.name]
+            if p.sources[spec.name] == ".in" and isinstance(v, float):
+                assert np.isfinite(v) and (spec.minimum is None or v >= spec.minimum) and \
+                    (spec.maximum is None or v <= spec.maximum), (spec.name, v)
+        if "mu" in p.values:
+            assert p.values["mu"] > 0
+        counts["resolved"] += 1
+
+
+def test_fuzz_history_csv_reader(tmp_path):
+    import os
+
+    from phantomeos_cli.errors import PhantomEOSError
+    from phantomeos_cli.history import HISTORY_COLUMNS, read_history, write_history
+
+    n = int(os.environ.get("PHANTOM_EOS_FUZZ_TEXT_CASES", "150"))
+    rng = random.Random(f"{os.environ.get('PHANTOM_EOS_FUZZ_SEED', '11')}-history")
+    counts = OUTCOMES.setdefault(("text", "history csv"), Counter())
+    good = tmp_path / "good.csv"
+    write_history(good, [{c: None for c in HISTORY_COLUMNS} | {"dump": f"=d_{i:05d}", "time_code": 0.1 * i,
+                                                              "ieos": 2, "n": 10, "T_min": 1.0, "T_median": 2.0}
+                         for i in range(4)])
+    raw = good.read_bytes()
+    for i in range(n):
+        b = bytearray(raw)
+        k = rng.random()
+        if k < 0.3:
+            for _ in range(rng.choice((1, 2, 8))):
+                b[rng.randrange(len(b))] = rng.randrange(256)
+        elif k < 0.5:
+            del b[rng.randrange(len(b)):]
+        elif k < 0.7:
+            pos = rng.randrange(len(b))
+            b[pos:pos] = rng.choice([b",", b"\n", b"\"", b"abc", b"\0", b"1e999", b"nan", b",,,,\n", b"\xff\xfe"])
+        elif k < 0.85:
+            b = bytearray(rng.choice([b"", b"\n", b"dump\n", b"a,b\n1,2\n", bytes(rng.randrange(256)
+                                                                              for _ in range(300))]))
+        else:
+            lines = raw.split(b"\n")
+            rng.shuffle(lines)
+            b = bytearray(b"\n".join(lines))
+        p = tmp_path / f"case{i}.csv"
+        p.write_bytes(bytes(b))
+        try:
+            rows = read_history(p)
+            assert rows and all(isinstance(r["n"], int) and isinstance(r["ieos"], int) for r in rows)
+            counts["read"] += 1
+        except PhantomEOSError as exc:
+            _one_line_error(exc)
+            assert p.name in str(exc)
+            counts["error"] += 1
+        except Exception as exc:  # noqa: BLE001
+            raise AssertionError(f"case {i}: read_history raised {exc!r} on {bytes(b)[:200]!r}") from None
+        p.unlink()
+
+
+_CLI_VALUES = {
+    "--select": lambda r: _random_selection(r),
+    "--box": lambda r: ",".join(r.choice(["0", "-1", "1e300", "-1e999", "10au", "x", "", "nan", "5"])
+                                for _ in range(r.choice((2, 4, 4, 6, 7)))),
+    "--set": lambda r: r.choice(["mu", "gamma", "X", "bogus", "ieos", "", "polyk"]) + r.choice(["=", "", "=="]) +
+    r.choice(["0.6", "-1", "nan", "1_0", "abc", "99", "2", ""]),
+    "--chunk": lambda r: r.choice(["1", "0", "-5", "1e3", "abc", "7", str(2 ** 70)]),
+    "--threads": lambda r: r.choice(["1", "0", "2", "x", "99999"]),
+    "--tmin": lambda r: r.choice(["1", "nan", "inf", "-1", "abc"]),
+    "--tmax": lambda r: r.choice(["1e9", "nan", "-inf", "0"]),
+    "--jump-factor": lambda r: r.choice(["2", "1", "0.5", "nan", "inf"]),
+    "--centre": lambda r: r.choice(["0,0,0", "sink1", "com", "1e308,0,0", "a,b,c", "sink0", "nan,0,0"]),
+    "--kind": lambda r: r.choice(["profile", "hist", "phase", "map", "history", "pie"]),
+    "-j": lambda r: r.choice(["1", "0", "3"]),
+}
+_CLI_COMMANDS = {"recompute": ["--select", "--box", "--set", "--chunk", "--threads", "-j"],
+                 "info": ["--set"],
+                 "check": ["--select", "--box", "--set", "--tmin", "--tmax", "--jump-factor"],
+                 "plot": ["--select", "--box", "--set", "--centre", "--kind"]}
+
+
+def test_fuzz_cli_options(tmp_path, request):
+    n, rng = _text_cases(request.config, "cli")
+    counts = OUTCOMES.setdefault(("text", "cli options"), Counter())
+    src = tmp_path / "src"
+    src.mkdir()
+    for name in ("disc_00000", "disc.in"):
+        shutil.copy(SAMPLES / name, src / name)
+    before = {p.name: _sha(p.read_bytes()) for p in src.iterdir()}
+    for i in range(n):
+        cmd = rng.choice(list(_CLI_COMMANDS))
+        args = [cmd, str(src / "disc_00000")]
+        for opt in rng.sample(_CLI_COMMANDS[cmd], rng.randrange(1, len(_CLI_COMMANDS[cmd]) + 1)):
+            args += [opt, _CLI_VALUES[opt](rng)]
+        work = tmp_path / f"case{i}"
+        work.mkdir()
+        if cmd in ("recompute", "plot"):
+            args += ["-o", str(work / ("o.png" if cmd == "plot" else "o.eos.h5"))]
+        if cmd == "plot":
+            args += ["--size", "200x160", "--dpi", "40"]
+        res = _invoke(args)
+        assert res.exit_code in (0, 1, 2, 3), (args, res.exit_code, res.output[-500:])
+        if res.exit_code == 2:
+            assert len([ln for ln in res.output.splitlines() if ln.startswith("Error:")]) == 1, (args, res.output)
+        counts[f"{cmd} exit {res.exit_code}"] += 1
+        assert {p.name: _sha(p.read_bytes()) for p in src.iterdir()} == before, f"case {i}: an input changed"
+        assert not [p for d in (work, src) for p in d.iterdir() if p.name.endswith(".tmp")], f"case {i}: .tmp left"
+        shutil.rmtree(work)
