@@ -627,3 +627,45 @@ def test_item05_output_onto_the_eos_table_the_run_reads_is_refused(tmp_path, fmt
     ok = run(["recompute", tmp_path / "star_00000", "--set", "ieos=10", "--tables", tables, "-o",
               tmp_path / "out.eos.h5"])
     assert ok.returncode == 0, ok.stderr
+
+
+# ------------------------------------------------------------------ 20. HDF5 sink count
+def _twin_with_sinks(tmp_path, nsink: int, nptmass) -> "os.PathLike":
+    import h5py
+    from fault_tools import h5_twin
+
+    twin = h5_twin(SAMPLES / "disc_00000", tmp_path / "disc_00000.h5")
+    with h5py.File(twin, "a") as f:
+        del f["sinks"]
+        g = f.create_group("sinks")
+        g.create_dataset("xyz", shape=(nsink, 3), dtype="f8", compression="gzip", chunks=(min(nsink, 65536), 3))
+        g.create_dataset("m", shape=(nsink,), dtype="f8", compression="gzip", chunks=(min(nsink, 65536),))
+        if nptmass is not None:
+            f["header"]["nptmass"] = np.int32(nptmass)
+    return twin
+
+
+def test_item20_sink_count_is_checked_against_nptmass_before_reading(tmp_path):
+    """1e7 sinks (zeros, gzip) in a small file with nptmass = 1: info took 182 s and 747 MB.  Now the
+    count is compared with the header before any sink array is read: one line, at once."""
+    from fault_tools import assert_clean_failure, run
+
+    twin = _twin_with_sinks(tmp_path, 10_000_000, 1)
+    assert twin.stat().st_size < 5_000_000
+    t0 = time.perf_counter()
+    line = assert_clean_failure(run(["info", twin], timeout=120), twin)
+    assert "holds 10000000 sinks but the header says nptmass = 1" in line
+    assert time.perf_counter() - t0 < 60  # a hang guard (it was 182 s), not a benchmark
+    assert_clean_failure(run(["recompute", twin, "--set", "ieos=13", "-o", tmp_path / "o.h5"], timeout=120), twin)
+    assert not (tmp_path / "o.h5").exists()
+
+
+def test_item20_matching_or_unstated_sink_counts_are_read(tmp_path):
+    from phantomeos_cli.io.hdf5 import MAX_SINKS_WITHOUT_NPTMASS, check_sink_count
+    from phantomeos_cli.io.read import read_dump
+
+    d = read_dump(_twin_with_sinks(tmp_path, 2, 2))
+    assert d.sink_array().shape[0] == 2
+    check_sink_count("f.h5", 5, {})  # no nptmass: a plausible count is accepted
+    with pytest.raises(Exception, match="no nptmass"):
+        check_sink_count("f.h5", MAX_SINKS_WITHOUT_NPTMASS + 1, {})

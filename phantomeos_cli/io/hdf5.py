@@ -191,6 +191,29 @@ class HDF5Source(RowSource):
         return arr.astype(arr.dtype.newbyteorder("="), copy=False)
 
 
+#: the most sinks a file without 'nptmass' in its header may hold (Phantom's maxptmass is 1000 by default)
+MAX_SINKS_WITHOUT_NPTMASS = 1_000_000
+
+
+def check_sink_count(path, nsink: int, header) -> None:
+    """The sink block must hold the header's ``nptmass`` sinks (a corrupt or hostile file held 1e7 of
+    them in 760 KB: 'info' took 182 s and 747 MB, an ieos 13 run hours); without nptmass, at most
+    :data:`MAX_SINKS_WITHOUT_NPTMASS`."""
+    raw = header.get("nptmass")
+    if raw is None:
+        if nsink > MAX_SINKS_WITHOUT_NPTMASS:
+            raise DumpReadError(f"{path}: sinks/xyz holds {nsink} sinks and the header has no nptmass to confirm it "
+                                f"(more than {MAX_SINKS_WITHOUT_NPTMASS}); the file is corrupt")
+        return
+    try:
+        want = int(np.asarray(raw).reshape(-1)[0])
+    except (TypeError, ValueError, IndexError, OverflowError):
+        raise DumpReadError(f"{path}: header nptmass = {raw!r} is not an integer; the file is corrupt") from None
+    if nsink != want:
+        raise DumpReadError(f"{path}: sinks/xyz holds {nsink} sinks but the header says nptmass = {want}; the file "
+                            f"is corrupt (re-convert the dump with phantom2hdf5)")
+
+
 def read_hdf5_dump(path: str | os.PathLike, columns: Iterable[str] | None = None) -> Dump:
     """Read a ``phantom2hdf5`` file (current or older layout) into a :class:`Dump`.
 
@@ -256,6 +279,7 @@ def read_hdf5_dump(path: str | os.PathLike, columns: Iterable[str] | None = None
                 raise DumpReadError(f"{path}: sinks/xyz has shape {getattr(sxyz, 'shape', None)}, expected (nsink, 3); "
                                     f"the file is corrupt (re-convert the dump with phantom2hdf5)")
             nsink = sxyz.shape[0]
+            check_sink_count(path, nsink, header)  # before any sink array is read (1e7 sinks in a 760 KB file)
             if "m" in sgroup and getattr(sgroup["m"], "shape", None) != (nsink,):
                 raise DumpReadError(f"{path}: sinks/m has shape {getattr(sgroup['m'], 'shape', None)}, expected "
                                     f"({nsink},) like sinks/xyz; the file is corrupt")
