@@ -103,6 +103,7 @@ def process_dump(task: Mapping) -> DumpOutcome:
     res = DumpOutcome(dump=str(dump), out=str(out))
     t0 = time.perf_counter()
     try:
+        _check_identity(task)
         pl = plan(dump, infile=opt.get("infile"), overrides=opt.get("overrides"), quantities=opt.get("quantities"),
                   tables=opt.get("tables"), strict=bool(opt.get("strict")), select=opt.get("select"))
         prov = provenance(dump, pl.infile_path, opt, pl.dump.layout)  # the layout plan() scanned
@@ -210,6 +211,54 @@ class RunReport:
         return self.total - len(self.done) - len(self.skipped) - len(self.failed)
 
 
+def _check_identity(task: Mapping) -> None:
+    """On a (dask) worker: the dump at the task's path is the file the run was given (same size and
+    mtime), not another file of the same name in the worker's view of the storage."""
+    ident = task.get("dump_identity")
+    if ident is None:
+        return
+    from .errors import DumpReadError
+
+    try:
+        st = os.stat(task["dump"])
+    except OSError as exc:
+        raise DumpReadError(f"{task['dump']}: the worker cannot see this file ({exc.strerror or exc}); the workers "
+                            f"need the same shared storage at the same path") from None
+    if (st.st_size, st.st_mtime_ns) != tuple(ident):
+        raise DumpReadError(f"{task['dump']}: the worker sees another file at this path (size {st.st_size} bytes, "
+                            f"not {ident[0]}); the workers need the same shared storage at the same path")
+
+
+def _refuse_shared_targets(tasks: list) -> None:
+    """Two dumps whose outputs would be the same file (A/disc_00000 and B/disc_00000 into one -o folder:
+    '4 recomputed', 2 files, B's rows twice) are refused before any work."""
+    seen: dict = {}
+    for t in tasks:
+        key = os.path.normcase(os.path.abspath(t["out"]))
+        if key in seen and os.path.abspath(seen[key]) != os.path.abspath(t["dump"]):
+            raise OutputError(f"{t['out']}: both {seen[key]} and {t['dump']} would be written there (same dump name "
+                              f"in two folders); recompute each folder with its own -o")
+        seen.setdefault(key, t["dump"])
+
+
+def _absolute_task_paths(tasks: list) -> None:
+    """Dumps, outputs, the .in and --tables as absolute paths, with the dump's size and mtime for the
+    worker to check that it reads the file meant (relative paths were resolved in each worker's own
+    folder: other files read, outputs written outside -o)."""
+    for t in tasks:
+        t["dump"] = os.path.abspath(t["dump"])
+        t["out"] = os.path.abspath(t["out"])
+        opt = t["options"] = dict(t["options"])
+        for k in ("infile", "tables"):
+            if isinstance(opt.get(k), (str, os.PathLike)):
+                opt[k] = os.path.abspath(opt[k])
+        try:
+            st = os.stat(t["dump"])
+            t["dump_identity"] = (st.st_size, st.st_mtime_ns)
+        except OSError:
+            pass
+
+
 def too_many_jobs(jobs: int, cores: int) -> str:
     """The message of a -j above the cores this process may use (-j 20 on 2 cores started 20 workers, 2.6 GB)."""
     return (f"-j {jobs}: this process may use {cores} core(s); running {cores} worker process(es) (more would only "
@@ -238,6 +287,10 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
     from .io.atomic import remove_stale_temporaries
     from .io.write_h5 import SUFFIXES, output_path_for
 
+    if scheduler:
+        from .executors import check_scheduler_address
+
+        check_scheduler_address(scheduler)  # at once: a bad address waited 20 s or failed inside dask
     fmt = options.get("fmt", "h5")
     if fmt not in SUFFIXES:
         raise ParameterError(f"--format {fmt!r}: choose h5 or phantom")
@@ -270,6 +323,9 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
                                  SUFFIXES[fmt])
         tasks.append({"dump": str(d), "out": str(target),
                       "options": {**options, "fmt": fmt, "force": force, "history": history}})
+    _refuse_shared_targets(tasks)
+    if scheduler:  # workers have their own working directory: every path absolute, and the dump identified
+        _absolute_task_paths(tasks)
     report = RunReport(total=len(tasks))
     if twins:
         report.warnings[f"{len(twins)} .h5 twin(s) of native dumps left out ({', '.join(twins[:3])}"

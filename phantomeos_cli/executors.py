@@ -129,11 +129,64 @@ def run_processes(tasks: list, nworkers: int, take: Callable, work: Callable, lo
     pool.shutdown(wait=True)
 
 
+#: dask address schemes a scheduler can be reached by from another process
+DASK_SCHEMES = ("tcp", "tls", "ucx", "ws", "wss")
+#: seconds a dask run waits with no worker in the cluster before the dumps left are failed
+#: ($PHANTOM_EOS_DASK_NO_WORKER_TIMEOUT)
+NO_WORKER_TIMEOUT = 60.0
+
+
+def check_scheduler_address(address: str) -> str:
+    """``local`` or SCHEME://HOST:PORT with a scheme of :data:`DASK_SCHEMES` and a port 1-65535; a
+    one-line ParameterError otherwise, before anything connects ('garbage', 'tcp://', 'tcp://h:abc',
+    'inproc://x' and port 99999 waited 20 s or failed inside dask)."""
+    import re
+
+    a = str(address).strip()
+    if a == "local":
+        return a
+    m = re.fullmatch(r"([a-z]+)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})", a)
+    hint = "give tcp://HOST:PORT (the address 'dask scheduler' prints), or 'local'"
+    if m is None:
+        scheme = a.split("://", 1)[0] if "://" in a else None
+        if scheme is not None and scheme not in DASK_SCHEMES:
+            raise ParameterError(f"--scheduler {a!r}: scheme {scheme!r} cannot reach a scheduler in another process; "
+                                 f"{hint}")
+        raise ParameterError(f"--scheduler {a!r}: not an address SCHEME://HOST:PORT; {hint}")
+    scheme, port = m.group(1), int(m.group(3))
+    if scheme not in DASK_SCHEMES:
+        raise ParameterError(f"--scheduler {a!r}: scheme {scheme!r} cannot reach a scheduler in another process; "
+                             f"{hint}")
+    if not 1 <= port <= 65535:
+        raise ParameterError(f"--scheduler {a!r}: port {port} is not a TCP port (1-65535); {hint}")
+    return a
+
+
+def _no_worker_timeout() -> float:
+    import os
+
+    try:
+        return float(os.environ.get("PHANTOM_EOS_DASK_NO_WORKER_TIMEOUT", NO_WORKER_TIMEOUT))
+    except ValueError:
+        return NO_WORKER_TIMEOUT
+
+
+def _n_workers(client) -> int | None:
+    try:
+        return len(client.scheduler_info().get("workers", {}))
+    except Exception:  # noqa: BLE001 - the scheduler itself gone: the futures will say so
+        return None
+
+
 def run_dask(tasks: list, scheduler: str, take: Callable, work: Callable, lost: Callable) -> None:
+    import uuid
+
+    check_scheduler_address(scheduler)
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
         raise ParameterError("--scheduler needs dask.distributed: pip install 'phantom-eos[dask]'") from None
+    run_id = uuid.uuid4().hex[:12]  # task keys unique per run: two runs on one scheduler never share results
     cluster = None
     if scheduler == "local":
         cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
@@ -146,17 +199,33 @@ def run_dask(tasks: list, scheduler: str, take: Callable, work: Callable, lost: 
                                  f"or use --scheduler local") from None
     futures = []
     try:
-        futures = [client.submit(work, t, pure=False, key=f"phantom-eos-{i}-{Path(t['dump']).name}")
+        futures = [client.submit(work, t, pure=False, key=f"phantom-eos-{run_id}-{i}-{Path(t['dump']).name}")
                    for i, t in enumerate(tasks)]
         names = {f.key: t["dump"] for f, t in zip(futures, tasks)}
+        pending = dict(zip((f.key for f in futures), tasks))
         ac = as_completed(futures)
+        limit = _no_worker_timeout()
+        last_check, no_workers_since = time.monotonic(), None
         while not ac.is_empty():
             batch = ac.next_batch(block=False)
             raise_if_stopped()
             if not batch:
+                now = time.monotonic()
+                if now - last_check >= 2.0:  # a cluster that lost its only worker waited forever
+                    last_check = now
+                    nw = _n_workers(client)
+                    no_workers_since = (no_workers_since or now) if nw == 0 else None
+                    if no_workers_since is not None and now - no_workers_since >= limit:
+                        client.cancel(futures)
+                        for t in list(pending.values()):
+                            take(lost(t, one_line(f"{t['dump']}: the dask cluster has had no worker for "
+                                                  f"{limit:g} s (a worker died or was stopped); start workers "
+                                                  f"and rerun, or use -j")))
+                        return
                 time.sleep(0.1)
                 continue
             for f in batch:
+                pending.pop(f.key, None)
                 try:
                     take(f.result())
                 except Interrupted:

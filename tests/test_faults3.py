@@ -630,7 +630,7 @@ def test_item05_output_onto_the_eos_table_the_run_reads_is_refused(tmp_path, fmt
 
 
 # ------------------------------------------------------------------ 20. HDF5 sink count
-def _twin_with_sinks(tmp_path, nsink: int, nptmass) -> "os.PathLike":
+def _twin_with_sinks(tmp_path, nsink: int, nptmass) -> os.PathLike:
     import h5py
     from fault_tools import h5_twin
 
@@ -669,3 +669,155 @@ def test_item20_matching_or_unstated_sink_counts_are_read(tmp_path):
     check_sink_count("f.h5", 5, {})  # no nptmass: a plausible count is accepted
     with pytest.raises(Exception, match="no nptmass"):
         check_sink_count("f.h5", MAX_SINKS_WITHOUT_NPTMASS + 1, {})
+
+
+# ------------------------------------------------------------------ 2. two folders, one -o
+def test_item02_same_dump_name_in_two_folders_into_one_output_is_refused(tmp_path):
+    import shutil
+
+    from fault_tools import run
+
+    for sub in ("A", "B"):
+        (tmp_path / sub).mkdir()
+        for i in (0, 1):
+            shutil.copy(SAMPLES / "disc_00000", tmp_path / sub / f"disc_0000{i}")
+        shutil.copy(SAMPLES / "disc.in", tmp_path / sub / "disc.in")
+    p = run(["recompute", tmp_path / "A", tmp_path / "B", "-o", tmp_path / "out/"])
+    assert p.returncode == 1 and "would be written there" in p.stderr and "A/disc_00000" in p.stderr, p.stderr
+    assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
+    ok = run(["recompute", tmp_path / "A", "-o", tmp_path / "outA/"])
+    assert ok.returncode == 0, ok.stderr
+
+
+# ------------------------------------------------------------------ 3, 19, 25. dask
+class _FakeFuture:
+    def __init__(self, key, value=None):
+        self.key, self.value = key, value
+
+    def result(self):
+        return self.value
+
+
+class _FakeClient:
+    """A dask Client stand-in: records task keys; ``done``: tasks complete at once, else never; ``workers``:
+    how many workers the scheduler reports."""
+
+    keys: list = []
+
+    def __init__(self, address=None, timeout=None, done=True, workers=1):
+        self.done, self.workers = done, workers
+
+    def submit(self, work, t, pure, key):
+        _FakeClient.keys.append(key)
+        return _FakeFuture(key, work(t) if self.done else None)
+
+    def scheduler_info(self):
+        return {"workers": {f"w{i}": {} for i in range(self.workers)}}
+
+    def cancel(self, futures):
+        pass
+
+    def close(self):
+        pass
+
+
+class _FakeCompleted:
+    def __init__(self, futures, done):
+        self.left = list(futures) if done else []
+        self.never = not done
+
+    def is_empty(self):
+        return not self.left and not self.never
+
+    def next_batch(self, block=False):
+        out, self.left = self.left, []
+        return out
+
+
+def _fake_dask(monkeypatch, done=True, workers=1):
+    import distributed
+
+    _FakeClient.keys = []
+    monkeypatch.setattr(distributed, "Client", lambda *a, **k: _FakeClient(*a, done=done, workers=workers, **k))
+    monkeypatch.setattr(distributed, "as_completed", lambda futures: _FakeCompleted(futures, done))
+
+
+def test_item03_dask_task_keys_are_unique_per_run(tmp_path, monkeypatch):
+    """Keys phantom-eos-{i}-{name} were the same in two runs on one scheduler: run B got run A's results."""
+    import shutil
+
+    pytest.importorskip("distributed")
+    from phantomeos_cli.batch import recompute_run
+
+    shutil.copy(SAMPLES / "star_00000", tmp_path / "star_00000")
+    shutil.copy(SAMPLES / "star.in", tmp_path / "star.in")
+    _fake_dask(monkeypatch)
+    a = recompute_run([tmp_path / "star_00000"], tmp_path / "a.eos.h5", scheduler="tcp://127.0.0.1:8786")
+    keys_a = list(_FakeClient.keys)
+    b = recompute_run([tmp_path / "star_00000"], tmp_path / "b.eos.h5", scheduler="tcp://127.0.0.1:8786")
+    assert a.done and b.done and (tmp_path / "a.eos.h5").exists() and (tmp_path / "b.eos.h5").exists()
+    assert len(keys_a) == 1 and len(_FakeClient.keys) == 2 and keys_a[0] not in _FakeClient.keys[1:]
+
+
+def test_item04_dask_tasks_carry_absolute_paths_and_the_dump_is_checked(tmp_path, monkeypatch):
+    import shutil
+
+    pytest.importorskip("distributed")
+    from phantomeos_cli import batch
+
+    shutil.copy(SAMPLES / "star_00000", tmp_path / "star_00000")
+    shutil.copy(SAMPLES / "star.in", tmp_path / "star.in")
+    seen = []
+    real = batch.process_dump
+
+    def worker(t):
+        seen.append(dict(t))
+        return real(t)
+
+    monkeypatch.setattr(batch, "process_dump", worker)
+    monkeypatch.chdir(tmp_path)
+    _fake_dask(monkeypatch)
+    rep = batch.recompute_run(["star_00000"], "o/", scheduler="tcp://127.0.0.1:8786", infile="star.in")
+    assert rep.done and (tmp_path / "o" / "star_00000.eos.h5").exists()
+    t = seen[0]
+    assert os.path.isabs(t["dump"]) and os.path.isabs(t["out"]) and os.path.isabs(t["options"]["infile"])
+    t["dump_identity"] = (1, 2)  # another file at that path, as a worker on other storage would see
+    bad = real(t)
+    assert bad.status == "failed" and "worker sees another file" in bad.error
+
+
+def test_item19_a_dask_cluster_without_workers_fails_the_dumps_left(tmp_path, monkeypatch):
+    """kill -9 of the only dask worker: the run waited forever.  Now the dumps left fail after
+    $PHANTOM_EOS_DASK_NO_WORKER_TIMEOUT seconds without a worker."""
+    import shutil
+
+    pytest.importorskip("distributed")
+    from phantomeos_cli.batch import recompute_run
+
+    shutil.copy(SAMPLES / "star_00000", tmp_path / "star_00000")
+    shutil.copy(SAMPLES / "star.in", tmp_path / "star.in")
+    _fake_dask(monkeypatch, done=False, workers=0)
+    monkeypatch.setenv("PHANTOM_EOS_DASK_NO_WORKER_TIMEOUT", "0.5")
+    t0 = time.monotonic()
+    rep = recompute_run([tmp_path / "star_00000"], tmp_path / "o.eos.h5", scheduler="tcp://127.0.0.1:8786")
+    assert time.monotonic() - t0 < 60
+    assert len(rep.failed) == 1 and "no worker for 0.5 s" in rep.failed[0][1]
+
+
+@pytest.mark.parametrize("address", ["garbage", "tcp://", "tcp://h:abc", "tls://", "inproc://x", "tcp://h:99999",
+                                     "tcp://h:0", "http://h:80", "tcp://h", " "])
+def test_item25_bad_scheduler_addresses_are_refused_at_once(tmp_path, address):
+    from fault_tools import run
+
+    t0 = time.monotonic()
+    p = run(["recompute", SAMPLES / "star_00000", "-o", tmp_path / "o.h5", "--scheduler", address], timeout=60)
+    assert p.returncode in (1, 2) and "--scheduler" in p.stderr and "Traceback" not in p.stderr, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and time.monotonic() - t0 < 30
+    assert not (tmp_path / "o.h5").exists()
+
+
+def test_item25_good_scheduler_addresses_pass_the_check():
+    from phantomeos_cli.executors import check_scheduler_address
+
+    for a in ("local", "tcp://127.0.0.1:8786", "tcp://head-node.cluster:8786", "tls://[::1]:8786", "ucx://h:1"):
+        assert check_scheduler_address(a) == a
