@@ -35,6 +35,7 @@ from .errors import OutputError, ParameterError, PhantomEOSError, one_line
 from .executors import install_handlers, main_not_reimported, restore_handlers, run_dask, run_processes
 from .history import HISTORY_COLUMNS, HISTORY_NAME, HISTORY_QUANTITIES, history_row, read_history, write_history
 from .io.atomic import Interrupted, clear_stop, raise_if_stopped
+from .io.text import safe_text
 from .run_files import (
     RunDumps,
     find_dumps,
@@ -211,6 +212,19 @@ class RunReport:
         return self.total - len(self.done) - len(self.skipped) - len(self.failed)
 
 
+def _existing_rows(report: RunReport) -> dict:
+    """{dump name: row} of the run summary already at ``report.history`` (empty if none, or unreadable:
+    then said, and rewritten with this run's dumps)."""
+    if report.history is None or not report.history.is_file():
+        return {}
+    try:
+        return {r["dump"]: r for r in read_history(report.history)}
+    except PhantomEOSError as exc:
+        report.warnings[f"run summary {report.history} could not be read ({one_line(str(exc))}); it is rewritten "
+                        f"with this run's dumps"] = 1
+        return {}
+
+
 def _check_identity(task: Mapping) -> None:
     """On a (dask) worker: the dump at the task's path is the file the run was given (same size and
     mtime), not another file of the same name in the worker's view of the storage."""
@@ -334,6 +348,9 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
     if hist_dir is None and len({Path(t['out']).parent for t in tasks}) == 1 and many:
         hist_dir = Path(tasks[0]["out"]).parent
     report.history = hist_dir / HISTORY_NAME if (history and many and hist_dir is not None) else None
+    if history and not many and tasks and (Path(tasks[0]["out"]).parent / HISTORY_NAME).is_file():
+        report.history = Path(tasks[0]["out"]).parent / HISTORY_NAME  # one dump of a run: its row is updated
+    base_rows = _existing_rows(report)
     for folder in {Path(t["out"]).parent for t in tasks}:
         stale = remove_stale_temporaries(folder)
         if stale:
@@ -358,8 +375,10 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
             rows[name] = res.history
             if report.history is not None:
                 try:
-                    write_history(report.history, [rows[Path(t["dump"]).name] for t in tasks
-                                                   if Path(t["dump"]).name in rows])
+                    merged = dict(base_rows)  # the summary's other dumps are kept; this run's rows replace theirs
+                    merged.update((safe_text(Path(t["dump"]).name), rows[Path(t["dump"]).name]) for t in tasks
+                                  if Path(t["dump"]).name in rows)
+                    write_history(report.history, [merged[k] for k in sorted(merged)])
                     report.history_written = True
                 except PhantomEOSError as exc:  # a full disk: the outputs matter more than their summary
                     report.warnings[f"run summary not updated: {one_line(str(exc))}"] = 1

@@ -821,3 +821,28 @@ def test_item25_good_scheduler_addresses_pass_the_check():
 
     for a in ("local", "tcp://127.0.0.1:8786", "tcp://head-node.cluster:8786", "tls://[::1]:8786", "ucx://h:1"):
         assert check_scheduler_address(a) == a
+
+
+# ------------------------------------------------------------------ 16. one dump of a run: its row
+def test_item16_recomputing_one_dump_updates_its_row_in_the_run_summary(tmp_path):
+    """After 'recompute run/star_00001 -o hh/ --set mu=1.2 --force' the run CSV kept the old row."""
+    import shutil
+
+    from fault_tools import run
+
+    from phantomeos_cli.history import read_history
+
+    r = tmp_path / "run"
+    r.mkdir()
+    for i in range(3):
+        shutil.copy(SAMPLES / "star_00000", r / f"star_0000{i}")
+    shutil.copy(SAMPLES / "star.in", r / "star.in")
+    assert run(["recompute", r, "-o", tmp_path / "hh/"]).returncode == 0
+    csv = tmp_path / "hh" / "phantom-eos-run.csv"
+    before = {x["dump"]: x for x in read_history(csv)}
+    p = run(["recompute", r / "star_00001", "-o", tmp_path / "hh/", "--set", "mu=1.2", "--force"])
+    assert p.returncode == 0, p.stderr
+    after = {x["dump"]: x for x in read_history(csv)}
+    assert sorted(after) == ["star_00000", "star_00001", "star_00002"]
+    assert after["star_00001"]["T_median"] == pytest.approx(2 * before["star_00001"]["T_median"], rel=1e-12)
+    assert after["star_00000"] == before["star_00000"] and after["star_00002"] == before["star_00002"]
