@@ -2,9 +2,43 @@
 (a thin wrapper over :mod:`phantomeos_cli.analysis.check`)."""
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import click
 
-from .options import expand_dumps, parameter_options, selection_options, selection_text
+from .options import (
+    _DUMP_NAME,
+    OneLineUsageError,
+    expand_dumps,
+    parameter_options,
+    selection_options,
+    selection_text,
+    set_overrides,
+)
+
+
+class _Finite(click.ParamType):
+    """A finite float (``nan``, ``inf`` refused: 'within [2.7, nan] K' passed every dump), above
+    ``above`` when given."""
+
+    name = "float"
+
+    def __init__(self, above: float | None = None):
+        self.above = above
+
+    def convert(self, value, param, ctx):
+        import math
+
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number", param, ctx)
+        if not math.isfinite(x):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        if self.above is not None and not x > self.above:
+            self.fail(f"{value!r} must be above {self.above:g}", param, ctx)
+        return x
 
 
 def _runs(files) -> list[list]:
@@ -20,11 +54,11 @@ def _runs(files) -> list[list]:
 @click.option("--json", "as_json", is_flag=True,
               help="Print the report as JSON (schema phantom-eos-check, version 2 in 'schema_version'; "
                    "docs/check.md, docs/check-schema-v2.json) instead of text.")
-@click.option("--tmin", type=float, default=None, metavar="K",
+@click.option("--tmin", type=_Finite(), default=None, metavar="K",
               help="Lowest plausible temperature [K]. Default: the EOS family's (e.g. 2.7 K for ideal gas).")
-@click.option("--tmax", type=float, default=None, metavar="K",
+@click.option("--tmax", type=_Finite(), default=None, metavar="K",
               help="Highest plausible temperature [K]. Default: the EOS family's (e.g. 1e10 K for ideal gas).")
-@click.option("--jump-factor", type=click.FloatRange(min=1.0, min_open=True), default=10.0, show_default=True,
+@click.option("--jump-factor", type=_Finite(above=1.0), default=10.0, show_default=True,
               help="Run level: warn when a T statistic changes by this factor between consecutive dumps.")
 @click.option("--brief", is_flag=True, help="Only the one-line summary per dump.")
 @selection_options
@@ -61,13 +95,17 @@ def check(dumps, as_json, tmin, tmax, jump_factor, brief, select, box, infile, s
 
     from ..analysis.check import check_run, exit_status, to_json
     from ..errors import PhantomEOSError
-    from ..params import parse_set_options
 
+    overrides = set_overrides(set_)
     try:
-        overrides = parse_set_options(set_)
         sel = selection_text(select, box)
     except PhantomEOSError as exc:
         raise click.UsageError(str(exc)) from None
+    for d in dumps:  # a missing folder is a usage error (exit 2); a missing dump stays unreadable (3)
+        if not os.path.lexists(d) and (str(d).endswith(("/", os.sep)) or not _DUMP_NAME.match(Path(d).name)):
+            from ..io.files import _missing_hint
+
+            raise OneLineUsageError(f"{d}: no such file or folder; {_missing_hint(Path(d), 'dump')}")
     try:
         files = expand_dumps(dumps)
     except click.ClickException as exc:

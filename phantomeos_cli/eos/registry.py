@@ -35,6 +35,7 @@ from ..errors import UnsupportedEOSError
 from ..params import ParamSpec, note_parameters
 from ..quantities import QUANTITIES, eos_outputs
 from ..units import CODE_UNIT_TEXT, Units
+from ..validation import fortran_real
 
 #: every input name a model may declare
 INPUT_NAMES = ("rho", "u", "xyz", "sinks", "temperature", "tables", "composition")
@@ -228,15 +229,14 @@ def supported() -> list[int]:
 
 def as_ieos(value: Any, where: str = "ieos") -> int:
     """An ieos number as an int: integers, integral floats (3.0) and their text ('3', '3.0', '3d0');
-    3.7, NaN, inf, True and other text are refused (Phantom reads ieos as an integer)."""
+    3.7, NaN, inf, True and other text (1_0, Unicode digits) are refused (Phantom reads ieos as an integer)."""
     if isinstance(value, (bool, np.bool_)):
         ok, x = False, float("nan")
     elif isinstance(value, (int, np.integer)):
         return int(value)
     else:
         try:
-            text = str(value).strip().replace("d", "e").replace("D", "e")
-            x = float(text) if isinstance(value, str) else float(value)
+            x = fortran_real(value) if isinstance(value, str) else float(value)  # not '3_0', not Unicode digits
             ok = math.isfinite(x) and x == int(x) and abs(x) < 2 ** 31
         except (TypeError, ValueError, OverflowError):
             ok = False
