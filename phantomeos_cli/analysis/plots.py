@@ -82,18 +82,25 @@ def write_data(data: dict, out_path, header_lines=(), inputs=()) -> Path:
     names = list(data)
     n = len(data[names[0]]) if names else 0
     buf = io.StringIO()
+    from ..errors import one_line
+    from ..io.text import csv_text, safe_text
+
     for line in header_lines:
-        buf.write(f"# {line}\n")
+        buf.write(f"# {one_line(safe_text(line))}\n")  # a newline or undecodable byte of a name stays in its line
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(names)
+    w.writerow([csv_text(k) for k in names])
     for i in range(n):
         w.writerow([_csv(data[k][i]) for k in names])
     with atomic_output(out_path, inputs) as tmp:
-        Path(tmp).write_text(buf.getvalue())
+        Path(tmp).write_text(buf.getvalue(), encoding="utf-8")
     return out_path
 
 
 def _csv(v):
+    from ..io.text import csv_text
+
+    if isinstance(v, str):
+        return csv_text(v)  # text cells: no spreadsheet formulas, no undecodable bytes
     if isinstance(v, (float, np.floating)):
         return repr(float(v)) if math.isfinite(v) else "nan"
     if isinstance(v, (np.integer,)):
@@ -113,6 +120,10 @@ def plot(dump, out_path=None, *, kind: str = "profile", quantity: str = "tempera
     ``data``: a CSV path for the numbers drawn."""
     if kind not in KINDS:
         raise ParameterError(f"plot kind {kind!r}: choose one of {', '.join(KINDS)}")
+    if data is not None and Path(data).suffix.lower() != ".csv":  # before anything is drawn or written
+        raise ParameterError(f"{data}: --data is written as CSV; give a name ending in .csv")
+    if data is not None and out_path is not None and Path(data) == Path(out_path):
+        raise ParameterError(f"{data}: --data and -o name the same file; give two names")
     q = canonical_quantity(quantity)
     common = dict(infile=infile, overrides=overrides, tables=tables)
     if kind == "history":
@@ -149,7 +160,11 @@ def plot(dump, out_path=None, *, kind: str = "profile", quantity: str = "tempera
         inputs = _inputs(g)
     png = save_png(fig, out, inputs)
     if data is not None and info.get("data") is not None:
-        info["data_path"] = write_data(info["data"], data, head, inputs + [png])
+        try:
+            info["data_path"] = write_data(info["data"], data, head, inputs + [png])
+        except BaseException:  # the command failed: it leaves no half of its output behind
+            Path(png).unlink(missing_ok=True)
+            raise
     return png, info
 
 
