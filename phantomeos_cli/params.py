@@ -163,10 +163,10 @@ def _check_range(spec: ParamSpec, val: Any, where: str) -> None:
 
 
 #: how to register every model (the registry sets it: it may have loaded only the family a dump needs)
-_LOAD_ALL: list = []
+_LOAD_ALL: list[Callable[[], None]] = []
 
 
-def set_model_loader(load_all) -> None:
+def set_model_loader(load_all: Callable[[], None]) -> None:
     """The registry's ``load_all``, called before :func:`known_parameters` answers."""
     _LOAD_ALL[:] = [load_all]
 

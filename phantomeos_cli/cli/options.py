@@ -104,7 +104,7 @@ class OneLineUsageError(click.ClickException):
     exit_code = 2
 
 
-def set_overrides(items) -> dict:
+def set_overrides(items: Iterable[str]) -> dict:
     """``--set NAME=VALUE ...`` as {name: text}; a malformed item or a name no EOS knows is a usage
     error (exit 2) before any work (an unknown name failed every dump, exit 1)."""
     from ..eos.registry import all_models
@@ -115,6 +115,8 @@ def set_overrides(items) -> dict:
         out = parse_set_options(items)
     except PhantomEOSError as exc:
         raise OneLineUsageError(one_line(str(exc))) from None
+    if not out:
+        return out  # (no name to check: the families are not all loaded for nothing)
     all_models()  # every family registered: their parameter names are known
     known = known_parameters()
     for key in out:
