@@ -87,9 +87,9 @@ def tick_text(v: float) -> str:
 
 def _plain_axis(axis) -> None:
     """Every tick of a linear axis labelled with its full value: no offset, no multiplier."""
-    from matplotlib.ticker import FuncFormatter
+    from .plot_ticks import plain_axis
 
-    axis.set_major_formatter(FuncFormatter(lambda v, _pos: tick_text(v)))
+    plain_axis(axis)
 
 
 def fmt_value(x: float) -> str:
@@ -135,9 +135,12 @@ def _new_figure(size, dpi):
 def _finish(fig) -> None:
     import warnings
 
+    from .plot_ticks import declutter, style_log_axes
+
+    style_log_axes(fig)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # tight_layout's "not compatible" notes on tiny test figures
-        fig.tight_layout()
+        declutter(fig, layout=fig.tight_layout)  # laid out, then thinned until no two tick labels overlap
 
 
 def _empty(ax, text="no finite values to plot") -> None:
