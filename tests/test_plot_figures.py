@@ -156,3 +156,70 @@ def test_log_colour_bar_of_a_disc_map_reads_values(run):
     values = [float(t) for t in texts]  # in range 1e-3..1e5: plain numbers, no mathtext
     img = info["image"][np.isfinite(info["image"])]
     assert all(img.min() * (1 - 1e-9) <= v <= img.max() * (1 + 1e-9) for v in values)
+
+
+# ------------------------------------------------------------------------------ item 2: the cloud
+def test_point_style_falls_with_n_within_bounds():
+    from phantomeos_cli.analysis.plot_cloud import point_style
+
+    ns = [10, 1000, 3000, 10_000, 100_000, 10**6, 10**8]
+    styles = [point_style(n) for n in ns]
+    assert styles[0] == styles[1] == (10.0, 0.9)
+    for (s0, a0), (s1, a1) in zip(styles, styles[1:]):
+        assert s1 <= s0 and a1 <= a0 and s1 >= 1.0 and a1 >= 0.1
+    assert styles[3][1] < 0.9 * styles[1][1] and styles[-1] == (1.0, 0.1)
+
+
+def test_profile_cloud_drawn_above_the_band_below_the_median(run):
+    """Every particle of the ieos 3 disc drawn (no subsample), over the percentile band (which hid the
+    cloud before), under the median and the law."""
+    fig, info = plotting.profile_figure(plotting.gather(run / "disc_00000"), **DEFAULT)
+    cloud = info["cloud"]
+    assert cloud["mode"] == "points" and cloud["artist"].get_offsets().shape == (3000, 2)
+    assert cloud["artist"].get_rasterized() and cloud["alpha"] >= 0.4 and "all 3000" in cloud["label"]
+    ax = fig.axes[0]
+    band = [c for c in ax.collections if c.get_label() == "16-84 percentile"][0]
+    lines = {ln.get_label().split(" ")[0]: ln for ln in ax.get_lines()}
+    assert band.get_zorder() < cloud["artist"].get_zorder() < lines["median"].get_zorder()
+    assert cloud["artist"].get_zorder() < lines["prescribed:"].get_zorder()
+    assert_readable(fig)
+
+
+def test_profile_cloud_beyond_the_scatter_limit_is_a_2d_histogram_of_every_particle(run, monkeypatch):
+    from phantomeos_cli.analysis import plot_cloud, plot_style
+
+    monkeypatch.setattr(plot_cloud, "SCATTER_MAX", 1000)
+    g = plotting.gather(run / "star_00000")
+    fig, info = plotting.profile_figure(g, **DEFAULT)
+    cloud = info["cloud"]
+    assert cloud["mode"] == "cells" and cloud["artist"].get_rasterized()
+    assert cloud["counts"].sum() == 3000 and cloud["counts"].shape == plot_cloud.CELLS
+    # the cells against numpy's own 2-D histogram of the same points and edges
+    r = np.linalg.norm(g.xyz - g.centre.position, axis=1) * plot_style._length(g, "physical").factor
+    unit = plot_style._unit_for(g, "temperature", "physical")
+    ref, _, _ = np.histogram2d(r, g.values["temperature"] * unit.factor, bins=[cloud["x_edges"], cloud["y_edges"]])
+    assert np.abs(ref - cloud["counts"]).sum() <= 6  # a point on an edge may fall either side by round-off
+    assert_readable(fig)
+
+
+def test_units_of_one_say_code_units(run):
+    from phantomeos_cli.analysis import display
+    from phantomeos_cli.io.read import read_dump
+    from phantomeos_cli.units import Units
+
+    one = Units(1.0, 1.0, 1.0)
+    for dim in ("density", "pressure", "velocity"):
+        assert display.quantity_unit(dim, one).label == "code units"
+        assert display.quantity_unit(dim, one, "code").label == "code units"
+    star = read_dump(run / "star_00000").units  # physical units asked as code: the algebra says which
+    assert display.quantity_unit("pressure", star, "code").label == r"code units, $u_m/(u_d\,u_t^2)$"
+
+
+def test_sod_tube_profile_labels_code_units():
+    d = _shared("shock_ieos2", "shock_00002")
+    for q in ("pressure", "density", "sound_speed"):
+        fig, _ = plotting.profile_figure(plotting.gather(d, q), q, **DEFAULT)
+        ax = fig.axes[0]
+        assert ax.get_ylabel().endswith("[code units]") and "u_" not in ax.get_ylabel()
+        assert ax.get_xlabel() == "x [code units]"
+        assert_readable(fig)

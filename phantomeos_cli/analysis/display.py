@@ -14,7 +14,8 @@ Choices (one per dump, the same for every dump of a run since they depend on the
   utime >= 0.1 d, h when >= 0.1 h, else s; density g/cm^3, pressure dyn/cm^2, sound speed km/s,
   T in K.  A dump in units of 1 (udist = umass = 1: no physical units) is shown in code units.
 * ``system='cgs'``: cm, s, g/cm^3, dyn/cm^2, cm/s.
-* ``system='code'``: code units (udist, utime, ...), T in K.
+* ``system='code'``: code units (udist, utime, ...), T in K; labelled with the unit's algebra
+  (``code units, u_m/u_d^3``) where the dump has physical units, "code units" alone in units of 1.
 """
 from __future__ import annotations
 
@@ -118,7 +119,9 @@ def quantity_unit(dimension: str, units, system: str = "physical") -> ShownUnit:
         lab = _QUANTITY_UNITS[dimension][2]
         return ShownUnit(lab, 1.0, lab or "dimensionless")
     if system == "code":
-        return ShownUnit(_CODE_LABELS[dimension], 1.0, "code units")
+        # a dump in units of 1 has no unit to name: the algebra u_m/(u_d u_t^2) would only say "1"
+        label = _CODE_LABELS[dimension] if has_physical_units(units) else "code units"
+        return ShownUnit(label, 1.0, "code units")
     cgs = units.cgs_factor(dimension)
     if system == "cgs":
         return ShownUnit(_CGS_LABELS[dimension], cgs, _QUANTITY_UNITS[dimension][0].replace("**", "^"))

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
+from .plot_cloud import Z_BAND, Z_LAW, Z_MEDIAN, draw_cloud
 from .plot_data import Gathered
 from .plot_style import (
     DEFAULT_DPI,
@@ -94,17 +95,11 @@ def profile_figure(g: Gathered, quantity: str = "temperature", *, system: str = 
     constant = is_constant(vk)
     log_y = wants_log(vk) and not constant
     prof = radial_profile(rk, vk, nbins=nbins, log=log_x)
-    if rk.size > max_points:
-        pick = np.sort(np.random.default_rng(0).choice(rk.size, max_points, replace=False))
-        scat_label = f"particles ({max_points} of {rk.size} drawn)"
-    else:
-        pick = slice(None)
-        scat_label = f"particles ({rk.size})"
-    ax.scatter(rk[pick], vk[pick], s=4, c="0.35", alpha=0.3, linewidths=0, rasterized=True, label=scat_label)
     ok = np.isfinite(prof["median"])
     ax.fill_between(prof["r_median"][ok], prof["p16"][ok], prof["p84"][ok], color="tab:blue", alpha=0.3,
-                    linewidth=0, label="16-84 percentile")
-    ax.plot(prof["r_median"][ok], prof["median"][ok], color="tab:blue", lw=2,
+                    linewidth=0, label="16-84 percentile", zorder=Z_BAND)
+    info["cloud"] = draw_cloud(ax, rk, vk, log_x=log_x, log_y=log_y)  # every particle, visible at any N
+    ax.plot(prof["r_median"][ok], prof["median"][ok], color="tab:blue", lw=1.5, zorder=Z_MEDIAN,
             label=f"median ({nbins} bins, at each bin's median {axis})")
     data = {"bin_lo": prof["edges"][:-1], "bin_hi": prof["edges"][1:], "bin_centre": prof["centres"],
             "r_median": prof["r_median"], "count": prof["count"], "median": prof["median"], "p16": prof["p16"],
@@ -115,7 +110,7 @@ def profile_figure(g: Gathered, quantity: str = "temperature", *, system: str = 
         rr = np.geomspace(max(rk.min(), 1e-300), rk.max(), 200) if log_x else np.linspace(rk.min(), rk.max(), 200)
         cs = midplane_law_cs(g.model, rr / length.factor, g.centre.position, g.sinks, g.plan.params)
         law = cs if q == "sound_speed" else g.dump.units.temperature_coef * float(g.plan.params.get("mu")) * cs * cs
-        ax.plot(rr, law * unit.factor, color="tab:red", lw=1.5, ls="--",
+        ax.plot(rr, law * unit.factor, color="tab:red", lw=1.2, ls="--", zorder=Z_LAW,
                 label=f"prescribed: {law_text(g.model).replace('sink isink', g.centre.label)} (mid-plane)")
         cs_b = midplane_law_cs(g.model, prof["r_median"] / length.factor, g.centre.position, g.sinks, g.plan.params)
         data["law"] = (cs_b if q == "sound_speed" else
