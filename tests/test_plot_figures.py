@@ -223,3 +223,36 @@ def test_sod_tube_profile_labels_code_units():
         assert ax.get_ylabel().endswith("[code units]") and "u_" not in ax.get_ylabel()
         assert ax.get_xlabel() == "x [code units]"
         assert_readable(fig)
+
+
+# ------------------------------------------------------------------------------ item 3: --data
+def _profile_csv(path):
+    import csv
+
+    lines = Path(path).read_text().splitlines()
+    head = [ln[2:] for ln in lines if ln.startswith("# ")]
+    rows = list(csv.reader(ln for ln in lines if not ln.startswith("#")))
+    return head, {k: np.array([float(r[i]) for r in rows[1:]]) for i, k in enumerate(rows[0])}
+
+
+@pytest.mark.parametrize("where", ["sample", "shared"])
+def test_profile_data_says_where_the_law_is_and_why_bins_are_nan(run, tmp_path, where):
+    dump = run / "disc_00000" if where == "sample" else _shared("disc_ieos3", "disc_00002")
+    _, info = plotting.plot(dump, tmp_path / "p.png", kind="profile", data=tmp_path / "p.csv", size=(400, 300),
+                            dpi=50)
+    head, d = _profile_csv(tmp_path / "p.csv")
+    text = " ".join(head)
+    assert "bin centre" not in text and "median R (r_median)" in text
+    assert "fewer than 3 particles (column count)" in text and "nan" in text
+    few = d["count"] < 3
+    for col in ("r_median", "median", "p16", "p84", "law"):
+        assert np.isnan(d[col][few]).all() and np.isfinite(d[col][~few]).all(), col
+    if where == "shared":
+        assert few.any()  # the inner bins of the real disc hold 2 particles each
+    # the law at r_median, not at the bin centre: T ~ r^(-2q) between any two bins
+    q = float(plotting.gather(dump).plan.params.get("qfacdisc"))
+    ok = np.flatnonzero(~few)
+    i, j = ok[0], ok[-1]
+    assert d["law"][i] / d["law"][j] == pytest.approx((d["r_median"][i] / d["r_median"][j]) ** (-2 * q), rel=1e-9)
+    assert d["law"][i] / d["law"][j] != pytest.approx((d["bin_centre"][i] / d["bin_centre"][j]) ** (-2 * q),
+                                                     rel=1e-6)

@@ -63,6 +63,8 @@ def radial_profile(r: np.ndarray, values: np.ndarray, *, nbins: int = 30, log: b
             "r_median": r_med}
 
 
+#: the fewest particles a profile bin needs for its median and percentiles (fewer: NaN, said in --data)
+PROFILE_MIN_COUNT = 3
 _AXIS_WORDS = {"R": "cylindrical radius R", "r": "spherical radius r", "x": "x", "y": "y", "z": "z"}
 
 
@@ -84,7 +86,8 @@ def profile_figure(g: Gathered, quantity: str = "temperature", *, system: str = 
     ax.set_xlabel(f"{_AXIS_WORDS[axis]}{about}{length.bracket()}")
     ax.set_ylabel(quantity_label(q, unit))
     info = {"kind": "profile", "quantity": q, "axis": axis, "centre": g.centre.label, "n_shown": int(keep.sum()),
-            "excluded": excluded, "x_unit": length.name, "y_unit": unit.name, "law": None}
+            "excluded": excluded, "x_unit": length.name, "y_unit": unit.name, "law": None,
+            "min_count": PROFILE_MIN_COUNT}
     ax.set_title(_title(g, f"{PLOT_QUANTITIES[q][2]} against {_AXIS_WORDS[axis].split()[-1]}", system)
                  + "\n" + _subtitle(info["n_shown"], excluded), fontsize=9)
     if rk.size == 0:
@@ -94,7 +97,7 @@ def profile_figure(g: Gathered, quantity: str = "temperature", *, system: str = 
     log_x = wants_log(rk)
     constant = is_constant(vk)
     log_y = wants_log(vk) and not constant
-    prof = radial_profile(rk, vk, nbins=nbins, log=log_x)
+    prof = radial_profile(rk, vk, nbins=nbins, log=log_x, min_count=PROFILE_MIN_COUNT)
     ok = np.isfinite(prof["median"])
     ax.fill_between(prof["r_median"][ok], prof["p16"][ok], prof["p84"][ok], color="tab:blue", alpha=0.3,
                     linewidth=0, label="16-84 percentile", zorder=Z_BAND)

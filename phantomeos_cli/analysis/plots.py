@@ -136,8 +136,12 @@ def plot(dump, out_path=None, *, kind: str = "profile", quantity: str = "tempera
         if kind == "profile":
             fig, info = profile_figure(g, q, system=system, axis=axis, size=size, dpi=dpi)
             head = [f"{g.dump.path.name}: {q} [{info['y_unit']}] binned in {info['axis']} [{info['x_unit']}] "
-                    f"about {info['centre']}; median and 16/84 percentiles per bin"
-                    + ("; law: the prescribed value at the bin centre (mid-plane)" if info["law"] else "")]
+                    f"about {info['centre']}; median and 16/84 percentiles per bin, drawn at each bin's median "
+                    f"{info['axis']} (r_median)"
+                    + (f"; law: the prescribed value (mid-plane) at each bin's median {info['axis']} (r_median)"
+                       if info["law"] else ""),
+                    f"bins holding fewer than {info['min_count']} particles (column count) have no r_median, "
+                    f"median, percentiles or law: nan"]
         elif kind == "hist":
             fig, info = histogram_figure(g, q, system=system, size=size, dpi=dpi)
             head = [f"{g.dump.path.name}: histogram of {q} [{info['unit']}]; counts sum to {info['n_shown']}"]
