@@ -37,12 +37,23 @@ def test_python_section_runs_as_written(tmp_path):
     import sys
 
     shutil.copytree(ROOT / "sample_dumps", tmp_path / "sample_dumps", ignore=shutil.ignore_patterns("*.eos*", "*.png"))
+    before = {p.relative_to(tmp_path) for p in tmp_path.rglob("*")}
     block = "\n".join(_blocks("python")[1])
     assert "pe.compute(" in block and "pe.recompute_run(" in block
-    res = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    res = subprocess.run([sys.executable, "-c", block + "\nprint('OUT=' + str(out))"], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-3000:]
-    assert sorted(p.name for p in (tmp_path / "eos").glob("*.eos.h5")) == [
-        "cbdisc_00000.eos.h5", "disc_00000.eos.h5", "star_00000.eos.h5"]
+    out = Path(res.stdout.strip().splitlines()[-1].removeprefix("OUT="))
+    try:
+        assert sorted(p.name for p in out.glob("*.eos.h5")) == [
+            "cbdisc_00000.eos.h5", "disc_00000.eos.h5", "star_00000.eos.h5"]
+        assert tmp_path not in out.parents  # outside the checkout
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+    # nothing left in the checkout that git would show as untracked (an eos/ folder was)
+    new = sorted(str(p) for p in {p.relative_to(tmp_path) for p in tmp_path.rglob("*")} - before)
+    shown = [p for p in new if subprocess.run(["git", "-C", str(ROOT), "check-ignore", "--no-index", "-q", p]).returncode]
+    assert not shown, shown
 
 
 def test_links_point_at_files_that_exist():

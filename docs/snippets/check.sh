@@ -1,1 +1,1 @@
-phantom-eos check sample_dumps/disc_00000 sample_dumps/star_00000   # one line per dump: OK / WARN and why
+phantom-eos check sample_dumps/disc_00000 sample_dumps/star_00000   # PASS / WARN / FAIL per dump, then a report of each
