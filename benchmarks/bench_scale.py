@@ -5,12 +5,15 @@
 For each N: a native dump with only the columns the EOS needs (benchmarks/make_big_dump.py; kept in --dir),
 then, each in its own process, interleaved and repeated (a recompute runs twice in its process: cold, paying
 the imports and the loading of the kernels from numba's cache, then warm):
-* the floor: reading the EOS's columns (np.fromfile at the records' offsets) and writing the same number of
-  float64 output datasets with h5py, nothing computed;
+* the floor: the same streamed pass with nothing computed: the EOS's columns read in the recompute's chunks
+  (at the records' offsets), as many float64 datasets appended chunk by chunk with h5py, timed cold then warm
+  in its process as the recompute is; each run is divided by the floor of the same state (cold by cold, warm
+  by warm), so a ratio under 1 would mean the floor does more than the run (a whole-dump read and fresh
+  N-sized arrays, as the floor was until issue 24, cost a warm 1e7 run 0.47x "its floor");
 * `phantom-eos recompute DUMP --profile` with 1 and 2 threads: wall time, its split (read, density, EOS in
   thread-seconds; write), and peak memory: the child's max RSS minus the RSS of a process that imported
   the same modules and loaded the kernels (the interpreter's share).
-Columns: N, floor s, recompute s (1 thread, 2 threads), ratio to the floor, peak MB above the
+Columns: N, floor s (cold, warm), recompute s (1 thread, 2 threads), ratio to the floor, peak MB above the
 interpreter, the split.  Quote with the date, machine and load printed in the header.
 """
 from __future__ import annotations
@@ -48,15 +51,26 @@ print(json.dumps({{"maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxr
 FLOOR = r"""
 import resource, json, time, numpy as np, h5py, sys
 from phantomeos_cli.io.native import scan, particle_columns, read_array
-t0 = time.perf_counter()
-lay = scan(sys.argv[1]); cols = particle_columns(lay)
-arrs = {{name: read_array(lay, pieces[0][1]) for name, pieces in cols.items()}}
-n = len(arrs["h"])
-with h5py.File(sys.argv[2], "w") as f:
-    for q in range({nout}):
-        f.create_dataset(f"q{{q}}", data=np.asarray(arrs["h"], dtype=np.float64))
-t = time.perf_counter() - t0
-print(json.dumps({{"seconds": t, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}}))
+from phantomeos_cli.planning import DEFAULT_CHUNK
+from phantomeos_cli.io.write_h5 import H5_CHUNK_ROWS
+secs = []
+for _ in range(2):  # cold, then warm in the same process: as RUN times the recompute it is the floor of
+    t0 = time.perf_counter()
+    lay = scan(sys.argv[1]); cols = particle_columns(lay)
+    n = lay.n_particles
+    with h5py.File(sys.argv[2], "w") as f:
+        ds = [f.create_dataset(f"q{{q}}", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(max(1, min(n, H5_CHUNK_ROWS)),))
+              for q in range({nout})]
+        for a in range(0, n, DEFAULT_CHUNK):  # the recompute's chunks (and HDF5 chunks): read once, append
+            b = min(a + DEFAULT_CHUNK, n)
+            arrs = {{name: read_array(lay, pieces[0][1], a, b) for name, pieces in cols.items()}}
+            out = np.asarray(arrs["h"], dtype=np.float64)
+            for d in ds:
+                d.resize((b,))
+                d[a:b] = out
+    secs.append(time.perf_counter() - t0)
+print(json.dumps({{"seconds": secs[0], "warm_seconds": secs[1],
+                  "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}}))
 """
 
 RUN = r"""
@@ -103,11 +117,12 @@ def main() -> None:
         dump = make(a.dir, n, a.ieos)
         out = a.dir / "out.h5"
         nout = 4  # density, pressure, sound_speed, temperature
-        floor, runs, warm = [], {1: [], 2: []}, {1: [], 2: []}
+        floor, floor_warm, runs, warm = [], [], {1: [], 2: []}, {1: [], 2: []}
         split = {}
         for _ in range(a.repeats):
             f, _ = _child(FLOOR.format(nout=nout + 1), dump, out)
             floor.append(f["seconds"])
+            floor_warm.append(f["warm_seconds"])
             for th in (1, 2):
                 r, text = _child(RUN, "recompute", dump, "-o", out, "--force", "--quiet", "--profile", "-j", "1",
                                  "--threads", th, "--no-history")
@@ -117,24 +132,24 @@ def main() -> None:
                 if m:  # the cold run's split, then the warm run's
                     split[th] = tuple(float(x) for x in m[0]) + tuple(float(x) for x in m[-1])
         out.unlink(missing_ok=True)
-        fl = statistics.median(floor)
+        fl, flw = statistics.median(floor), statistics.median(floor_warm)
         t1 = statistics.median(t for t, _ in runs[1])
         t2 = statistics.median(t for t, _ in runs[2])
         w1, w2 = statistics.median(warm[1]), statistics.median(warm[2])
         peak = max(kb for th in runs for _, kb in runs[th]) - base["maxrss_kb"]
-        rows.append((n, fl, t1, t2, w1, w2, peak / 1024, split.get(1)))
+        rows.append((n, fl, flw, t1, t2, w1, w2, peak / 1024, split.get(1)))
     load1 = os.getloadavg()[0]
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load {load0:.2f} -> "
             f"{load1:.2f}; ieos {a.ieos}; medians of {a.repeats} fresh processes; interpreter baseline "
             f"{base['maxrss_kb'] / 1024:.0f} MB")
-    cols = ["N", "floor s", "cold 1 thr s", "cold 2 thr s", "warm 1 thr s", "warm 2 thr s", "cold/floor 1 thr",
+    cols = ["N", "floor cold s", "floor warm s", "cold 1 thr s", "cold 2 thr s", "warm 1 thr s", "warm 2 thr s", "cold/floor 1 thr",
             "warm/floor 1 thr", "warm 1 thr / 2 thr", "peak MB above interpreter",
             "split 1 thr cold (read/density/EOS/write s)", "split 1 thr warm"]
     fmt_split = lambda s: "/".join(f"{x:.3f}" for x in s) if s else "-"  # noqa: E731
-    lines = [[f"{n:.0e}", f"{fl:.3f}", f"{t1:.3f}", f"{t2:.3f}", f"{w1:.3f}", f"{w2:.3f}", f"{t1 / fl:.2f}",
-              f"{w1 / fl:.2f}", f"{w1 / w2:.2f}", f"{pk:.0f}", fmt_split(s1[:4] if s1 else None),
+    lines = [[f"{n:.0e}", f"{fl:.3f}", f"{flw:.3f}", f"{t1:.3f}", f"{t2:.3f}", f"{w1:.3f}", f"{w2:.3f}",
+              f"{t1 / fl:.2f}", f"{w1 / flw:.2f}", f"{w1 / w2:.2f}", f"{pk:.0f}", fmt_split(s1[:4] if s1 else None),
               fmt_split(s1[4:] if s1 else None)]
-             for n, fl, t1, t2, w1, w2, pk, s1 in rows]
+             for n, fl, flw, t1, t2, w1, w2, pk, s1 in rows]
     print_table(head, cols, lines, a.markdown)
 
 
