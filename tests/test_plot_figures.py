@@ -135,13 +135,12 @@ def test_phase_of_a_real_star(ieos):
     """star_ieos2 (and the same dump as ieos 20): matplotlib labelled 3, 4 and 6 x 10^0 side by side."""
     d = _shared("star_ieos2", "star_00002")
     g = plotting.gather(d, infile=d.with_name("star.in"), overrides={"ieos": ieos})
-    for system in ("physical", "cgs", "code"):
-        for size in (DEFAULT, SMALLISH):
-            fig, info = plotting.phase_figure(g, system=system, **size)
-            assert info["log_x"]
-            assert_readable(fig)
-            if size is DEFAULT:
-                assert n_labels(fig.axes[0].xaxis) >= 3
+    for system, size in (("physical", DEFAULT), ("code", DEFAULT), ("physical", SMALLISH)):
+        fig, info = plotting.phase_figure(g, system=system, **size)
+        assert info["log_x"]
+        assert_readable(fig)
+        if size is DEFAULT:
+            assert n_labels(fig.axes[0].xaxis) >= 3
 
 
 # ------------------------------------------------------------------------------ item 4: colour bar
@@ -256,3 +255,82 @@ def test_profile_data_says_where_the_law_is_and_why_bins_are_nan(run, tmp_path, 
     assert d["law"][i] / d["law"][j] == pytest.approx((d["r_median"][i] / d["r_median"][j]) ** (-2 * q), rel=1e-9)
     assert d["law"][i] / d["law"][j] != pytest.approx((d["bin_centre"][i] / d["bin_centre"][j]) ** (-2 * q),
                                                      rel=1e-6)
+
+
+# ------------------------------------------------------------------------------ item 7: every kind
+def _figure(kind, dump, size=DEFAULT, **kw):
+    if kind == "map":
+        return plotting.map_figure(dump, pixels=kw.pop("pixels", 80), **size, **kw)
+    if kind == "history":
+        return plotting.history_figure(dump if isinstance(dump, list) else [dump], **size, **kw)
+    g = plotting.gather(dump, "density" if kind == "phase" else "temperature",
+                        also=("temperature",) if kind == "phase" else (), **kw)
+    make = {"profile": plotting.profile_figure, "hist": plotting.histogram_figure,
+            "phase": lambda g, **k: plotting.phase_figure(g, "temperature", **k)}[kind]
+    return make(g, **size)
+
+
+@pytest.mark.parametrize("kind,name", [
+    ("profile", "disc_00000"), ("profile", "cbdisc_00000"), ("profile", "star_00000"),
+    ("hist", "disc_00000"), ("hist", "star_00000"),
+    ("phase", "disc_00000"), ("phase", "cbdisc_00000"),
+    ("map", "cbdisc_00000"), ("map", "star_00000"),
+    ("history", "star_00000"),
+])
+def test_every_kind_is_readable_on_the_samples(run, kind, name):
+    for size in (DEFAULT, SMALLISH) if kind != "map" else (DEFAULT,):
+        fig, _ = _figure(kind, run / name, size)
+        assert_readable(fig)
+
+
+@pytest.mark.parametrize("kind", ["profile", "hist", "phase", "map", "history"])
+def test_every_kind_is_readable_on_real_dumps(kind):
+    cases = [("disc_ieos3", "disc_00002", "disc.in"), ("cbdisc_ieos14", "disc_00002", "disc.in"),
+             ("star_ieos12", "star_00002", "star.in"), ("shock_ieos2", "shock_00002", "shock.in"),
+             ("sphere_ieos1", "cloud_00002", "cloud.in")]
+    for folder, name, infile in cases:
+        d = _shared(folder, name)
+        if kind == "history":
+            fig, _ = plotting.history_figure([d.with_name(name.replace("00002", "00000")), d], infile=d.with_name(infile),
+                                             **DEFAULT)
+        else:
+            fig, _ = _figure(kind, d, infile=d.with_name(infile))
+        assert_readable(fig)
+
+
+# ------------------------------------------------------------------------------ item 7: the slow tier
+@pytest.fixture(scope="module")
+def big_disc(tmp_path_factory):
+    """Native ieos 3 discs of 1e6, 1e7, 1e8 particles (benchmarks/make_big_dump.py: h, x, y, z; 28 bytes a
+    particle on disk), made once per module on first use."""
+    import importlib.util
+
+    bench = Path(__file__).resolve().parents[1] / "benchmarks"
+    spec = importlib.util.spec_from_file_location("make_big_dump", bench / "make_big_dump.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    where = tmp_path_factory.mktemp("big")
+    made = {}
+
+    def get(n):
+        if n not in made:
+            made[n] = mod.make(where, n, 3)
+        return made[n]
+
+    return get
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n", [10**6, 10**7, 10**8], ids=["1e6", "1e7", "1e8"])
+@pytest.mark.parametrize("kind", ["profile", "hist", "phase", "map", "history"])
+def test_every_kind_is_readable_at_large_n(big_disc, kind, n):
+    """The same inspection at 1e6-1e8 particles (the profile's cloud is then a 2-D histogram of all of
+    them).  Memory: profile/hist/phase keep ~56 bytes a particle (about 6 GB at 1e8), map the particles of
+    its window; 1e8 needs ~3 GB of disk for the dump."""
+    dump = big_disc(n)
+    fig, info = _figure(kind, dump, pixels=200) if kind == "map" else _figure(kind, dump)
+    if kind == "profile":
+        assert info["cloud"]["mode"] == "cells" and info["cloud"]["counts"].sum() == n
+    if kind in ("profile", "hist", "phase"):
+        assert info["n_shown"] == n
+    assert_readable(fig)

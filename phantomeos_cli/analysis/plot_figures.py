@@ -70,7 +70,9 @@ _AXIS_WORDS = {"R": "cylindrical radius R", "r": "spherical radius r", "x": "x",
 
 def profile_figure(g: Gathered, quantity: str = "temperature", *, system: str = "physical", axis: str | None = None,
                    nbins: int = 30, max_points: int = 20000, size=DEFAULT_SIZE, dpi: int = DEFAULT_DPI):
-    """(Figure, info) for ``quantity`` against radius (or x, y, z); ``info['data']`` the numbers drawn."""
+    """(Figure, info) for ``quantity`` against radius (or x, y, z); ``info['data']`` the numbers drawn,
+    ``info['cloud']`` how the particles were drawn (:func:`.plot_cloud.draw_cloud`: every one of them;
+    ``max_points`` is accepted for compatibility and no longer subsamples)."""
     from .geometry import axis_values, default_axis, has_law, law_text, midplane_law_cs
 
     q = canonical_quantity(quantity)
