@@ -11,7 +11,7 @@ from . import parallel
 from .eos.registry import EOSModel, EOSState, get_model
 from .errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
 from .params import Params, resolve
-from .quantities import QUANTITY_DIMENSIONS, canonical_name
+from .quantities import DERIVED_OUTPUTS, EOS_OUTPUTS, QUANTITY_DIMENSIONS, canonical_name
 from .units import Units
 
 
@@ -59,7 +59,8 @@ class EOSResult(dict):
 
 
 def default_quantities(model: EOSModel) -> tuple:
-    return tuple(q for q in QUANTITY_DIMENSIONS if q in model.yields)
+    """The EOS outputs the model yields (derived quantities only when asked for)."""
+    return tuple(q for q in EOS_OUTPUTS if q in model.yields)
 
 
 def normalise_quantities(model: EOSModel, quantities: Iterable[str] | str | None) -> tuple:
@@ -73,7 +74,13 @@ def normalise_quantities(model: EOSModel, quantities: Iterable[str] | str | None
         q = canonical_name(q) or q
         if q not in QUANTITY_DIMENSIONS:
             raise UnsupportedEOSError(f"unknown quantity {q!r}; choose from {', '.join(QUANTITY_DIMENSIONS)}")
-        if q not in model.yields:
+        if q in DERIVED_OUTPUTS:
+            from .eos.derived.spec import unavailable
+
+            why = unavailable(q, model)
+            if why:
+                raise UnsupportedEOSError(why)
+        elif q not in model.yields:
             raise UnsupportedEOSError(
                 f"ieos={model.ieos} ({model.name}) does not yield {q}; it yields {', '.join(sorted(model.yields))}")
         if q not in qs:
@@ -175,13 +182,23 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *,
     in a result is counted under some reason."""
     # numpy's overflow/invalid warnings are not printed (two lines of file:line noise per chunk on the
     # command line): every non-finite value they announce is flagged below, with a reason
+    derived = tuple(q for q in qs if q in DERIVED_OUTPUTS)
+    helpers: tuple = ()  # EOS outputs computed only for the derived quantities
+    if derived:
+        from dataclasses import replace
+
+        from .eos.derived import spec as derived_spec
+
+        helpers = tuple(q for q in EOS_OUTPUTS if q in derived_spec.base_needs(derived) and q in model.yields
+                        and q not in qs)
+        state = replace(state, quantities=frozenset(q for q in qs if q not in derived) | frozenset(helpers))
     with np.errstate(all="ignore"):
         raw = model.func(state, p)
     rho = state.rho if state.rho is not None else np.asarray(raw["density"], dtype=np.float64)
     n = rho.shape[0]
     out = EOSResult()
     masks = {k: np.asarray(v, dtype=bool) for k, v in (raw.get("flags") or {}).items()}
-    for q in qs:
+    for q in tuple(q for q in qs if q not in derived) + helpers:
         if q == "pressure":
             if "pressure" in raw:
                 arr = raw["pressure"]
@@ -196,8 +213,19 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *,
         if arr.shape != (n,) or not arr.flags.writeable:
             arr = np.broadcast_to(arr, (n,)).copy()
         out[q] = arr
+    if derived:
+        values, dflags, dwarns = derived_spec.evaluate(derived, model, state, p, out, raw, rho)
+        for q in helpers:
+            del out[q]
+        ordered = {q: (values[q] if q in values else out[q]) for q in qs}
+        out.clear()
+        out.update(ordered)
+        for k, m in dflags.items():
+            masks[k] = masks[k] | m if k in masks else m
+        raw = dict(raw, warnings=list(raw.get("warnings") or ()) + [w for w in dwarns
+                                                                     if w not in (raw.get("warnings") or ())])
     u_in = state.u if state.u is not None and "u" in (model.needs | model.optional) else None
-    if not _nothing_to_flag(masks, rho, u_in, out, raw.get("nothing_to_flag") is True):
+    if not _nothing_to_flag(masks, rho, u_in, out, raw.get("nothing_to_flag") is True and not derived):
         # (else the rules below would add nothing and change nothing)
         covered = np.zeros(n, dtype=bool)  # particles some reason already accounts for
         for m in masks.values():
@@ -231,8 +259,9 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *,
     out.iterations = raw.get("iterations")
     out.converged = raw.get("converged")
     out.extra = {k: v for k, v in raw.items()
-                 if k not in QUANTITY_DIMENSIONS and k not in ("ponrho", "pressure", "flags", "iterations", "converged",
-                                                               "warnings", "density", "nothing_to_flag")}
+                 if k not in EOS_OUTPUTS and k not in out
+                 and k not in ("ponrho", "pressure", "flags", "iterations", "converged", "warnings", "density",
+                               "nothing_to_flag")}
     out.density = rho
     out.warnings = list(extra_warnings) + list(raw.get("warnings") or ())
     out.flag_masks = {k: m for k, m in masks.items() if m.any()}

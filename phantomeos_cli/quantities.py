@@ -26,13 +26,27 @@ QUANTITIES: dict[str, Quantity] = {q.name: q for q in (
     Quantity("temperature", "temperature", ("T", "temp"), "temperature", "T"),
     Quantity("gamma", "dimensionless", (), "adiabatic index", r"\gamma"),
     Quantity("mu", "dimensionless", (), "mean molecular weight", r"\mu"),
+    # derived quantities (phantomeos_cli/eos/derived: which EOS give them, what they need)
+    Quantity("entropy", "specific_entropy", ("s",), "specific entropy (up to Phantom's additive constant)", "s"),
+    Quantity("x_H2", "dimensionless", ("xH2",), "fraction of H in molecules", r"x_{\rm H_2}"),
+    Quantity("x_HII", "dimensionless", ("xHII",), "fraction of H ionised", r"x_{\rm HII}"),
+    Quantity("x_HeII", "dimensionless", ("xHeII",), "fraction of He singly ionised", r"x_{\rm HeII}"),
+    Quantity("x_HeIII", "dimensionless", ("xHeIII",), "fraction of He doubly ionised", r"x_{\rm HeIII}"),
+    Quantity("e_rec", "specific_energy", ("erec",), "recombination energy per unit mass", r"e_{\rm rec}"),
+    Quantity("kappa_bar", "opacity", ("kappaBar",), "mean opacity (Lombardi table's kappa_bar)", r"\bar\kappa"),
+    Quantity("kappa_part", "opacity", ("kappaPart",), "mean opacity (Lombardi table's kappa_part)",
+             r"\kappa_{\rm part}"),
+    Quantity("beta_rad", "dimensionless", ("beta",), "radiation pressure / total pressure", r"\beta_{\rm rad}"),
 )}
 
 #: what an EOS model may yield (compute()'s outputs), in output order
 EOS_OUTPUTS = ("pressure", "sound_speed", "temperature", "gamma", "mu")
 
-#: output name -> physical dimension
-QUANTITY_DIMENSIONS = {q: QUANTITIES[q].dimension for q in EOS_OUTPUTS}
+#: quantities derived from an EOS's outputs (phantomeos_cli.eos.derived.spec says which EOS give them)
+DERIVED_OUTPUTS = ("entropy", "x_H2", "x_HII", "x_HeII", "x_HeIII", "e_rec", "kappa_bar", "kappa_part", "beta_rad")
+
+#: output name -> physical dimension (EOS outputs, then derived quantities)
+QUANTITY_DIMENSIONS = {q: QUANTITIES[q].dimension for q in EOS_OUTPUTS + DERIVED_OUTPUTS}
 
 _ALIASES = {a: q.name for q in QUANTITIES.values() for a in (q.name, *q.aliases)}
 

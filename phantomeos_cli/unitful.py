@@ -30,11 +30,12 @@ if TYPE_CHECKING:
 #: unyt unit expression of each dimension, in cgs and in code units
 CGS_UNYT = {"density": "g/cm**3", "pressure": "dyn/cm**2", "velocity": "cm/s", "specific_energy": "erg/g",
             "length": "cm", "mass": "g", "time": "s", "temperature": "K", "dimensionless": "dimensionless",
-            "opacity": "cm**2/g"}
+            "opacity": "cm**2/g", "specific_entropy": "erg/(g*K)"}
 CODE_UNYT = {"density": "code_mass/code_length**3", "pressure": "code_mass/(code_length*code_time**2)",
              "velocity": "code_length/code_time", "specific_energy": "code_length**2/code_time**2",
              "length": "code_length", "mass": "code_mass", "time": "code_time", "temperature": "K",
-             "dimensionless": "dimensionless", "opacity": "cm**2/g"}
+             "dimensionless": "dimensionless", "opacity": "cm**2/g",
+             "specific_entropy": "code_length**2/(code_time**2*K)"}
 
 
 def _unyt():

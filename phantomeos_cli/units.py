@@ -100,6 +100,8 @@ class Units:
             "pressure": self.unit_pressure,
             "velocity": self.unit_velocity,
             "specific_energy": self.unit_ergg,
+            "specific_entropy": self.unit_ergg,  # (udist/utime)^2/K -> erg/(g K)
+            "opacity": 1.0,  # opacities are held in cm^2/g, as Phantom's tables give them
             "length": self.udist,
             "mass": self.umass,
             "time": self.utime,
@@ -113,6 +115,8 @@ CGS_UNIT_NAMES = {
     "pressure": "dyn/cm^2",
     "velocity": "cm/s",
     "specific_energy": "erg/g",
+    "specific_entropy": "erg/(g K)",
+    "opacity": "cm^2/g",
     "length": "cm",
     "mass": "g",
     "time": "s",
@@ -126,6 +130,8 @@ CODE_UNIT_TEXT = {
     "pressure": "code units (umass/(udist utime^2))",
     "velocity": "code units (udist/utime)",
     "specific_energy": "code units ((udist/utime)^2)",
+    "specific_entropy": "code units ((udist/utime)^2/K)",
+    "opacity": "cm^2/g",
     "length": "code units (udist)",
     "mass": "code units (umass)",
     "time": "code units (utime)",

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
 
-from ..quantities import EOS_OUTPUTS
+from ..quantities import DERIVED_OUTPUTS, EOS_OUTPUTS
 
 if TYPE_CHECKING:
     from ..eos.registry import EOSModel
@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 #: a command function (or a click command) the decorators below return as they take it
 _F = TypeVar("_F", bound=Callable[..., Any])
 
-QUANTITY_CHOICES = EOS_OUTPUTS
+QUANTITY_CHOICES = EOS_OUTPUTS + DERIVED_OUTPUTS
 _DUMP_NAME = re.compile(r"^.+_\d+(\.h5)?$")
 
 

@@ -1,0 +1,219 @@
+"""Which EOS give which derived quantity, what each needs, and how it is computed from an EOS result.
+
+A derived quantity is evaluated after the EOS, from the outputs it shares with it (temperature,
+pressure, mu): the EOS is asked for those outputs only when a derived quantity needs them, and no
+second temperature solve is made (ieos 12's and 20's entropy re-solve T from P, as Phantom's
+``entropy(rho, P, mu, 2)`` does: a few Newton steps of the closed gas + radiation law, not the EOS's
+solve).  The per-particle work runs in the compiled kernels of this package, in one pass per
+quantity over the particles (not yet fused into the EOS kernels' own pass).
+
+Everything here is driven by :data:`DERIVED` (name -> :class:`Derived`); the quantity table
+(:mod:`phantomeos_cli.quantities`) holds their dimensions, aliases and labels.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ...errors import UnsupportedEOSError
+from ..gasradrec import ionization as ion
+from ..registry import EOSModel, EOSState
+from . import entropy as _entropy
+from . import radiation as _radiation
+from . import saha as _saha
+from . import xion as _xion
+
+if TYPE_CHECKING:
+    from ...params import Params
+
+#: eos.f90 module defaults used for Saha's composition when the EOS has no X, Z of its own
+X_DEFAULT, Z_DEFAULT = 0.74, 0.02
+#: ieos whose entropy includes radiation (ientropy 2); every other EOS with a temperature uses ientropy 1
+IENTROPY_2 = frozenset({12, 20})
+#: ieos with no entropy: ientropy 3 (MESA's own entropy table) is not built; no gas temperature/mu
+NO_ENTROPY = {10: "ieos 10's entropy is Phantom's ientropy 3 (the MESA tables' entropy), not built yet",
+              15: "the Helmholtz EOS has no mean molecular weight parameter for Phantom's entropy formula",
+              16: "a nuclear EOS: Phantom's gas entropy formula does not apply",
+              25: "a zero-temperature degenerate gas: no entropy",
+              11: "no mean molecular weight (ieos 11 has polyk only)",
+              23: "no temperature"}
+#: gas EOS with a temperature that get the Saha fractions (not 20: it has its own fit)
+NO_SAHA = {16: "a nuclear EOS", 25: "a zero-temperature degenerate gas", 9: "a neutron-star piecewise polytrope",
+           11: "zero pressure", 23: "a solid (Tillotson)"}
+BETA_RAD_EOS = frozenset({10, 12, 15, 20})
+
+FLAG_LOGQ = ("logQ outside get_xion's tuned range -6 < logQ < -3.5 (logQ = max(-14, log10 rho) - 2 log10 T + 12): "
+             "Phantom's fit evaluated as it is, values kept")
+FLAG_SAHA = "ionisation_fraction: singular Jacobian (Phantom stops: 'Error inverting matrix'); NaN"
+
+
+@dataclass(frozen=True)
+class Derived:
+    name: str
+    #: (model) -> None where the model gives it, else the reason it does not (words)
+    unavailable: Callable[[EOSModel], str | None]
+    #: EOS outputs it is computed from
+    needs: tuple
+    #: what it needs, in words (for list-eos/info and errors)
+    needs_text: str
+    #: the Phantom routine it follows
+    phantom: str
+
+
+def _has_mu(model: EOSModel) -> bool:
+    return "mu" in model.yields or "mu" in model.param_names()
+
+
+def _entropy_unavailable(m: EOSModel) -> str | None:
+    if m.ieos in NO_ENTROPY:
+        return NO_ENTROPY[m.ieos]
+    if "temperature" not in m.yields or not _has_mu(m):
+        return "no temperature and mean molecular weight"
+    return None
+
+
+def _saha_unavailable(m: EOSModel) -> str | None:
+    if m.ieos == 20:
+        return None
+    if m.ieos in NO_SAHA:
+        return NO_SAHA[m.ieos]
+    if "temperature" not in m.yields:
+        return "no temperature"
+    return None
+
+
+def _only(ieos: frozenset | set, what: str) -> Callable[[EOSModel], str | None]:
+    return lambda m: None if m.ieos in ieos else what
+
+
+_FRACTION_PHANTOM = "ieos 20: ionization_mod::get_xion; other gas EOS: ionization_mod::ionisation_fraction (Saha)"
+
+DERIVED: dict[str, Derived] = {d.name: d for d in (
+    Derived("entropy", _entropy_unavailable, ("pressure",), "P and mu (T re-derived from P as Phantom does)",
+            "eos::entropy (ientropy 1; 2 for ieos 12 and 20)"),
+    Derived("x_H2", _only({20}, "only ieos 20's HORMONE fit has molecular hydrogen (get_xion)"), ("temperature",),
+            "T (and X, Z)", "ionization_mod::get_xion: 1 - xion(1)"),
+    Derived("x_HII", _saha_unavailable, ("temperature",), "T, X, Z", _FRACTION_PHANTOM),
+    Derived("x_HeII", _saha_unavailable, ("temperature",), "T, X, Z", _FRACTION_PHANTOM),
+    Derived("x_HeIII", _saha_unavailable, ("temperature",), "T, X, Z", _FRACTION_PHANTOM),
+    Derived("e_rec", _only({20}, "recombination energy is ieos 20's (get_erec_components)"), ("temperature",),
+            "T, X, Z, irecomb", "ionization_mod::get_erec_components, summed"),
+    Derived("kappa_bar", _only({24}, "opacities come from ieos 24's Lombardi table"), ("temperature",),
+            "the Lombardi table", "eos_stamatellos::getopac_opdep: kappaBar"),
+    Derived("kappa_part", _only({24}, "opacities come from ieos 24's Lombardi table"), ("temperature",),
+            "the Lombardi table", "eos_stamatellos::getopac_opdep: kappaPart"),
+    Derived("beta_rad", _only(BETA_RAD_EOS, "only EOS with radiation pressure (ieos 10, 12, 15, 20) have beta_rad"),
+            ("temperature", "pressure"), "T and P", "(a T^4/3)/P"),
+)}
+
+_FRACTIONS = ("x_H2", "x_HII", "x_HeII", "x_HeIII")
+
+
+def unavailable(name: str, model: EOSModel) -> str | None:
+    """None where ``model`` gives the derived quantity ``name``; else a one-line reason."""
+    why = DERIVED[name].unavailable(model)
+    if why is None:
+        return None
+    givers = [str(i) for i, m in _models().items() if DERIVED[name].unavailable(m) is None]
+    return (f"ieos={model.ieos} ({model.name}) cannot give {name}: {why} (needs {DERIVED[name].needs_text}; "
+            f"given by ieos {', '.join(givers)})")
+
+
+def provided(model: EOSModel) -> tuple:
+    """The derived quantities ``model`` gives, in table order."""
+    return tuple(n for n in DERIVED if DERIVED[n].unavailable(model) is None)
+
+
+def _models():
+    from ..registry import all_models
+
+    return all_models()
+
+
+def base_needs(names: tuple) -> set:
+    """EOS outputs the derived ``names`` are computed from."""
+    need: set = set()
+    for n in names:
+        need.update(DERIVED[n].needs)
+    if "entropy" in names:
+        need.add("mu")  # used when the model yields it (else the parameter)
+    return need
+
+
+def _per_particle(p, name: str, n: int):
+    return np.broadcast_to(np.asarray(p.values[name], dtype=float), (n,)) if name in p.values else None
+
+
+def composition(model: EOSModel, state: EOSState, p: Params, n: int) -> tuple[np.ndarray, np.ndarray, str | None]:
+    """(X, Y, warning or None) for the fractions: the EOS's own X, Z; else compute(composition={'X', 'Z'});
+    else Phantom's module defaults X_in = 0.74, Z_in = 0.02 (said in a warning)."""
+    X = _per_particle(p, "X", n)
+    Z = _per_particle(p, "Z", n)
+    note = None
+    if X is None or Z is None:
+        comp = state.extra.get("composition") or {}
+        if "X" in comp or "Z" in comp:
+            X = np.broadcast_to(np.asarray(comp.get("X", X_DEFAULT), dtype=float), (n,))
+            Z = np.broadcast_to(np.asarray(comp.get("Z", Z_DEFAULT), dtype=float), (n,))
+        else:
+            X = np.full(n, X_DEFAULT)
+            Z = np.full(n, Z_DEFAULT)
+            note = (f"ieos={model.ieos}: ionisation fractions with Phantom's default composition X = {X_DEFAULT}, "
+                    f"Z = {Z_DEFAULT} (eos.f90 X_in, Z_in); give composition={{'X': ..., 'Z': ...}} for the run's own")
+    return X, (1.0 - X) - Z, note
+
+
+def evaluate(names: tuple, model: EOSModel, state: EOSState, p: Params, out: dict, raw: dict,
+             rho: np.ndarray) -> tuple:
+    """{name: array} of the derived ``names`` (code units; fractions dimensionless; opacities cm^2/g), the
+    flags {reason: mask} they add and warnings, from the EOS outputs ``out`` (code units) and the model's
+    raw result."""
+    units = state.units
+    n = rho.shape[0]
+    res: dict = {}
+    flags: dict = {}
+    warns: list = []
+    rho_cgs = rho * units.unit_density
+    if "entropy" in names:
+        mu = out["mu"] if "mu" in model.yields else np.asarray(p.mu, dtype=float)
+        ient = 2 if model.ieos in IENTROPY_2 else 1
+        with np.errstate(all="ignore"):
+            s = _entropy.entropy(rho_cgs, out["pressure"] * units.unit_pressure, mu, ient)
+        res["entropy"] = s / units.unit_ergg
+    fr = [q for q in _FRACTIONS + ("e_rec",) if q in names]
+    if fr:
+        T = out["temperature"]
+        X, Y, note = composition(model, state, p, n)
+        if note and model.ieos != 20:
+            warns.append(note)
+        with np.errstate(all="ignore"):
+            if model.ieos == 20:
+                x = _xion.xion(rho_cgs, T, X, Y, int(p.irecomb), erec="e_rec" in names)
+                lq = x["logQ"]
+                bad = np.isfinite(lq) & ((lq <= _xion.LOGQ_VALID[0]) | (lq >= _xion.LOGQ_VALID[1]))
+                if bad.any():
+                    flags[FLAG_LOGQ] = bad
+                if "e_rec" in names:
+                    x["e_rec"] = x["e_rec"] / units.unit_ergg
+            else:
+                x = _saha.ionisation_fraction(rho_cgs, T, X, Y)
+                sing = np.isnan(x["x_HII"]) & np.isfinite(T) & np.isfinite(rho_cgs)
+                if sing.any():
+                    flags[FLAG_SAHA] = sing
+        for q in fr:
+            res[q] = x[q]
+    for q in ("kappa_bar", "kappa_part"):
+        if q in names:
+            if q not in raw:
+                raise UnsupportedEOSError(f"ieos={model.ieos} ({model.name}) did not produce {q}")
+            res[q] = np.asarray(raw[q], dtype=float)
+    if "beta_rad" in names:
+        res["beta_rad"] = _radiation.beta_rad(out["temperature"], out["pressure"] * units.unit_pressure)
+    return res, flags, warns
+
+
+#: irecomb's species energies, for docs
+EION = ion.EION0

@@ -1,0 +1,80 @@
+"""Oracles for the derived quantities (phantomeos_cli/eos/derived): Phantom's routines restated
+independently in numpy, whole arrays at a time.
+
+* :func:`entropy`: ``eos::entropy`` ientropy 1 and 2; ientropy 2 solves P = rho Rg T/mu + a T^4/3 by
+  bisection in log T to full precision (not Phantom's clamped Newton), so it agrees with the kernel to
+  the solver's tolerance, not bit for bit;
+* :func:`saha`: ``ionisation_fraction``'s 50 Newton steps with the Jacobian solved by
+  ``numpy.linalg.solve`` (not the cross-product inverse);
+* :func:`xion_erec`: get_xion and get_erec_components from the ieos 20 oracle's fit
+  (tests/oracles/gasradrec.py :func:`xion`), species stacked;
+* :func:`beta_rad`: (a T^4/3)/P.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from phantomeos_cli.constants import Rg, eV, kb_on_mh, kboltz, mass_electron_cgs, mass_proton_cgs, planckh, radconst
+
+from . import gasradrec as g20
+
+
+def temp_from_pres(P, rho, mu):
+    """T with rho Rg T/mu + a T^4/3 = P, by 200 bisections in ln T (to the last bit)."""
+    P, rho, mu = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (P, rho, mu)))
+    hi = np.minimum((3.0 * P / radconst) ** 0.25, P * mu / (rho * Rg)) * 1.0000001
+    lo = hi * 0.5  # the gas or radiation term alone bounds T within a factor 2^(1/4) from above
+    lo = lo * 0.5
+    for _ in range(200):
+        mid = np.sqrt(lo * hi)
+        f = rho * Rg * mid / mu + radconst * mid ** 4 / 3.0 - P
+        hi = np.where(f > 0, mid, hi)
+        lo = np.where(f > 0, lo, mid)
+    return np.sqrt(lo * hi)
+
+
+def entropy(rho, P, mu, ientropy):
+    rho, P, mu = (np.asarray(a, dtype=float) for a in (rho, P, mu))
+    if ientropy == 1:
+        T = P * mu / (rho * Rg)
+        return kb_on_mh / mu * np.log(T ** 1.5 / rho)
+    T = temp_from_pres(P, rho, mu)
+    return kb_on_mh / mu * np.log(T ** 1.5 / rho) + 4.0 * radconst * T ** 3 / (3.0 * rho)
+
+
+def saha(rho, T, X, Y):
+    """(x_HII, x_HeII, x_HeIII) as ionisation_fraction returns them (floored at 1e-99)."""
+    rho, T, X, Y = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (rho, T, X, Y)))
+    nh = X * rho / mass_proton_cgs
+    nhe = Y * rho / (4.0 * mass_proton_cgs)
+    n = nh + nhe
+    const = (np.sqrt(6.2831853072 * mass_electron_cgs * kboltz) / planckh) ** 3 / n
+    pre = const * T ** 1.5
+    A = pre * np.exp(-13.598 * eV / (kboltz * T))
+    B = 4.0 * pre * np.exp(-24.587 * eV / (kboltz * T))
+    C = pre * np.exp(-54.418 * eV / (kboltz * T))
+    x = np.stack([np.full_like(rho, 0.4), np.full_like(rho, 0.3), np.full_like(rho, 0.2)], axis=-1)
+    fh, fhe = nh / n, nhe / n
+    for _ in range(50):
+        a, b, c = x[..., 0], x[..., 1], x[..., 2]
+        s = a + b + 2 * c
+        F = np.stack([a * s - A * (fh - a), b * s - B * (fhe - b - c), c * s - C * b], axis=-1)
+        J = np.empty(rho.shape + (3, 3))
+        J[..., 0, :] = np.stack([2 * a + b + 2 * c + A, a, 2 * a], axis=-1)
+        J[..., 1, :] = np.stack([b, a + 2 * b + 2 * c + B, 2 * b + B], axis=-1)
+        J[..., 2, :] = np.stack([c, c - C, a + b + 4 * c], axis=-1)
+        x = x + np.linalg.solve(J, -F[..., None])[..., 0]
+    return (np.maximum(x[..., 0] * n / nh, 1e-99), np.maximum(x[..., 1] * n / nhe, 1e-99),
+            np.maximum(x[..., 2] * n / nhe, 1e-99))
+
+
+def xion_erec(rho, T, X, Y, eion):
+    """(x_H2, x_HII, x_HeII, x_HeIII, e_rec [erg/g]) from the ieos 20 oracle's fit."""
+    rho, T, X, Y = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (rho, T, X, Y)))
+    x = g20.xion(np.log10(rho), T, Y)
+    e = g20.species_energy(np.asarray(eion, dtype=float), X, Y)
+    return 1.0 - x[0], x[1], x[2] - x[3], x[3], g20.energy_terms(e, x)
+
+
+def beta_rad(T, P):
+    return radconst * np.asarray(T, dtype=float) ** 4 / 3.0 / np.asarray(P, dtype=float)

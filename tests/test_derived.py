@@ -1,0 +1,192 @@
+"""Derived quantities (phantomeos_cli/eos/derived): kernels against the numpy oracles on our own grids,
+hand-checkable limits, compute()'s wiring, and Phantom's own values (../shared/reference/derived)."""
+from __future__ import annotations
+
+import derived_reference as dref
+import numpy as np
+import pytest
+from oracles import derived as O
+
+import phantomeos_cli as pe
+from phantomeos_cli.constants import Rg, kb_on_mh, radconst
+from phantomeos_cli.eos.derived import entropy, radiation, saha, spec, xion
+from phantomeos_cli.eos.gasradrec.ionization import EION0, eion_for
+from phantomeos_cli.errors import UnsupportedEOSError
+from phantomeos_cli.units import Units
+
+RNG = np.random.default_rng(20)
+N = 3000
+RHO = 10 ** RNG.uniform(-16, 2, N)  # g/cm^3
+T = 10 ** RNG.uniform(1.5, 6.5, N)  # K: across H2 dissociation, H and He ionisation
+STAR = Units.from_dist_mass_G1(6.9595e10, 1.9891e33)
+
+
+def _p_gasrad(rho, T, mu):
+    return rho * Rg * T / mu + radconst * T ** 4 / 3.0
+
+
+# ---- kernels against the oracles ---------------------------------------------------------------------
+@pytest.mark.parametrize("ient", [1, 2])
+def test_entropy_kernel_matches_oracle(ient):
+    mu = RNG.uniform(0.5, 2.4, N)
+    P = _p_gasrad(RHO, T, mu)
+    s = entropy.entropy(RHO, P, mu, ient)
+    np.testing.assert_allclose(s, O.entropy(RHO, P, mu, ient), rtol=4e-15 if ient == 1 else 2e-14, atol=0)
+
+
+def test_entropy_gasrad_recovers_the_temperature():
+    # ientropy 2 solves P = rho Rg T/mu + a T^4/3 for T: s is then the closed form at the T that made P
+    mu = 0.6
+    P = _p_gasrad(RHO, T, mu)
+    s = entropy.entropy(RHO, P, mu, 2)
+    closed = kb_on_mh / mu * np.log(T ** 1.5 / RHO) + 4.0 * radconst * T ** 3 / (3.0 * RHO)
+    np.testing.assert_allclose(s, closed, rtol=1e-13)
+
+
+def test_entropy_gas_uses_rg_temperature_and_kb_on_mh_prefactor():
+    # Phantom's quirk: T = P mu/(rho Rg) inside, prefactor kB/m_H (not Rg)
+    rho, mu, Tg = np.array([1e-3]), 0.6, 1e4
+    P = rho * Rg * Tg / mu
+    s = entropy.entropy(rho, P, mu, 1)
+    assert s[0] == pytest.approx(kb_on_mh / mu * np.log(Tg ** 1.5 / 1e-3), rel=1e-14)
+    assert s[0] != pytest.approx(Rg / mu * np.log(Tg ** 1.5 / 1e-3), rel=1e-3)
+
+
+def test_saha_kernel_matches_oracle():
+    X = RNG.uniform(0.6, 0.8, N)
+    Y = (1.0 - X) - 0.02
+    o = saha.ionisation_fraction(RHO, T, X, Y)
+    ref = O.saha(RHO, T, X, Y)
+    for q, r in zip(("x_HII", "x_HeII", "x_HeIII"), ref):
+        err = np.abs(o[q] - r) / np.maximum(np.abs(r), 1e-12)
+        assert err.max() < 1e-12, q
+
+
+def test_saha_limits_and_floor():
+    o = saha.ionisation_fraction(np.array([1e-10, 1e-10]), np.array([1e3, 1e7]), 0.7, 0.28)
+    # cold: neutral up to the Newton steps' rounding residue (Phantom's too), never below Phantom's 1e-99 clip
+    assert o["x_HII"][0] < 1e-12 and o["x_HeIII"][0] < 1e-12
+    tiny = saha.ionisation_fraction(np.array([1e-2]), np.array([50.0]), 0.7, 0.28)
+    assert min(tiny["x_HII"][0], tiny["x_HeII"][0], tiny["x_HeIII"][0]) >= 1e-99
+    assert o["x_HII"][1] == pytest.approx(1.0, abs=1e-9) and o["x_HeIII"][1] == pytest.approx(1.0, abs=1e-9)
+    assert o["x_HI"][1] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_xion_kernel_matches_oracle_and_irecomb():
+    X = 0.7
+    Y = 0.28
+    for irec in range(4):
+        o = xion.xion(RHO, T, X, Y, irec)
+        ref = O.xion_erec(RHO, T, X, Y, eion_for(irec))
+        for q, r in zip(("x_H2", "x_HII", "x_HeII", "x_HeIII", "e_rec"), ref):
+            np.testing.assert_allclose(o[q], r, rtol=1e-14, atol=1e-300, err_msg=f"{q} irecomb {irec}")
+    assert np.all(xion.xion(RHO, T, X, Y, 3)["e_rec"] == 0.0)  # irecomb 3 zeroes every energy
+    full = xion.xion(np.array([1e-8]), np.array([1e8]), X, Y, 0)["e_rec"][0]
+    assert full == pytest.approx(0.5 * EION0[0] * X + EION0[1] * X + 0.25 * (EION0[2] + EION0[3]) * Y, rel=1e-12)
+
+
+def test_xion_h2_fit_switches_at_the_edge():
+    # arec1/brec1 switch at log10 rho = -9.4: x_H2 jumps at 1995 K (the README's numbers)
+    rho = np.array([10 ** -9.400001, 10 ** -9.399999])
+    o = xion.xion(rho, np.array([1995.0, 1995.0]), 0.7, 0.28, 0)
+    assert o["x_H2"][0] > 0.99 and 0.7 < o["x_H2"][1] < 0.85
+
+
+def test_beta_rad_matches_oracle_and_limits():
+    P = _p_gasrad(RHO, T, 0.6)
+    b = radiation.beta_rad(T, P)
+    np.testing.assert_allclose(b, O.beta_rad(T, P), rtol=4e-16 * 4)
+    assert np.all((b > 0) & (b < 1))
+
+
+# ---- compute(): wiring ---------------------------------------------------------------------------------
+def test_compute_returns_only_what_is_asked():
+    rho = np.array([1e-9, 1e-6]) / STAR.unit_density
+    u = np.array([1e12, 1e13]) / STAR.unit_ergg
+    r = pe.compute(12, rho, u=u, units=STAR, params={"mu": 0.6}, quantities=["entropy", "beta_rad"])
+    assert list(r) == ["entropy", "beta_rad"]
+    full = pe.compute(12, rho, u=u, units=STAR, params={"mu": 0.6})
+    P = full["pressure"] * STAR.unit_pressure
+    np.testing.assert_allclose(r["beta_rad"], radconst * full["temperature"] ** 4 / 3.0 / P, rtol=1e-15)
+    np.testing.assert_allclose(r["entropy"] * STAR.unit_ergg,
+                               O.entropy(rho * STAR.unit_density, P, 0.6, 2), rtol=1e-14)
+    assert r.unit_of("entropy") == "code units ((udist/utime)^2/K)"
+
+
+def test_compute_ieos20_fractions_and_erec():
+    rho = np.array([1e-12, 1e-9, 1e-6])
+    u = np.array([1e11, 1e12, 1e13])
+    r = pe.compute(20, rho, u=u, params={"X": 0.7, "Z": 0.02, "irecomb": 0},
+                   quantities=["temperature", "x_H2", "x_HII", "x_HeII", "x_HeIII", "e_rec"])
+    o = O.xion_erec(rho, r["temperature"], 0.7, 0.28, eion_for(0))
+    for q, ref in zip(("x_H2", "x_HII", "x_HeII", "x_HeIII", "e_rec"), o):
+        np.testing.assert_allclose(r[q], ref, rtol=1e-14, atol=1e-300)
+    assert r.flags.get(spec.FLAG_LOGQ, 0) == int(np.sum(~((np.log10(rho) - 2 * np.log10(r["temperature"]) + 12 > -6)
+                                                          & (np.log10(rho) - 2 * np.log10(r["temperature"]) + 12 < -3.5))))
+
+
+def test_compute_saha_composition_and_default_warning():
+    rho, u = np.array([1e-10]), np.array([1e12])
+    a = pe.compute(2, rho, u=u, params={"gamma": 5 / 3, "mu": 0.6}, quantities=["x_HII", "temperature"])
+    assert any("X = 0.74" in w for w in a.warnings)
+    b = pe.compute(2, rho, u=u, params={"gamma": 5 / 3, "mu": 0.6}, composition={"X": 0.7, "Z": 0.02},
+                   quantities=["x_HII", "temperature"])
+    assert not any("X = 0.74" in w for w in b.warnings)
+    ref = O.saha(rho, b["temperature"], 0.7, 0.28)[0]
+    np.testing.assert_allclose(b["x_HII"], ref, rtol=1e-12)
+    assert a["x_HII"][0] != b["x_HII"][0]
+
+
+def test_compute_ieos24_opacities_as_quantities(tmp_path):
+    from phantomeos_cli.testing.lombardi_tables import PowerLawGas, lombardi_grid, write_lombardi_table
+
+    gas = PowerLawGas()
+    grid = lombardi_grid(gas)
+    write_lombardi_table(tmp_path, grid)
+    i, j = np.meshgrid(np.arange(3, 20, 4), np.arange(2, 28, 5), indexing="ij")
+    rho, Tn, u = grid[i, j, 0].ravel(), grid[i, j, 1].ravel(), grid[i, j, 2].ravel()
+    r = pe.compute(24, rho, u=u, tables=str(tmp_path), quantities=["kappa_bar", "kappa_part"])
+    assert list(r) == ["kappa_bar", "kappa_part"] and "kappa_bar" not in r.extra
+    # at the table's nodes the lookup returns the table's own opacities
+    np.testing.assert_allclose(r["kappa_bar"], gas.kappa_bar(rho, Tn), rtol=1e-12)
+    np.testing.assert_allclose(r["kappa_part"], gas.kappa_part(rho, Tn), rtol=1e-12)
+    plain = pe.compute(24, rho, u=u, tables=str(tmp_path))  # not asked: still an extra output, as before
+    np.testing.assert_array_equal(plain.extra["kappa_bar"], r["kappa_bar"])
+    assert r.unit_of("kappa_bar") == "cm^2/g"
+
+
+@pytest.mark.parametrize("ieos, q, words", [(2, "x_H2", "ieos 20"), (1, "kappa_bar", "ieos 24"),
+                                            (2, "e_rec", "ieos 20"), (2, "beta_rad", "radiation"),
+                                            (16, "entropy", "nuclear"), (23, "x_HII", "Tillotson")])
+def test_quantity_the_eos_cannot_give_is_one_line(ieos, q, words):
+    with pytest.raises(UnsupportedEOSError) as e:
+        pe.compute(ieos, np.ones(2), u=np.ones(2), quantities=[q])
+    msg = str(e.value)
+    assert "\n" not in msg and q in msg and words in msg
+
+
+def test_aliases_and_units_table():
+    from phantomeos_cli.quantities import canonical_name
+
+    assert canonical_name("s") == "entropy" and canonical_name("erec") == "e_rec"
+    assert STAR.cgs_factor("specific_entropy") == STAR.unit_ergg
+
+
+# ---- Phantom's own values (../shared/reference/derived) ---------------------------------------------------
+needs_shared = pytest.mark.skipif(not dref.have(), reason="../shared/reference/derived not present")
+
+#: worst error allowed: kernel at Phantom's T (round-off), compute() through our EOS (its tolerance)
+TOL = {("entropy.csv", "kernel"): 4e-15, ("entropy.csv", "compute"): 1e-14,
+       ("saha.csv", "kernel"): 4e-15, ("saha.csv", "compute"): 1e-13,
+       ("ieos20_ionisation.csv", "kernel"): 4e-15, ("ieos20_ionisation.csv", "compute"): 1e-10}
+
+
+@needs_shared
+@pytest.mark.parametrize("name", list(dref.FILES))
+@pytest.mark.parametrize("mode", ["kernel", "compute"])
+def test_against_phantom(name, mode):
+    worst = dref.compare(name, mode)
+    assert set(worst) == set(dref.FILES[name])
+    for q, (err, rows) in worst.items():
+        assert rows > 100, q
+        assert err <= TOL[(name, mode)], f"{name} {mode} {q}: {err:.3g}"
