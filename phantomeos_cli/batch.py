@@ -197,8 +197,10 @@ def process_dump(task: Mapping) -> dict:
         attrs = {"provenance": json.dumps(prov)}
         s = recompute_to_file(pl.dump, out, fmt=opt.get("fmt", "h5"), system=opt.get("system", "code"),
                               chunk=int(opt.get("chunk") or 0) or None or _default_chunk(),
-                              threads=opt.get("threads"), stats=tuple(HISTORY_QUANTITIES) if opt.get("history", True)
-                              else ("temperature",), with_median=bool(opt.get("history", True)),
+                              threads=opt.get("threads"),
+                              stats=(tuple(HISTORY_QUANTITIES) + derived_history(pl.quantities)
+                                     if opt.get("history", True) else ("temperature",)),
+                              with_median=bool(opt.get("history", True)),
                               extra_attrs=attrs, plan_=pl,
                               summary_attrs=lambda s: {"history_row": json.dumps(history_row(s), sort_keys=True)})
         row = history_row(s)
@@ -300,7 +302,20 @@ def history_row(s: DumpSummary) -> dict:
         if short == "T":
             row["T_p16"] = _jsonable(st.quantile(0.16)) if st.n_finite else None
             row["T_p84"] = _jsonable(st.quantile(0.84)) if st.n_finite else None
+    for q in derived_history(tuple(s.stats)):  # derived quantities asked for (entropy, x_HII, ...)
+        d = s.stats[q].as_dict()
+        for k, key in (("min", "min"), ("median", "median"), ("max", "max"), ("mean_mw", "mean_mass_weighted")):
+            row[f"{q}_{k}"] = d[key]
+        row[f"{q}_n_nonfinite"] = s.stats[q].n_nonfinite
     return row
+
+
+def derived_history(quantities: tuple) -> tuple:
+    """The derived quantities among ``quantities``: the run history gets their min, median, max, mass-weighted
+    mean and non-finite count (columns ``<name>_min`` ...), after the fixed columns."""
+    from .quantities import DERIVED_OUTPUTS
+
+    return tuple(q for q in quantities if q in DERIVED_OUTPUTS)
 
 
 HISTORY_COLUMNS = (["dump", "time_code", "time", "time_unit", "udist", "umass", "utime", "ieos", "n"]
@@ -314,10 +329,12 @@ def write_history(path: Path, rows: Iterable[dict]) -> None:
 
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(HISTORY_COLUMNS)
+    rows = list(rows)
+    cols = list(HISTORY_COLUMNS) + list(dict.fromkeys(k for r in rows for k in r if k not in HISTORY_COLUMNS))
+    w.writerow(cols)
     for r in rows:
         w.writerow(["" if r.get(c) is None else (repr(float(r[c])) if isinstance(r[c], float) else r[c])
-                    for c in HISTORY_COLUMNS])
+                    for c in cols])
     write_file_atomically(path, buf.getvalue().encode(), [], option="the run folder")
 
 

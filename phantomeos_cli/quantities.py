@@ -27,7 +27,7 @@ QUANTITIES: dict[str, Quantity] = {q.name: q for q in (
     Quantity("gamma", "dimensionless", (), "adiabatic index", r"\gamma"),
     Quantity("mu", "dimensionless", (), "mean molecular weight", r"\mu"),
     # derived quantities (phantomeos_cli/eos/derived: which EOS give them, what they need)
-    Quantity("entropy", "specific_entropy", ("s",), "specific entropy (up to Phantom's additive constant)", "s"),
+    Quantity("entropy", "specific_entropy", ("s",), "specific entropy", "s"),
     Quantity("x_H2", "dimensionless", ("xH2",), "fraction of H in molecules", r"x_{\rm H_2}"),
     Quantity("x_HII", "dimensionless", ("xHII",), "fraction of H ionised", r"x_{\rm HII}"),
     Quantity("x_HeII", "dimensionless", ("xHeII",), "fraction of He singly ionised", r"x_{\rm HeII}"),

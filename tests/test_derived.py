@@ -190,3 +190,60 @@ def test_against_phantom(name, mode):
     for q, (err, rows) in worst.items():
         assert rows > 100, q
         assert err <= TOL[(name, mode)], f"{name} {mode} {q}: {err:.3g}"
+
+
+# ---- the pipeline: recompute -q, HDF5 units, run history, DataFrames, plots -------------------------------
+DATA = __import__("pathlib").Path(__file__).parent / "data" / "mpistar2_ieos2"
+
+
+@pytest.fixture(scope="module")
+def star_run(tmp_path_factory):
+    import shutil
+
+    d = tmp_path_factory.mktemp("star2")
+    for f in DATA.iterdir():
+        shutil.copy(f, d / f.name)
+    return d
+
+
+def test_recompute_q_entropy_writes_units_history_and_reads_only_what_it_needs(star_run):
+    import csv
+
+    import h5py
+    from click.testing import CliRunner
+
+    from phantomeos_cli.cli import cli
+    from phantomeos_cli.pipeline import plan, recompute_dump
+
+    out = star_run / "out"
+    res = CliRunner().invoke(cli, ["recompute", str(star_run / "star_00000"), str(star_run / "star_00002"),
+                                   "-q", "entropy,x_HII", "--units", "cgs", "-o", str(out) + "/"])
+    assert res.exit_code == 0, res.output
+    full = recompute_dump(star_run / "star_00000")  # P, T of the run's own EOS
+    with h5py.File(out / "star_00000.eos.h5") as f:
+        names = set(f) if "entropy" in f else set(next(iter(f.values())))
+        g = f if "entropy" in f else next(iter(f.values()))
+        assert {"entropy", "x_HII", "density"} <= names and "pressure" not in names and "temperature" not in names
+        assert g["entropy"].attrs["units"] == "erg/(g K)"
+        s = g["entropy"][()]
+    u = full.dump.units
+    mu = float(full.result.params.mu)
+    ref = O.entropy(full.density * u.unit_density, full.result["pressure"] * u.unit_pressure, mu, 1)
+    np.testing.assert_allclose(s, ref, rtol=1e-13)
+    with open(out / "phantom-eos-run.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 2 and float(rows[0]["entropy_max"]) == pytest.approx(ref.max() / u.unit_ergg, rel=1e-13)
+    assert float(rows[0]["entropy_min"]) == pytest.approx(ref.min() / u.unit_ergg, rel=1e-13)
+    pl = plan(star_run / "star_00000", quantities=["entropy"])
+    assert "u" in pl.columns and "x" not in pl.columns  # entropy of ieos 2 needs rho, u only
+
+
+def test_frame_and_plot_of_derived(star_run, tmp_path):
+    from phantomeos_cli.analysis.plots import plot
+    from phantomeos_cli.pipeline import recompute_dump
+
+    dr = recompute_dump(star_run / "star_00000", quantities=["entropy", "temperature"])
+    df = dr.to_frame()
+    assert "entropy" in df.columns and "T" in df.columns and len(df) == dr.result["entropy"].size
+    png, info = plot(star_run / "star_00000", tmp_path / "s.png", kind="hist", quantity="s")
+    assert png.is_file() and png.stat().st_size > 1000

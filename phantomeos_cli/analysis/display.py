@@ -32,12 +32,17 @@ _QUANTITY_UNITS = {
     "velocity": ("cm/s", "km/s", r"km s$^{-1}$"),
     "temperature": ("K", "K", "K"),
     "dimensionless": ("dimensionless", "dimensionless", ""),
+    "specific_energy": ("erg/g", "erg/g", r"erg g$^{-1}$"),
+    "specific_entropy": ("erg/(g*K)", "erg/(g*K)", r"erg g$^{-1}$ K$^{-1}$"),
+    "opacity": ("cm**2/g", "cm**2/g", r"cm$^2$ g$^{-1}$"),
 }
 _CGS_LABELS = {"density": r"g cm$^{-3}$", "pressure": r"dyn cm$^{-2}$", "velocity": r"cm s$^{-1}$",
-               "temperature": "K", "dimensionless": "", "length": "cm", "time": "s"}
+               "temperature": "K", "dimensionless": "", "length": "cm", "time": "s",
+               "specific_energy": r"erg g$^{-1}$", "specific_entropy": r"erg g$^{-1}$ K$^{-1}$"}
 _CODE_LABELS = {"density": r"code units, $u_m/u_d^3$", "pressure": r"code units, $u_m/(u_d\,u_t^2)$",
                 "velocity": r"code units, $u_d/u_t$", "temperature": "K", "dimensionless": "",
-                "length": "code units", "time": "code units"}
+                "length": "code units", "time": "code units", "specific_energy": r"code units, $u_d^2/u_t^2$",
+                "specific_entropy": r"code units, $u_d^2/(u_t^2\,$K$)$"}
 
 
 @dataclass(frozen=True)
@@ -114,7 +119,7 @@ _TIMES = (("yr", "yr", 365.25 * 86400.0, 0.01 * 365.25 * 86400.0), ("day", "d", 
 def quantity_unit(dimension: str, units, system: str = "physical") -> ShownUnit:
     """The unit a quantity of ``dimension`` (units.py's names) is shown in."""
     system = effective_system(units, system)
-    if dimension in ("temperature", "dimensionless"):
+    if dimension in ("temperature", "dimensionless", "opacity"):  # opacities are held in cm^2/g
         lab = _QUANTITY_UNITS[dimension][2]
         return ShownUnit(lab, 1.0, lab or "dimensionless")
     if system == "code":

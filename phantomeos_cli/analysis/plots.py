@@ -42,6 +42,16 @@ PLOT_QUANTITIES = {
     "density": ("density", r"\rho", "gas density"),
 }
 _ALIASES = {"T": "temperature", "P": "pressure", "cs": "sound_speed", "rho": "density", "spsound": "sound_speed"}
+
+
+def _derived_plot_quantities() -> dict:
+    """The derived quantities (entropy, ionisation fractions, ...) from the quantity table."""
+    from ..quantities import DERIVED_OUTPUTS, QUANTITIES
+
+    return {q: (QUANTITIES[q].dimension, QUANTITIES[q].symbol, QUANTITIES[q].label) for q in DERIVED_OUTPUTS}
+
+
+PLOT_QUANTITIES.update(_derived_plot_quantities())
 #: relative spread (max - min)/max|v| under which a quantity counts as constant
 CONSTANT_RTOL = 1e-6
 DEFAULT_SIZE = (800, 550)  # pixels
@@ -49,7 +59,9 @@ DEFAULT_DPI = 100
 
 
 def canonical_quantity(quantity: str) -> str:
-    q = _ALIASES.get(quantity, quantity)
+    from ..quantities import canonical_name
+
+    q = _ALIASES.get(quantity, canonical_name(quantity) or quantity)
     if q not in PLOT_QUANTITIES:
         raise ParameterError(f"cannot plot {quantity!r}; choose one of {', '.join(PLOT_QUANTITIES)}")
     return q
@@ -135,7 +147,12 @@ def gather(dump, quantity: str = "temperature", *, infile=None, overrides=None, 
     if window is not None:
         select = window_selection(window, select)
     pl = _plan(dump, None, infile, overrides, tables, select)
-    missing = [x for x in wanted if x not in pl.model.yields]
+    from ..eos.derived.spec import DERIVED, unavailable
+
+    for x in wanted:
+        if x in DERIVED and unavailable(x, pl.model):
+            raise UnsupportedEOSError(f"{pl.dump.path.name}: {unavailable(x, pl.model)}")
+    missing = [x for x in wanted if x not in pl.model.yields and x not in DERIVED]
     if missing:
         yields = ", ".join(sorted(set(pl.model.yields) & set(PLOT_QUANTITIES)) + ["density"])
         raise UnsupportedEOSError(f"ieos={pl.ieos} ({pl.model.name}) gives no {missing[0]} for {pl.dump.path.name}; "

@@ -5,9 +5,10 @@ import re
 
 import click
 
+from ..quantities import DERIVED_OUTPUTS
 from .options import expand_dumps, library_errors, parameter_options, selection_options, selection_text
 
-PLOT_QUANTITY_CHOICES = ("temperature", "pressure", "sound_speed", "density")
+PLOT_QUANTITY_CHOICES = ("temperature", "pressure", "sound_speed", "density") + DERIVED_OUTPUTS
 KIND_CHOICES = ("profile", "hist", "phase", "map", "history")
 
 
