@@ -195,6 +195,35 @@ def dumps_tables(folders, root_names: dict) -> tuple[list[str], list[str]]:
     return t2, t3
 
 
+def derived_table(shared: Path) -> list[str]:
+    """Section 4: the derived quantities against Phantom's own routines (tests/derived_reference.py)."""
+    import derived_reference as dref
+    from test_derived import TOL
+
+    dref.DERIVED = shared / "reference" / "derived"
+    dref.load.cache_clear()
+    if not dref.have():
+        return [f"`{dref.DERIVED}` absent: no derived quantity was compared."]
+    lines = ["| file | Phantom routine | quantity | rows | worst, our kernel at Phantom's T | held to | "
+             "worst, compute() from rho, u | held to |", "|---|---|---|---|---|---|---|---|"]
+    routine = {"entropy.csv": "eos::entropy (ientropy 1: ieos 2; 2: ieos 12)",
+               "saha.csv": "ionisation_fraction (T of ieos 2 and 12)",
+               "ieos20_ionisation.csv": "get_xion, get_erec_components (ieos 20, irecomb 0-3)"}
+    for name, qs in dref.FILES.items():
+        k = dref.compare(name, "kernel")
+        c = dref.compare(name, "compute")
+        for q in qs:
+            lines.append(f"| `{name}` | {routine[name]} | `{q}` | {k[q][1]} | {_fmt(k[q][0])} | "
+                         f"{TOL[(name, 'kernel')]:.0e} | {_fmt(c[q][0])} | {TOL[(name, 'compute')]:.0e} |")
+    lines += ["", f"Relative error |ours - Phantom| / max(|Phantom|, floor), floor {dref.FRACTION_FLOOR:g} for "
+              "fractions (Phantom's far tails are rounding residue) and 1e-12 of the full-recombination energy "
+              "for e_rec; rows with `expectation = match` only (the skipped ones sit exactly on the H2 fit's "
+              "switch at log10 rho = -9.4, where one ulp of log10 decides the branch). \"kernel\": our routine "
+              "at Phantom's own T and P (the routine alone). \"compute()\": our EOS's T or P feeds it, so the "
+              "EOS's solver tolerance enters (ieos 20: 1e-10 in T)."]
+    return lines
+
+
 def make_page(shared: Path) -> str:
     import phantomeos_cli
     from phantomeos_cli.analysis.stored import STORED_RTOL
@@ -233,6 +262,10 @@ def make_page(shared: Path) -> str:
               f"recomputation from the dump: these are not a validation (Phantom stored them from its float64 "
               f"h and, after the first step, mid-step), see [the output file](output.md#stored-columns). "
               f"`STORED_RTOL` = {STORED_RTOL:g}.", ""] + t3
+    lines += ["", "## 4. Derived quantities", "",
+              "`shared/reference/derived`: Phantom's own entropy, Saha ionisation fractions, ieos 20's "
+              "ionisation fractions and recombination energy (see that folder's README), against "
+              "`phantomeos_cli.eos.derived`.", ""] + derived_table(shared)
     return "\n".join(lines) + "\n"
 
 
