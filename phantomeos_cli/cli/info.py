@@ -73,6 +73,10 @@ def info(dump, infile, set_, tables, strict):
                    f"checkout / data/eos); set with --tables DIR or $PHANTOM_EOS_TABLES")
     echo(f"needs:     {', '.join(sorted(model.needs))}" + (f"; still missing: {', '.join(missing)}" if missing else ""))
     echo(f"yields:    {', '.join(sorted(model.yields))}")
+    from ..eos.derived.spec import provided
+
+    if provided(model):
+        echo(f"derived:   {', '.join(provided(model))} (ask with -q)")
     start = temperature_start(model, d.has("temperature"))
     if start is not None:
         echo(f"T start:   {start}")

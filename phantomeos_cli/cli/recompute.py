@@ -23,7 +23,9 @@ from .options import (
               help="Output file (one dump), or folder (several dumps, or a path ending in /; created if "
                    "needed). Default: DUMP.eos.h5 beside each dump.")
 @click.option("-q", "--quantities", default=None, metavar="LIST",
-              help="Comma-separated subset of: " + ", ".join(QUANTITY_CHOICES) + " (default: all the EOS yields).")
+              help="Comma-separated subset of: " + ", ".join(QUANTITY_CHOICES) + " (default: all the EOS yields; "
+              "the derived quantities entropy ... beta_rad only when asked, where the EOS gives them: "
+              "see list-eos).")
 @click.option("--units", "units_system", type=click.Choice(["code", "cgs"]), default="code", show_default=True,
               help="Units of the written columns (temperature is always K).")
 @click.option("--format", "fmt", type=click.Choice(["h5", "phantom"]), default="h5", show_default=True,
