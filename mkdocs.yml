@@ -26,6 +26,7 @@ nav:
   - A whole run: batch.md
   - Checking a run: check.md
   - Plots: plots.md
+  - Derived quantities: derived.md
   - Equations of state:
       - Every ieos: eos_reference.md
   - Validation: validation.md

@@ -247,3 +247,9 @@ def test_frame_and_plot_of_derived(star_run, tmp_path):
     assert "entropy" in df.columns and "T" in df.columns and len(df) == dr.result["entropy"].size
     png, info = plot(star_run / "star_00000", tmp_path / "s.png", kind="hist", quantity="s")
     assert png.is_file() and png.stat().st_size > 1000
+
+
+def test_docs_table_is_the_registry_s():
+    page = (__import__("pathlib").Path(__file__).parents[1] / "docs" / "derived.md").read_text()
+    for row in spec.markdown_table():
+        assert row in page, f"docs/derived.md is stale (paste spec.markdown_table()): {row}"

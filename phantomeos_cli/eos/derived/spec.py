@@ -19,7 +19,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...errors import UnsupportedEOSError
-from ..gasradrec import ionization as ion
 from ..registry import EOSModel, EOSState
 from . import entropy as _entropy
 from . import radiation as _radiation
@@ -152,6 +151,9 @@ def composition(model: EOSModel, state: EOSState, p: Params, n: int) -> tuple[np
     else Phantom's module defaults X_in = 0.74, Z_in = 0.02 (said in a warning)."""
     X = _per_particle(p, "X", n)
     Z = _per_particle(p, "Z", n)
+    if X is None and "xh" in p.values and "xhe" in p.values:  # Helmholtz (ieos 15): H and He mass fractions
+        X = _per_particle(p, "xh", n)
+        Z = (1.0 - X) - _per_particle(p, "xhe", n)
     note = None
     if X is None or Z is None:
         comp = state.extra.get("composition") or {}
@@ -215,5 +217,16 @@ def evaluate(names: tuple, model: EOSModel, state: EOSState, p: Params, out: dic
     return res, flags, warns
 
 
-#: irecomb's species energies, for docs
-EION = ion.EION0
+def markdown_table() -> list[str]:
+    """The docs' table of derived quantities (docs/derived.md holds it; tests/test_derived.py checks it)."""
+    from ...quantities import QUANTITIES
+    from ...units import CGS_UNIT_NAMES, CODE_UNIT_TEXT
+
+    rows = ["| name | meaning | units | as Phantom's | ieos | needs |", "|---|---|---|---|---|---|"]
+    for n, d in DERIVED.items():
+        q = QUANTITIES[n]
+        ie = ", ".join(str(i) for i, m in _models().items() if d.unavailable(m) is None)
+        unit = ("dimensionless" if q.dimension == "dimensionless" else "cm^2/g" if q.dimension == "opacity"
+                else f"{CODE_UNIT_TEXT[q.dimension]}; {CGS_UNIT_NAMES[q.dimension]} in cgs")
+        rows.append(f"| `{n}` | {q.label} | {unit} | {d.phantom} | {ie} | {d.needs_text} |")
+    return rows
