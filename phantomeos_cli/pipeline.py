@@ -341,6 +341,7 @@ class Plan:
     strict: bool = False
     selection: object = None  # a phantomeos_cli.selection.Selection, or None: every gas particle
     sinks_all: np.ndarray | None = None  # sinks for the selection's r_sinkN
+    kinematics: object = None  # eos.derived.kinematics.Context when mach, h_over_r or toomre_q is asked
 
     @property
     def temperature_start(self) -> str | None:
@@ -377,6 +378,8 @@ class Plan:
         if self.use_temperature:
             cols.append("temperature")
         cols += self.dust_columns + self.stored_columns
+        if self.kinematics is not None:
+            cols += ["x", "y", "z", "vx", "vy", "vz"]
         return list(dict.fromkeys(cols))
 
     def read(self, start: int, stop: int, have: dict | None = None) -> Chunk:
@@ -438,6 +441,10 @@ class Plan:
             state.temperature = col("temperature")
         if self.tables is not None:
             state.extra["tables"] = self.tables
+        if self.kinematics is not None:  # mach, h_over_r, toomre_q (eos/derived/kinematics.py)
+            state.extra["kinematics"] = self.kinematics
+            state.extra["kinematics_xyz"] = np.column_stack([col(k) for k in "xyz"])
+            state.extra["kinematics_v"] = np.column_stack([col(k) for k in ("vx", "vy", "vz")])
         try:
             with run_directories([self.dump.path.parent]):
                 res = evaluate(self.model, state, self.params, self.quantities)
@@ -621,6 +628,15 @@ def plan(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
               strict=strict, selection=selection)
     if selection is not None and selection.sinks_needed():
         pl.sinks_all = dump.sink_array()
+    from .eos.derived import kinematics
+
+    if set(quantities) & set(kinematics.KINEMATIC):
+        missing = [k for k in ("x", "y", "z", *kinematics.VELOCITY_COLUMNS) if k not in dump.source.dtypes]
+        if missing:
+            raise DumpReadError(f"{dump.path}: the dump has no {', '.join(missing)} column(s); "
+                                f"{', '.join(q for q in quantities if q in kinematics.KINEMATIC)} need(s) velocities "
+                                f"and positions (a small dump has no velocities: use a full dump)")
+        pl.kinematics = kinematics.prepare(pl, DEFAULT_CHUNK)
     return pl
 
 

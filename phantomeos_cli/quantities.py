@@ -37,13 +37,17 @@ QUANTITIES: dict[str, Quantity] = {q.name: q for q in (
     Quantity("kappa_part", "opacity", ("kappaPart",), "mean opacity (Lombardi table's kappa_part)",
              r"\kappa_{\rm part}"),
     Quantity("beta_rad", "dimensionless", ("beta",), "radiation pressure / total pressure", r"\beta_{\rm rad}"),
+    Quantity("mach", "dimensionless", ("Mach",), "Mach number |v - v_ref|/c_s", r"\mathcal{M}"),
+    Quantity("h_over_r", "dimensionless", ("H/R", "hr"), "disc aspect ratio c_s/(Omega R)", "H/R"),
+    Quantity("toomre_q", "dimensionless", ("Q",), "Toomre Q = c_s kappa/(pi G Sigma)", "Q"),
 )}
 
 #: what an EOS model may yield (compute()'s outputs), in output order
 EOS_OUTPUTS = ("pressure", "sound_speed", "temperature", "gamma", "mu")
 
 #: quantities derived from an EOS's outputs (phantomeos_cli.eos.derived.spec says which EOS give them)
-DERIVED_OUTPUTS = ("entropy", "x_H2", "x_HII", "x_HeII", "x_HeIII", "e_rec", "kappa_bar", "kappa_part", "beta_rad")
+DERIVED_OUTPUTS = ("entropy", "x_H2", "x_HII", "x_HeII", "x_HeIII", "e_rec", "kappa_bar", "kappa_part", "beta_rad",
+                   "mach", "h_over_r", "toomre_q")
 
 #: output name -> physical dimension (EOS outputs, then derived quantities)
 QUANTITY_DIMENSIONS = {q: QUANTITIES[q].dimension for q in EOS_OUTPUTS + DERIVED_OUTPUTS}

@@ -253,3 +253,65 @@ def test_docs_table_is_the_registry_s():
     page = (__import__("pathlib").Path(__file__).parents[1] / "docs" / "derived.md").read_text()
     for row in spec.markdown_table():
         assert row in page, f"docs/derived.md is stale (paste spec.markdown_table()): {row}"
+
+
+# ---- mach, h_over_r, toomre_q (from a dump) -------------------------------------------------------------
+DISC = __import__("pathlib").Path(__file__).parent / "data" / "mpidisc_ieos3" / "disc_00000"
+
+
+@pytest.fixture(scope="module")
+def disc_result():
+    from phantomeos_cli.pipeline import recompute_dump
+
+    dr = recompute_dump(DISC, quantities=["mach", "h_over_r", "toomre_q", "sound_speed"])
+    c = next(dr.dump.chunks(["x", "y", "z", "vx", "vy", "vz"], dr.dump.n_rows)).columns
+    rows = np.flatnonzero(np.isin(np.arange(dr.dump.n_rows) + 1, dr.index)) if hasattr(dr, "index") else None
+    xyz = np.column_stack([np.asarray(c[k], float)[rows] for k in "xyz"])
+    v = np.column_stack([np.asarray(c[k], float)[rows] for k in ("vx", "vy", "vz")])
+    return dr, xyz, v
+
+
+def test_kinematics_match_the_oracle(disc_result):
+    dr, xyz, v = disc_result
+    r = dr.result
+    m = np.full(xyz.shape[0], dr.dump.massoftype()[0])
+    nb = int(min(64, max(8, int(np.sqrt(xyz.shape[0]) / 2))))
+    mach, hr, q = O.kinematics(xyz, v, m, r["sound_speed"], (0.0, 0.0, 0.0), disc=True, n_annuli=nb)
+    for ours, ref in ((r["mach"], mach), (r["h_over_r"], hr), (r["toomre_q"], q)):
+        np.testing.assert_array_equal(np.isnan(ours), np.isnan(ref))
+        np.testing.assert_allclose(ours, ref, rtol=1e-10, equal_nan=True)
+    assert any("local circular velocity" in w for w in r.warnings)
+
+
+def test_h_over_r_is_the_setup_s(disc_result):
+    # disc.setup: H_R = 0.05 at R_ref = 10 with qindex 0.5 (cs ~ R^-1/2, so H/R is the same at every R), where the
+    # cs_min floor does not act (R < 10 here)
+    dr, xyz, _ = disc_result
+    R = np.hypot(xyz[:, 0], xyz[:, 1])
+    sel = (R > 3) & (R < 9)
+    assert np.nanmedian(dr.result["h_over_r"][sel]) == pytest.approx(0.05, rel=0.02)
+    assert np.nanmedian(dr.result["mach"][sel]) < 1.0  # against the local rotation, not the orbital speed
+
+
+def test_toomre_q_against_the_setup_surface_density(disc_result):
+    # Sigma = disc_m (2 - p) / (2 pi (R_out^(2-p) - R_in^(2-p))) R^-p (1 - sqrt(R_in/R)) with p = 1 (setup default),
+    # Keplerian kappa = Omega = R^-1.5 (G = M = 1): Q = cs Omega/(pi Sigma); annuli smear it by a few per cent
+    dr, xyz, _ = disc_result
+    R = np.hypot(xyz[:, 0], xyz[:, 1])
+    sel = (R > 4) & (R < 9)
+    cs = dr.result["sound_speed"][sel]
+    Rs = R[sel]
+    grid = np.linspace(1, 30, 200001)
+    f = grid ** -1 * (1 - np.sqrt(1 / grid)) * grid
+    norm = 0.05 / (2 * np.pi * np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(grid)))  # disc_m = int Sigma 2 pi R dR
+    sigma = norm * Rs ** -1 * (1 - np.sqrt(1 / Rs))
+    q_ref = cs * Rs ** -1.5 / (np.pi * sigma)
+    assert np.nanmedian(dr.result["toomre_q"][sel] / q_ref) == pytest.approx(1.0, rel=0.1)
+
+
+def test_kinematics_need_a_dump_and_velocities():
+    from phantomeos_cli.errors import MissingInputError
+
+    with pytest.raises(MissingInputError) as e:
+        pe.compute(2, np.ones(3), u=np.ones(3), params={"gamma": 5 / 3}, quantities=["mach"])
+    assert "from a dump" in str(e.value) and "\n" not in str(e.value)

@@ -78,3 +78,36 @@ def xion_erec(rho, T, X, Y, eion):
 
 def beta_rad(T, P):
     return radconst * np.asarray(T, dtype=float) ** 4 / 3.0 / np.asarray(P, dtype=float)
+
+
+def kinematics(xyz, v, m, cs, centre, disc, n_annuli=64, min_count=8, G=1.0):
+    """(mach, h_over_r, toomre_q) per particle: annuli in ln R (numpy.histogram) about ``centre``, velocities
+    relative to the mass-weighted mean velocity; Omega = <v_phi>/<R>, Sigma = M/area, kappa^2 from
+    d(R^2 Omega)/dR (numpy.gradient), as phantomeos_cli/eos/derived/kinematics.py states them."""
+    d = np.asarray(xyz, float) - np.asarray(centre, float)
+    vcom = (v * m[:, None]).sum(axis=0) / m.sum()
+    u = v - vcom
+    R = np.hypot(d[:, 0], d[:, 1])
+    lnR = np.log(R)
+    lo, hi = lnR.min(), lnR.max()
+    dl = (hi - lo) / n_annuli * (1.0 + 1e-12)
+    edges = lo + dl * np.arange(n_annuli + 1)
+    b = np.clip(((lnR - lo) / dl).astype(int), 0, n_annuli - 1)
+    vphi = (d[:, 0] * u[:, 1] - d[:, 1] * u[:, 0]) / R
+    M = np.bincount(b, m, n_annuli)
+    cnt = np.bincount(b, None, n_annuli)
+    Rb = np.bincount(b, m * R, n_annuli) / M
+    om = np.bincount(b, m * vphi, n_annuli) / M / Rb
+    ok = cnt >= min_count
+    om[~ok] = np.nan
+    sig = np.where(ok, M / (np.pi * (np.exp(2 * edges[1:]) - np.exp(2 * edges[:-1]))), np.nan)
+    kap = np.full(n_annuli, np.nan)
+    g = np.flatnonzero(ok)
+    k2 = 2 * om[g] / Rb[g] * np.gradient(Rb[g] ** 2 * om[g], Rb[g])
+    kap[g] = np.sqrt(np.where(k2 >= 0, k2, np.nan))
+    if disc:
+        vc = np.stack([-om[b] * d[:, 1], om[b] * d[:, 0], np.zeros_like(R)], axis=1)
+        mach = np.linalg.norm(u - vc, axis=1) / cs
+    else:
+        mach = np.linalg.norm(u, axis=1) / cs
+    return mach, cs / (om[b] * R), cs * kap[b] / (np.pi * G * sig[b])

@@ -18,9 +18,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ...errors import UnsupportedEOSError
+from ...errors import MissingInputError, UnsupportedEOSError
 from ..registry import EOSModel, EOSState
 from . import entropy as _entropy
+from . import kinematics as _kinematics
 from . import radiation as _radiation
 from . import saha as _saha
 from . import xion as _xion
@@ -46,6 +47,7 @@ BETA_RAD_EOS = frozenset({10, 12, 15, 20})
 
 FLAG_LOGQ = ("logQ outside get_xion's tuned range -6 < logQ < -3.5 (logQ = max(-14, log10 rho) - 2 log10 T + 12): "
              "Phantom's fit evaluated as it is, values kept")
+FLAG_ANNULUS = ("{q}: the particle's annulus holds fewer than 8 particles, or kappa^2 < 0 there (or R = 0); NaN")
 FLAG_SAHA = "ionisation_fraction: singular Jacobian (Phantom stops: 'Error inverting matrix'); NaN"
 
 
@@ -84,6 +86,10 @@ def _saha_unavailable(m: EOSModel) -> str | None:
     return None
 
 
+def _has_cs(m: EOSModel) -> str | None:
+    return None if "sound_speed" in m.yields else "no sound speed"
+
+
 def _only(ieos: frozenset | set, what: str) -> Callable[[EOSModel], str | None]:
     return lambda m: None if m.ieos in ieos else what
 
@@ -104,6 +110,10 @@ DERIVED: dict[str, Derived] = {d.name: d for d in (
             "the Lombardi table", "eos_stamatellos::getopac_opdep: kappaBar"),
     Derived("kappa_part", _only({24}, "opacities come from ieos 24's Lombardi table"), ("temperature",),
             "the Lombardi table", "eos_stamatellos::getopac_opdep: kappaPart"),
+    *(Derived(k, _has_cs, ("sound_speed",), "velocities and positions (from a dump: recompute, plot)", w)
+      for k, w in (("mach", "|v - v_ref|/cs; v_ref the local circular velocity (disc) or the centre of mass"),
+                   ("h_over_r", "cs/(Omega R), Omega from the particles in annuli (analysis_disc_stresses)"),
+                   ("toomre_q", "cs kappa/(pi G Sigma), Sigma, kappa from annuli (analysis_disc_stresses)"))),
     Derived("beta_rad", _only(BETA_RAD_EOS, "only EOS with radiation pressure (ieos 10, 12, 15, 20) have beta_rad"),
             ("temperature", "pressure"), "T and P", "(a T^4/3)/P"),
 )}
@@ -212,6 +222,21 @@ def evaluate(names: tuple, model: EOSModel, state: EOSState, p: Params, out: dic
             if q not in raw:
                 raise UnsupportedEOSError(f"ieos={model.ieos} ({model.name}) did not produce {q}")
             res[q] = np.asarray(raw[q], dtype=float)
+    kin = [q for q in _kinematics.KINEMATIC if q in names]
+    if kin:
+        ctx = state.extra.get("kinematics")
+        if ctx is None:
+            raise MissingInputError(f"{', '.join(kin)} need velocities and the whole disc (annuli of particles): "
+                                    f"ask for them from a dump (phantom-eos recompute/plot, recompute_dump), "
+                                    f"not compute()")
+        res.update(_kinematics.evaluate(tuple(kin), ctx, state.extra["kinematics_xyz"],
+                                        state.extra["kinematics_v"], out["sound_speed"]))
+        if "mach" in kin:
+            warns.append(ctx.v_ref_text)
+        for q in kin:
+            bad = ~np.isfinite(res[q]) & np.isfinite(out["sound_speed"])
+            if bad.any():
+                flags[FLAG_ANNULUS.format(q=q)] = bad
     if "beta_rad" in names:
         res["beta_rad"] = _radiation.beta_rad(out["temperature"], out["pressure"] * units.unit_pressure)
     return res, flags, warns
