@@ -42,6 +42,7 @@ BENCHMARKS: dict[str, tuple[str, list[str], bool, bool]] = {
     "bench_helmholtz": ("bench_helmholtz.py", ["--no-plot"], False, False),
     "bench_mesa": ("bench_mesa.py", [], False, False),
     "bench_tabulated_small": ("bench_tabulated_small.py", [], False, False),
+    "bench_derived": ("bench_derived.py", ["--n", "1000000", "10000000", "--markdown"], True, False),
 }
 
 
