@@ -6,7 +6,8 @@ n_He = Y rho/(4 m_p), n = n_H + n_He; const = (sqrt(2pi m_e k_B)/h)^3/n with phy
 (6.2831853072); A, B, C the Saha factors of H (13.598 eV), He (24.587 eV, statistical weight 4),
 He+ (54.418 eV); unknowns the ion number fractions per particle (start 0.4, 0.3, 0.2); exactly 50
 Newton steps with no convergence test, the 3x3 Jacobian inverted by cross products (vectorutils'
-matrixinvert3D).  Outputs x_HII = max(xh1 n/n_H, 1e-99), x_HeII and x_HeIII likewise over n_He (the
+matrixinvert3D); once a step leaves all three unchanged the rest would too, so the loop stops there (the
+same numbers, fewer steps).  Outputs x_HII = max(xh1 n/n_H, 1e-99), x_HeII and x_HeIII likewise over n_He (the
 1e-99 floor is Phantom's), and the neutral fractions x_HI, x_HeI (unfloored).  A singular Jacobian
 (|det| <= tiny) is fatal in Phantom: NaN here, counted by the caller.
 """
@@ -76,9 +77,12 @@ def _point(dens, temp, X, Y):
         w3 = m11 * m22 - m12 * m21
         i13, i23, i33 = w1 * ddet, w2 * ddet, w3 * ddet
         v1, v2, v3 = -f, -g, -h
-        a = a + (i11 * v1 + i12 * v2 + i13 * v3)
-        b = b + (i21 * v1 + i22 * v2 + i23 * v3)
-        c = c + (i31 * v1 + i32 * v2 + i33 * v3)
+        an = a + (i11 * v1 + i12 * v2 + i13 * v3)
+        bn = b + (i21 * v1 + i22 * v2 + i23 * v3)
+        cn = c + (i31 * v1 + i32 * v2 + i33 * v3)
+        if an == a and bn == b and cn == c:
+            break  # a fixed point: Phantom's remaining steps would repeat this one exactly
+        a, b, c = an, bn, cn
     xh1 = max(a * n / nh, FLOOR)
     xhe1 = max(b * n / nhe, FLOOR)
     xhe2 = max(c * n / nhe, FLOOR)
