@@ -315,3 +315,48 @@ def test_kinematics_need_a_dump_and_velocities():
     with pytest.raises(MissingInputError) as e:
         pe.compute(2, np.ones(3), u=np.ones(3), params={"gamma": 5 / 3}, quantities=["mach"])
     assert "from a dump" in str(e.value) and "\n" not in str(e.value)
+
+
+# ---- Phantom-made values shipped with the project (tests/data/derived_phantom, see its README) ---------
+PHANTOM_MADE = __import__("pathlib").Path(__file__).parent / "data" / "derived_phantom"
+
+
+def _csv(name):
+    import csv
+
+    with open(PHANTOM_MADE / name, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def test_saha_other_compositions_against_phantom():
+    d = _csv("saha.csv")
+    o = saha.ionisation_fraction(d["rho_cgs"], d["T"], d["X"], d["Y"])
+    for q, col in (("x_HII", "xh1"), ("x_HeII", "xhe1"), ("x_HeIII", "xhe2")):
+        ref = d[col]
+        err = np.abs(o[q] - ref) / np.maximum(np.abs(ref), dref.FRACTION_FLOOR)
+        assert err.max() <= 4e-15, (q, err.max())
+    for q, col in (("x_HI", "xh0"), ("x_HeI", "xhe0")):  # neutral fractions: 1 - (ionised), cancellation
+        assert np.max(np.abs(o[q] - d[col])) <= 1e-15, q
+
+
+def test_entropy_against_phantom():
+    d = _csv("entropy.csv")
+    for ient in (1, 2):
+        m = d["ientropy"] == ient
+        s = entropy.entropy(d["rho_cgs"][m], d["P_cgs"][m], d["mu"][m], ient)
+        assert np.max(np.abs(s / d["entropy"][m] - 1)) <= 4e-15, ient
+
+
+def test_lombardi_opacities_against_phantom(tmp_path):
+    from phantomeos_cli.testing.lombardi_tables import lombardi_grid, write_lombardi_table
+
+    write_lombardi_table(tmp_path, lombardi_grid())  # the table Phantom read (README: made the same way)
+    d = _csv("opacity.csv")
+    r = pe.compute(24, d["rho_cgs"], u=d["u_cgs"], tables=str(tmp_path),
+                   quantities=["kappa_bar", "kappa_part", "temperature", "mu"])
+    for q, col in (("kappa_bar", "kappa_bar"), ("kappa_part", "kappa_part"), ("temperature", "T"), ("mu", "mu")):
+        np.testing.assert_array_equal(r[q], d[col], err_msg=q)  # bit for bit, off the table too
+    from phantomeos_cli.eos.stamatellos.model import FLAG_RHO_ABOVE, FLAG_RHO_BELOW
+
+    assert r.flags.get(FLAG_RHO_ABOVE, 0) > 0 and r.flags.get(FLAG_RHO_BELOW, 0) > 0  # off-table rows are in it
