@@ -224,6 +224,51 @@ def derived_table(shared: Path) -> list[str]:
     return lines
 
 
+def derived_shipped_table() -> list[str]:
+    """Section 4b: Phantom-made values shipped in tests/data/derived_phantom (see its README)."""
+    import csv
+
+    from phantomeos_cli import compute
+    from phantomeos_cli.eos.derived import entropy, saha
+    from phantomeos_cli.testing.lombardi_tables import lombardi_grid, write_lombardi_table
+
+    data = ROOT / "tests" / "data" / "derived_phantom"
+
+    def load(name):
+        with open(data / name, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+    def rel(a, b, floor=0.0):
+        return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), floor)))
+
+    lines = ["| file | Phantom routine | quantity | rows | worst relative error |", "|---|---|---|---|---|"]
+    d = load("saha.csv")
+    o = saha.ionisation_fraction(d["rho_cgs"], d["T"], d["X"], d["Y"])
+    for q, col in (("x_HII", "xh1"), ("x_HeII", "xhe1"), ("x_HeIII", "xhe2")):
+        lines.append(f"| `saha.csv` | ionisation_fraction, X 0.5-0.9, Z 0-0.04 | `{q}` | {d['T'].size} | "
+                     f"{_fmt(rel(o[q], d[col], 1e-12))} |")
+    d = load("entropy.csv")
+    for i in (1, 2):
+        m = d["ientropy"] == i
+        s = entropy.entropy(d["rho_cgs"][m], d["P_cgs"][m], d["mu"][m], i)
+        lines.append(f"| `entropy.csv` | eos::entropy, ientropy {i} | `entropy` | {int(m.sum())} | "
+                     f"{_fmt(rel(s, d['entropy'][m]))} |")
+    d = load("opacity.csv")
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        write_lombardi_table(tmp, lombardi_grid())
+        r = compute(24, d["rho_cgs"], u=d["u_cgs"], tables=tmp, quantities=["kappa_bar", "kappa_part"])
+    for q in ("kappa_bar", "kappa_part"):
+        same = int(np.sum(r[q] == d[q]))
+        lines.append(f"| `opacity.csv` | getopac_opdep (in range, off the table, nodes) | `{q}` | {d[q].size} | "
+                     f"{_fmt(rel(r[q], d[q]))} ({same} of {d[q].size} bit-identical) |")
+    lines += ["", "Saha fractions with an absolute floor of 1e-12 (rounding residue in the far tails). The "
+              "opacity rows include Phantom's linear extrapolation off the table, negative on some rows."]
+    return lines
+
+
 def make_page(shared: Path) -> str:
     import phantomeos_cli
     from phantomeos_cli.analysis.stored import STORED_RTOL
@@ -266,6 +311,9 @@ def make_page(shared: Path) -> str:
               "`shared/reference/derived`: Phantom's own entropy, Saha ionisation fractions, ieos 20's "
               "ionisation fractions and recombination energy (see that folder's README), against "
               "`phantomeos_cli.eos.derived`.", ""] + derived_table(shared)
+    lines += ["", "Phantom-made values shipped with the project (`tests/data/derived_phantom`, see its README: "
+              "other compositions, both entropy forms on random inputs, the Lombardi opacities):", ""]
+    lines += derived_shipped_table()
     return "\n".join(lines) + "\n"
 
 

@@ -360,3 +360,12 @@ def test_lombardi_opacities_against_phantom(tmp_path):
     from phantomeos_cli.eos.stamatellos.model import FLAG_RHO_ABOVE, FLAG_RHO_BELOW
 
     assert r.flags.get(FLAG_RHO_ABOVE, 0) > 0 and r.flags.get(FLAG_RHO_BELOW, 0) > 0  # off-table rows are in it
+
+
+def test_entropy_ieos20_is_gas_plus_radiation_at_its_own_temperature():
+    rho = np.array([1e-10, 1e-7, 1e-4])
+    u = np.array([3e12, 3e13, 3e14])
+    r = pe.compute(20, rho, u=u, params={"X": 0.7, "Z": 0.02}, quantities=["entropy", "temperature", "mu"])
+    T, mu = r["temperature"], r["mu"]
+    closed = kb_on_mh / mu * np.log(T ** 1.5 / rho) + 4.0 * radconst * T ** 3 / (3.0 * rho)
+    np.testing.assert_allclose(r["entropy"], closed, rtol=1e-12)
