@@ -11,7 +11,7 @@ from . import parallel
 from .eos.registry import EOSModel, EOSState, get_model
 from .errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
 from .params import Params, resolve
-from .quantities import DERIVED_OUTPUTS, EOS_OUTPUTS, QUANTITY_DIMENSIONS, canonical_name
+from .quantities import canonical_name, derived_outputs, dimensions, eos_outputs
 from .units import Units
 
 
@@ -47,7 +47,7 @@ class EOSResult(dict):
         """Units of an output array, in words (e.g. 'code units (umass/(udist utime^2))', 'K')."""
         from .units import code_unit_text
 
-        return code_unit_text(QUANTITY_DIMENSIONS[canonical_name(quantity) or quantity])
+        return code_unit_text(dimensions()[canonical_name(quantity) or quantity])
 
     def with_units(self, system: str = "cgs") -> dict:
         """{name: unyt array} of density and every output, in ``system`` 'cgs' (the factors of the
@@ -60,7 +60,7 @@ class EOSResult(dict):
 
 def default_quantities(model: EOSModel) -> tuple:
     """The EOS outputs the model yields (derived quantities only when asked for)."""
-    return tuple(q for q in EOS_OUTPUTS if q in model.yields)
+    return tuple(q for q in eos_outputs() if q in model.yields)
 
 
 def normalise_quantities(model: EOSModel, quantities: Iterable[str] | str | None) -> tuple:
@@ -72,9 +72,9 @@ def normalise_quantities(model: EOSModel, quantities: Iterable[str] | str | None
     qs = []
     for q in quantities:
         q = canonical_name(q) or q
-        if q not in QUANTITY_DIMENSIONS:
-            raise UnsupportedEOSError(f"unknown quantity {q!r}; choose from {', '.join(QUANTITY_DIMENSIONS)}")
-        if q in DERIVED_OUTPUTS:
+        if q not in dimensions():
+            raise UnsupportedEOSError(f"unknown quantity {q!r}; choose from {', '.join(dimensions())}")
+        if q in derived_outputs():
             from .eos.derived.spec import unavailable
 
             why = unavailable(q, model)
@@ -182,14 +182,14 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *,
     in a result is counted under some reason."""
     # numpy's overflow/invalid warnings are not printed (two lines of file:line noise per chunk on the
     # command line): every non-finite value they announce is flagged below, with a reason
-    derived = tuple(q for q in qs if q in DERIVED_OUTPUTS)
+    derived = tuple(q for q in qs if q in derived_outputs())
     helpers: tuple = ()  # EOS outputs computed only for the derived quantities
     if derived:
         from dataclasses import replace
 
         from .eos.derived import spec as derived_spec
 
-        helpers = tuple(q for q in EOS_OUTPUTS if q in derived_spec.base_needs(derived) and q in model.yields
+        helpers = tuple(q for q in eos_outputs() if q in derived_spec.base_needs(derived) and q in model.yields
                         and q not in qs)
         state = replace(state, quantities=frozenset(q for q in qs if q not in derived) | frozenset(helpers))
     with np.errstate(all="ignore"):
@@ -258,8 +258,9 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *,
     out.model = model
     out.iterations = raw.get("iterations")
     out.converged = raw.get("converged")
+    eos_names = eos_outputs()  # an extra output asked as a derived quantity (kappa_bar) is in ``out``
     out.extra = {k: v for k, v in raw.items()
-                 if k not in EOS_OUTPUTS and k not in out
+                 if k not in eos_names and k not in out
                  and k not in ("ponrho", "pressure", "flags", "iterations", "converged", "warnings", "density",
                                "nothing_to_flag")}
     out.density = rho
