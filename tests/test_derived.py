@@ -369,3 +369,15 @@ def test_entropy_ieos20_is_gas_plus_radiation_at_its_own_temperature():
     T, mu = r["temperature"], r["mu"]
     closed = kb_on_mh / mu * np.log(T ** 1.5 / rho) + 4.0 * radconst * T ** 3 / (3.0 * rho)
     np.testing.assert_allclose(r["entropy"], closed, rtol=1e-12)
+
+
+def test_quantity_table_agrees_with_the_spec():
+    from phantomeos_cli.eos import all_models
+    from phantomeos_cli.eos.registry import models_yielding
+    from phantomeos_cli.quantities import QUANTITIES, derived_outputs
+
+    assert set(derived_outputs()) == set(spec.DERIVED)
+    for q in derived_outputs():
+        givers = [i for i, m in all_models().items() if spec.DERIVED[q].unavailable(m) is None]
+        assert models_yielding(q) == givers, q
+        assert QUANTITIES[q].source == "derived"
