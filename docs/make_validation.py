@@ -269,6 +269,43 @@ def derived_shipped_table() -> list[str]:
     return lines
 
 
+def exact_mode_table(n: int = 60) -> list[str]:
+    """Section 5: ieos 20's sound speed and gamma, Phantom-faithful and exact mode, against mpmath."""
+    from oracles.derived import gasradrec_cs2_mpmath
+
+    from phantomeos_cli import compute
+    from phantomeos_cli.eos.gasradrec.ionization import eion_for
+
+    rng = np.random.default_rng(20)
+    rho = 10 ** rng.uniform(-14, 0, n)
+    u = 10 ** rng.uniform(10.5, 15, n)
+    r = compute(20, rho, u=u, params={"X": 0.7, "Z": 0.02},
+                quantities=["temperature", "sound_speed", "sound_speed_exact", "gamma", "gamma_exact"])
+    ok = np.isfinite(r["temperature"])
+    err = {k: [] for k in ("cs", "cs_exact", "gamma", "gamma_exact")}
+    for i in np.flatnonzero(ok):
+        cs2, gam = gasradrec_cs2_mpmath(rho[i], r["temperature"][i], 0.7, 0.28, eion_for(0))
+        err["cs"].append(abs(r["sound_speed"][i] / np.sqrt(cs2) - 1))
+        err["cs_exact"].append(abs(r["sound_speed_exact"][i] / np.sqrt(cs2) - 1))
+        err["gamma"].append(abs(r["gamma"][i] / gam - 1))
+        err["gamma_exact"].append(abs(r["gamma_exact"][i] / gam - 1))
+    med = {k: float(np.median(v)) for k, v in err.items()}
+    mx = {k: float(np.max(v)) for k, v in err.items()}
+    return ["| quantity | mode | points | worst relative error | median |", "|---|---|---|---|---|",
+            f"| cs | Phantom's (default `sound_speed`) | {int(ok.sum())} | {_fmt(mx['cs'])} | {_fmt(med['cs'])} |",
+            f"| cs | exact (`sound_speed_exact`) | {int(ok.sum())} | {_fmt(mx['cs_exact'])} | "
+            f"{_fmt(med['cs_exact'])} |",
+            f"| gamma | Phantom's (default `gamma`) | {int(ok.sum())} | {_fmt(mx['gamma'])} | {_fmt(med['gamma'])} |",
+            f"| gamma | exact (`gamma_exact`) | {int(ok.sum())} | {_fmt(mx['gamma_exact'])} | "
+            f"{_fmt(med['gamma_exact'])} |",
+            "", f"{n} random (rho, u), log10 rho in [-14, 0], log10 u in [10.5, 15] (seed 20), X = 0.7, Z = 0.02, "
+            "irecomb 0; the reference is the same fit differentiated by mpmath at 40 digits "
+            "(tests/oracles/derived.py), at the temperature ieos 20's solve found. Phantom's cs is not the "
+            "exact derivative of its own fit: its dxion lacks the 1/ln 10 of d log10 T/dT and its "
+            "d(1/mu)/d ln rho is taken per log10 rho, so where fractions change it is off by up to the figure "
+            "above; where they saturate the two agree to its forward differences (~1e-9)."]
+
+
 def make_page(shared: Path) -> str:
     import phantomeos_cli
     from phantomeos_cli.analysis.stored import STORED_RTOL
@@ -314,6 +351,10 @@ def make_page(shared: Path) -> str:
     lines += ["", "Phantom-made values shipped with the project (`tests/data/derived_phantom`, see its README: "
               "other compositions, both entropy forms on random inputs, the Lombardi opacities):", ""]
     lines += derived_shipped_table()
+    lines += ["", "## 5. ieos 20: Phantom's derivatives and the exact mode", "",
+              "The opt-in `sound_speed_exact`, `gamma_exact` (complex-step derivatives of the same fit, "
+              "[derived quantities](derived.md)) and the default, Phantom-faithful `sound_speed`, `gamma`, both "
+              "against a 40-digit reference.", ""] + exact_mode_table()
     return "\n".join(lines) + "\n"
 
 

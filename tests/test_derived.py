@@ -381,3 +381,40 @@ def test_quantity_table_agrees_with_the_spec():
         givers = [i for i, m in all_models().items() if spec.DERIVED[q].unavailable(m) is None]
         assert models_yielding(q) == givers, q
         assert QUANTITIES[q].source == "derived"
+
+
+# ---- ieos 20's opt-in exact derivative mode (sound_speed_exact, gamma_exact) -----------------------------
+def _exact_cases():
+    rng = np.random.default_rng(21)
+    rho = np.concatenate([10 ** rng.uniform(-12, -2, 10), [1e-6, 1e-3]])
+    u = np.concatenate([10 ** rng.uniform(11, 14.5, 10), [0.0, 0.0]])
+    return rho, u
+
+
+def test_exact_mode_against_mpmath():
+    from phantomeos_cli.eos.gasradrec.ionization import eion_for
+
+    rho, u = _exact_cases()
+    rho, u = rho[:10], u[:10]
+    r = pe.compute(20, rho, u=u, params={"X": 0.7, "Z": 0.02},
+                   quantities=["temperature", "sound_speed", "sound_speed_exact", "gamma", "gamma_exact"])
+    worst_exact = worst_phantom = 0.0
+    for i in range(rho.size):
+        cs2, gam = O.gasradrec_cs2_mpmath(rho[i], r["temperature"][i], 0.7, 0.28, eion_for(0))
+        assert r["sound_speed_exact"][i] ** 2 == pytest.approx(cs2, rel=1e-13)
+        assert r["gamma_exact"][i] == pytest.approx(gam, rel=1e-13)
+        worst_exact = max(worst_exact, abs(r["sound_speed_exact"][i] ** 2 / cs2 - 1))
+        worst_phantom = max(worst_phantom, abs(r["sound_speed"][i] ** 2 / cs2 - 1))
+    # the default stays Phantom's (its dxion lacks 1/ln 10): far from the exact derivative in ionisation zones
+    assert worst_phantom > 1e-3 > worst_exact
+
+
+def test_exact_mode_agrees_with_phantom_where_the_fractions_saturate():
+    # fully ionised: the fractions are constant, so Phantom's forward differences are its only error (~1e-9)
+    rho = np.array([1e-6, 1e-3])
+    T = np.array([3e7, 1e8])
+    imu = 0.7 + 0.25 * 0.28 + 0.5
+    erec = 0.5 * 4.36e12 * 0.7 + 1.312e13 * 0.7 + 0.25 * (2.3723e13 + 5.2505e13) * 0.28
+    u = (1.5 * Rg * imu * T * rho + radconst * T ** 4) / rho + erec
+    r = pe.compute(20, rho, u=u, params={"X": 0.7, "Z": 0.02}, quantities=["sound_speed", "sound_speed_exact"])
+    np.testing.assert_allclose(r["sound_speed"], r["sound_speed_exact"], rtol=1e-8)

@@ -111,3 +111,74 @@ def kinematics(xyz, v, m, cs, centre, disc, n_annuli=64, min_count=8, G=1.0):
     else:
         mach = np.linalg.norm(u, axis=1) / cs
     return mach, cs / (om[b] * R), cs * kap[b] / (np.pi * G * sig[b])
+
+
+def gasradrec_cs2_mpmath(d, T, X, Y, eion, dps=40):
+    """(cs^2 [cm^2/s^2], gamma) of ieos 20's fit at (rho, T) with 40-digit arithmetic: P(rho, T) and u(rho, T)
+    of HORMONE's fit (the constants of phantomeos_cli/eos/gasradrec/ionization.py) differentiated by
+    mpmath.diff; cs^2 = P_rho + T P_T^2/(rho^2 u_T), gamma = cs^2 rho/P."""
+    import mpmath as mp
+
+    from phantomeos_cli.eos.gasradrec import ionization as ion
+
+    with mp.workdps(dps):
+        f = mp.mpf
+        TE, TC, SE = f(ion.TANH_EDGE), f(ion.TANH_C), f(ion.SIGM_EDGE)
+        LE = [f(v) for v in ion.LOGEION]
+        A = [f(v) for v in ion.AREC]
+        C = [f(v) for v in ion.CREC]
+        D = [f(v) for v in ion.DREC]
+        BR = f(ion.BREC[1])
+        X, Y = f(X), f(Y)
+        e = [f(eion[0]) * X / 2, f(eion[1]) * X, f(eion[2]) * Y / 4, f(eion[3]) * Y / 4]
+        a, R = f(radconst), f(Rg)
+
+        def tanh_r(x):
+            if abs(x) >= TE:
+                return mp.sign(x) - TC / x
+            x2 = x * x
+            return ((x2 + 105) * x2 + 945) * x / (((x2 + 28) * x2 + 63) * 15)
+
+        def sigm(x):
+            if abs(x) >= SE:
+                return mp.sign(x)
+            x2 = x * x
+            return x * (f("1.01892853") + (f("0.61598944") + f("0.12291505") * x2) * x2) / (
+                1 + (f("0.481799") + f("0.480846") * x2) * x2)
+
+        def state(dd, TT):
+            logd, lnT = mp.log10(dd), mp.log(TT)
+            logT = lnT / mp.log(10)
+            logQ = max(f(-14), logd) - 2 * logT + 12
+            yfac = 1 - f(ion.FREC) * Y
+            if logd < f(ion.EDGE):
+                base0, b0 = A[0] * LE[0], f(0)
+            else:
+                base0, b0 = f(ion.AREC1_HI) * LE[0], f(ion.BREC1_HI)
+            bases = [base0, yfac * A[1] * LE[1], yfac * A[2] * LE[2], yfac * A[3] * LE[3]]
+            bs = [b0, BR, BR, BR]
+            x = []
+            for k in range(4):
+                ttra = bases[k] + bs[k] * logQ
+                width = ttra * C[k] * (1 + D[k] * logQ)
+                x.append((tanh_r((logT - ttra) / width) + 1) / 2)
+            erec = sum(e[k] * x[k] for k in range(4))
+            if x[0] < 1:
+                cvm = (sigm((lnT - f(ion.TROT)) / f(ion.SIGROT)) + sigm((lnT - f(ion.TVIB)) / f(ion.SIGVIB)) + 5) / 2
+                xmol = (1 - x[0]) * X
+                imup = (1 + 2 * x[1]) * x[0] * X / (1 - xmol) / 2 + (x[2] + x[3] - 1) * Y / (1 - xmol) / 4 + f(0.5)
+                cveff = cvm / 2 * xmol + f(1.5) * imup * (1 - xmol)
+            else:
+                cveff = f(1.5) * ((x[0] + 2 * x[1]) * X / 2 + (x[2] + x[3] - 1) * Y / 4 + f(0.5))
+            imu = (x[0] / 2 + x[1]) * X + (x[2] + x[3] - 1) * Y / 4 + f(0.5)
+            P = (R * imu * dd + a * TT ** 3 / 3) * TT
+            u = (a * TT ** 4 + R * dd * cveff * TT + dd * erec) / dd
+            return P, u
+
+        dd, TT = f(d), f(T)
+        P = state(dd, TT)[0]
+        PT = mp.diff(lambda t: state(dd, t)[0], TT)
+        uT = mp.diff(lambda t: state(dd, t)[1], TT)
+        Pd = mp.diff(lambda r: state(r, TT)[0], dd)
+        cs2 = Pd + TT * PT ** 2 / (dd ** 2 * uT)
+        return float(cs2), float(cs2 * dd / P)

@@ -21,6 +21,7 @@ import numpy as np
 from ...errors import MissingInputError, UnsupportedEOSError
 from ..registry import EOSModel, EOSState
 from . import entropy as _entropy
+from . import exact20 as _exact20
 from . import kinematics as _kinematics
 from . import radiation as _radiation
 from . import saha as _saha
@@ -110,6 +111,10 @@ DERIVED: dict[str, Derived] = {d.name: d for d in (
             "the Lombardi table", "eos_stamatellos::getopac_opdep: kappaBar"),
     Derived("kappa_part", _only({24}, "opacities come from ieos 24's Lombardi table"), ("temperature",),
             "the Lombardi table", "eos_stamatellos::getopac_opdep: kappaPart"),
+    Derived("sound_speed_exact", _only({20}, "only ieos 20 has the opt-in exact derivative mode"), ("temperature",),
+            "T, X, Z, irecomb", "eos_gasradrec's cs, with exact (complex-step) derivatives of the same fit"),
+    Derived("gamma_exact", _only({20}, "only ieos 20 has the opt-in exact derivative mode"), ("temperature",),
+            "T, X, Z, irecomb", "cs_exact^2 rho/P (Phantom's gamma with exact derivatives)"),
     *(Derived(k, _has_cs, ("sound_speed",), "velocities and positions (from a dump: recompute, plot)", w)
       for k, w in (("mach", "|v - v_ref|/cs; v_ref the local circular velocity (disc) or the centre of mass"),
                    ("h_over_r", "cs/(Omega R), Omega from the particles in annuli (analysis_disc_stresses)"),
@@ -222,6 +227,14 @@ def evaluate(names: tuple, model: EOSModel, state: EOSState, p: Params, out: dic
             if q not in raw:
                 raise UnsupportedEOSError(f"ieos={model.ieos} ({model.name}) did not produce {q}")
             res[q] = np.asarray(raw[q], dtype=float)
+    if "sound_speed_exact" in names or "gamma_exact" in names:
+        X, Y, _ = composition(model, state, p, n)
+        with np.errstate(all="ignore"):
+            cs2, gam = _exact20.exact(rho_cgs, out["temperature"], X, Y, int(p.irecomb))
+            if "sound_speed_exact" in names:
+                res["sound_speed_exact"] = np.sqrt(cs2) / units.unit_velocity
+        if "gamma_exact" in names:
+            res["gamma_exact"] = gam
     kin = [q for q in _kinematics.KINEMATIC if q in names]
     if kin:
         ctx = state.extra.get("kinematics")
