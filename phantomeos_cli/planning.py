@@ -172,6 +172,7 @@ class Plan:
     selection: object = None  # a phantomeos_cli.selection.Selection, or None: every gas particle
     sinks_all: np.ndarray | None = None  # sinks for the selection's r_sinkN
     kinematics: object = None  # eos.derived.kinematics.Context when mach, h_over_r or toomre_q is asked
+    composition: dict | None = None  # X, Z for Saha's fractions of an EOS without its own (--set X=, Z=)
 
     @property
     def temperature_start(self) -> str | None:
@@ -271,6 +272,8 @@ class Plan:
             state.temperature = col("temperature")
         if self.tables is not None:
             state.extra["tables"] = self.tables
+        if self.composition:
+            state.extra["composition"] = self.composition
         if self.kinematics is not None:  # mach, h_over_r, toomre_q (eos/derived/kinematics.py)
             state.extra["kinematics"] = self.kinematics
             state.extra["kinematics_xyz"] = np.column_stack([col(k) for k in "xyz"])
@@ -392,6 +395,9 @@ def plan(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
         quantities = normalise_quantities(model, quantities)
         ieos_source = "--set" if "ieos" in overrides else (".in" if "ieos" in infile_dict else "header")
         overrides.pop("ieos", None)
+        from .eos.derived.spec import take_composition
+
+        composition = take_composition(model, quantities, overrides)  # --set X, Z for Saha's fractions
         params = resolve(model, header=dump.header, infile=infile_dict, overrides=overrides,
                          infile_name=str(infile_path or ".in"), strict=strict)
     except PhantomEOSError as exc:
@@ -458,6 +464,7 @@ def plan(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
               strict=strict, selection=selection)
     if selection is not None and selection.sinks_needed():
         pl.sinks_all = dump.sink_array()
+    pl.composition = composition
     from .eos.derived import kinematics
 
     if set(quantities) & set(kinematics.KINEMATIC):

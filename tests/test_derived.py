@@ -418,3 +418,26 @@ def test_exact_mode_agrees_with_phantom_where_the_fractions_saturate():
     u = (1.5 * Rg * imu * T * rho + radconst * T ** 4) / rho + erec
     r = pe.compute(20, rho, u=u, params={"X": 0.7, "Z": 0.02}, quantities=["sound_speed", "sound_speed_exact"])
     np.testing.assert_allclose(r["sound_speed"], r["sound_speed_exact"], rtol=1e-8)
+
+
+def test_set_x_z_gives_saha_its_composition_on_the_command_line(star_run, tmp_path):
+    import h5py
+    from click.testing import CliRunner
+
+    from phantomeos_cli.cli import cli
+    from phantomeos_cli.pipeline import recompute_dump
+
+    out = tmp_path / "x.eos.h5"
+    res = CliRunner().invoke(cli, ["recompute", str(star_run / "star_00000"), "-q", "x_HII,temperature",
+                                   "--set", "X=0.7", "--set", "Z=0.02", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "X = 0.74" not in res.output and "ignored" not in res.output
+    with h5py.File(out) as f:
+        g = f if "x_HII" in f else next(iter(f.values()))
+        x, T = g["x_HII"][()], g["temperature"][()]
+    dr = recompute_dump(star_run / "star_00000")
+    ref = O.saha(dr.density * dr.dump.units.unit_density, T, 0.7, 0.28)[0]
+    np.testing.assert_allclose(x, ref, rtol=1e-12)
+    bad = CliRunner().invoke(cli, ["recompute", str(star_run / "star_00000"), "-q", "x_HII", "--set", "X=1.5",
+                                   "-o", str(tmp_path / "y.eos.h5")])
+    assert bad.exit_code != 0 and "X=1.5" in bad.output

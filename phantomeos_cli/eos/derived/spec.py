@@ -157,13 +157,37 @@ def base_needs(names: tuple) -> set:
     return need
 
 
+_SAHA_FRACTIONS = ("x_HII", "x_HeII", "x_HeIII")
+
+
+def take_composition(model: EOSModel, quantities: tuple, overrides: dict) -> dict:
+    """For an EOS without X, Z of its own asked for Saha fractions: pop X, Z (or X_in, Z_in) from the
+    ``--set`` overrides and return them as the fractions' composition {'X', 'Z'} ({} if none given)."""
+    if not set(quantities) & set(_SAHA_FRACTIONS) or "X" in model.param_names() or "xh" in model.param_names():
+        return {}
+    comp = {}
+    for key, names in (("X", ("X", "X_in")), ("Z", ("Z", "Z_in"))):
+        for nm in names:
+            if nm in overrides:
+                raw = overrides.pop(nm)
+                try:
+                    comp[key] = float(str(raw).replace("d", "e").replace("D", "e"))
+                except ValueError:
+                    raise MissingInputError(f"--set {nm}={raw!r}: not a number; give e.g. {key}=0.7") from None
+    X, Z = comp.get("X", X_DEFAULT), comp.get("Z", Z_DEFAULT)
+    if comp and not (0.0 <= X <= 1.0 and 0.0 <= Z <= 1.0 - X):
+        raise MissingInputError(f"composition X={X}, Z={Z}: need 0 <= X <= 1 and 0 <= Z <= 1 - X")
+    return comp
+
+
 def _per_particle(p, name: str, n: int):
     return np.broadcast_to(np.asarray(p.values[name], dtype=float), (n,)) if name in p.values else None
 
 
 def composition(model: EOSModel, state: EOSState, p: Params, n: int) -> tuple[np.ndarray, np.ndarray, str | None]:
     """(X, Y, warning or None) for the fractions: the EOS's own X, Z; else compute(composition={'X', 'Z'});
-    else Phantom's module defaults X_in = 0.74, Z_in = 0.02 (said in a warning)."""
+    (``--set X=... Z=...`` on the command line, see :func:`take_composition`); else Phantom's module defaults
+    X_in = 0.74, Z_in = 0.02 (said in a warning)."""
     X = _per_particle(p, "X", n)
     Z = _per_particle(p, "Z", n)
     if X is None and "xh" in p.values and "xhe" in p.values:  # Helmholtz (ieos 15): H and He mass fractions
@@ -179,7 +203,8 @@ def composition(model: EOSModel, state: EOSState, p: Params, n: int) -> tuple[np
             X = np.full(n, X_DEFAULT)
             Z = np.full(n, Z_DEFAULT)
             note = (f"ieos={model.ieos}: ionisation fractions with Phantom's default composition X = {X_DEFAULT}, "
-                    f"Z = {Z_DEFAULT} (eos.f90 X_in, Z_in); give composition={{'X': ..., 'Z': ...}} for the run's own")
+                    f"Z = {Z_DEFAULT} (eos.f90 X_in, Z_in); give the run's own with --set X=... --set Z=... "
+                    f"(compute(composition={{'X': ..., 'Z': ...}}))")
     return X, (1.0 - X) - Z, note
 
 
