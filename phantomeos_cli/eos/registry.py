@@ -185,7 +185,10 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
         raise ValueError(f"ieos {ieos}: cs2_law needs a callable, its law_text and the floor parameter")
     extras = tuple((extra_outputs or {}).items())
     for n, dim in extras:
-        if dim not in EXTRA_DIMENSIONS or n in QUANTITIES:
+        # (a derived quantity of the table the model computes anyway, e.g. ieos 24's kappa_bar, may also be an
+        # extra output: written when not asked for as a quantity)
+        as_derived = n in QUANTITIES and QUANTITIES[n].source == "derived" and QUANTITIES[n].dimension == dim
+        if dim not in EXTRA_DIMENSIONS or (n in QUANTITIES and not as_derived):
             raise ValueError(f"ieos {ieos}: extra output {n!r}: dimension {dim!r} is not one of "
                              f"{', '.join(EXTRA_DIMENSIONS)} (or the name is a quantity of the table)")
     for n in yields:
