@@ -115,7 +115,10 @@ def test_every_attribute_and_dataset_is_documented_and_nothing_else(tmp_path):
     from phantomeos_cli.eos import all_models
 
     extras = {n for m in all_models().values() for n in m.extra_dimensions}  # registry extra_outputs
-    assert doc_datasets - datasets <= extras, sorted(doc_datasets - datasets)
+    from phantomeos_cli.quantities import derived_outputs
+
+    # documented but not written here: extra outputs of other EOS, and derived quantities (written when asked)
+    assert doc_datasets - datasets <= extras | set(derived_outputs()), sorted(doc_datasets - datasets)
     assert extras <= doc_datasets
     assert ds_attrs == _documented("Dataset attributes") == {"units", "unit_cgs"}
 
