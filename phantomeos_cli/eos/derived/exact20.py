@@ -19,6 +19,7 @@ import cmath
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ...constants import Rg, radconst
 from ..backend import kernel
@@ -121,7 +122,7 @@ def exact_cs2_gamma(d, T, X, Y, eion, cs2, gam):
         gam[i] = c2 * di / p0.real
 
 
-def exact(rho_cgs: np.ndarray, T: np.ndarray, X, Y, irecomb: int) -> tuple[np.ndarray, np.ndarray]:
+def exact(rho_cgs: ArrayLike, T: ArrayLike, X: ArrayLike, Y: ArrayLike, irecomb: int) -> tuple[np.ndarray, np.ndarray]:
     """(cs^2 [cm^2/s^2], gamma) of ieos 20's fit with exact derivatives, at (rho, T)."""
     d = np.ascontiguousarray(rho_cgs, dtype=np.float64)
     t = np.ascontiguousarray(T, dtype=np.float64)
