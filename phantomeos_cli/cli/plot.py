@@ -14,6 +14,7 @@ from .options import (
     quantity_help,
     selection_options,
     selection_text,
+    set_overrides,
 )
 
 KIND_CHOICES = ("profile", "hist", "phase", "map", "history")
@@ -82,10 +83,9 @@ def plot(dumps, kind, quantity, output, data, units_system, centre, axis, column
     EOS is evaluated only for the particles within 2h of it (the title says how many).
     """
     from ..analysis.plots import plot as make_plot
-    from ..params import parse_set_options
     from ..selection import box_expression
 
-    overrides = parse_set_options(set_)
+    overrides = set_overrides(set_)
     files = expand_dumps(dumps)
     window = box_expression(box) and box if (kind == "map" and box) else None  # checked here, resolved per dump
     sel = selection_text(select, None if window is not None else box)
