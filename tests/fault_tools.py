@@ -89,7 +89,9 @@ def h5_twin(native: Path, target: Path, *, compression=None) -> Path:
 def shared_or_skip(rel: str) -> Path:
     p = SHARED / rel
     if not p.is_file():
-        pytest.skip(f"{p} not present (the shared Phantom dumps sit beside the project)")
+        from phantom_reference import needs_shared
+
+        pytest.skip(needs_shared(f"../shared/dumps/{rel}"))
     return p
 
 

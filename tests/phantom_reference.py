@@ -1,9 +1,12 @@
-"""Access to Phantom's own reference numbers in ``../shared`` (beside the project root).
+"""Access to Phantom's own reference numbers: ``../shared`` when it is beside the project root (the
+full data), else the compact in-repo copy ``tests/data/reference`` (a subset made from ../shared by
+tests/data/make_reference_subset.py, see its README.md), so a fresh clone still compares with Phantom.
 
-``../shared/reference/eosNN.csv`` holds rows of inputs and Phantom's outputs per configuration;
-``eosNN.json`` the configuration's parameters.  :func:`run_reference` evaluates our model on every
-row of one ieos, grouped by (config, mode), and :func:`compare` reports the worst relative error
-per output column.  Tests using this skip when ``../shared`` is absent.
+``reference/eosNN.csv`` holds rows of inputs and Phantom's outputs per configuration; ``eosNN.json``
+the configuration's parameters.  :func:`run_reference` evaluates our model on every row of one ieos,
+grouped by (config, mode), and :func:`compare` reports the worst relative error per output column.
+Each ieos is looked up in ../shared/reference first, then in tests/data/reference (which also holds
+the Phantom values on synthetic tables for the tabulated ieos 10, 15, 16, 24 that ../shared lacks).
 
 Mapping of Phantom's modes (see the reference README):
 * mode 1: per-row gamma_in, mu_in, X_local, Z_local are passed as per-particle parameters;
@@ -28,11 +31,41 @@ from phantomeos_cli.units import Units
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("PHANTOM_EOS_SHARED", PROJECT_ROOT.parent / "shared"))
-REFERENCE = SHARED / "reference"
+#: the full data (absent on a fresh clone)
+SHARED_REFERENCE = SHARED / "reference"
+#: whole real dumps with Phantom's per-particle values (absent on a fresh clone)
 DUMPS = SHARED / "dumps"
+#: the in-repo copy: a subset of SHARED_REFERENCE and of the dumps' per-particle values
+IN_REPO = PROJECT_ROOT / "tests" / "data" / "reference"
+#: Phantom's values for the tabulated ieos 10, 15, 16, 24 on synthetic tables (tests/data/make_tabulated_reference.py)
+TABULATED = PROJECT_ROOT / "tests" / "data" / "tabulated"
+#: where the per-particle reference values come from: all of them in ../shared/dumps, else the subset
+DUMP_REFERENCE = DUMPS if DUMPS.is_dir() else IN_REPO / "dumps"
+#: kept for callers that name the folder: the full data when present, else the in-repo subset
+REFERENCE = SHARED_REFERENCE if SHARED_REFERENCE.is_dir() else IN_REPO
+
+#: what ../shared is and where it comes from, for skip reasons
+SHARED_ORIGIN = ("../shared is the project's validation folder beside the checkout (reference/ grids made with "
+                 "Phantom's Fortran EOS at commit f68ddd74, dumps/ real Phantom dumps with Phantom's per-particle "
+                 "values; /work/shared on the project machine, or point PHANTOM_EOS_SHARED at a copy); "
+                 "see tests/data/reference/README.md")
+
+
+def shared_dump(rel: str) -> Path | None:
+    """A real dump ``case/name`` from ../shared/dumps, else its in-repo copy (only a few are copied
+    whole, see tests/data/make_reference_subset.py WHOLE_DUMPS), else None."""
+    for base in (DUMPS, IN_REPO / "dumps"):
+        if (base / rel).is_file():
+            return base / rel
+    return None
+
+
+def needs_shared(what: str) -> str:
+    """A skip reason naming what is missing and where it comes from."""
+    return f"needs {what}, not in the repo: {SHARED_ORIGIN}"
 
 #: Phantom module-variable names in the namelist -> our parameter names
-ALIASES = {"gmw": "mu", "X_in": "X", "Z_in": "Z"}
+ALIASES = {"gmw": "mu", "X_in": "X", "Z_in": "Z", "lomfile": "eos_file"}
 #: driver-only keys, never parameters
 DRIVER_KEYS = {"ieos", "udist_in", "umass_in", "nsinks", "sinks"}
 NUMERIC = ("mode", "rho", "x", "y", "z", "u", "temp_in", "gamma_in", "mu_in", "X_local", "Z_local",
@@ -42,10 +75,32 @@ OUTPUT_COLUMNS = {"pressure": "pressure", "spsound": "sound_speed", "temperature
                   "gamma_out": "gamma", "mu_out": "mu"}
 
 
+def reference_dir(ieos: int) -> Path | None:
+    """The folder holding eosNN.csv: REFERENCE (a caller may point it elsewhere, as
+    docs/make_validation.py does), then ../shared/reference (full), then the in-repo subset."""
+    for d in dict.fromkeys((REFERENCE, SHARED_REFERENCE, IN_REPO, TABULATED)):
+        if (d / f"eos{ieos:02d}.csv").is_file():
+            return d
+    return None
+
+
+def reference_source(ieos: int) -> str:
+    d = reference_dir(ieos)
+    if d is None:
+        return "none"
+    return {SHARED_REFERENCE: "../shared (full)", TABULATED: "tests/data/tabulated (in-repo)"}.get(
+        d, "tests/data/reference (in-repo subset)")
+
+
 def have_reference(ieos: int | None = None) -> bool:
     if ieos is None:
-        return REFERENCE.is_dir()
-    return (REFERENCE / f"eos{ieos:02d}.csv").is_file()
+        return SHARED_REFERENCE.is_dir() or IN_REPO.is_dir()
+    return reference_dir(ieos) is not None
+
+
+def missing_reference(ieos: int) -> str:
+    return (f"no eos{ieos:02d}.csv in ../shared/reference nor tests/data/reference "
+            "(run tests/data/make_reference_subset.py with ../shared present)")
 
 
 def _num(s: str) -> float:
@@ -57,9 +112,12 @@ def _num(s: str) -> float:
 @cache
 def load(ieos: int):
     """(rows: dict column -> array or list, meta: dict) for eosNN."""
-    with open(REFERENCE / f"eos{ieos:02d}.csv", newline="") as fh:
+    d = reference_dir(ieos)
+    if d is None:
+        raise FileNotFoundError(missing_reference(ieos))
+    with open(d / f"eos{ieos:02d}.csv", newline="") as fh:
         recs = list(csv.DictReader(fh))
-    meta = json.loads((REFERENCE / f"eos{ieos:02d}.json").read_text())
+    meta = json.loads((d / f"eos{ieos:02d}.json").read_text())
     cols = {}
     for k in recs[0].keys():
         if k in NUMERIC:

@@ -64,7 +64,8 @@ def expected(rho, polyk2, drho):
 
 def test_matches_phantom():
     if not have_reference(8):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(8)
     # gamma is our addition; the reference gamma_out only echoes gamma_in, so it is not compared
     report = compare(rows, ours, columns=("pressure", "sound_speed", "temperature"))
@@ -78,7 +79,8 @@ def test_matches_phantom():
 def test_gamma_is_phantoms_internal_gamma():
     """Phantom's cs^2/(P/rho) recovers the gamma it used; ours must be the same."""
     if not have_reference(8):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(8)
     with np.errstate(invalid="ignore", divide="ignore"):
         g = rows["spsound"] ** 2 / rows["ponrho"]

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from phantom_reference import needs_shared, shared_dump
 
 from phantomeos_cli.analysis import check as chk
 from phantomeos_cli.analysis.stats import MEDIAN_RTOL
@@ -18,6 +19,9 @@ from phantomeos_cli.units import Units
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_dumps"
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "dumps"
+# real dumps from ../shared/dumps, else the in-repo copies (tests/data/reference/dumps)
+IEOS6_DUMP = shared_dump("disc_ieos6_isink1/disc_00002")
+IEOS12_DUMP = shared_dump("star_ieos12/star_00002")
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 YEAR_S = 365.25 * 86400.0  # unyt's yr (Julian)
 
@@ -232,9 +236,9 @@ def test_law_about_sink_isink_and_offset_gas(run):
     assert three.numbers["gas_com_offset"] == pytest.approx(4.0, abs=0.3)
 
 
-@pytest.mark.skipif(not (SHARED / "disc_ieos6_isink1" / "disc_00002").exists(), reason="needs ../shared/dumps")
+@pytest.mark.skipif(IEOS6_DUMP is None, reason=needs_shared("../shared/dumps/disc_ieos6_isink1/disc_00002"))
 def test_law_on_the_shared_ieos6_dump():
-    rep = chk.check_dump(SHARED / "disc_ieos6_isink1" / "disc_00002")
+    rep = chk.check_dump(IEOS6_DUMP)
     law = rep.check("law")
     assert law.status == "pass" and law.numbers["centre"] == "sink 1"
     assert law.numbers["slope_dlncs_dlnR"] == pytest.approx(-0.35, abs=0.01) and law.numbers["correlation"] < -0.999
@@ -254,9 +258,9 @@ def test_stored_values_compared(run):
     assert chk.check_dump(dump).check("stored").status == "n/a"
 
 
-@pytest.mark.skipif(not (SHARED / "star_ieos12" / "star_00002").exists(), reason="needs ../shared/dumps")
+@pytest.mark.skipif(IEOS12_DUMP is None, reason=needs_shared("../shared/dumps/star_ieos12/star_00002"))
 def test_real_dump_with_stored_values():
-    rep = chk.check_dump(SHARED / "star_ieos12" / "star_00002")
+    rep = chk.check_dump(IEOS12_DUMP)
     st = rep.check("stored")
     assert st.status == "pass" and set(st.numbers) == {"pressure", "temperature"}
     assert 0 < st.numbers["temperature"]["max_rel_diff"] < 1e-2

@@ -492,7 +492,8 @@ def test_kernels_reproduce_phantoms_reference_exactly(ieos):
     With numpy's ufuncs (the numpy code as it ran before) some rows differ in the last bit on machines
     where numpy uses its own SIMD implementations; that is printed, not asserted (it is machine-dependent)."""
     if not have_reference(ieos):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(ieos, **_reference_kwargs(ieos))
     exact = _exact_rows(rows, ours)
     assert exact and all(k == m for k, m in exact.values()), exact

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from phantom_reference import DUMPS
+from phantom_reference import DUMPS, needs_shared, shared_dump
 
 import phantomeos_cli as pe
 from phantomeos_cli.errors import DumpReadError, MissingInputError, ParameterError
@@ -59,7 +59,7 @@ def test_frame_with_path_equals_path(name):
     assert_same(pe.recompute(frames, path=path), pe.recompute(path))
 
 
-@pytest.mark.skipif(not DUMPS.is_dir(), reason="../shared/dumps not present")
+@pytest.mark.skipif(not DUMPS.is_dir(), reason=needs_shared("../shared/dumps (the real Phantom dumps, whole)"))
 @pytest.mark.parametrize("path", _shared_single_block())
 def test_real_phantom_dumps_frame_equals_path(path):
     """Real Phantom dumps (accreted particles, sinks, one-fluid dust, boundary particles): the frame's
@@ -239,11 +239,12 @@ def test_recompute_to_file_from_a_frame(tmp_path):
             np.testing.assert_array_equal(a[k][()], b[k][()], err_msg=k)
 
 
-@pytest.mark.skipif(not (DUMPS / "disc_ieos6_isink1" / "disc_00002").is_file(), reason="../shared/dumps not present")
+@pytest.mark.skipif(shared_dump("disc_ieos6_isink1/disc_00002") is None,
+                    reason=needs_shared("../shared/dumps/disc_ieos6_isink1/disc_00002"))
 def test_frames_with_accreted_particles_kept():
     """sarracen's ignore_inactive=False keeps h <= 0 rows (accreted): they get no EOS value (NaN), the
     others their values, as from the path."""
-    path = DUMPS / "disc_ieos6_isink1" / "disc_00002"
+    path = shared_dump("disc_ieos6_isink1/disc_00002")
     frames = read(path, ignore_inactive=False)
     g = gas(frames)
     dead = g["h"].to_numpy() <= 0

@@ -114,7 +114,8 @@ def test_matches_phantom(use_oracle):
     2.7e-9); there we hold T to Phantom's own absolute tolerance and our residual to be smaller.
     The kernel is the program; the oracle is held to the same numbers."""
     if not have_reference(20):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = _ref(use_oracle)
     tol = get_model(20).tolerance
     assert tol == 1e-10
@@ -144,7 +145,8 @@ def test_phantom_fatal_rows_converge_or_nan():
     as Phantom's converged twin (same rho, u, X, Z from another guess) -- or return NaN, only for
     u <= 0, rho <= 0, X = 1 & Z = 0 (0/0 in Phantom's cveff), or eint out of range."""
     if not have_reference(20):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = _ref()
     _, meta = load(20)
     fatal = np.flatnonzero(fatal_rows(rows))

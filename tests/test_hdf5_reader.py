@@ -4,7 +4,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from phantom_reference import DUMPS
+from phantom_reference import DUMPS, needs_shared
 
 from phantomeos_cli.errors import DumpReadError
 from phantomeos_cli.io.read import read_dump
@@ -224,7 +224,7 @@ def _twins():
     return [pytest.param(p, id=f"{p.parent.name}/{p.name}") for p in sorted(DUMPS.glob("*/*.h5"))]
 
 
-@pytest.mark.skipif(not DUMPS.is_dir(), reason="../shared/dumps not present")
+@pytest.mark.skipif(not DUMPS.is_dir(), reason=needs_shared("../shared/dumps/*/*.h5 (phantom2hdf5 twins of real dumps)"))
 @pytest.mark.parametrize("h5", _twins())
 def test_real_twin_equals_native(h5):
     native = h5.with_name(h5.name[:-3])

@@ -583,7 +583,8 @@ def test_real_helmholtz_table_when_available():
 
 def test_phantom_reference_has_no_ieos15():
     if not have_reference():
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     if have_reference(15):
         pytest.fail("../shared/reference now has eos15.csv: add a validation test against it")
     pytest.skip("Phantom's reference has no ieos 15 rows (tables not in Phantom's repository); "

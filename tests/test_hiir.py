@@ -46,7 +46,8 @@ def _uion_for_config(meta, config):
 @pytest.mark.parametrize("ieos", [21, 22])
 def test_matches_phantom(ieos):
     if not have_reference(ieos):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     if ieos == 21:
         rows, ours = run_reference(21)
     else:  # mode 2 (no u) crashes Phantom; tested separately below
@@ -63,7 +64,8 @@ def test_matches_phantom(ieos):
 def test_init_constants_match_phantom(ieos):
     """uIon, polykion, csion, Tcold as Phantom's init_eos left them (the JSON's post-init header)."""
     if not have_reference(ieos):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     _rows, meta = load(ieos)
     for config, cfg in meta["configs"].items():
         nl = cfg["namelist_parameters_set_before_init_eos"]
@@ -76,7 +78,8 @@ def test_init_constants_match_phantom(ieos):
 
 def test_phantom_fatal_and_crash_rows():
     if not have_reference(22):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(22, modes=(0, 1, 3), extra_params=_uion_for_config)
     fatal = fatal_rows(rows)
     assert np.all(np.isnan(ours["pressure"][fatal]))

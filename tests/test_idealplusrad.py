@@ -75,7 +75,8 @@ def _pathological(rows):
 
 def test_matches_phantom_reference():
     if not have_reference(12):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(12)
     excluded, _ = _pathological(rows)
     assert excluded.sum() < 0.05 * excluded.size
@@ -91,7 +92,8 @@ def test_matches_phantom_reference():
 
 def test_reference_pathological_rows_follow_decided_behaviour():
     if not have_reference(12):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(12)
     _, phantom_failed = _pathological(rows)
     rho0 = rows["rho"] == 0
@@ -227,7 +229,8 @@ def test_model_equals_oracle_model():
 def test_kernel_equals_oracle_on_phantom_rows():
     """The oracle through compute() (put in the registry for this test only) on Phantom's rows."""
     if not have_reference(12):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     _, ours = run_reference(12)
     with model_replaced(12, oracle.idealplusrad_numpy):
         _, theirs = run_reference(12)

@@ -7,7 +7,7 @@ import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from phantom_reference import DUMPS
+from phantom_reference import needs_shared, shared_dump
 
 from phantomeos_cli.cli import cli
 from phantomeos_cli.errors import PhantomEOSError
@@ -80,11 +80,13 @@ def test_read_back_by_our_reader_and_recomputable(tmp_path):
     assert again.stored["pressure"]["max_rel_diff"] == 0.0
 
 
-@pytest.mark.skipif(not DUMPS.is_dir(), reason="../shared/dumps not present")
 @pytest.mark.parametrize("case,name", [("disc_ieos6_isink1", "disc_00002"), ("shock_ieos2", "shock_00002"),
                                        ("dustydisc1f_ieos3", "disc_00002"), ("star_ieos12", "star_00002")])
 def test_real_dumps(tmp_path, case, name):
-    src = _copy(DUMPS / case / name, tmp_path)
+    whole = shared_dump(f"{case}/{name}")
+    if whole is None:
+        pytest.skip(needs_shared(f"../shared/dumps/{case}/{name}"))
+    src = _copy(whole, tmp_path)
     dr = recompute_dump(src)
     out, tags = write_phantom_dump(dr, tmp_path / (name + ".eos"))
     if case == "star_ieos12":  # Phantom stored pressure and temperature: ours get a suffix

@@ -42,7 +42,8 @@ def expected_ponrho(rho_cgs, p1, g0, g1, g2, g3):
 
 def test_matches_phantom():
     if not have_reference(9):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(9, extra_params=preset_from_namelist)
     report = compare(rows, ours, columns=("pressure", "sound_speed", "temperature"))
     assert set(report) == {"pressure", "sound_speed", "temperature"}
@@ -54,7 +55,8 @@ def test_matches_phantom():
 
 def test_gamma_is_phantoms_internal_gamma():
     if not have_reference(9):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(9, extra_params=preset_from_namelist)
     with np.errstate(invalid="ignore", divide="ignore"):
         g = rows["spsound"] ** 2 / rows["ponrho"]

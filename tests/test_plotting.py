@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from phantom_reference import needs_shared
 
 from phantomeos_cli.analysis import display, geometry
 from phantomeos_cli.analysis import plots as plotting
@@ -94,7 +95,8 @@ def test_every_kind_native(run, kind):
     assert info["n_shown"] == 3000 and (run / f"{kind}.csv").is_file()
 
 
-@pytest.mark.skipif(not (SHARED / "disc_ieos3" / "disc_00002.h5").exists(), reason="needs ../shared/dumps")
+@pytest.mark.skipif(not (SHARED / "disc_ieos3" / "disc_00002.h5").exists(),
+                    reason=needs_shared("../shared/dumps/disc_ieos3/disc_00002.h5"))
 @pytest.mark.parametrize("kind", ["profile", "hist", "phase", "map"])
 def test_every_kind_hdf5(tmp_path, kind):
     dump = SHARED / "disc_ieos3" / "disc_00002.h5"
@@ -104,7 +106,8 @@ def test_every_kind_hdf5(tmp_path, kind):
     assert info["n_shown"] == 5000
 
 
-@pytest.mark.skipif(not (SHARED / "star_ieos2" / "star_00002.h5").exists(), reason="needs ../shared/dumps")
+@pytest.mark.skipif(not (SHARED / "star_ieos2" / "star_00002.h5").exists(),
+                    reason=needs_shared("../shared/dumps/star_ieos2/star_00002.h5 and star_00000"))
 def test_history_native_and_hdf5(tmp_path):
     from phantomeos_cli.analysis.check import check_dump
 

@@ -11,7 +11,8 @@ CLOSED_FORMS = [1, 2, 3, 4, 5, 6, 11, 13, 14]
 @pytest.mark.parametrize("ieos", CLOSED_FORMS)
 def test_matches_phantom(ieos):
     if not have_reference(ieos):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(ieos)
     report = compare(rows, ours)
     assert report, "nothing compared"
@@ -25,7 +26,8 @@ def test_matches_phantom(ieos):
 def test_phantom_fatal_cases_are_nan(ieos):
     """Where Phantom stops with a fatal error we return NaN (and count it)."""
     if not have_reference(ieos):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(ieos)
     fatal = fatal_rows(rows)
     if not fatal.any():

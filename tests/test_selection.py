@@ -210,16 +210,16 @@ def test_lazy_result_to_frame_and_with_units_compute_the_rest_once():
 
 
 def test_lazy_iterative_eos_computes_its_outputs_together(tmp_path):
-    from phantom_reference import DUMPS
+    from phantom_reference import needs_shared, shared_dump
 
     import phantomeos_cli as pe
 
-    src = DUMPS / "star_ieos12" / "star_00000"
-    if not src.exists():
-        pytest.skip("../shared/dumps/star_ieos12 not present")
-    shutil.copy(src, tmp_path / "star_00000")
+    src = shared_dump("star_ieos12/star_00002")
+    if src is None:
+        pytest.skip(needs_shared("../shared/dumps/star_ieos12/star_00002"))
+    shutil.copy(src, tmp_path / "star_00002")
     shutil.copy(src.with_name("star.in"), tmp_path / "star.in")
-    lazy = pe.recompute(tmp_path / "star_00000", lazy=True)
+    lazy = pe.recompute(tmp_path / "star_00002", lazy=True)
     lazy["temperature"]
     lazy["pressure"]
     lazy["gamma"]

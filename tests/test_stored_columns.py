@@ -5,7 +5,7 @@ import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from phantom_reference import DUMPS
+from phantom_reference import DUMPS, needs_shared
 from test_hdf5_reader import UNITS, write_current_layout
 
 from phantomeos_cli.analysis.stored import STORED_RTOL, compare_stored, summary_line
@@ -106,7 +106,8 @@ def test_cli_line_and_attrs(tmp_path):
     assert rep["pressure"]["n_over"] == 0 and rep["pressure"]["max_rel_diff"] == pytest.approx(1e-3 / (1 + 1e-3))
 
 
-@pytest.mark.skipif(not DUMPS.is_dir(), reason="../shared/dumps not present")
+@pytest.mark.skipif(not (DUMPS / "star_ieos12" / "star_00000").is_file(),
+                    reason=needs_shared("../shared/dumps/star_ieos12/star_00000 and star_00002"))
 @pytest.mark.skipif(12 not in supported(), reason="ieos 12 not implemented")
 def test_real_ieos12_dumps_within_documented_offsets():
     first = recompute_dump(DUMPS / "star_ieos12" / "star_00000").stored

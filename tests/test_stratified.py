@@ -28,7 +28,8 @@ def scalar_cs2(x, y, z, istrat, polyk, polyk2, qfacdisc, qfacdisc2, alpha_z, bet
 
 def test_matches_phantom():
     if not have_reference(7):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(7)
     report = compare(rows, ours)
     assert set(report) == {"pressure", "sound_speed", "temperature"}

@@ -72,7 +72,8 @@ def _materials(meta, config):
 
 def test_matches_phantom_reference():
     if not have_reference(23):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(23, extra_params=_materials)
     report = compare(rows, ours)
     assert {"pressure", "sound_speed"} <= set(report)
@@ -266,7 +267,7 @@ def test_numba_kernel_matches_numpy_reference():
     assert (a["ponrho"] == b["ponrho"]).mean() > 0.95  # bit-identical nearly everywhere
 
 
-@pytest.mark.skipif(not have_reference(23), reason="../shared absent")
+@pytest.mark.skipif(not have_reference(23), reason="no ieos 23 reference grid in ../shared nor tests/data")
 def test_numba_kernel_matches_phantom_reference():
     from phantom_reference import config_units, load, relative_error
     rows, meta = load(23)

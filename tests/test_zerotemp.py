@@ -48,7 +48,8 @@ def exact_cgs(rho_cgs, mu_e=2.0, dps=60):
 # -- (a) against Phantom --------------------------------------------------------------------------
 def test_matches_phantom():
     if not have_reference(25):
-        pytest.skip("../shared/reference not present")
+        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
+                    "(made by tests/data/make_reference_subset.py) is present")
     rows, ours = run_reference(25)
     report = compare(rows, ours)
     assert set(report) == {"pressure", "sound_speed", "temperature"}
