@@ -40,7 +40,6 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "tabulated"
 PHANTOM_COMMIT = "f68ddd740b6234018b8ffb7bdfeb1a4d6a38bd15"
-G_PHANTOM = 6.672041e-8  # physcon gg: set_units(dist, mass, G=1) gives utime = sqrt(udist^3/(gg umass))
 SOLARM, AU, SOLARR = 1.9891e33, 1.496e13, 6.9595e10
 #: tables up to this size (bytes, all files of one ieos) are copied to tests/data/tabulated/tables/ieosNN
 COMMIT_TABLES_BELOW = 400_000
@@ -51,6 +50,10 @@ TABLES = {
          "writer": "phantomeos_cli.testing.lombardi_tables.write_lombardi_table",
          "kwargs": {"nx": 12, "ny": 14, "logrho": [-20.0, -4.0], "logT": [0.6, 4.0]},
          "model": "PowerLawGas() defaults"},
+    15: {"units": ("STAR", SOLARR, SOLARM), "namelist": {},
+         "writer": "phantomeos_cli.testing.helmholtz_tables.write_helm_table",
+         "kwargs": {}, "model": ("AnalyticElectronGas() defaults on Phantom's 271 x 101 grid (the only size "
+                                 "Phantom reads); Phantom's default composition C/O 50/50")},
     10: {"units": ("STAR", SOLARR, SOLARM), "namelist": {},
          "configs": {"star_X0.70_Z0.02": {"X_in": 0.7, "Z_in": 0.02}, "star_X0.74_Z0.01": {"X_in": 0.74, "Z_in": 0.01}},
          "writer": "phantomeos_cli.testing.mesa_tables.write_synthetic_tables",
@@ -58,10 +61,6 @@ TABLES = {
          "model": ("fully ionised ideal gas + radiation, mu = mu_ionised(X, Z) per file (15 files); plus a "
                    "3x3 opacs.bindata of kappa = 1 (init_eos_mesa reads it; no part in P, T, cs)")},
 }
-
-
-def utime(udist: float, umass: float) -> float:
-    return math.sqrt(udist ** 3 / (G_PHANTOM * umass))
 
 
 def write_tables(ieos: int, d: Path) -> dict:
@@ -74,6 +73,10 @@ def write_tables(ieos: int, d: Path) -> dict:
         kw["logrho"], kw["logT"] = tuple(kw["logrho"]), tuple(kw["logT"])
         write_lombardi_table(d / spec["namelist"]["lomfile"], **kw)
         names = [spec["namelist"]["lomfile"]]
+    elif ieos == 15:
+        from phantomeos_cli.testing.helmholtz_tables import write_helm_table
+        write_helm_table(d / "helm_data.tab")
+        names = ["helm_data.tab"]
     elif ieos == 10:
         from phantomeos_cli.testing import mesa_tables as mt
         kw = spec["kwargs"]
@@ -103,7 +106,7 @@ def _write_mesa_opacs(path: Path) -> None:
 # ------------------------------------------------------------------------------------------------
 # input grids (cgs, converted to code units with the units of TABLES)
 # ------------------------------------------------------------------------------------------------
-def _grid24():
+def _grid24(work=None):
     """(regime, rho_cgs, u_cgs, T_in) rows crossing every edge of the ieos 24 table."""
     from phantomeos_cli.testing.lombardi_tables import PowerLawGas, lombardi_grid
     kw = dict(TABLES[24]["kwargs"])
@@ -133,7 +136,7 @@ def _grid24():
     return rows
 
 
-def _grid10():
+def _grid10(work=None):
     """(regime, rho_cgs, u_cgs, T_in) on a (logE, logV) grid half a step to two steps beyond every edge
     of the ieos 10 tables, plus table nodes (where the interpolation must return the node)."""
     kw = TABLES[10]["kwargs"]
@@ -155,7 +158,35 @@ def _grid10():
     return rows
 
 
-GRIDS = {24: _grid24, 10: _grid10}
+def _grid15(work):
+    """(regime, rho_cgs, u_cgs, T_guess): u = e(rho, T) of the table (the project's energy_from_rhoT,
+    only to place the inputs) on a (rho, T) grid beyond the table in rho (ye rho in [1e-12, 1e15]) and
+    T ([1e3, 1e13] K), with guesses 0.7 T, T and 1.5 T; u beyond the table's energies; Phantom's stops."""
+    from phantomeos_cli.eos.helmholtz import model as helm
+    from phantomeos_cli.eos.helmholtz.physics import abar_zbar
+    from phantomeos_cli.eos.helmholtz.table import read_helm_table
+    tab = read_helm_table(work / "helm_data.tab")
+    abar, zbar = abar_zbar([0.0, 0.0, 0.5, 0.5, 0.0, 0.0])
+    ye = zbar / abar
+    rows = []
+    for lr in (-13.0, -11.2, -8.3, -4.1, 0.7, 3.3, 6.1, 9.7, 12.4, 14.9, 15.8):
+        for lt in (3.2, 4.6, 6.3, 7.7, 9.1, 10.6, 12.4, 12.9):
+            rho, T = 10.0 ** lr, 10.0 ** lt
+            u = float(helm.energy_from_rhoT(tab, np.array([rho]), np.array([T]), abar, zbar)[0])
+            where = "rho below table" if ye * rho < 1e-12 else "rho above table" if ye * rho > 1e15 else "in table"
+            for g in (0.7, 1.0, 1.5):
+                rows.append((f"{where} rho={rho:.3g} T={T:.3g} guess={g}T", rho, u, g * T))
+    for rho, T in ((1e-2, 1e3), (1e5, 1e13), (1e2, 2e3), (1e8, 8e12)):  # near the T limits
+        u = float(helm.energy_from_rhoT(tab, np.array([rho]), np.array([T]), abar, zbar)[0])
+        for f in (0.5, 2.0):
+            rows.append((f"T limit: u = {f} e(rho={rho:.3g}, T={T:.3g})", rho, f * u, T))
+    rows.append(("hard: rho = 0 (Phantom stops)", 0.0, 1e15, 1e7))
+    rows.append(("hard: T guess = 0 (Phantom stops)", 1.0, 1e15, 0.0))
+    rows.append(("hard: after the stops", 1.0, 1e15, 1e7))
+    return rows
+
+
+GRIDS = {24: _grid24, 10: _grid10, 15: _grid15}
 
 
 # ------------------------------------------------------------------------------------------------
@@ -169,8 +200,26 @@ def _namelist(ieos: int, udist: float, umass: float, extra: dict, infile: str, i
     return "&cfg\n " + ",\n ".join(out) + "\n/\n"
 
 
-def run_driver(driver: Path, work: Path, ieos: int, rows_code: list, namelist: dict, udist: float, umass: float):
-    """[(status, message, values or None)] per row, and the driver's header lines."""
+def _join(lines: list) -> str:
+    """Phantom's messages for one row, repeats collapsed ('text (x3)')."""
+    out: list = []
+    for s in (ln.strip() for ln in lines):
+        if not s:
+            continue
+        if out and out[-1][0] == s:
+            out[-1][1] += 1
+        else:
+            out.append([s, 1])
+    return " | ".join(s if n == 1 else f"{s} (x{n})" for s, n in out)
+
+
+UNIT_NAMES = ("unit_density", "unit_pressure", "unit_velocity", "unit_ergg", "temperature_coef", "utime")
+
+
+def run_driver(driver: Path, work: Path, ieos: int, rows_code: list, namelist: dict, udist: float, umass: float,
+               header_only: bool = False):
+    """[(status, message, values or None)] per row, and the driver's header lines (header_only: the
+    unit factors Phantom set, {name: value}, from a one-row run)."""
     with open(work / "rows.txt", "w") as fh:
         fh.write(f"{len(rows_code)}\n")
         for r in rows_code:
@@ -189,7 +238,7 @@ def run_driver(driver: Path, work: Path, ieos: int, rows_code: list, namelist: d
                 f = line.split()
                 i = int(f[1])
                 vals = [float(x) for x in f[2:]]
-                msg = " | ".join(s.strip() for s in pending if s.strip())
+                msg = _join(pending)
                 results[i - 1] = ("ok_with_message" if msg else "ok", msg, vals)
                 pending, last = [], i
             elif line.startswith("FAILIDX"):
@@ -200,11 +249,13 @@ def run_driver(driver: Path, work: Path, ieos: int, rows_code: list, namelist: d
                     pending = []
             elif line.strip() and not line.startswith("DONE"):
                 pending.append(line)
+        if header_only:
+            return dict(zip(UNIT_NAMES, map(float, header["UNITS "].split()[1:]))), None
         if failed is None:
             if last != len(rows_code):
                 raise SystemExit(f"driver stopped after row {last} without FAILIDX:\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}")
             break
-        msg = " | ".join(s.strip() for s in pending if s.strip())
+        msg = _join(pending)
         results[failed - 1] = (f"fatal_exit_{p.returncode}", msg, None)
         istart = failed + 1
     return results, header
@@ -234,9 +285,11 @@ def run(ieos: int, driver: Path, work: Path) -> None:
     shas = write_tables(ieos, work)
     spec = TABLES[ieos]
     label, udist, umass = spec["units"]
-    ut = utime(udist, umass)
-    unit_density = umass / udist ** 3
-    unit_ergg = (udist / ut) ** 2
+    # Phantom's own unit factors (its utime differs from a Python sqrt(udist**3/(G umass)) by an ulp in
+    # some units, which moves u by an ulp and T by far more where T(u) is ill-conditioned)
+    probe, _ = run_driver(driver, work, ieos, [(1.0, 0.0, 0.0, 0.0, 1.0, 1.0)], {**spec["namelist"]}, udist,
+                          umass, header_only=True)
+    ut, unit_density, unit_ergg = probe["utime"], probe["unit_density"], probe["unit_ergg"]
     sets_g, sets_mu = SETS_GAMMA_MU[ieos]
     configs = spec.get("configs") or {f"{label.lower()}_synthetic": {}}
     meta_configs = {}
@@ -247,7 +300,7 @@ def run(ieos: int, driver: Path, work: Path) -> None:
         w.writerow(COLUMNS)
         for config, cfg_nl in configs.items():
             nl = {**spec["namelist"], **cfg_nl}
-            grid = GRIDS[ieos]()
+            grid = GRIDS[ieos](work)
             X, Z, gmw = nl.get("X_in", 0.74), nl.get("Z_in", 0.02), nl.get("gmw", 2.381)
             # inputs in code units; u slot: specific energy (ieos 16: temperature in K, Phantom's eni there)
             code = []
@@ -257,8 +310,8 @@ def run(ieos: int, driver: Path, work: Path) -> None:
             results, header = run_driver(driver, work, ieos, code, nl, udist, umass)
             all_results += results
             units_line = header["UNITS "].split()[1:]
-            drv_units = dict(zip(("unit_density", "unit_pressure", "unit_velocity", "unit_ergg", "temperature_coef"),
-                                 map(float, units_line)))
+            drv_units = dict(zip(UNIT_NAMES, map(float, units_line)))
+            assert drv_units["utime"] == ut and drv_units["unit_ergg"] == unit_ergg
             for k, ((regime, *_), inp, res) in enumerate(zip(grid, code, results)):
                 status, msg, vals = res
                 rho = inp[0]
@@ -272,7 +325,7 @@ def run(ieos: int, driver: Path, work: Path) -> None:
                 "namelist_parameters_set_before_init_eos": {
                     "ieos": ieos, "udist_in": udist, "umass_in": umass, "X_in": X, "Z_in": Z, "gmw": gmw,
                     **{k: v for k, v in nl.items() if k not in ("X_in", "Z_in", "gmw")}},
-                "driver_header_after_init_eos": {"udist": udist, "umass": umass, "utime": ut, **drv_units,
+                "driver_header_after_init_eos": {"udist": udist, "umass": umass, **drv_units,
                                                  "init": header.get("INIT ", "").strip()},
             }
     meta = {
