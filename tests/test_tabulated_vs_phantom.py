@@ -8,7 +8,9 @@ tests/data/tabulated/tables/ieosNN when small, else regenerated here by the same
 the sha256 of the table Phantom read (a different table would make the comparison meaningless).
 
 Every row Phantom answered (status ok or ok_with_message) is compared at the model's stated
-tolerance; where Phantom stopped (fatal) we return NaN.
+tolerance; where Phantom stopped (fatal) we return NaN.  ieos 16 only: where Phantom's Shen lookup
+printed "Invalid ..." and returned (T >= 74.989 MeV) its P and cs are left unset (P = 0, cs whatever
+was in memory): those rows are not compared but held to the decided behaviour (NaN, flagged).
 """
 import hashlib
 import importlib.util
@@ -21,6 +23,14 @@ from phantom_reference import TABULATED, compare, describe, fatal_rows, load, ru
 from phantomeos_cli.eos import get_model
 
 TABULATED_IEOS = [10, 15, 16, 24]
+
+
+def _unset(rows, ieos):
+    """Rows where Phantom answered but left P and cs unset (ieos 16's 'Invalid ...' lookups)."""
+    ok = np.char.startswith(np.array(rows["status"]).astype(str), "ok")
+    if ieos != 16:
+        return np.zeros(ok.size, bool)
+    return ok & np.array(["Invalid" in m for m in rows["messages"]])
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +76,7 @@ def _skip_if_absent(ieos):
 def test_matches_phantom_on_synthetic_tables(ieos, table_dirs):
     _skip_if_absent(ieos)
     rows, ours = run_reference(ieos, modes=(0,), tables=table_dirs(ieos))
-    report = compare(rows, ours)
+    report = compare(rows, ours, select=~_unset(rows, ieos))
     assert report, "nothing compared"
     tol = get_model(ieos).tolerance
     for name, (err, i, count) in report.items():
@@ -74,8 +84,10 @@ def test_matches_phantom_on_synthetic_tables(ieos, table_dirs):
         assert err <= tol, f"ieos {ieos} {name}: rel err {err:.3g} at {describe(rows, i)}"
 
 
-@pytest.mark.parametrize("ieos", TABULATED_IEOS)
+@pytest.mark.parametrize("ieos", [15, 16, 24])
 def test_phantom_fatal_rows_are_nan(ieos, table_dirs):
+    """ieos 15: rho = 0 and T guess = 0 (Phantom stops); 16: 'Invalid density' then read(5,*) (with
+    stdin at EOF Phantom stops); 24: u < 0 (fatal).  (Phantom stopped on no ieos 10 row.)"""
     _skip_if_absent(ieos)
     rows, ours = run_reference(ieos, modes=(0,), tables=table_dirs(ieos))
     fatal = fatal_rows(rows)
@@ -92,3 +104,22 @@ def test_grid_crosses_the_table_edges(ieos):
     regimes = " ".join(rows["regime"])
     assert "in table" in regimes and ("below" in regimes or "above" in regimes)
     assert sum(s.startswith("ok") for s in rows["status"]) >= 50
+
+
+def test_shen_invalid_lookups_are_nan(table_dirs):
+    """T >= 74.989 MeV: Phantom prints 'Invalid High Temperature' and leaves P and cs unset; we
+    return NaN for P and cs there (decided behaviour, flagged)."""
+    _skip_if_absent(16)
+    rows, ours = run_reference(16, modes=(0,), tables=table_dirs(16))
+    unset = _unset(rows, 16)
+    assert unset.sum() >= 10
+    assert np.all(np.isnan(ours["pressure"][unset])) and np.all(np.isnan(ours["sound_speed"][unset]))
+
+
+@pytest.mark.xfail(strict=True, reason="ieos 16 at T >= 74.989 MeV: Phantom returns the temperature it was given "
+                   "(tempi = eni) even though its P and cs are unset; phantom-eos returns NaN for T too")
+def test_shen_invalid_lookups_keep_phantoms_temperature(table_dirs):
+    _skip_if_absent(16)
+    rows, ours = run_reference(16, modes=(0,), tables=table_dirs(16))
+    unset = _unset(rows, 16)
+    np.testing.assert_array_equal(ours["temperature"][unset], rows["temperature"][unset])

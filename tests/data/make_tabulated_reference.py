@@ -54,6 +54,11 @@ TABLES = {
          "writer": "phantomeos_cli.testing.helmholtz_tables.write_helm_table",
          "kwargs": {}, "model": ("AnalyticElectronGas() defaults on Phantom's 271 x 101 grid (the only size "
                                  "Phantom reads); Phantom's default composition C/O 50/50")},
+    16: {"units": ("NS", 1e6, SOLARM), "namelist": {},
+         "writer": "phantomeos_cli.testing.shen_tables.write_shen_table",
+         "kwargs": {"nr": 328, "nt": 109, "ny": 53},
+         "model": ("PolytropePlusIdeal() defaults on Phantom's 328 x 109 x 53 grid (the only size Phantom "
+                   "reads); Shen's axis layout (T[0] = 0, Y_p[0] = 0, Y_p[1] = 0.05, n_B[0] = 1e-8 fm^-3)")},
     10: {"units": ("STAR", SOLARR, SOLARM), "namelist": {},
          "configs": {"star_X0.70_Z0.02": {"X_in": 0.7, "Z_in": 0.02}, "star_X0.74_Z0.01": {"X_in": 0.74, "Z_in": 0.01}},
          "writer": "phantomeos_cli.testing.mesa_tables.write_synthetic_tables",
@@ -77,6 +82,10 @@ def write_tables(ieos: int, d: Path) -> dict:
         from phantomeos_cli.testing.helmholtz_tables import write_helm_table
         write_helm_table(d / "helm_data.tab")
         names = ["helm_data.tab"]
+    elif ieos == 16:
+        from phantomeos_cli.testing.shen_tables import write_shen_table
+        write_shen_table(d / "eos_binary_table.dat", **spec["kwargs"])
+        names = ["eos_binary_table.dat"]
     elif ieos == 10:
         from phantomeos_cli.testing import mesa_tables as mt
         kw = spec["kwargs"]
@@ -186,7 +195,22 @@ def _grid15(work):
     return rows
 
 
-GRIDS = {24: _grid24, 10: _grid10, 15: _grid15}
+def _grid16(work=None):
+    """(regime, rho_cgs, T_K in the u slot, T_in): a (n_B, T) grid from below the table (n_B < 1e-8
+    fm^-3: Phantom's edge extrapolation and ideal-gas continuations) to above it (n_B >= 1.496), T from
+    T = 0 (the first, linear T cell) to above 74.989 MeV (Phantom: 'Invalid High Temperature')."""
+    amu, fm = 1.660538921e-24, 1e-13
+    mev = 1.1604e10
+    rows = []
+    for ln in (-9.5, -8.4, -8.0, -7.93, -6.1, -3.7, -1.2, -0.4, 0.1, 0.175, 0.3):
+        for t in (0.0, 0.004, 0.09, 0.2, 0.5, 1.3, 6.2, 31.0, 74.0, 80.0):
+            where = "n_B below table" if ln < -8 else "n_B above table" if ln >= math.log10(1.496) else "in table"
+            where = "T above table" if t >= 74.989 else where
+            rows.append((f"{where} log10 n_B={ln} T={t} MeV", 10.0 ** ln * amu / fm ** 3, t * mev, -1.0))
+    return rows
+
+
+GRIDS = {24: _grid24, 10: _grid10, 15: _grid15, 16: _grid16}
 
 
 # ------------------------------------------------------------------------------------------------
@@ -229,7 +253,9 @@ def run_driver(driver: Path, work: Path, ieos: int, rows_code: list, namelist: d
     istart = 1
     while istart <= len(rows_code):
         (work / "cfg.nml").write_text(_namelist(ieos, udist, umass, namelist, "rows.txt", istart))
-        p = subprocess.run([str(driver), "cfg.nml"], cwd=work, capture_output=True, text=True, timeout=3600)
+        # stdin closed: Phantom's Shen reader does read(5,*) after 'Invalid density' (EOF: it stops)
+        p = subprocess.run([str(driver), "cfg.nml"], cwd=work, capture_output=True, text=True, timeout=3600,
+                           stdin=subprocess.DEVNULL)
         pending: list = []
         last = istart - 1
         failed = None
