@@ -6,7 +6,8 @@ Reads (never writes) the shared validation folder (``reference/eosNN.csv`` + ``.
 Fortran EOS, ``dumps/*/X.eosref.csv`` + ``.meta.txt``: per-particle values Phantom computed after reading
 real dumps; see their README.md files) and writes:
 
-* ``eosNN.csv``: the rows of ``reference/eosNN.csv`` selected by :func:`select_grid_rows`, byte for byte
+* ``eosNN.csv``: the rows of ``reference/eosNN.csv`` selected by :func:`select_grid_rows` (all rows of
+  the grids up to WHOLE_GRID_BELOW bytes), byte for byte
   (same header, same number strings), in their original order; ``eosNN.json``: copied whole.
 * ``dumps/<case>/X.eosref.csv``: the rows selected by :func:`select_particle_rows`, byte for byte;
   ``X.eosref.meta.txt`` copied whole; for the dumps in :data:`WHOLE_DUMPS` the dump itself and the
@@ -31,6 +32,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 #: rows kept of every bulk (config, mode, regime family): evenly spaced, both ends included
 PER_FAMILY = 6
+#: grids up to this size (bytes) are kept whole (all their rows)
+WHOLE_GRID_BELOW = 100_000
 #: rows kept of each real dump's per-particle CSV, evenly spaced in rank of rho (plus the extremes)
 PER_DUMP = 64
 #: dumps copied whole (small, and what the in-repo data did not yet cover end to end: sinks in the
@@ -127,7 +130,9 @@ def main(argv=None) -> int:
         return 2
     manifest = []
     for csv_path in sorted(ref.glob("eos[0-9][0-9].csv")):
-        kept, total = _subset_csv(csv_path, out / csv_path.name, select_grid_rows)
+        whole = csv_path.stat().st_size <= WHOLE_GRID_BELOW
+        kept, total = _subset_csv(csv_path, out / csv_path.name,
+                                  (lambda rows: list(range(len(rows)))) if whole else select_grid_rows)
         shutil.copyfile(csv_path.with_suffix(".json"), out / csv_path.with_suffix(".json").name)
         manifest.append(f"# reference/{csv_path.name}: {kept} of {total} rows")
     for csv_path in sorted(dumps.glob("*/*.eosref.csv")):
