@@ -581,11 +581,12 @@ def test_real_helmholtz_table_when_available():
         np.testing.assert_allclose(res["temperature"], T, rtol=1e-3)
 
 
-def test_phantom_reference_has_no_ieos15():
-    if not have_reference():
-        pytest.skip("no Phantom reference grid: neither ../shared/reference nor the in-repo tests/data/reference "
-                    "(made by tests/data/make_reference_subset.py) is present")
-    if have_reference(15):
-        pytest.fail("../shared/reference now has eos15.csv: add a validation test against it")
-    pytest.skip("Phantom's reference has no ieos 15 rows (tables not in Phantom's repository); "
-                "validated here against the analytic table model only")
+def test_phantom_reference_for_ieos15_is_the_synthetic_table():
+    """Phantom's ieos 15 numbers are those on the synthetic table (tests/data/tabulated, compared in
+    tests/test_tabulated_vs_phantom.py); ../shared/reference has none (tables not in Phantom's repository)."""
+    from phantom_reference import TABULATED, reference_dir
+
+    assert have_reference(15)
+    if reference_dir(15) != TABULATED:
+        pytest.fail(f"{reference_dir(15)} now has eos15.csv: add a validation test against it (the synthetic-table "
+                    "comparison would read it instead of tests/data/tabulated)")

@@ -67,6 +67,11 @@ def _have(ieos):
 
 
 def _skip_if_absent(ieos):
+    from phantom_reference import reference_dir
+
+    if _have(ieos) and reference_dir(ieos) != TABULATED:
+        pytest.fail(f"{reference_dir(ieos)} has eos{ieos:02d}.csv (real tables?): it shadows tests/data/tabulated; "
+                    "compare it in a test of its own")
     if not _have(ieos):
         pytest.skip(f"tests/data/tabulated/eos{ieos:02d}.csv not made yet (tests/data/make_tabulated_reference.py "
                     f"run {ieos} --driver PATH, with a driver linked against Phantom's objects)")
