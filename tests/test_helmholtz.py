@@ -5,8 +5,9 @@ Everything here runs on a synthetic helm_data.tab written in Phantom's format fr
 free energy (phantomeos_cli.testing.helmholtz_tables); one test reads a real table when
 $PHANTOM_EOS_TABLES holds one.  The interpolation and physics layers are checked on the numpy
 oracle (tests/oracles/helmholtz.py: free_energy, cubic, pres_sound with every component), which the
-kernels that the program runs are held equal to bit for bit.  Phantom's reference data (../shared) has no ieos 15 rows: the
-tables are not in Phantom's repository and were not downloaded when the reference was made.
+kernels that the program runs are held equal to bit for bit.  Phantom's reference data (../shared) has no ieos 15 rows (the
+tables are not in Phantom's repository); Phantom's own numbers on a synthetic table are compared in
+tests/test_tabulated_vs_phantom.py.
 """
 import math
 import os
@@ -563,7 +564,9 @@ def test_real_helmholtz_table_when_available():
     base = _ORIG_ENV  # the autouse fixture hides the variable from the other tests
     if not base:
         pytest.skip("no real helm_data.tab: set PHANTOM_EOS_TABLES to a folder (or Phantom checkout) holding "
-                    "Phantom's data/eos/helmholtz/helm_data.tab to run this test")
+                    "Phantom's data/eos/helmholtz/helm_data.tab to run this test (Phantom downloads it from "
+                    "https://zenodo.org/records/13163286, datafiles.f90); Phantom's numbers on a synthetic table: "
+                    "tests/test_tabulated_vs_phantom.py")
     try:
         folder = tables.find_tables(15, ["helm_data.tab"], "helmholtz", tables_dir=base)
     except TableNotFoundError:

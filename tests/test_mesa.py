@@ -420,7 +420,9 @@ def test_real_tables_if_available():
     env = os.environ.get("PHANTOM_EOS_TABLES")
     if not env:
         pytest.skip("PHANTOM_EOS_TABLES is not set: no real MESA tables to read (set it to a Phantom checkout, "
-                    "its data/eos, or the folder holding output_DE_z*x*.bindata)")
+                    "its data/eos, or the folder holding output_DE_z*x*.bindata; Phantom downloads them from "
+                    "https://zenodo.org/records/21712204, datafiles.f90); Phantom's numbers on synthetic tables: "
+                    "tests/test_tabulated_vs_phantom.py")
     try:
         d = M.find_table_dir(None)
     except TableNotFoundError as e:

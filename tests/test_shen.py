@@ -2,9 +2,10 @@
 branches, interpolation error against the analytic model (with a stated bound and its refinement),
 off-table cases, missing table, and (when PHANTOM_EOS_TABLES holds it) Phantom's real table.
 
-No Phantom reference numbers exist for ieos 16 (../shared has none: the table is not in Phantom's
-repository), so faithfulness is tested against a plain scalar transcription of eos_shen.f90 written
-here with Python loops and the math module.
+../shared has no Phantom numbers for ieos 16 (the table is not in Phantom's repository); Phantom's own
+numbers on a synthetic table are compared in tests/test_tabulated_vs_phantom.py.  Here faithfulness is
+also tested against a plain scalar transcription of eos_shen.f90 written with Python loops and the
+math module.
 """
 import math
 import os
@@ -379,7 +380,9 @@ def test_missing_table_is_a_clear_error(tmp_path, monkeypatch):
 def test_real_phantom_table():
     base = os.environ.get(tables.ENV_VAR)
     if not base:
-        pytest.skip(f"{tables.ENV_VAR} not set: no real Shen table to read (eos_binary_table.dat)")
+        pytest.skip(f"{tables.ENV_VAR} not set: no real Shen table to read (eos_binary_table.dat; Phantom downloads "
+                    "it from https://zenodo.org/records/13163155, datafiles.f90); Phantom's numbers on a synthetic "
+                    "table: tests/test_tabulated_vs_phantom.py")
     try:
         path = shen.find_table(base)
     except TableNotFoundError:

@@ -2,7 +2,7 @@
 getopac_opdep/search_table, interpolation error against the analytic model (bound + refinement),
 off-table extrapolation and its flags, u < 0, the EOS_file option, missing table, real table.
 
-No Phantom reference numbers exist for ieos 24 (the table is not in Phantom's repository)."""
+Phantom's own numbers for ieos 24 on a synthetic table: tests/test_tabulated_vs_phantom.py."""
 import math
 import os
 
@@ -346,7 +346,9 @@ def test_missing_table_is_a_clear_error(tmp_path, monkeypatch):
 def test_real_phantom_table():
     base = os.environ.get(tables.ENV_VAR)
     if not base:
-        pytest.skip(f"{tables.ENV_VAR} not set: no real Lombardi table (eos_lom.dat) to read")
+        pytest.skip(f"{tables.ENV_VAR} not set: no real Lombardi table (eos_lom.dat) to read (Phantom downloads it "
+                    "from https://zenodo.org/records/13842491, datafiles.f90); Phantom's numbers on a synthetic "
+                    "table: tests/test_tabulated_vs_phantom.py")
     try:
         path = st.table_path(st.DEFAULT_FILE, base)
     except TableNotFoundError:
