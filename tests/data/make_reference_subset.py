@@ -34,6 +34,9 @@ HERE = Path(__file__).resolve().parent
 PER_FAMILY = 6
 #: grids up to this size (bytes) are kept whole (all their rows)
 WHOLE_GRID_BELOW = 100_000
+#: and these whatever their size: test_idealplusrad holds the rows it leaves out of the tolerance check
+#: (Phantom's pathological ones, all kept by the subset) under 5% of the grid, a share of the full grid
+WHOLE_GRIDS = ("eos12.csv",)
 #: rows kept of each real dump's per-particle CSV, evenly spaced in rank of rho (plus the extremes)
 PER_DUMP = 64
 #: dumps copied whole (small, and what the in-repo data did not yet cover end to end: sinks in the
@@ -130,7 +133,7 @@ def main(argv=None) -> int:
         return 2
     manifest = []
     for csv_path in sorted(ref.glob("eos[0-9][0-9].csv")):
-        whole = csv_path.stat().st_size <= WHOLE_GRID_BELOW
+        whole = csv_path.stat().st_size <= WHOLE_GRID_BELOW or csv_path.name in WHOLE_GRIDS
         kept, total = _subset_csv(csv_path, out / csv_path.name,
                                   (lambda rows: list(range(len(rows)))) if whole else select_grid_rows)
         shutil.copyfile(csv_path.with_suffix(".json"), out / csv_path.with_suffix(".json").name)
