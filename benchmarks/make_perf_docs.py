@@ -97,6 +97,8 @@ JOBS: dict[str, Job] = {
     "bench_suite": Job("benchmarks/bench_suite.py", ("--markdown",),
                        ("--select", "tests/test_kernel_warmup.py::test_slow_marker_is_registered", "--markdown"),
                        markdown=True),
+    "bench_derived": Job("benchmarks/bench_derived.py", ("--n", "1000000", "10000000", "--markdown"),
+                         ("--n", "2000", "--repeat", "1", "--markdown"), markdown=True),
     "validation": Job("docs/make_validation.py", (), (), markdown=True, target="docs/validation.md",
                       writes_file=True),
 }

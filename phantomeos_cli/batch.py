@@ -33,7 +33,15 @@ from typing import TYPE_CHECKING, Any
 
 from .errors import OutputError, ParameterError, PhantomEOSError, one_line
 from .executors import install_handlers, main_not_reimported, restore_handlers, run_dask, run_processes
-from .history import HISTORY_COLUMNS, HISTORY_NAME, HISTORY_QUANTITIES, history_row, read_history, write_history
+from .history import (
+    HISTORY_COLUMNS,
+    HISTORY_NAME,
+    HISTORY_QUANTITIES,
+    derived_history,
+    history_row,
+    read_history,
+    write_history,
+)
 from .io.atomic import Interrupted, clear_stop, raise_if_stopped
 from .io.text import safe_text
 from .run_files import (
@@ -115,8 +123,10 @@ def process_dump(task: Mapping) -> DumpOutcome:
         attrs = {"provenance": json.dumps(prov)}
         s = recompute_to_file(pl.dump, out, fmt=opt.get("fmt", "h5"), system=opt.get("system", "code"),
                               chunk=int(opt.get("chunk") or 0) or None or _default_chunk(),
-                              threads=opt.get("threads"), stats=tuple(HISTORY_QUANTITIES) if opt.get("history", True)
-                              else ("temperature",), with_median=bool(opt.get("history", True)),
+                              threads=opt.get("threads"),
+                              stats=(tuple(HISTORY_QUANTITIES) + derived_history(pl.quantities)
+                                     if opt.get("history", True) else ("temperature",)),
+                              with_median=bool(opt.get("history", True)),
                               extra_attrs=attrs, plan_=pl,
                               summary_attrs=lambda s: {"history_row": json.dumps(history_row(s), sort_keys=True)})
         row = history_row(s)

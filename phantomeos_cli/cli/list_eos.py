@@ -9,8 +9,10 @@ from .options import library_errors
 @click.command("list-eos")
 @library_errors
 def list_eos():
-    """List every supported ieos with what it needs (tables too) and yields."""
+    """List every supported ieos with what it needs (tables too) and yields, and the derived quantities it
+    gives."""
     from ..eos import all_models
+    from ..eos.derived.spec import provided
 
     for ieos, m in all_models().items():
         click.echo(f"{ieos:>3}  {m.name}")
@@ -18,6 +20,8 @@ def list_eos():
         optional = sorted(m.optional - m.needs - {"tables"})
         click.echo(f"     needs {', '.join(inputs)}" + (f" (optional {', '.join(optional)})" if optional else "")
                    + f"; yields {', '.join(sorted(m.yields))}; parameters {', '.join(m.param_names()) or '-'}")
+        if provided(m):
+            click.echo(f"     derived (-q): {', '.join(provided(m))}")
         facts = [f"centre: {m.centre}" if m.centre else "", f"floor: {m.floor}^2 on P/rho" if m.floor else "",
                  _tables_fact(m), f"iterative (tolerance {m.tolerance:g})" if m.iterative else ""]
         facts = [f for f in facts if f]

@@ -150,7 +150,7 @@ class EOSModel:
 
 
 #: modules of ``phantomeos_cli.eos`` that hold no model (every other module or subpackage is a family)
-NOT_FAMILIES = frozenset({"registry", "common", "tables", "backend"})
+NOT_FAMILIES = frozenset({"registry", "common", "tables", "backend", "derived"})
 
 _REGISTRY: dict[int, EOSModel] = {}
 _LOADED = False
@@ -186,7 +186,10 @@ def register(ieos: int, name: str, *, needs: Collection[str] = ("rho",), optiona
         raise ValueError(f"ieos {ieos}: cs2_law needs a callable, its law_text and the floor parameter")
     extras = tuple((extra_outputs or {}).items())
     for n, dim in extras:
-        if dim not in EXTRA_DIMENSIONS or n in QUANTITIES:
+        # (a derived quantity of the table the model computes anyway, e.g. ieos 24's kappa_bar, may also be an
+        # extra output: written when not asked for as a quantity)
+        as_derived = n in QUANTITIES and QUANTITIES[n].source == "derived" and QUANTITIES[n].dimension == dim
+        if dim not in EXTRA_DIMENSIONS or (n in QUANTITIES and not as_derived):
             raise ValueError(f"ieos {ieos}: extra output {n!r}: dimension {dim!r} is not one of "
                              f"{', '.join(EXTRA_DIMENSIONS)} (or the name is a quantity of the table)")
     for n in yields:
