@@ -143,7 +143,7 @@ def provenance(dump: Path, infile_path: str | os.PathLike | None, options: Mappi
 
 def _stored_provenance(out: Path, fmt: str) -> dict | None:
     try:
-        if fmt == "phantom":
+        if fmt != "h5":
             side = json.loads(sidecar_path(out).read_text())
             side.pop("history", None)
             return side
@@ -202,7 +202,7 @@ def process_dump(task: Mapping) -> dict:
                               extra_attrs=attrs, plan_=pl,
                               summary_attrs=lambda s: {"history_row": json.dumps(history_row(s), sort_keys=True)})
         row = history_row(s)
-        if opt.get("fmt") == "phantom":  # the copy has no attributes: what it was made from goes beside it
+        if opt.get("fmt", "h5") != "h5":  # a copy or sidecar has no attributes: what it was made from goes beside it
             from .io.atomic import write_file_atomically
 
             try:
@@ -248,7 +248,7 @@ def _default_chunk() -> int:
 
 def _history_from_output(out: Path, fmt: str) -> dict | None:
     try:
-        if fmt == "phantom":
+        if fmt != "h5":
             return json.loads(sidecar_path(out).read_text()).get("history")
         import h5py
 
@@ -399,7 +399,7 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
 
     fmt = options.get("fmt", "h5")
     if fmt not in SUFFIXES:
-        raise ParameterError(f"--format {fmt!r}: choose h5 or phantom")
+        raise ParameterError(f"--format {fmt!r}: choose h5, splash or phantom")
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]  # one folder or dump, not the characters of its name
     dumps, twins, folders = [], [], []

@@ -716,7 +716,8 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
     """Recompute ``dump`` and stream the result into ``out`` (default: DUMP.eos.h5 / DUMP.eos beside it),
     chunk by chunk: memory is bounded by ``chunk`` x (threads + 1) rows whatever the dump's size.
 
-    ``fmt``: 'h5' or 'phantom' (a copy of the native dump with the columns added); ``stats``: quantities
+    ``fmt``: 'h5', 'splash' (DUMP.cols beside the native dump, :mod:`~phantomeos_cli.io.write_splash`) or
+    'phantom' (a copy of the native dump with the columns added); ``stats``: quantities
     to keep :class:`~phantomeos_cli.analysis.stats.RunningStats` of (``with_median`` for medians);
     ``progress``: called with the number of file rows done after each chunk; ``summary_attrs``: called
     with the summary before the file is closed, for more root attributes (the run history row).
@@ -726,13 +727,14 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
     from .analysis.stored import StoredComparison, to_json
     from .io.write_h5 import SUFFIXES, H5Writer, output_path_for, result_attrs
     from .io.write_native import NativeWriter
+    from .io.write_splash import SplashWriter
 
     t_start = time.perf_counter()
     pl = plan_ or plan(dump, infile=infile, overrides=overrides, quantities=quantities, tables=tables,
                        strict=strict, select=select)
     d = pl.dump
     if fmt not in SUFFIXES:
-        raise ParameterError(f"--format {fmt!r}: choose h5 or phantom")
+        raise ParameterError(f"--format {fmt!r}: choose h5, splash or phantom")
     if out is None and d.path == NO_PATH:
         raise ParameterError("a DataFrame given without path= has no file to write the output beside; give out=")
     target = output_path_for(d.path, out, False, SUFFIXES[fmt])  # out ending in '/' (or a folder): out/NAME
@@ -740,6 +742,8 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
     if fmt == "h5":
         writer = H5Writer(target, d, system=system, inputs=inputs, expected_rows=d.n_rows,
                           n_columns=len(pl.quantities) + 1)
+    elif fmt == "splash":
+        writer = SplashWriter(target, d, pl.quantities, system=system, inputs=[pl.infile_path])
     else:
         writer = NativeWriter(target, d, pl.quantities, system=system, inputs=[pl.infile_path])
     keep = [q for q in stats if q == "density" or q in pl.quantities]
@@ -747,7 +751,7 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
     stored = StoredComparison()
     flags: dict = {}
     ranges: dict = {}
-    warns = list(pl.warnings)
+    warns = list(pl.warnings) + list(getattr(writer, "warnings", ()))
     secs = {"read": 0.0, "density": 0.0, "eos": 0.0, "write": 0.0}
     n = 0
     with writer as w:

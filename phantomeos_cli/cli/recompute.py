@@ -24,12 +24,14 @@ from .options import (
                    "needed). Default: DUMP.eos.h5 beside each dump.")
 @click.option("-q", "--quantities", default=None, metavar="LIST",
               help="Comma-separated subset of: " + ", ".join(QUANTITY_CHOICES) + " (default: all the EOS yields).")
-@click.option("--units", "units_system", type=click.Choice(["code", "cgs"]), default="code", show_default=True,
-              help="Units of the written columns (temperature is always K).")
-@click.option("--format", "fmt", type=click.Choice(["h5", "phantom"]), default="h5", show_default=True,
-              help="h5: DUMP.eos.h5 with the EOS columns only. phantom: DUMP.eos, a copy of the native dump "
-                   "with pressure, cs, temperature (...) added as particle arrays, for splash or sarracen "
-                   "(code units).")
+@click.option("--units", "units_system", type=click.Choice(["code", "cgs"]), default=None,
+              help="Units of the written columns (temperature is always K). Default: code; cgs for --format "
+                   "splash (splash shows the dump's own columns in physical units, and cannot label ours).")
+@click.option("--format", "fmt", type=click.Choice(["h5", "splash", "phantom"]), default="h5", show_default=True,
+              help="h5: DUMP.eos.h5 with the EOS columns only. splash: DUMP.cols, a small text sidecar that "
+                   "splash v4 shows beside the untouched native dump (one row per particle; splash 3.x ignores "
+                   "it). phantom: DUMP.eos, a copy of the native dump with pressure, csound, temperature (...) "
+                   "added as particle arrays, for any splash or sarracen (code units).")
 @click.option("--force", is_flag=True, help="Redo outputs that are up to date (by default they are skipped).")
 @click.option("--no-history", is_flag=True,
               help="Do not write the run summary phantom-eos-run.csv (T, P, cs statistics per dump).")
@@ -39,7 +41,7 @@ from .options import (
 @library_errors
 def recompute(dumps, output, quantities, units_system, fmt, force, no_history, select, box, jobs, scheduler,
               threads, chunk, quiet, profile, infile, set_, tables, strict):
-    """Recompute the EOS for each DUMP (files, or run folders of dumps) and write DUMP.eos.h5 (or DUMP.eos).
+    """Recompute the EOS for each DUMP (files, or run folders of dumps) and write DUMP.eos.h5 (or DUMP.cols, DUMP.eos).
 
     Each output holds density, pressure, sound_speed, temperature (and gamma, mu where the EOS
     yields them), one row per gas or boundary particle in dump order, with 'index' (1-based
@@ -57,6 +59,7 @@ def recompute(dumps, output, quantities, units_system, fmt, force, no_history, s
     \b
     Examples:
       phantom-eos recompute disc_00100                 # disc_00100.eos.h5
+      phantom-eos recompute disc_00100 --format splash # disc_00100.cols: splash disc_00100 shows them
       phantom-eos recompute run/ -j 2                  # every dump of run/, 2 processes
       phantom-eos recompute run/ -o eos/ --scheduler tcp://head:8786
       phantom-eos recompute disc_00100 --select 'R < 10 au and abs(z) < 0.1*R'
@@ -65,6 +68,8 @@ def recompute(dumps, output, quantities, units_system, fmt, force, no_history, s
     from ..params import parse_set_options
 
     overrides = parse_set_options(set_)
+    if units_system is None:
+        units_system = "cgs" if fmt == "splash" else "code"
     qs = [q.strip() for q in quantities.split(",") if q.strip()] if quantities else None
     options = {"infile": infile, "overrides": overrides, "quantities": qs, "system": units_system, "fmt": fmt,
                "tables": tables, "strict": strict, "chunk": chunk, "threads": threads,

@@ -45,7 +45,7 @@ if TYPE_CHECKING:
 EXTRA_DIMENSIONS = {"kappa_bar": "opacity", "kappa_part": "opacity"}
 
 #: file name suffix of the output per format (``--format``)
-SUFFIXES = {"h5": ".eos.h5", "phantom": ".eos"}
+SUFFIXES = {"h5": ".eos.h5", "splash": ".cols", "phantom": ".eos"}
 
 #: HDF5 chunk of the output datasets (rows): 1 MiB of float64
 H5_CHUNK_ROWS = 1 << 17
