@@ -30,7 +30,6 @@ import io
 import json
 import math
 import os
-import re
 import signal
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -41,50 +40,15 @@ from typing import TYPE_CHECKING, Any
 from . import __version__
 from .errors import OutputError, ParameterError, PhantomEOSError, one_line
 from .io.atomic import Interrupted, clear_stop, raise_if_stopped, request_stop  # noqa: F401 - Interrupted re-exported
+from .io.discover import DUMP_NAME, RunDumps, expand_paths, find_dumps  # noqa: F401 - re-exported (one rule: io.discover)
 
 if TYPE_CHECKING:
     from .pipeline import DumpSummary
 
 HISTORY_NAME = "phantom-eos-run.csv"
-#: Phantom's dump names: a prefix, an underscore, digits; ``.h5`` for phantom2hdf5 twins
-DUMP_NAME = re.compile(r"^(?P<prefix>.+)_(?P<number>\d+)(?P<h5>\.h5)?$")
 #: statistics per dump in the history, and the quantities they are of
 HISTORY_QUANTITIES = {"temperature": "T", "pressure": "P", "sound_speed": "cs"}
 HISTORY_STATS = ("min", "median", "max", "mean_mw", "n_nonfinite", "n_flagged")
-
-
-@dataclass
-class RunDumps:
-    """The dumps :func:`find_dumps` chose, and what it left aside (and why)."""
-
-    dumps: list
-    twins_skipped: list = field(default_factory=list)  # .h5 files whose native dump is also there
-
-
-def find_dumps(folder: str | os.PathLike) -> RunDumps:
-    """Every dump of a run folder, oldest first (by dump number, then name)."""
-    folder = Path(folder)
-    found: dict = {}
-    twins = []
-    try:
-        entries = sorted(os.scandir(folder), key=lambda e: e.name)
-    except OSError as exc:
-        raise PhantomEOSError(f"{folder}: cannot list the folder ({exc.strerror or exc})") from None
-    for e in entries:
-        m = DUMP_NAME.match(e.name)
-        if not m or not e.is_file():
-            continue
-        key = (int(m.group("number")), m.group("prefix"))
-        if m.group("h5"):
-            if key in found:
-                twins.append(e.name)
-                continue
-            found[key] = Path(e.path)
-        else:
-            if key in found and found[key].name.endswith(".h5"):
-                twins.append(found[key].name)
-            found[key] = Path(e.path)
-    return RunDumps(dumps=[found[k] for k in sorted(found)], twins_skipped=twins)
 
 
 # ----------------------------------------------------------------------------------- provenance
@@ -402,17 +366,8 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
         raise ParameterError(f"--format {fmt!r}: choose h5, splash or phantom")
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]  # one folder or dump, not the characters of its name
-    dumps, twins, folders = [], [], []
-    for p in map(Path, paths):
-        if p.is_dir():
-            found = find_dumps(p)
-            if not found.dumps:
-                raise PhantomEOSError(f"{p}: no Phantom dumps (files named like prefix_00100) in this folder")
-            dumps += found.dumps
-            twins += found.twins_skipped
-            folders.append(p)
-        else:
-            dumps.append(p)
+    found = expand_paths(paths)
+    dumps, folders = found.dumps, found.folders
     many = len(dumps) > 1
     out_dir = None
     if output is not None:
@@ -430,9 +385,8 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
         tasks.append({"dump": str(d), "out": str(target),
                       "options": {**options, "fmt": fmt, "force": force, "history": history}})
     report = RunReport(total=len(tasks))
-    if twins:
-        report.warnings[f"{len(twins)} .h5 twin(s) of native dumps left out ({', '.join(twins[:3])}"
-                        f"{', ...' if len(twins) > 3 else ''}): the native dumps are recomputed"] = 1
+    if found.twin_warning():
+        report.warnings[found.twin_warning()] = 1
     hist_dir = out_dir or (folders[0] if len(folders) == 1 and not output else None)
     if hist_dir is None and len({Path(t['out']).parent for t in tasks}) == 1 and many:
         hist_dir = Path(tasks[0]["out"]).parent

@@ -161,7 +161,7 @@ def _datasets(path: Path) -> dict:
 def _copy_columns(path: Path) -> dict:
     """The EOS arrays a --format phantom copy added, as the native reader returns them."""
     d = read_dump(path)
-    return {t: np.asarray(d.column(t)) for t in ("pressure", "cs", "temperature", "pressure_eos",
+    return {t: np.asarray(d.column(t)) for t in ("pressure", "csound", "temperature", "pressure_eos",
                                                   "temperature_eos") if d.has(t)}
 
 

@@ -161,7 +161,7 @@ def test_splash_to_ascii_lists_the_new_columns(case, tmp_path):
     s = recompute_to_file(dump, fmt="phantom")
     names, rows = _splash_ascii(s.out)
     dr = pe.recompute(dump)
-    for q, tag in (("pressure", "pressure"), ("sound_speed", "cs"), ("temperature", "temperature")):
+    for q, tag in (("pressure", "pressure"), ("sound_speed", "csound"), ("temperature", "temperature")):
         assert tag in names, f"splash lists {names}"
         col = rows[: dr.dump.n_rows, names.index(tag)]
         np.testing.assert_allclose(col[dr.index - 1], dr.result[q], rtol=1e-15, atol=0, err_msg=tag)

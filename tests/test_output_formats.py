@@ -65,7 +65,7 @@ def test_phantom_format_reads_back_in_sarracen(tmp_path, name):
     assert out.is_file() and src.read_bytes() == before
     assert not list(tmp_path.glob(".*.tmp"))
     dr = recompute_dump(src)
-    _check_read_back(src, out, dr, {"pressure": "pressure", "sound_speed": "cs", "temperature": "temperature"})
+    _check_read_back(src, out, dr, {"pressure": "pressure", "sound_speed": "csound", "temperature": "temperature"})
     # the rest of the file is the input byte for byte: only the real*8 count and the new arrays differ
     new = out.read_bytes()
     assert len(new) == len(before) + 3 * (8 + 16 + 8 + 8 * 3000)

@@ -188,7 +188,7 @@ def _splash_ascii(exe: str, dump: Path):
 def _ascii_table(path: Path) -> tuple[list, np.ndarray]:
     lines = path.read_text().splitlines()
     header = [ln for ln in lines if ln.startswith("#")][-1]
-    names = [c.strip() for c in re.split(r"\s{2,}", header.lstrip("#").strip())]
+    names = [header[i:i + 24].strip() for i in range(2, len(header), 24)]  # splash's 24-character fields
     rows = [[float("nan") if v == "*" else float(v) for v in ln.split()] for ln in lines if not ln.startswith("#")]
     return names, np.array(rows)
 
@@ -222,3 +222,20 @@ def test_real_splash_shows_our_columns_with_our_values(case, tmp_path):
         np.testing.assert_allclose(col[dr.index - 1], dr.result[q], rtol=5e-9, atol=0, err_msg=q)
     np.testing.assert_array_equal(rows[:n, :first], plain[:n, :first])  # the dump's own columns unchanged
     np.testing.assert_array_equal(rows[:n, -1], plain[:n, -1])
+
+
+@pytest.mark.skipif(SPLASH4 is None, reason="no splash v4 on PATH: the csound label is not checked against splash")
+def test_real_splash_labels_csound_of_a_phantom_copy_with_units(tmp_path):
+    """--format phantom names the sound speed ``csound``, Phantom's tag: splash v4 shows it as
+    "sound speed [cm/s]" and converts it to cm/s (with ``cs`` it showed code units, unlabelled)."""
+    dump = _copy_case("subrecords_ieos2/star_00002", tmp_path)
+    s = recompute_to_file(dump, fmt="phantom")
+    run = subprocess.run([SPLASH4, "to", "ascii", s.out.name], cwd=tmp_path, capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    names, rows = _ascii_table(s.out.with_name(s.out.name + ".ascii"))
+    assert "sound speed [cm/s]" in names, [n for n in names if "sound" in n or "csound" in n]
+    dr = pe.recompute(dump)
+    col = rows[: dr.dump.n_rows, names.index("sound speed [cm/s]")]
+    cgs = np.asarray(dr.with_units("cgs")["sound_speed"].to_value())
+    np.testing.assert_allclose(col[dr.index - 1], cgs, rtol=1e-13)

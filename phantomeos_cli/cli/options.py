@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import functools
 import os
-import re
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
@@ -20,7 +19,6 @@ if TYPE_CHECKING:
 _F = TypeVar("_F", bound=Callable[..., Any])
 
 QUANTITY_CHOICES = EOS_OUTPUTS
-_DUMP_NAME = re.compile(r"^.+_\d+(\.h5)?$")
 
 
 def library_errors(func: _F) -> _F:
@@ -191,13 +189,15 @@ def parameter_options(func: _F) -> _F:
 
 
 def expand_dumps(paths: Iterable[str | os.PathLike]) -> list[Path]:
-    out = []
-    for p in map(Path, paths):
-        if p.is_dir():
-            found = sorted(f for f in p.iterdir() if f.is_file() and _DUMP_NAME.match(f.name))
-            if not found:
-                raise click.ClickException(f"{p}: no Phantom dumps (files named like prefix_00100) in this folder")
-            out.extend(found)
-        else:
-            out.append(p)
-    return out
+    """Files as given, folders as their dumps, by the rule every command shares
+    (:func:`phantomeos_cli.io.discover.expand_paths`: a native dump's .h5 twin is left out, with a warning)."""
+    from ..errors import PhantomEOSError
+    from ..io.discover import expand_paths
+
+    try:
+        found = expand_paths(paths)
+    except PhantomEOSError as exc:
+        raise click.ClickException(str(exc)) from None
+    if found.twin_warning():
+        echo(f"warning: {found.twin_warning()}", err=True)
+    return found.dumps

@@ -74,6 +74,32 @@ def output_path_for(dump_path: Path, out: str | os.PathLike | None, many: bool, 
     return out
 
 
+def check_same_input(out_path: str | os.PathLike, dump_path: str | os.PathLike) -> None:
+    """Refuse to replace an output made from another input: ``disc_00002`` and its twin
+    ``disc_00002.h5`` both give ``disc_00002.eos.h5``, and the one written second used to replace the
+    other silently.  An output's root attribute ``dump`` names the file it was made from."""
+    path = Path(out_path)
+    try:
+        if not path.is_file() or path.stat().st_size < 8:
+            return
+        with open(path, "rb") as fh:
+            if fh.read(8) != b"\x89HDF\r\n\x1a\n":
+                return
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            made_from = f.attrs.get("dump")
+    except Exception:  # noqa: BLE001 - unreadable: not one of our outputs (atomic_output judges the rest)
+        return
+    if isinstance(made_from, bytes):
+        made_from = made_from.decode(errors="replace")
+    name = Path(dump_path).name
+    if isinstance(made_from, str) and made_from and made_from != name:
+        raise OutputError(f"{path}: holds the results of {made_from}, not of {name}; refusing to replace it "
+                          f"(a native dump and its .h5 twin give the same name): write elsewhere with -o, or "
+                          f"remove {path.name} first")
+
+
 def _columns(result, density, units: Units, system: str) -> dict:
     """{name: (array, dimension)} of one chunk (or a whole result), in ``system`` units."""
     cols = {"density": (density, "density")}
@@ -276,6 +302,8 @@ class H5Writer:
         need = h5_output_bytes(self.expected, self.n_columns, self.chunk_rows) if self.expected is not None else 0
         if self.expected is not None:
             check_free_space(self.path, need)
+        if getattr(self.dump, "path", None) is not None:
+            check_same_input(self.path, self.dump.path)
         self._atomic = atomic_output(self.target, self.inputs)
         tmp = self._atomic.__enter__()
         try:

@@ -4,11 +4,12 @@ The output (``DUMP.eos`` beside the dump by default) is the input file byte for 
 every array, the sinks) with new real*8 particle arrays added to the particle arrays of every MPI
 block, so splash, sarracen and Phantom's own readers show them next to the original ones:
 
-* names: Phantom's own labels where Phantom writes them (``pressure``, ``temperature``, ``mu``,
-  ``gamma``) and ``cs`` for the sound speed (Phantom's label, 'sound speed', has a space and is
-  never written to dumps).  If the dump already holds an array of that name (Phantom stores
-  ``pressure``/``temperature`` for some EOS) the new one is called ``<name>_eos`` and the stored one
-  is left as it is.
+* names: Phantom's own array tags (``pressure``, ``temperature``, ``mu``, ``gamma``, and ``csound``
+  for the sound speed, the tag Phantom gives the gas sound speed in dust-growth dumps), which splash
+  knows and labels with units ("sound speed [cm/s]"; earlier copies used ``cs``, which
+  splash shows without units).  If the dump already holds an array of that name (Phantom stores
+  ``pressure``/``temperature`` for some EOS, ``csound`` with dust growth) the new one is called
+  ``<name>_eos`` and the stored one is left as it is.
 * values: code units (T in K), as Phantom writes them; one per particle of the dump, in file
   order, NaN where no EOS value exists (dust and sink-block particles, accreted particles with
   h <= 0, Phantom fatal cases already NaN in the result).
@@ -44,7 +45,7 @@ if TYPE_CHECKING:
     from ..api import EOSResult
 
 #: result quantity -> array tag in the output dump
-PHANTOM_TAGS = {"pressure": "pressure", "sound_speed": "cs", "temperature": "temperature", "mu": "mu",
+PHANTOM_TAGS = {"pressure": "pressure", "sound_speed": "csound", "temperature": "temperature", "mu": "mu",
                 "gamma": "gamma"}
 REAL8_SLOT = 7
 COPY_CHUNK = 1 << 24
