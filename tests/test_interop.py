@@ -81,6 +81,11 @@ def _written(tmp_path: Path):
     rep = recompute_run([work / "sample_dumps" / "star_00000"], f"{tmp_path / 'eos'}/", jobs=1)
     outs = [tmp_path / "eos" / "star_00000.eos.h5"]
     assert outs[0].is_file(), rep
+    mpi = DATA / "mpistar2_ieos2"  # a dump with iorig
+    (tmp_path / "mpi").mkdir()
+    for name in ("star_00000", "star.in"):
+        shutil.copy(mpi / name, tmp_path / "mpi" / name)
+    outs.append(recompute_to_file(tmp_path / "mpi" / "star_00000").out)
     rng = np.random.default_rng(3)
     n = 40
     units = Units.from_dist_mass_G1(6.9595e10, 1.9891e33)
@@ -98,8 +103,9 @@ def _written(tmp_path: Path):
         with h5py.File(out) as f:
             attrs |= set(f.attrs)
             for k in f:
-                datasets.add(k)
-                ds_attrs |= set(f[k].attrs)
+                if isinstance(f[k], h5py.Dataset):
+                    datasets.add(k)
+                    ds_attrs |= set(f[k].attrs)
     return attrs, datasets, ds_attrs
 
 
@@ -115,7 +121,11 @@ def test_every_attribute_and_dataset_is_documented_and_nothing_else(tmp_path):
     assert datasets <= doc_datasets, f"written but not in docs/output.md: {sorted(datasets - doc_datasets)}"
     assert doc_datasets - datasets <= set(EXTRA_DIMENSIONS), sorted(doc_datasets - datasets)
     assert set(EXTRA_DIMENSIONS) <= doc_datasets
-    assert ds_attrs == _documented("Dataset attributes") == {"units", "unit_cgs"}
+    assert _documented("Dataset attributes") == {"units", "unit_cgs"}
+    swift = ds_attrs - {"units", "unit_cgs"}
+    assert swift, "SWIFT's unit attributes are written"
+    text = (DOCS / "output.md").read_text()
+    assert all(f"`{a}`" in text for a in swift), sorted(a for a in swift if f"`{a}`" not in text)
 
 
 def test_documented_json_attributes_are_json(tmp_path):

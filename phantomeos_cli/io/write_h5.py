@@ -7,7 +7,11 @@ dataset has attrs ``units`` (text) and ``unit_cgs`` (factor to cgs).  Root attrs
 ``eos_name``, ``dump``, ``parameters`` (JSON: value and source of each), ``phantom_eos_version``,
 ``units_system``, ``udist``/``umass``/``utime``, ``time``, ``flags`` (JSON counts), ``warnings``
 (JSON list), ``provenance`` (JSON: what the file was made from, see :mod:`phantomeos_cli.batch`).
-docs/output.md describes every one.
+``iorig`` (the dump's own particle ids) where the dump has them.  Beside that, SWIFT's layout
+(groups ``Header``, ``Units``, ``PartType0`` of hard links to the root datasets under SWIFT's
+names, and SWIFT's unit attributes on every dataset), so swiftsimio loads the file as it is.
+docs/output.md describes every one.  An output made from another input (a native dump's .h5 twin
+gives the same name) is never replaced (:func:`check_same_input`).
 
 Datasets are chunked and grow as chunks of the dump arrive (:class:`H5Writer`), so writing needs
 memory for one chunk only, whatever the dump's size.
@@ -49,6 +53,32 @@ SUFFIXES = {"h5": ".eos.h5", "splash": ".cols", "phantom": ".eos"}
 
 #: HDF5 chunk of the output datasets (rows): 1 MiB of float64
 H5_CHUNK_ROWS = 1 << 17
+
+#: SWIFT's unit convention (read by swiftsimio; docs/output.md): exponents of (U_M, U_L, U_t, U_T) per dimension
+SWIFT_EXPONENTS = {"density": (1, -3, 0, 0), "pressure": (1, -1, -2, 0), "velocity": (0, 1, -1, 0),
+                   "temperature": (0, 0, 0, 1), "dimensionless": (0, 0, 0, 0), "opacity": (-1, 2, 0, 0),
+                   "energy_per_mass": (0, 2, -2, 0), "specific_entropy": (0, 2, -2, -1)}
+#: our dataset -> its name in the SWIFT-style PartType0 group (hard links: the same data, no extra space)
+SWIFT_NAMES = {"density": "Densities", "pressure": "Pressures", "sound_speed": "SoundSpeeds",
+               "temperature": "Temperatures", "gamma": "AdiabaticIndices", "mu": "MeanMolecularWeights",
+               "index": "DumpIndices", "iorig": "ParticleIDs", "iterations": "SolverIterations"}
+SWIFT_CGS_ATTR = "Conversion factor to CGS (not including cosmological corrections)"
+SWIFT_PHYS_ATTR = "Conversion factor to physical CGS (including cosmological corrections)"
+#: unique id of each row when the dump has no iorig (SWIFT readers expect ParticleIDs)
+ID_FALLBACK = "index"
+
+
+def swift_attrs(dimension: str, factor: float, description: str) -> dict:
+    """SWIFT's attributes of a dataset of ``dimension`` whose values times ``factor`` are cgs; {} for a
+    dimension the convention cannot express here."""
+    exps = SWIFT_EXPONENTS.get(dimension)
+    if exps is None:
+        return {}
+    m, length, t, temp = (np.array([float(e)]) for e in exps)
+    return {SWIFT_CGS_ATTR: np.array([float(factor)]), SWIFT_PHYS_ATTR: np.array([float(factor)]),
+            "U_M exponent": m, "U_L exponent": length, "U_t exponent": t, "U_T exponent": temp,
+            "U_I exponent": np.array([0.0]), "a-scale exponent": np.array([0.0]), "h-scale exponent": np.array([0.0]),
+            "Description": description}
 
 
 def output_name(dump_path: Path, suffix: str = ".eos.h5") -> str:
@@ -295,6 +325,8 @@ class H5Writer:
         self._guard = None
         self._file = None
         self._ds: dict = {}
+        self._swift: dict = {}  # dataset name -> in the file's unit system (linked into PartType0)
+        self.iorig = bool(getattr(dump, "has", None) and dump.has("iorig"))
 
     def __enter__(self) -> H5Writer:
         import h5py
@@ -330,18 +362,26 @@ class H5Writer:
                               f"another -o")
         raise_if_stopped()
 
-    def _dataset(self, name: str, dtype, units_text: str, factor: float):
+    def _dataset(self, name: str, dtype, units_text: str, factor: float, dimension: str | None = None):
         ds = self._ds.get(name)
         if ds is None:
             ds = self._file.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dtype,
                                            chunks=(self.chunk_rows,))
             ds.attrs["units"] = units_text
             ds.attrs["unit_cgs"] = factor
+            # SWIFT's unit attributes, where the values are in the file's unit system (Units group)
+            # (opacities are cm^2/g whatever --units says: in a code-units file they are not in its system)
+            in_system = dimension is not None and (self.system == "cgs" or dimension != "opacity")
+            sw = swift_attrs(dimension, factor, f"{name} ({units_text})") if in_system else {}
+            for k, v in sw.items():
+                ds.attrs[k] = v
+            if sw:
+                self._swift[name] = True
             self._ds[name] = ds
         return ds
 
-    def _append(self, name: str, arr, dtype, units_text: str, factor: float) -> None:
-        ds = self._dataset(name, dtype, units_text, factor)
+    def _append(self, name: str, arr, dtype, units_text: str, factor: float, dimension: str | None = None) -> None:
+        ds = self._dataset(name, dtype, units_text, factor, dimension)
         a = ds.shape[0]
         ds.resize((a + arr.shape[0],))
         if arr.shape[0]:
@@ -353,12 +393,15 @@ class H5Writer:
         try:
             for name, (arr, dim) in _columns(result, density, self.units, self.system).items():
                 text, factor = dataset_units(dim, self.units, self.system)
-                self._append(name, arr, np.float64, text, factor)
+                self._append(name, arr, np.float64, text, factor, dim)
             self._append("index", np.asarray(index, dtype=np.int64), np.int64,
-                         "1-based position of the particle in the dump", 1.0)
+                         "1-based position of the particle in the dump", 1.0, "dimensionless")
+            if self.iorig:
+                self._append("iorig", self._iorig(index), np.int64,
+                             "the dump's own particle id (iorig; Phantom keeps it across dumps)", 1.0, "dimensionless")
             if result.iterations is not None:
                 self._append("iterations", np.asarray(result.iterations, dtype=np.int32), np.int32,
-                             "solver iterations (count)", 1.0)
+                             "solver iterations (count)", 1.0, "dimensionless")
             if result.converged is not None:
                 self._append("converged", np.asarray(result.converged, dtype=bool), bool,
                              "dimensionless (true where the solver converged)", 1.0)
@@ -369,6 +412,41 @@ class H5Writer:
                               f"or choose another -o") from None
         self.rows += int(np.shape(index)[0])
 
+    def _iorig(self, index) -> np.ndarray:
+        """The dump's iorig at the 1-based positions ``index`` (one column read for this chunk's rows)."""
+        rows = np.asarray(index, dtype=np.int64) - 1
+        if rows.size == 0:
+            return np.empty(0, dtype=np.int64)
+        a, b = int(rows.min()), int(rows.max()) + 1
+        c = next(self.dump.chunks(["iorig"], b - a, a, b))
+        return np.asarray(c.columns["iorig"], dtype=np.int64)[rows - a]
+
+    def _swift_groups(self, attrs: dict) -> None:
+        """SWIFT's layout beside ours (swiftsimio.load reads it): Header, Units, and PartType0 holding
+        hard links to the root datasets under SWIFT's names (the same data; no extra space)."""
+        f = self._file
+        n = self.rows
+        code = self.system == "code"
+        t_file = float(attrs.get("time", np.nan)) * (1.0 if code else self.units.utime)
+        h = f.create_group("Header")
+        counts = np.array([n, 0, 0, 0, 0, 0, 0], dtype=np.uint64)
+        for k, v in {"NumPart_Total": counts, "NumPart_ThisFile": counts,
+                     "NumPart_Total_HighWord": np.zeros(7, dtype=np.uint64), "NumFilesPerSnapshot": np.array([1]),
+                     "Dimension": np.array([3]), "BoxSize": np.zeros(3), "Scale-factor": np.array([1.0]),
+                     "Redshift": np.array([0.0]), "Time": np.array([t_file])}.items():
+            h.attrs[k] = v
+        u = f.create_group("Units")
+        for k, v in {"Unit mass in cgs (U_M)": self.units.umass if code else 1.0,
+                     "Unit length in cgs (U_L)": self.units.udist if code else 1.0,
+                     "Unit time in cgs (U_t)": self.units.utime if code else 1.0,
+                     "Unit current in cgs (U_I)": 1.0, "Unit temperature in cgs (U_T)": 1.0}.items():
+            u.attrs[k] = np.array([float(v)])
+        g = f.create_group("PartType0")
+        for name in self._swift:
+            g[SWIFT_NAMES.get(name, "".join(w.capitalize() for w in name.split("_")))] = self._ds[name]
+        if "ParticleIDs" not in g and ID_FALLBACK in self._ds:
+            g["ParticleIDs"] = self._ds[ID_FALLBACK]
+
     def finish(self, attrs: dict) -> None:
         """Root attributes (written last, once every row is in)."""
         try:
@@ -376,8 +454,9 @@ class H5Writer:
             for k, v in attrs.items():
                 a[k] = v
             if not self._ds:  # no rows at all: still a valid file with the usual datasets
-                for name in ("density", "index"):
-                    self._dataset(name, np.int64 if name == "index" else np.float64, "", 1.0)
+                for name, dim in (("density", "density"), ("index", "dimensionless")):
+                    self._dataset(name, np.int64 if name == "index" else np.float64, "", 1.0, dim)
+            self._swift_groups(attrs)
             self._check()
         except (OSError, RuntimeError, ValueError) as exc:
             if isinstance(exc, OutputError):
