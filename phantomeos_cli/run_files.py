@@ -1,0 +1,108 @@
+"""The files of a run: which dumps a folder holds (:func:`find_dumps`), and what an output was made
+from (:func:`provenance`, recorded in the output and compared by :func:`up_to_date` so a rerun skips
+what is done)."""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+from ._version import __version__
+
+# which files are dumps: the one rule of every command, in io/discover.py (importable from here as before)
+from .io.discover import DUMP_NAME, RunDumps, expand_paths, find_dumps  # noqa: F401
+
+#: options that change the values written (anything else, e.g. threads or chunk, does not)
+VALUE_OPTIONS = ("overrides", "quantities", "system", "fmt", "tables", "strict", "select")
+
+
+def header_hash(path: Path, layout=None) -> str:
+    """sha256 of the part of the dump before the particle arrays (native: every header record;
+    HDF5: the /header group's values), so an edited header counts as a changed dump.  ``layout``: the
+    dump's scanned native layout (``Dump.layout``), reused instead of a second scan."""
+    path = Path(path)
+    from .io.files import open_regular
+
+    h = hashlib.sha256()
+    with open_regular(path) as fh:
+        magic = fh.read(8)
+    if magic.startswith(b"\x89HDF\r\n\x1a\n"):
+        from .io.hdf5 import _open, h5_errors
+
+        with _open(path) as f, h5_errors(path, "the header"):
+            g = f.get("header")
+            for k in sorted(g.keys()) if g is not None else ():
+                v = g[k][()]
+                h.update(k.encode())
+                h.update(repr(v.tolist() if hasattr(v, "tolist") else v).encode())
+        return h.hexdigest()
+    from .io.native import scan
+
+    if getattr(layout, "nblocks_offset", None) is None:
+        layout = scan(path)
+    with open_regular(path) as fh:
+        h.update(fh.read(layout.nblocks_offset))
+    return h.hexdigest()
+
+
+def _file_hash(path) -> str | None:
+    if path is None:
+        return None
+    from .io.files import open_regular
+
+    try:
+        with open_regular(path, "parameter (.in)") as fh:
+            return hashlib.sha256(fh.read()).hexdigest()
+    except OSError:
+        return None
+
+
+def provenance(dump: Path, infile_path: str | os.PathLike | None, options: Mapping, layout=None) -> dict:
+    """What an output is made from: the dump (size, mtime, header hash), the .in file (hash), the
+    tool's version and the options that change values (``layout``: see :func:`header_hash`)."""
+    st = os.stat(dump)
+    return {"dump": Path(dump).name, "size": st.st_size, "mtime_ns": st.st_mtime_ns,
+            "header_sha256": header_hash(dump, layout), "infile": str(infile_path) if infile_path else None,
+            "infile_sha256": _file_hash(infile_path), "phantom_eos_version": __version__,
+            "options": {k: options.get(k) for k in VALUE_OPTIONS}}
+
+
+def _stored_provenance(out: Path, fmt: str) -> dict | None:
+    try:
+        if fmt != "h5":
+            side = json.loads(sidecar_path(out).read_text())
+            side.pop("history", None)
+            return side
+        import h5py
+
+        with h5py.File(out, "r") as f:
+            raw = f.attrs.get("provenance")
+        return json.loads(raw) if raw is not None else None
+    except Exception:  # noqa: BLE001 - an unreadable output is simply not up to date
+        return None
+
+
+def sidecar_path(out: Path) -> Path:
+    return Path(out).with_name(Path(out).name + ".json")
+
+
+def up_to_date(out: Path, fmt: str, prov: Mapping) -> bool:
+    """Does ``out`` exist and record exactly ``prov`` (the same dump, .in file, version and options)?"""
+    if not Path(out).is_file():
+        return False
+    return _stored_provenance(Path(out), fmt) == json.loads(json.dumps(prov))
+
+
+def history_from_output(out: Path, fmt: str) -> dict | None:
+    try:
+        if fmt != "h5":
+            return json.loads(sidecar_path(out).read_text()).get("history")
+        import h5py
+
+        with h5py.File(out, "r") as f:
+            raw = f.attrs.get("history_row")
+        return json.loads(raw) if raw is not None else None
+    except Exception:  # noqa: BLE001
+        return None
