@@ -23,6 +23,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - The output file: output.md
+  - Viewing in splash: splash.md
   - A whole run: batch.md
   - Checking a run: check.md
   - Plots: plots.md

@@ -34,6 +34,7 @@ BENCHMARKS: dict[str, tuple[str, list[str], bool, bool]] = {
     "bench_eos": ("bench_eos.py", ["--n", "1000000"], False, False),
     "bench_scale": ("bench_scale.py", ["--n", "1000000", "10000000", "100000000", "--repeats", "2", "--markdown"],
                     True, False),
+    "bench_splash": ("bench_splash.py", ["--n", "1000000", "10000000", "--markdown"], True, False),
     "bench_batch": ("bench_batch.py", ["--dumps", "60", "--n", "300000", "--markdown"], True, False),
     "bench_batch_small": ("bench_batch.py", ["--dumps", "60", "--sample", "star_00000", "--markdown"], True, False),
     "bench_selection": ("bench_selection.py", ["--n", "10000000", "--markdown"], True, False),

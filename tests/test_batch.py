@@ -49,7 +49,7 @@ def _run_folder(tmp_path: Path, n: int = 5) -> Path:
 
 def _datasets(path: Path) -> dict:
     with h5py.File(path, "r") as f:
-        return {k: f[k][()] for k in f}
+        return {k: f[k][()] for k in f if isinstance(f[k], h5py.Dataset)}  # not the SWIFT groups
 
 
 def test_find_dumps_orders_by_number_and_prefers_native_over_twin(tmp_path):

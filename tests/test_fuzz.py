@@ -155,7 +155,7 @@ def _mutate(raw: bytes, cls: str, structure: list, rng: random.Random) -> bytes:
 
 def _datasets(path: Path) -> dict:
     with h5py.File(path, "r") as f:
-        return {k: f[k][()] for k in f}
+        return {k: f[k][()] for k in f if isinstance(f[k], h5py.Dataset)}  # not the SWIFT groups
 
 
 def _copy_columns(path: Path) -> dict:
