@@ -291,7 +291,9 @@ class SplashWriter:
         if etype is None:
             try:
                 self._fill_to(self.n_rows)
-                self._fh.truncate(self.size)  # space reserved beyond the last row (none expected) released
+                if self._fh.tell() != self.size:
+                    raise OutputError(f"{self.path}: wrote {self._fh.tell()} bytes, expected {self.size} "
+                                      f"(internal error, please report)")
                 self._fh.close()
             except BaseException as e:
                 try:
