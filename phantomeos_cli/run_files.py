@@ -8,17 +8,21 @@ import json
 import os
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ._version import __version__
 
 # which files are dumps: the one rule of every command, in io/discover.py (importable from here as before)
 from .io.discover import DUMP_NAME, RunDumps, expand_paths, find_dumps  # noqa: F401
 
+if TYPE_CHECKING:
+    from .io.native import NativeLayout
+
 #: options that change the values written (anything else, e.g. threads or chunk, does not)
 VALUE_OPTIONS = ("overrides", "quantities", "system", "fmt", "tables", "strict", "select")
 
 
-def header_hash(path: Path, layout=None) -> str:
+def header_hash(path: Path, layout: NativeLayout | None = None) -> str:
     """sha256 of the part of the dump before the particle arrays (native: every header record;
     HDF5: the /header group's values), so an edited header counts as a changed dump.  ``layout``: the
     dump's scanned native layout (``Dump.layout``), reused instead of a second scan."""
@@ -59,7 +63,8 @@ def _file_hash(path) -> str | None:
         return None
 
 
-def provenance(dump: Path, infile_path: str | os.PathLike | None, options: Mapping, layout=None) -> dict:
+def provenance(dump: Path, infile_path: str | os.PathLike | None, options: Mapping,
+               layout: NativeLayout | None = None) -> dict:
     """What an output is made from: the dump (size, mtime, header hash), the .in file (hash), the
     tool's version and the options that change values (``layout``: see :func:`header_hash`)."""
     st = os.stat(dump)
