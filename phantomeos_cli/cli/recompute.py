@@ -30,9 +30,10 @@ from .options import (
               help="Units of the written columns (temperature is always K). Default: code; cgs for --format "
                    "splash (splash shows the dump's own columns in physical units, and cannot label ours).")
 @click.option("--format", "fmt", type=click.Choice(["h5", "splash", "phantom"]), default="h5", show_default=True,
-              help="h5: DUMP.eos.h5 with the EOS columns only. splash: DUMP.cols, a small text sidecar that "
-                   "splash v4 shows beside the untouched native dump (one row per particle; splash 3.x ignores "
-                   "it). phantom: DUMP.eos, a copy of the native dump with pressure, csound, temperature (...) "
+              help="h5: DUMP.eos.h5 with the EOS columns only (h5py, swiftsimio). splash: DUMP.cols, a text "
+                   "sidecar (about 17 bytes a value) that splash v4 shows beside the untouched native dump "
+                   "(splash 3.x ignores it; splash 4.0.0 stops on MPI dumps). "
+                   "phantom: DUMP.eos, a copy of the native dump with pressure, csound, temperature (...) "
                    "added as particle arrays, for any splash or sarracen (code units).")
 @click.option("--force", is_flag=True, help="Redo outputs that are up to date (by default they are skipped).")
 @click.option("--no-history", is_flag=True,
