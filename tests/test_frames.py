@@ -236,7 +236,8 @@ def test_recompute_to_file_from_a_frame(tmp_path):
     with h5py.File(out) as a, h5py.File(ref) as b:
         assert a.attrs["dump_format"] == "dataframe"
         for k in b:
-            np.testing.assert_array_equal(a[k][()], b[k][()], err_msg=k)
+            if isinstance(b[k], h5py.Dataset):  # not the SWIFT groups (hard links to these)
+                np.testing.assert_array_equal(a[k][()], b[k][()], err_msg=k)
 
 
 @pytest.mark.skipif(not (DUMPS / "disc_ieos6_isink1" / "disc_00002").is_file(), reason="../shared/dumps not present")

@@ -52,6 +52,8 @@ def test_every_dataset_has_units(run, dump, extra):
         with _recompute(run, dump, f"{system}.h5", "--units", system, *extra) as f:
             assert f.attrs["units_system"] == system
             for name, ds in f.items():
+                if not isinstance(ds, h5py.Dataset):
+                    continue  # SWIFT's Header/Units/PartType0 groups (tests/test_swift_layout.py)
                 assert "units" in ds.attrs and str(ds.attrs["units"]), name
                 assert "unit_cgs" in ds.attrs, name
 

@@ -102,7 +102,7 @@ def output_path_for(dump_path: Path, out: str | os.PathLike | None, many: bool, 
     return out
 
 
-def extra_dimensions(result) -> dict:
+def extra_dimensions(result: object) -> dict:
     """{extra output: dimension} the result's model declares (registry ``extra_outputs``; for a result
     without its model, what any registered model declares); anything else is dimensionless."""
     model = getattr(result, "model", None)

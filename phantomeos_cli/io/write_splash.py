@@ -35,6 +35,8 @@ from ..quantities import QUANTITY_DIMENSIONS
 from .atomic import atomic_output, check_free_space, raise_if_stopped, reserve_space
 
 if TYPE_CHECKING:
+    import phantomeos_cli
+
     from ..api import EOSResult
 
 #: file name suffix (splash looks for DUMP.cols first)
@@ -63,7 +65,7 @@ def field_width(digits: int) -> int:
 
 
 @numba.njit(cache=True, nogil=True)
-def _scaled(a, p, pow10):  # pragma: no cover - compiled
+def _scaled(a: float, p: int, pow10: np.ndarray) -> float:  # pragma: no cover - compiled
     """a * 10**p (in two steps where 10**p alone would overflow or be subnormal)."""
     if -300 < p < 300:
         return a * pow10[p + 400]
@@ -71,7 +73,8 @@ def _scaled(a, p, pow10):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def format_rows(values, digits, pow10, out):  # pragma: no cover - compiled (tested through its output)
+def format_rows(values: np.ndarray, digits: int, pow10: np.ndarray,
+                out: np.ndarray) -> None:  # pragma: no cover - compiled (tested through its output)
     """Fixed-width text rows of ``values`` (n, k) into ``out`` (uint8, n * row bytes): each field a space
     and ``digits + 7`` characters, right-aligned scientific notation ``-d.ddddddddde-05`` (3 exponent
     digits from 100 on), ``NaN``, ``Infinity``; each row ends in a newline.  ``pow10[i]`` is 10**(i - 400)."""
@@ -317,8 +320,8 @@ class SplashWriter:
         return False
 
 
-def write_splash(dr, out_path: str | os.PathLike | None = None, *, system: str = "code",
-                 digits: int = DIGITS) -> Path:
+def write_splash(dr: phantomeos_cli.pipeline.DumpResult, out_path: str | os.PathLike | None = None, *,
+                 system: str = "code", digits: int = DIGITS) -> Path:
     """Write a DumpResult's columns as ``DUMP.cols`` beside its native dump (or ``out_path``)."""
     from .write_h5 import output_path_for
 
