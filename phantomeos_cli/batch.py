@@ -35,6 +35,7 @@ from .errors import OutputError, ParameterError, PhantomEOSError, one_line
 from .executors import install_handlers, main_not_reimported, restore_handlers, run_dask, run_processes
 from .history import HISTORY_COLUMNS, HISTORY_NAME, HISTORY_QUANTITIES, history_row, read_history, write_history
 from .io.atomic import Interrupted, clear_stop, raise_if_stopped
+from .io.text import safe_text
 from .run_files import (
     RunDumps,
     expand_paths,
@@ -104,6 +105,7 @@ def process_dump(task: Mapping) -> DumpOutcome:
     res = DumpOutcome(dump=str(dump), out=str(out))
     t0 = time.perf_counter()
     try:
+        _check_identity(task)
         pl = plan(dump, infile=opt.get("infile"), overrides=opt.get("overrides"), quantities=opt.get("quantities"),
                   tables=opt.get("tables"), strict=bool(opt.get("strict")), select=opt.get("select"))
         prov = provenance(dump, pl.infile_path, opt, pl.dump.layout)  # the layout plan() scanned
@@ -200,12 +202,82 @@ class RunReport:
     history: Path | None = None
     interrupted: str | None = None  # 'SIGINT' / 'SIGTERM' when stopped
     warnings: dict = field(default_factory=dict)  # {warning text with the dump name taken out: count}
+    #: {generic warning text: the first dump's own text} (a warning of one dump is shown with its name)
+    warning_examples: dict = field(default_factory=dict)
+    history_written: bool = False  # the run summary was written at least once by this run
     particles: int = 0
     seconds: float = 0.0
 
     @property
     def left(self) -> int:
         return self.total - len(self.done) - len(self.skipped) - len(self.failed)
+
+
+def _existing_rows(report: RunReport) -> dict:
+    """{dump name: row} of the run summary already at ``report.history`` (empty if none, or unreadable:
+    then said, and rewritten with this run's dumps)."""
+    if report.history is None or not report.history.is_file():
+        return {}
+    try:
+        return {r["dump"]: r for r in read_history(report.history)}
+    except PhantomEOSError as exc:
+        report.warnings[f"run summary {report.history} could not be read ({one_line(str(exc))}); it is rewritten "
+                        f"with this run's dumps"] = 1
+        return {}
+
+
+def _check_identity(task: Mapping) -> None:
+    """On a (dask) worker: the dump at the task's path is the file the run was given (same size and
+    mtime), not another file of the same name in the worker's view of the storage."""
+    ident = task.get("dump_identity")
+    if ident is None:
+        return
+    from .errors import DumpReadError
+
+    try:
+        st = os.stat(task["dump"])
+    except OSError as exc:
+        raise DumpReadError(f"{task['dump']}: the worker cannot see this file ({exc.strerror or exc}); the workers "
+                            f"need the same shared storage at the same path") from None
+    if (st.st_size, st.st_mtime_ns) != tuple(ident):
+        raise DumpReadError(f"{task['dump']}: the worker sees another file at this path (size {st.st_size} bytes, "
+                            f"not {ident[0]}); the workers need the same shared storage at the same path")
+
+
+def _refuse_shared_targets(tasks: list) -> None:
+    """Two dumps whose outputs would be the same file (A/disc_00000 and B/disc_00000 into one -o folder:
+    '4 recomputed', 2 files, B's rows twice) are refused before any work."""
+    seen: dict = {}
+    for t in tasks:
+        key = os.path.normcase(os.path.abspath(t["out"]))
+        if key in seen and os.path.abspath(seen[key]) != os.path.abspath(t["dump"]):
+            raise OutputError(f"{t['out']}: both {seen[key]} and {t['dump']} would be written there (same dump name "
+                              f"in two folders); recompute each folder with its own -o")
+        seen.setdefault(key, t["dump"])
+
+
+def _absolute_task_paths(tasks: list) -> None:
+    """Dumps, outputs, the .in and --tables as absolute paths, with the dump's size and mtime for the
+    worker to check that it reads the file meant (relative paths were resolved in each worker's own
+    folder: other files read, outputs written outside -o)."""
+    for t in tasks:
+        t["dump"] = os.path.abspath(t["dump"])
+        t["out"] = os.path.abspath(t["out"])
+        opt = t["options"] = dict(t["options"])
+        for k in ("infile", "tables"):
+            if isinstance(opt.get(k), (str, os.PathLike)):
+                opt[k] = os.path.abspath(opt[k])
+        try:
+            st = os.stat(t["dump"])
+            t["dump_identity"] = (st.st_size, st.st_mtime_ns)
+        except OSError:
+            pass
+
+
+def too_many_jobs(jobs: int, cores: int) -> str:
+    """The message of a -j above the cores this process may use (-j 20 on 2 cores started 20 workers, 2.6 GB)."""
+    return (f"-j {jobs}: this process may use {cores} core(s); running {cores} worker process(es) (more would only "
+            f"share the cores and multiply the memory)")
 
 
 def _generic_warning(text: str, dump: Path) -> str:
@@ -230,6 +302,10 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
     from .io.atomic import remove_stale_temporaries
     from .io.write_h5 import SUFFIXES, output_path_for
 
+    if scheduler:
+        from .executors import check_scheduler_address
+
+        check_scheduler_address(scheduler)  # at once: a bad address waited 20 s or failed inside dask
     fmt = options.get("fmt", "h5")
     if fmt not in SUFFIXES:
         raise ParameterError(f"--format {fmt!r}: choose h5, splash or phantom")
@@ -253,6 +329,9 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
                                  SUFFIXES[fmt])
         tasks.append({"dump": str(d), "out": str(target),
                       "options": {**options, "fmt": fmt, "force": force, "history": history}})
+    _refuse_shared_targets(tasks)
+    if scheduler:  # workers have their own working directory: every path absolute, and the dump identified
+        _absolute_task_paths(tasks)
     report = RunReport(total=len(tasks))
     if found.twin_warning():
         report.warnings[found.twin_warning()] = 1
@@ -260,6 +339,9 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
     if hist_dir is None and len({Path(t['out']).parent for t in tasks}) == 1 and many:
         hist_dir = Path(tasks[0]["out"]).parent
     report.history = hist_dir / HISTORY_NAME if (history and many and hist_dir is not None) else None
+    if history and not many and tasks and (Path(tasks[0]["out"]).parent / HISTORY_NAME).is_file():
+        report.history = Path(tasks[0]["out"]).parent / HISTORY_NAME  # one dump of a run: its row is updated
+    base_rows = _existing_rows(report)
     for folder in {Path(t["out"]).parent for t in tasks}:
         stale = remove_stale_temporaries(folder)
         if stale:
@@ -279,12 +361,16 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
         for w in res.warnings:
             g = _generic_warning(w, Path(res.dump))
             report.warnings[g] = report.warnings.get(g, 0) + 1
+            report.warning_examples.setdefault(g, w)
         if res.history is not None:
             rows[name] = res.history
             if report.history is not None:
                 try:
-                    write_history(report.history, [rows[Path(t["dump"]).name] for t in tasks
-                                                   if Path(t["dump"]).name in rows])
+                    merged = dict(base_rows)  # the summary's other dumps are kept; this run's rows replace theirs
+                    merged.update((safe_text(Path(t["dump"]).name), rows[Path(t["dump"]).name]) for t in tasks
+                                  if Path(t["dump"]).name in rows)
+                    write_history(report.history, [merged[k] for k in sorted(merged)])
+                    report.history_written = True
                 except PhantomEOSError as exc:  # a full disk: the outputs matter more than their summary
                     report.warnings[f"run summary not updated: {one_line(str(exc))}"] = 1
         if on_result is not None:
@@ -296,6 +382,10 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
     nworkers = parallel.available_cores() if jobs is None else int(jobs)
     if nworkers < 1:
         raise ParameterError(f"-j {jobs}: give a number of worker processes >= 1")
+    cores = parallel.available_cores()
+    if jobs is not None and nworkers > cores and not scheduler:
+        report.warnings[too_many_jobs(nworkers, cores)] = 1
+        nworkers = cores
     nworkers = min(nworkers, max(len(tasks), 1))
     clear_stop()
     old = install_handlers()

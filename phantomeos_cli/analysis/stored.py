@@ -35,10 +35,15 @@ class StoredComparison:
         self.rtol = float(rtol)
         self._q: dict = {}
 
-    def update(self, stored: dict, result, index) -> None:
+    def update(self, stored: dict, result, index, scale: dict | None = None, allow: dict | None = None) -> None:
         """``stored``: {quantity: stored values}; ``result``: {quantity: recomputed values}, same rows;
-        ``index``: their 1-based dump positions."""
+        ``index``: their 1-based dump positions; ``scale``: {quantity: (name, values)}, a floor under
+        |stored| in the denominator (``check`` gives P the pressure scale rho cs^2, where P crosses
+        zero); without it the difference is relative to |stored|.  ``allow``: {quantity: (name, values)},
+        a per-particle allowance added to ``rtol`` (``check``: the pressure change one step may make)."""
         index = np.asarray(index)
+        scale = scale or {}
+        allow = allow or {}
         for q, sv in stored.items():
             if q not in result:
                 continue
@@ -46,16 +51,27 @@ class StoredComparison:
             ours = np.asarray(result[q], dtype=np.float64)
             ok = np.isfinite(sv) & np.isfinite(ours)
             diff = np.abs(ours[ok] - sv[ok])
-            scale = np.abs(sv[ok])
+            den = np.abs(sv[ok])
+            if q in scale:
+                den = np.maximum(den, np.abs(np.asarray(scale[q][1], dtype=np.float64)[ok]))
             with np.errstate(divide="ignore", invalid="ignore"):
-                rel = np.where(scale > 0, diff / np.where(scale > 0, scale, 1.0), np.where(diff > 0, np.inf, 0.0))
+                rel = np.where(den > 0, diff / np.where(den > 0, den, 1.0), np.where(diff > 0, np.inf, 0.0))
             acc = self._q.setdefault(q, {"max_rel_diff": float("nan"), "n_over": 0, "n_compared": 0,
                                          "n_skipped": 0, "rtol": self.rtol, "worst_index": -1})
+            if q in scale:
+                acc["scale"] = f"max(|stored|, {scale[q][0]})"
             if rel.size:
                 k = int(np.argmax(rel))
                 if not (acc["max_rel_diff"] >= rel[k]):  # NaN start or a larger one
                     acc["max_rel_diff"], acc["worst_index"] = float(rel[k]), int(index[ok][k])
-            acc["n_over"] += int(np.count_nonzero(rel > self.rtol))
+            tol = self.rtol
+            if q in allow:
+                extra = np.asarray(allow[q][1], dtype=np.float64)[ok]
+                tol = self.rtol + extra
+                acc["allowance"] = allow[q][0]
+                if extra.size:
+                    acc["max_allowance"] = max(acc.get("max_allowance", 0.0), float(extra.max()))
+            acc["n_over"] += int(np.count_nonzero(rel > tol))
             acc["n_compared"] += int(rel.size)
             acc["n_skipped"] += int(np.count_nonzero(~ok))
 
@@ -95,9 +111,10 @@ def to_json(report: dict) -> str:
     return json.dumps({q: {k: clean(v) for k, v in r.items()} for q, r in report.items()}, sort_keys=True)
 
 
-def summary_line(report: dict) -> str | None:
+def summary_line(report: dict, ieos: int | None = None) -> str | None:
     """One line for a human: the numbers, and why small differences are expected (or a hint when
-    particles exceed the tolerance).  None when nothing was compared."""
+    particles exceed the tolerance, naming ``ieos``'s own parameters when it is given).  None when
+    nothing was compared."""
     if not report:
         return None
     qs = list(report)
@@ -107,6 +124,14 @@ def summary_line(report: dict) -> str | None:
     head = f"stored vs recomputed, max rel diff: {diffs}"
     if over:
         detail = ", ".join(f"{n} {q}" for q, n in over.items())
+        names = "mu, gamma, X, Z"
+        if ieos is not None:
+            from ..eos.registry import get_model
+
+            try:
+                names = ", ".join(p.name for p in get_model(int(ieos)).parameters) or "none"
+            except Exception:  # noqa: BLE001 - an unknown ieos: keep the generic advice
+                pass
         return (f"{head}; {detail} particle value(s) differ by more than {rtol:g}: more than expected, "
-                f"check ieos and the parameters (mu, gamma, X, Z) against the run")
+                f"check ieos and its parameters ({names}) against the run")
     return f"{head} (all within {rtol:g}; expected: {EXPECTED_WHY})"
