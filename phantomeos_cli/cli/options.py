@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
 
+from ..io.discover import DUMP_NAME as _DUMP_NAME  # noqa: F401 - the dump-name rule, as cli/check.py uses it
 from ..quantities import QUANTITIES, canonical_name, outputs, plottable
 
 if TYPE_CHECKING:
