@@ -5,8 +5,9 @@ Everything here runs on a synthetic helm_data.tab written in Phantom's format fr
 free energy (phantomeos_cli.testing.helmholtz_tables); one test reads a real table when
 $PHANTOM_EOS_TABLES holds one.  The interpolation and physics layers are checked on the numpy
 oracle (tests/oracles/helmholtz.py: free_energy, cubic, pres_sound with every component), which the
-kernels that the program runs are held equal to bit for bit.  Phantom's reference data (../shared) has no ieos 15 rows: the
-tables are not in Phantom's repository and were not downloaded when the reference was made.
+kernels that the program runs are held equal to bit for bit.  Phantom's reference data (../shared) has no ieos 15 rows (the
+tables are not in Phantom's repository); Phantom's own numbers on a synthetic table are compared in
+tests/test_tabulated_vs_phantom.py.
 """
 import math
 import os
@@ -563,7 +564,9 @@ def test_real_helmholtz_table_when_available():
     base = _ORIG_ENV  # the autouse fixture hides the variable from the other tests
     if not base:
         pytest.skip("no real helm_data.tab: set PHANTOM_EOS_TABLES to a folder (or Phantom checkout) holding "
-                    "Phantom's data/eos/helmholtz/helm_data.tab to run this test")
+                    "Phantom's data/eos/helmholtz/helm_data.tab to run this test (Phantom downloads it from "
+                    "https://zenodo.org/records/13163286, datafiles.f90); Phantom's numbers on a synthetic table: "
+                    "tests/test_tabulated_vs_phantom.py")
     try:
         folder = tables.find_tables(15, ["helm_data.tab"], "helmholtz", tables_dir=base)
     except TableNotFoundError:
@@ -581,10 +584,12 @@ def test_real_helmholtz_table_when_available():
         np.testing.assert_allclose(res["temperature"], T, rtol=1e-3)
 
 
-def test_phantom_reference_has_no_ieos15():
-    if not have_reference():
-        pytest.skip("../shared/reference not present")
-    if have_reference(15):
-        pytest.fail("../shared/reference now has eos15.csv: add a validation test against it")
-    pytest.skip("Phantom's reference has no ieos 15 rows (tables not in Phantom's repository); "
-                "validated here against the analytic table model only")
+def test_phantom_reference_for_ieos15_is_the_synthetic_table():
+    """Phantom's ieos 15 numbers are those on the synthetic table (tests/data/tabulated, compared in
+    tests/test_tabulated_vs_phantom.py); ../shared/reference has none (tables not in Phantom's repository)."""
+    from phantom_reference import TABULATED, reference_dir
+
+    assert have_reference(15)
+    if reference_dir(15) != TABULATED:
+        pytest.fail(f"{reference_dir(15)} now has eos15.csv: add a validation test against it (the synthetic-table "
+                    "comparison would read it instead of tests/data/tabulated)")

@@ -90,7 +90,12 @@ def gather(dump, quantity: str = "temperature", *, infile=None, overrides=None, 
     if window is not None:
         select = window_selection(window, select)
     pl = _plan(dump, None, infile, overrides, tables, select)
-    missing = [x for x in wanted if x not in pl.model.yields]
+    from ..eos.derived.spec import DERIVED, unavailable
+
+    for x in wanted:
+        if x in DERIVED and unavailable(x, pl.model):
+            raise UnsupportedEOSError(f"{pl.dump.path.name}: {unavailable(x, pl.model)}")
+    missing = [x for x in wanted if x not in pl.model.yields and x not in DERIVED]
     if missing:
         yields = ", ".join(sorted(set(pl.model.yields) & set(PLOT_QUANTITIES)) + ["density"])
         raise UnsupportedEOSError(f"ieos={pl.ieos} ({pl.model.name}) gives no {missing[0]} for {pl.dump.path.name}; "

@@ -26,7 +26,8 @@ from .options import (
                    "needed). Default: DUMP.eos.h5 beside each dump.")
 @click.option("-q", "--quantities", default=None, metavar="LIST",
               help="Comma-separated subset, by name or alias, of: " + quantity_help(QUANTITY_CHOICES)
-                   + " (default: all the EOS yields).")
+                   + " (default: all the EOS yields; the derived quantities, entropy onwards, only when asked, where "
+                   "the EOS gives them: see list-eos).")
 @click.option("--units", "units_system", type=click.Choice(["code", "cgs"]), default=None,
               help="Units of the written columns (temperature is always K). Default: code; cgs for --format "
                    "splash (splash shows the dump's own columns in physical units, and cannot label ours).")
