@@ -80,6 +80,8 @@ JOBS: dict[str, Job] = {
     "bench_scale": Job("benchmarks/bench_scale.py", ("--n", "1000000", "10000000", "100000000", "--repeats", "2",
                                                      "--markdown"),
                        ("--n", "20000", "--repeats", "1", "--dir", "{tmp}", "--markdown"), markdown=True),
+    "bench_splash": Job("benchmarks/bench_splash.py", ("--n", "1000000", "10000000", "--markdown"),
+                        ("--n", "20000", "--dir", "{tmp}", "--markdown"), markdown=True),
     "bench_batch": Job("benchmarks/bench_batch.py", ("--dumps", "60", "--n", "300000", "--markdown"),
                        ("--dumps", "2", "--n", "2000", "--repeats", "1", "--markdown"), markdown=True),
     "bench_batch_small": Job("benchmarks/bench_batch.py", ("--dumps", "60", "--sample", "star_00000", "--markdown"),

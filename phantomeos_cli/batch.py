@@ -46,6 +46,7 @@ from .io.atomic import Interrupted, clear_stop, raise_if_stopped
 from .io.text import safe_text
 from .run_files import (
     RunDumps,
+    expand_paths,
     find_dumps,
     history_from_output,
     provenance,
@@ -130,7 +131,7 @@ def process_dump(task: Mapping) -> DumpOutcome:
                               extra_attrs=attrs, plan_=pl,
                               summary_attrs=lambda s: {"history_row": json.dumps(history_row(s), sort_keys=True)})
         row = history_row(s)
-        if opt.get("fmt") == "phantom":  # the copy has no attributes: what it was made from goes beside it
+        if opt.get("fmt", "h5") != "h5":  # a copy or sidecar has no attributes: what it was made from goes beside it
             from .io.atomic import write_file_atomically
 
             try:
@@ -304,7 +305,7 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
     address or 'local'; ``force``: redo up-to-date outputs; ``history``: write the run summary CSV;
     ``on_result``: called in this process with each dump's :class:`DumpOutcome` as it arrives (progress);
     ``on_start``: called with the number of dumps once they are known;
-    ``options``: infile, overrides, quantities, system ('code'/'cgs'), fmt ('h5'/'phantom'), tables,
+    ``options``: infile, overrides, quantities, system ('code'/'cgs'), fmt ('h5'/'splash'/'phantom'), tables,
     strict, chunk, threads (per worker).  Returns a :class:`RunReport`; never raises for a bad dump.
     """
     from . import parallel
@@ -317,20 +318,11 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
         check_scheduler_address(scheduler)  # at once: a bad address waited 20 s or failed inside dask
     fmt = options.get("fmt", "h5")
     if fmt not in SUFFIXES:
-        raise ParameterError(f"--format {fmt!r}: choose h5 or phantom")
+        raise ParameterError(f"--format {fmt!r}: choose h5, splash or phantom")
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]  # one folder or dump, not the characters of its name
-    dumps, twins, folders = [], [], []
-    for p in map(Path, paths):
-        if p.is_dir():
-            found = find_dumps(p)
-            if not found.dumps:
-                raise PhantomEOSError(f"{p}: no Phantom dumps (files named like prefix_00100) in this folder")
-            dumps += found.dumps
-            twins += found.twins_skipped
-            folders.append(p)
-        else:
-            dumps.append(p)
+    found = expand_paths(paths)  # the rule every command follows (io/discover.py)
+    dumps, folders = found.dumps, found.folders
     many = len(dumps) > 1
     out_dir = None
     if output is not None:
@@ -351,9 +343,8 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
     if scheduler:  # workers have their own working directory: every path absolute, and the dump identified
         _absolute_task_paths(tasks)
     report = RunReport(total=len(tasks))
-    if twins:
-        report.warnings[f"{len(twins)} .h5 twin(s) of native dumps left out ({', '.join(twins[:3])}"
-                        f"{', ...' if len(twins) > 3 else ''}): the native dumps are recomputed"] = 1
+    if found.twin_warning():
+        report.warnings[found.twin_warning()] = 1
     hist_dir = out_dir or (folders[0] if len(folders) == 1 and not output else None)
     if hist_dir is None and len({Path(t['out']).parent for t in tasks}) == 1 and many:
         hist_dir = Path(tasks[0]["out"]).parent

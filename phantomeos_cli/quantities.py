@@ -63,8 +63,8 @@ _SAHA_EOS = (1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 13, 14, 15, 20, 21, 22, 24)
 QUANTITIES: dict[str, Quantity] = {q.name: q for q in (
     Quantity("density", "density", ("rho",), "gas density", r"\rho", source="input", short="rho"),
     Quantity("pressure", "pressure", ("P", "pres"), "pressure", "P", short="P", history="P"),
-    Quantity("sound_speed", "velocity", ("cs", "spsound", "c_s"), "sound speed", "c_s", short="cs",
-             phantom_tag="cs", history="cs"),
+    Quantity("sound_speed", "velocity", ("cs", "spsound", "c_s", "csound"), "sound speed", "c_s", short="cs",
+             phantom_tag="csound", history="cs"),  # csound: Phantom's tag (splash v4 labels it, with units)
     Quantity("temperature", "temperature", ("T", "temp"), "temperature", "T", short="T", history="T"),
     Quantity("gamma", "dimensionless", (), "adiabatic index", r"\gamma"),
     Quantity("mu", "dimensionless", (), "mean molecular weight", r"\mu"),

@@ -6,55 +6,17 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ._version import __version__
-from .errors import PhantomEOSError
+
+# which files are dumps: the one rule of every command, in io/discover.py (importable from here as before)
+from .io.discover import DUMP_NAME, RunDumps, expand_paths, find_dumps  # noqa: F401
 
 if TYPE_CHECKING:
     from .io.native import NativeLayout
-
-#: Phantom's dump names: a prefix, an underscore, digits; ``.h5`` for phantom2hdf5 twins
-DUMP_NAME = re.compile(r"^(?P<prefix>.+)_(?P<number>\d+)(?P<h5>\.h5)?$")
-
-
-@dataclass
-class RunDumps:
-    """The dumps :func:`find_dumps` chose, and what it left aside (and why)."""
-
-    dumps: list
-    twins_skipped: list = field(default_factory=list)  # .h5 files whose native dump is also there
-
-
-def find_dumps(folder: str | os.PathLike) -> RunDumps:
-    """Every dump of a run folder, oldest first (by dump number, then name)."""
-    folder = Path(folder)
-    found: dict = {}
-    twins = []
-    try:
-        entries = sorted(os.scandir(folder), key=lambda e: e.name)
-    except OSError as exc:
-        raise PhantomEOSError(f"{folder}: cannot list the folder ({exc.strerror or exc})") from None
-    for e in entries:
-        m = DUMP_NAME.match(e.name)
-        if not m or not e.is_file():
-            continue
-        key = (int(m.group("number")), m.group("prefix"))
-        if m.group("h5"):
-            if key in found:
-                twins.append(e.name)
-                continue
-            found[key] = Path(e.path)
-        else:
-            if key in found and found[key].name.endswith(".h5"):
-                twins.append(found[key].name)
-            found[key] = Path(e.path)
-    return RunDumps(dumps=[found[k] for k in sorted(found)], twins_skipped=twins)
-
 
 #: options that change the values written (anything else, e.g. threads or chunk, does not)
 VALUE_OPTIONS = ("overrides", "quantities", "system", "fmt", "tables", "strict", "select")
@@ -114,7 +76,7 @@ def provenance(dump: Path, infile_path: str | os.PathLike | None, options: Mappi
 
 def _stored_provenance(out: Path, fmt: str) -> dict | None:
     try:
-        if fmt == "phantom":
+        if fmt != "h5":
             side = json.loads(sidecar_path(out).read_text())
             side.pop("history", None)
             return side
@@ -140,7 +102,7 @@ def up_to_date(out: Path, fmt: str, prov: Mapping) -> bool:
 
 def history_from_output(out: Path, fmt: str) -> dict | None:
     try:
-        if fmt == "phantom":
+        if fmt != "h5":
             return json.loads(sidecar_path(out).read_text()).get("history")
         import h5py
 

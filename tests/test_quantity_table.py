@@ -96,6 +96,6 @@ def test_every_list_of_quantities_comes_from_the_table():
     assert HISTORY_QUANTITIES == {n: q[n].history for n in ("temperature", "pressure", "sound_speed")}
     assert [_column_name(n, "short") for n in ("density", "pressure", "sound_speed", "temperature", "mu")] == \
         ["rho", "P", "cs", "T", "mu"]
-    assert tags_for(["sound_speed", "pressure"], {"pressure"}) == {"sound_speed": "cs", "pressure": "pressure_eos"}
+    assert tags_for(["sound_speed", "pressure"], {"pressure"}) == {"sound_speed": "csound", "pressure": "pressure_eos"}
     for m in registry.all_models().values():
         assert m.yields <= set(quantities.eos_outputs()), m.ieos
