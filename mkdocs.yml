@@ -23,9 +23,11 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - The output file: output.md
+  - Viewing in splash: splash.md
   - A whole run: batch.md
   - Checking a run: check.md
   - Plots: plots.md
+  - Derived quantities: derived.md
   - Equations of state:
       - Every ieos: eos_reference.md
   - Validation: validation.md

@@ -10,8 +10,9 @@ the imports and the loading of the kernels from numba's cache, then warm):
   bytes as the recompute's output has, each a fresh process; the page cache state of the dump before each
   timed read is measured (fincore) and printed; --drop-cache drops the dump's pages first (posix_fadvise,
   this file only, no root);
-* the no-EOS pass: our reader's columns (np.fromfile at the records' offsets) written as float64 datasets
-  with h5py, nothing computed (what the table called the floor before: it is not one);
+* the no-EOS pass: the same streamed pass with nothing computed: the EOS's columns read in the recompute's
+  chunks (at the records' offsets), as many float64 datasets appended chunk by chunk with h5py, timed cold
+  then warm in its process as the recompute is (issue 24; the warm run is also divided by its warm pass);
 * `phantom-eos recompute DUMP --profile` with 1 and 2 threads: wall time, its split (read, density, EOS in
   thread-seconds; write), and peak memory: the child's max RSS minus the RSS of a process that imported
   the same modules and loaded the kernels (the interpreter's share).
@@ -54,15 +55,26 @@ print(json.dumps({{"maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxr
 FLOOR = r"""
 import resource, json, time, numpy as np, h5py, sys
 from phantomeos_cli.io.native import scan, particle_columns, read_array
-t0 = time.perf_counter()
-lay = scan(sys.argv[1]); cols = particle_columns(lay)
-arrs = {{name: read_array(lay, pieces[0][1]) for name, pieces in cols.items()}}
-n = len(arrs["h"])
-with h5py.File(sys.argv[2], "w") as f:
-    for q in range({nout}):
-        f.create_dataset(f"q{{q}}", data=np.asarray(arrs["h"], dtype=np.float64))
-t = time.perf_counter() - t0
-print(json.dumps({{"seconds": t, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}}))
+from phantomeos_cli.planning import DEFAULT_CHUNK
+from phantomeos_cli.io.write_h5 import H5_CHUNK_ROWS
+secs = []
+for _ in range(2):  # cold, then warm in the same process: as RUN times the recompute it is the floor of
+    t0 = time.perf_counter()
+    lay = scan(sys.argv[1]); cols = particle_columns(lay)
+    n = lay.n_particles
+    with h5py.File(sys.argv[2], "w") as f:
+        ds = [f.create_dataset(f"q{{q}}", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(max(1, min(n, H5_CHUNK_ROWS)),))
+              for q in range({nout})]
+        for a in range(0, n, DEFAULT_CHUNK):  # the recompute's chunks (and HDF5 chunks): read once, append
+            b = min(a + DEFAULT_CHUNK, n)
+            arrs = {{name: read_array(lay, pieces[0][1], a, b) for name, pieces in cols.items()}}
+            out = np.asarray(arrs["h"], dtype=np.float64)
+            for d in ds:
+                d.resize((b,))
+                d[a:b] = out
+    secs.append(time.perf_counter() - t0)
+print(json.dumps({{"seconds": secs[0], "warm_seconds": secs[1],
+                  "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}}))
 """
 
 RUN = r"""
@@ -146,7 +158,7 @@ def main() -> None:
             dump = make(a.dir, n, ieos)
             out = a.dir / "out.h5"
             nout = 4  # density, pressure, sound_speed, temperature
-            floor, nopass, runs, warm, cached = [], [], {1: [], 2: []}, {1: [], 2: []}, []
+            floor, nopass, nopass_warm, runs, warm, cached = [], [], [], {1: [], 2: []}, {1: [], 2: []}, []
             split = {}
             for _ in range(a.repeats):
                 for th in (1, 2):
@@ -167,6 +179,7 @@ def main() -> None:
                 floor.append(io_floor(dump, nbytes, a.dir / "dd.out"))
                 f, _ = _child(FLOOR.format(nout=nout + 1), dump, out)
                 nopass.append(f["seconds"])
+                nopass_warm.append(f["warm_seconds"])
             out.unlink(missing_ok=True)
             rd, wr = statistics.median(x for x, _ in floor), statistics.median(y for _, y in floor)
             fl = statistics.median(x + y for x, y in floor)
@@ -174,7 +187,8 @@ def main() -> None:
             t2 = statistics.median(t for t, _ in runs[2])
             w1, w2 = statistics.median(warm[1]), statistics.median(warm[2])
             peak = max(kb for th in runs for _, kb in runs[th]) - base[ieos]["maxrss_kb"]
-            rows.append((ieos, n, dump.stat().st_size, nbytes, rd, wr, fl, statistics.median(nopass), t1, t2, w1, w2,
+            rows.append((ieos, n, dump.stat().st_size, nbytes, rd, wr, fl,
+                         (statistics.median(nopass), statistics.median(nopass_warm)), t1, t2, w1, w2,
                          peak / 1024, split.get(1), sorted(set(cached))))
     load1 = os.getloadavg()[0]
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load {load0:.2f} -> "
@@ -182,14 +196,14 @@ def main() -> None:
             f"{'the dump dropped (posix_fadvise) before every timed read' if a.drop_cache else 'as left by the previous read (not dropped)'}"
             f"; the I/O floor is `cat DUMP > /dev/null` plus `dd` of the output's bytes, the same minute; interpreter "
             f"baseline {max(b['maxrss_kb'] for b in base.values()) / 1024:.0f} MB")
-    cols = ["ieos", "N", "dump MB", "output MB", "floor s (cat + dd)", "no-EOS pass s", "cold 1 thr s", "cold 2 thr s",
+    cols = ["ieos", "N", "dump MB", "output MB", "floor s (cat + dd)", "no-EOS pass s (cold/warm)", "cold 1 thr s", "cold 2 thr s",
             "warm 1 thr s", "warm 2 thr s", "cold/floor 1 thr", "warm/floor 1 thr", "warm/floor 2 thr",
-            "warm 1 thr / 2 thr", "peak MB above interpreter", "split 1 thr warm (read/density/EOS/write s)",
+            "warm 1 thr / no-EOS warm", "warm 1 thr / 2 thr", "peak MB above interpreter", "split 1 thr warm (read/density/EOS/write s)",
             "dump cached before reads"]
     fmt_split = lambda s: "/".join(f"{x:.3f}" for x in s) if s else "-"  # noqa: E731
     lines = [[str(ieos), f"{n:.0e}", f"{db / 1e6:.0f}", f"{ob / 1e6:.0f}", f"{fl:.3f} ({rd:.3f} + {wr:.3f})",
-              f"{npass:.3f}", f"{t1:.3f}", f"{t2:.3f}", f"{w1:.3f}", f"{w2:.3f}", f"{t1 / fl:.2f}", f"{w1 / fl:.2f}",
-              f"{w2 / fl:.2f}", f"{w1 / w2:.2f}", f"{pk:.0f}", fmt_split(s1[4:] if s1 else None), ", ".join(c)]
+              f"{npass[0]:.3f}/{npass[1]:.3f}", f"{t1:.3f}", f"{t2:.3f}", f"{w1:.3f}", f"{w2:.3f}", f"{t1 / fl:.2f}", f"{w1 / fl:.2f}",
+              f"{w2 / fl:.2f}", f"{w1 / npass[1]:.2f}", f"{w1 / w2:.2f}", f"{pk:.0f}", fmt_split(s1[4:] if s1 else None), ", ".join(c)]
              for ieos, n, db, ob, rd, wr, fl, npass, t1, t2, w1, w2, pk, s1, c in rows]
     print_table(head, cols, lines, a.markdown)
 

@@ -90,6 +90,8 @@ JOBS: dict[str, Job] = {
     "bench_compute_faults": Job("benchmarks/bench_compute_scale.py", ("--n", "1e6", "1e7", "--reps", "3", "--no-huge",
                                                                       "--markdown"),
                                 ("--n", "1e4", "--ieos", "2", "--reps", "1", "--no-huge", "--markdown"), markdown=True),
+    "bench_splash": Job("benchmarks/bench_splash.py", ("--n", "1000000", "10000000", "--markdown"),
+                        ("--n", "20000", "--dir", "{tmp}", "--markdown"), markdown=True),
     "bench_batch": Job("benchmarks/bench_batch.py", ("--dumps", "60", "--n", "300000", "--markdown"),
                        ("--dumps", "2", "--n", "2000", "--repeats", "1", "--markdown"), markdown=True),
     "bench_batch_small": Job("benchmarks/bench_batch.py", ("--dumps", "60", "--sample", "star_00000", "--markdown"),
@@ -107,6 +109,8 @@ JOBS: dict[str, Job] = {
     "bench_suite": Job("benchmarks/bench_suite.py", ("--markdown",),
                        ("--select", "tests/test_kernel_warmup.py::test_slow_marker_is_registered", "--markdown"),
                        markdown=True),
+    "bench_derived": Job("benchmarks/bench_derived.py", ("--n", "1000000", "10000000", "--markdown"),
+                         ("--n", "2000", "--repeat", "1", "--markdown"), markdown=True),
     "validation": Job("docs/make_validation.py", (), (), markdown=True, target="docs/validation.md",
                       writes_file=True),
 }

@@ -198,6 +198,117 @@ def dumps_tables(folders, root_names: dict) -> tuple[list[str], list[str]]:
     return t2, t3
 
 
+def derived_table(shared: Path) -> list[str]:
+    """Section 4: the derived quantities against Phantom's own routines (tests/derived_reference.py)."""
+    import derived_reference as dref
+    from test_derived import TOL
+
+    dref.DERIVED = shared / "reference" / "derived"
+    dref.load.cache_clear()
+    if not dref.have():
+        return [f"`{dref.DERIVED}` absent: no derived quantity was compared."]
+    lines = ["| file | Phantom routine | quantity | rows | worst, our kernel at Phantom's T | held to | "
+             "worst, compute() from rho, u | held to |", "|---|---|---|---|---|---|---|---|"]
+    routine = {"entropy.csv": "eos::entropy (ientropy 1: ieos 2; 2: ieos 12)",
+               "saha.csv": "ionisation_fraction (T of ieos 2 and 12)",
+               "ieos20_ionisation.csv": "get_xion, get_erec_components (ieos 20, irecomb 0-3)"}
+    for name, qs in dref.FILES.items():
+        k = dref.compare(name, "kernel")
+        c = dref.compare(name, "compute")
+        for q in qs:
+            lines.append(f"| `{name}` | {routine[name]} | `{q}` | {k[q][1]} | {_fmt(k[q][0])} | "
+                         f"{TOL[(name, 'kernel')]:.0e} | {_fmt(c[q][0])} | {TOL[(name, 'compute')]:.0e} |")
+    lines += ["", f"Relative error |ours - Phantom| / max(|Phantom|, floor), floor {dref.FRACTION_FLOOR:g} for "
+              "fractions (Phantom's far tails are rounding residue) and 1e-12 of the full-recombination energy "
+              "for e_rec; rows with `expectation = match` only (the skipped ones sit exactly on the H2 fit's "
+              "switch at log10 rho = -9.4, where one ulp of log10 decides the branch). \"kernel\": our routine "
+              "at Phantom's own T and P (the routine alone). \"compute()\": our EOS's T or P feeds it, so the "
+              "EOS's solver tolerance enters (ieos 20: 1e-10 in T)."]
+    return lines
+
+
+def derived_shipped_table() -> list[str]:
+    """Section 4b: Phantom-made values shipped in tests/data/derived_phantom (see its README)."""
+    import csv
+
+    from phantomeos_cli import compute
+    from phantomeos_cli.eos.derived import entropy, saha
+    from phantomeos_cli.testing.lombardi_tables import lombardi_grid, write_lombardi_table
+
+    data = ROOT / "tests" / "data" / "derived_phantom"
+
+    def load(name):
+        with open(data / name, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+    def rel(a, b, floor=0.0):
+        return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), floor)))
+
+    lines = ["| file | Phantom routine | quantity | rows | worst relative error |", "|---|---|---|---|---|"]
+    d = load("saha.csv")
+    o = saha.ionisation_fraction(d["rho_cgs"], d["T"], d["X"], d["Y"])
+    for q, col in (("x_HII", "xh1"), ("x_HeII", "xhe1"), ("x_HeIII", "xhe2")):
+        lines.append(f"| `saha.csv` | ionisation_fraction, X 0.5-0.9, Z 0-0.04 | `{q}` | {d['T'].size} | "
+                     f"{_fmt(rel(o[q], d[col], 1e-12))} |")
+    d = load("entropy.csv")
+    for i in (1, 2):
+        m = d["ientropy"] == i
+        s = entropy.entropy(d["rho_cgs"][m], d["P_cgs"][m], d["mu"][m], i)
+        lines.append(f"| `entropy.csv` | eos::entropy, ientropy {i} | `entropy` | {int(m.sum())} | "
+                     f"{_fmt(rel(s, d['entropy'][m]))} |")
+    d = load("opacity.csv")
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        write_lombardi_table(tmp, lombardi_grid())
+        r = compute(24, d["rho_cgs"], u=d["u_cgs"], tables=tmp, quantities=["kappa_bar", "kappa_part"])
+    for q in ("kappa_bar", "kappa_part"):
+        same = int(np.sum(r[q] == d[q]))
+        lines.append(f"| `opacity.csv` | getopac_opdep (in range, off the table, nodes) | `{q}` | {d[q].size} | "
+                     f"{_fmt(rel(r[q], d[q]))} ({same} of {d[q].size} bit-identical) |")
+    lines += ["", "Saha fractions with an absolute floor of 1e-12 (rounding residue in the far tails). The "
+              "opacity rows include Phantom's linear extrapolation off the table, negative on some rows."]
+    return lines
+
+
+def exact_mode_table(n: int = 60) -> list[str]:
+    """Section 5: ieos 20's sound speed and gamma, Phantom-faithful and exact mode, against mpmath."""
+    from oracles.derived import gasradrec_cs2_mpmath
+
+    from phantomeos_cli import compute
+    from phantomeos_cli.eos.gasradrec.ionization import eion_for
+
+    rng = np.random.default_rng(20)
+    rho = 10 ** rng.uniform(-14, 0, n)
+    u = 10 ** rng.uniform(10.5, 15, n)
+    r = compute(20, rho, u=u, params={"X": 0.7, "Z": 0.02},
+                quantities=["temperature", "sound_speed", "sound_speed_exact", "gamma", "gamma_exact"])
+    ok = np.isfinite(r["temperature"])
+    err = {k: [] for k in ("cs", "cs_exact", "gamma", "gamma_exact")}
+    for i in np.flatnonzero(ok):
+        cs2, gam = gasradrec_cs2_mpmath(rho[i], r["temperature"][i], 0.7, 0.28, eion_for(0))
+        err["cs"].append(abs(r["sound_speed"][i] / np.sqrt(cs2) - 1))
+        err["cs_exact"].append(abs(r["sound_speed_exact"][i] / np.sqrt(cs2) - 1))
+        err["gamma"].append(abs(r["gamma"][i] / gam - 1))
+        err["gamma_exact"].append(abs(r["gamma_exact"][i] / gam - 1))
+    med = {k: float(np.median(v)) for k, v in err.items()}
+    mx = {k: float(np.max(v)) for k, v in err.items()}
+    return ["| quantity | mode | points | worst relative error | median |", "|---|---|---|---|---|",
+            f"| cs | Phantom's (default `sound_speed`) | {int(ok.sum())} | {_fmt(mx['cs'])} | {_fmt(med['cs'])} |",
+            f"| cs | exact (`sound_speed_exact`) | {int(ok.sum())} | {_fmt(mx['cs_exact'])} | "
+            f"{_fmt(med['cs_exact'])} |",
+            f"| gamma | Phantom's (default `gamma`) | {int(ok.sum())} | {_fmt(mx['gamma'])} | {_fmt(med['gamma'])} |",
+            f"| gamma | exact (`gamma_exact`) | {int(ok.sum())} | {_fmt(mx['gamma_exact'])} | "
+            f"{_fmt(med['gamma_exact'])} |",
+            "", f"{n} random (rho, u), log10 rho in [-14, 0], log10 u in [10.5, 15] (seed 20), X = 0.7, Z = 0.02, "
+            "irecomb 0; the reference is the same fit differentiated by mpmath at 40 digits "
+            "(tests/oracles/derived.py), at the temperature ieos 20's solve found. Phantom's cs is not the "
+            "exact derivative of its own fit: its dxion lacks the 1/ln 10 of d log10 T/dT and its "
+            "d(1/mu)/d ln rho is taken per log10 rho, so where fractions change it is off by up to the figure "
+            "above; where they saturate the two agree to its forward differences (~1e-9)."]
+
+
 def make_page(shared: Path, commit: str | None = None) -> str:
     import phantomeos_cli
     from phantomeos_cli.analysis.stored import STORED_RTOL
@@ -236,6 +347,17 @@ def make_page(shared: Path, commit: str | None = None) -> str:
               f"recomputation from the dump: these are not a validation (Phantom stored them from its float64 "
               f"h and, after the first step, mid-step), see [the output file](output.md#stored-columns). "
               f"`STORED_RTOL` = {STORED_RTOL:g}.", ""] + t3
+    lines += ["", "## 4. Derived quantities", "",
+              "`shared/reference/derived`: Phantom's own entropy, Saha ionisation fractions, ieos 20's "
+              "ionisation fractions and recombination energy (see that folder's README), against "
+              "`phantomeos_cli.eos.derived`.", ""] + derived_table(shared)
+    lines += ["", "Phantom-made values shipped with the project (`tests/data/derived_phantom`, see its README: "
+              "other compositions, both entropy forms on random inputs, the Lombardi opacities):", ""]
+    lines += derived_shipped_table()
+    lines += ["", "## 5. ieos 20: Phantom's derivatives and the exact mode", "",
+              "The opt-in `sound_speed_exact`, `gamma_exact` (complex-step derivatives of the same fit, "
+              "[derived quantities](derived.md)) and the default, Phantom-faithful `sound_speed`, `gamma`, both "
+              "against a 40-digit reference.", ""] + exact_mode_table()
     return "\n".join(lines) + "\n"
 
 

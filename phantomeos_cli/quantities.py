@@ -57,20 +57,58 @@ class Quantity:
         return self.phantom_tag or self.name
 
 
+#: the gas EOS with a temperature that give Saha's ionisation fractions (ieos 20: its own fit)
+_SAHA_EOS = (1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 13, 14, 15, 20, 21, 22, 24)
+
 QUANTITIES: dict[str, Quantity] = {q.name: q for q in (
     Quantity("density", "density", ("rho",), "gas density", r"\rho", source="input", short="rho"),
     Quantity("pressure", "pressure", ("P", "pres"), "pressure", "P", short="P", history="P"),
-    Quantity("sound_speed", "velocity", ("cs", "spsound", "c_s"), "sound speed", "c_s", short="cs",
-             phantom_tag="cs", history="cs"),
+    Quantity("sound_speed", "velocity", ("cs", "spsound", "c_s", "csound"), "sound speed", "c_s", short="cs",
+             phantom_tag="csound", history="cs"),  # csound: Phantom's tag (splash v4 labels it, with units)
     Quantity("temperature", "temperature", ("T", "temp"), "temperature", "T", short="T", history="T"),
     Quantity("gamma", "dimensionless", (), "adiabatic index", r"\gamma"),
     Quantity("mu", "dimensionless", (), "mean molecular weight", r"\mu"),
+    # derived quantities (phantomeos_cli/eos/derived; its spec.py says why an EOS cannot give one, and
+    # tests/test_derived.py holds ``ieos`` here equal to what spec.py decides)
+    Quantity("entropy", "specific_entropy", ("s",), "specific entropy", "s", source="derived",
+             needs=("pressure",), ieos=(1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 13, 14, 20, 21, 22, 24)),
+    Quantity("x_H2", "dimensionless", ("xH2",), "fraction of H in molecules", r"x_{\rm H_2}", source="derived",
+             needs=("temperature",), ieos=(20,)),
+    Quantity("x_HII", "dimensionless", ("xHII",), "fraction of H ionised", r"x_{\rm HII}", source="derived",
+             needs=("temperature",), ieos=_SAHA_EOS),
+    Quantity("x_HeII", "dimensionless", ("xHeII",), "fraction of He singly ionised", r"x_{\rm HeII}",
+             source="derived", needs=("temperature",), ieos=_SAHA_EOS),
+    Quantity("x_HeIII", "dimensionless", ("xHeIII",), "fraction of He doubly ionised", r"x_{\rm HeIII}",
+             source="derived", needs=("temperature",), ieos=_SAHA_EOS),
+    Quantity("e_rec", "specific_energy", ("erec",), "recombination energy per unit mass", r"e_{\rm rec}",
+             source="derived", needs=("temperature",), ieos=(20,)),
+    Quantity("kappa_bar", "opacity", ("kappaBar",), "mean opacity (Lombardi table's kappa_bar)", r"\bar\kappa",
+             source="derived", needs=("temperature", "tables"), ieos=(24,)),
+    Quantity("kappa_part", "opacity", ("kappaPart",), "mean opacity (Lombardi table's kappa_part)",
+             r"\kappa_{\rm part}", source="derived", needs=("temperature", "tables"), ieos=(24,)),
+    Quantity("beta_rad", "dimensionless", ("beta",), "radiation pressure / total pressure", r"\beta_{\rm rad}",
+             source="derived", needs=("temperature", "pressure"), ieos=(10, 12, 15, 20)),
+    Quantity("sound_speed_exact", "velocity", ("cs_exact",), "sound speed (exact derivatives of the fit)",
+             r"c_{s,\rm exact}", source="derived", needs=("temperature",), ieos=(20,)),
+    Quantity("gamma_exact", "dimensionless", (), "adiabatic index (exact derivatives of the fit)",
+             r"\gamma_{\rm exact}", source="derived", needs=("temperature",), ieos=(20,)),
+    Quantity("mach", "dimensionless", ("Mach",), "Mach number |v - v_ref|/c_s", r"\mathcal{M}", source="derived",
+             needs=("sound_speed", "velocities", "positions")),
+    Quantity("h_over_r", "dimensionless", ("H/R", "hr"), "disc aspect ratio c_s/(Omega R)", "H/R",
+             source="derived", needs=("sound_speed", "velocities", "positions")),
+    Quantity("toomre_q", "dimensionless", ("Q",), "Toomre Q = c_s kappa/(pi G Sigma)", "Q", source="derived",
+             needs=("sound_speed", "velocities", "positions")),
 )}
 
 
 def eos_outputs() -> tuple:
     """What an EOS model may yield (``compute()``'s outputs), in output order."""
     return tuple(n for n, q in QUANTITIES.items() if q.source == "eos")
+
+
+def derived_outputs() -> tuple:
+    """The derived quantities (computed after the EOS, only when asked for), in table order."""
+    return tuple(n for n, q in QUANTITIES.items() if q.source == "derived")
 
 
 def outputs() -> tuple:
@@ -125,4 +163,6 @@ def __getattr__(name: str):
         return eos_outputs()
     if name == "QUANTITY_DIMENSIONS":
         return dimensions()
+    if name == "DERIVED_OUTPUTS":
+        return derived_outputs()
     raise AttributeError(name)

@@ -157,13 +157,13 @@ def _mutate(raw: bytes, cls: str, structure: list, rng: random.Random) -> bytes:
 
 def _datasets(path: Path) -> dict:
     with h5py.File(path, "r") as f:
-        return {k: f[k][()] for k in f}
+        return {k: f[k][()] for k in f if isinstance(f[k], h5py.Dataset)}  # not the SWIFT groups
 
 
 def _copy_columns(path: Path) -> dict:
     """The EOS arrays a --format phantom copy added, as the native reader returns them."""
     d = read_dump(path)
-    return {t: np.asarray(d.column(t)) for t in ("pressure", "cs", "temperature", "pressure_eos",
+    return {t: np.asarray(d.column(t)) for t in ("pressure", "csound", "temperature", "pressure_eos",
                                                   "temperature_eos") if d.has(t)}
 
 

@@ -7,7 +7,7 @@ import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from phantom_reference import DUMPS
+from phantom_reference import needs_shared, shared_dump
 
 from phantomeos_cli.cli import cli
 from phantomeos_cli.errors import PhantomEOSError
@@ -65,7 +65,7 @@ def test_phantom_format_reads_back_in_sarracen(tmp_path, name):
     assert out.is_file() and src.read_bytes() == before
     assert not list(tmp_path.glob(".*.tmp"))
     dr = recompute_dump(src)
-    _check_read_back(src, out, dr, {"pressure": "pressure", "sound_speed": "cs", "temperature": "temperature"})
+    _check_read_back(src, out, dr, {"pressure": "pressure", "sound_speed": "csound", "temperature": "temperature"})
     # the rest of the file is the input byte for byte: only the real*8 count and the new arrays differ
     new = out.read_bytes()
     assert len(new) == len(before) + 3 * (8 + 16 + 8 + 8 * 3000)
@@ -80,11 +80,13 @@ def test_read_back_by_our_reader_and_recomputable(tmp_path):
     assert again.stored["pressure"]["max_rel_diff"] == 0.0
 
 
-@pytest.mark.skipif(not DUMPS.is_dir(), reason="../shared/dumps not present")
 @pytest.mark.parametrize("case,name", [("disc_ieos6_isink1", "disc_00002"), ("shock_ieos2", "shock_00002"),
                                        ("dustydisc1f_ieos3", "disc_00002"), ("star_ieos12", "star_00002")])
 def test_real_dumps(tmp_path, case, name):
-    src = _copy(DUMPS / case / name, tmp_path)
+    whole = shared_dump(f"{case}/{name}")
+    if whole is None:
+        pytest.skip(needs_shared(f"../shared/dumps/{case}/{name}"))
+    src = _copy(whole, tmp_path)
     dr = recompute_dump(src)
     out, tags = write_phantom_dump(dr, tmp_path / (name + ".eos"))
     if case == "star_ieos12":  # Phantom stored pressure and temperature: ours get a suffix
