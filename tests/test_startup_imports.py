@@ -40,6 +40,21 @@ def test_recompute_imports_no_optional_heavy_package(tmp_path):
         assert not mods & HEAVY, sorted(mods & HEAVY)
 
 
+def _families_of_derived() -> set:
+    """The families the derived-quantity modules import themselves (eos.derived.exact20 uses ieos 20's
+    ionisation), which a recompute imports with them whatever the dump's ieos."""
+    code = ("import sys, json, importlib, pkgutil, phantomeos_cli.eos.derived as d\n"
+            "for m in pkgutil.iter_modules(d.__path__): importlib.import_module(d.__name__ + '.' + m.name)\n"
+            "print(json.dumps(sorted(m for m in sys.modules if m.startswith('phantomeos_cli.eos.'))))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
+    from phantomeos_cli.eos.registry import NOT_FAMILIES
+
+    return {family(m) for m in json.loads(res.stdout.strip().splitlines()[-1]) if m.split(".")[2] not in NOT_FAMILIES}
+
+
+DERIVED_FAMILIES: set = set()
+
+
 def test_recompute_loads_only_the_dumps_eos_family(tmp_path):
     """A recompute imports the family module of the dump's ieos and no other family (their modules
     define every other kernel); the registry still knows every ieos when asked (list-eos, errors)."""
@@ -48,13 +63,15 @@ def test_recompute_loads_only_the_dumps_eos_family(tmp_path):
 
     families = {family(m.func.__module__) for m in all_models().values()}
     assert len(families) > 10
+    DERIVED_FAMILIES.update(_families_of_derived())
+    assert len(DERIVED_FAMILIES) <= 1, DERIVED_FAMILIES  # (the test still sees every other family)
     for dump in ("star_00000", "disc_00000"):
         ieos = int(read_dump(SAMPLES / dump).header["ieos"])
         own = family(get_model(ieos).func.__module__)
         mods = child_modules(tmp_path, dump, f"{dump}.eos.h5")
         loaded = {family(m) for m in mods if m.startswith("phantomeos_cli.eos.")
                   and m.split(".")[2] not in NOT_FAMILIES}
-        assert loaded == {own}, (dump, sorted(loaded))
+        assert loaded - DERIVED_FAMILIES == {own} - DERIVED_FAMILIES and own in loaded, (dump, sorted(loaded))
 
 
 def test_native_copy_imports_no_h5py(tmp_path):

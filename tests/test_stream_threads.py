@@ -25,7 +25,8 @@ def test_two_threads_write_the_file_of_one(tmp_path, ieos):
     assert sa.n == sb.n == 3001 and sa.flags == sb.flags
     with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
         names = [k for k in fa if isinstance(fa[k], h5py.Dataset)]
-        assert "pressure" in names and "sound_speed" in names and set(names) == set(fb)
+        assert "pressure" in names and "sound_speed" in names
+        assert set(names) == {k for k in fb if isinstance(fb[k], h5py.Dataset)}
         for k in names:
             x, y = fa[k][()], fb[k][()]
             assert x.dtype == y.dtype and x.shape == y.shape, k
