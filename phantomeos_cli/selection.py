@@ -508,7 +508,7 @@ def combine(select: str | None, box: str | None) -> Selection | None:
 MAX_WINDOW_ASPECT = 1e4
 
 
-def check_window(win, what: str = "the map window") -> tuple:
+def check_window(win: tuple | list, what: str = "the map window") -> tuple:
     """``win`` = (xmin, xmax, ymin, ymax) as floats if it can be drawn: finite bounds, xmin < xmax and
     ymin < ymax, a finite width and height, an aspect ratio within :data:`MAX_WINDOW_ASPECT`; a
     one-line ParameterError otherwise (a reversed or zero box, 1e300 or -1e999 bounds, a centre at

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -67,7 +68,7 @@ def _outside(spec, a: np.ndarray) -> np.ndarray:
     return bad
 
 
-def check_value(spec, val: Any, where: str) -> None:
+def check_value(spec: Any, val: Any, where: str) -> None:
     """A one-line ParameterError if ``val`` (scalar or per-particle array) is not finite or outside the
     spec's range."""
     if isinstance(val, bool) or spec.kind in (bool, str):
@@ -96,7 +97,7 @@ def check_value(spec, val: Any, where: str) -> None:
             raise ParameterError(f"{where}: {spec.name}={val} is above its maximum {spec.maximum}")
 
 
-def check_composition(params, where_of) -> None:
+def check_composition(params: Any, where_of: Callable[[str], str]) -> None:
     """Y = 1 - X - Z >= 0 where both X and Z are parameters (scalars or per-particle arrays);
     ``where_of(name)`` names the source of a value for the message."""
     if "X" not in params or "Z" not in params:

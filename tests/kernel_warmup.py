@@ -100,6 +100,7 @@ def _warm_ieos(ieos: int, tables: Path) -> None:
               if s.default is None and s.header_key not in HEADER}
     with np.errstate(all="ignore"):
         res = pe.compute(ieos, rho, header=HEADER, units=UNITS, params=params, **kw)
+    _warm_derived(model, rho, params, kw)
     if not model.from_h:
         return
     qs = normalise_quantities(model, None)
@@ -120,10 +121,55 @@ def _warm_ieos(ieos: int, tables: Path) -> None:
         evaluate(model, state, res.params, qs)
 
 
+def _warm_derived(model, rho, params: dict, kw: dict) -> None:
+    """The derived quantities (quantities.QUANTITIES, source 'derived') that compute() gives for this
+    EOS, from the table: those a dump's kinematics pre-pass needs (mach, h_over_r, toomre_q) are warmed
+    by the sample dumps' task below."""
+    import numpy as np
+
+    import phantomeos_cli as pe
+    from phantomeos_cli.eos.derived.kinematics import KINEMATIC
+    from phantomeos_cli.eos.derived.spec import provided
+    from phantomeos_cli.errors import MissingInputError, ParameterError
+
+    for q in provided(model):
+        if q in KINEMATIC:
+            continue  # from a dump only: _warm_kinematics
+        try:
+            with np.errstate(all="ignore"):
+                pe.compute(model.ieos, rho, header=HEADER, units=UNITS, params=params, quantities=[q], **kw)
+        except (ParameterError, MissingInputError):
+            pass  # needs a dump (velocities, annuli about the centre) or a composition this call lacks
+
+
 def _warm_dump(name: str, tmp: Path) -> None:
     from phantomeos_cli.pipeline import recompute_to_file
 
     recompute_to_file(SAMPLES / name, tmp / f"{name}.eos.h5")
+    _warm_kinematics()
+
+
+def _warm_kinematics() -> None:
+    """mach, h_over_r, toomre_q's kernels (eos/derived/kinematics.py), with the argument types its
+    pre-pass and evaluate() pass: the sample dumps hold no velocities, so no recompute reaches them."""
+    import math
+
+    import numpy as np
+
+    from phantomeos_cli.eos.derived import kinematics as k
+
+    rng = np.random.default_rng(3)
+    x, y, z, vx, vy, vz, m = (np.ascontiguousarray(rng.normal(size=N)) for _ in range(7))
+    acc = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, math.inf, 0.0, 0.0])
+    k._moments(x, y, z, vx, vy, vz, m, 0.0, 0.0, 0.0, acc)
+    nb = 8
+    mass, mr, mv = (np.zeros(nb) for _ in range(3))
+    count = np.zeros(nb, dtype=np.int64)
+    k._annuli(x, y, vx, vy, m, 0.0, 0.0, 0.0, 0.0, -3.0, 0.5, nb, mass, mr, mv, count)
+    ctx = k.Context(centre=(0.0, 0.0, 0.0), centre_label="origin", vcom=(0.0, 0.0, 0.0), disc=True, lnr0=-3.0,
+                    dlnr=0.5, omega=np.ones(nb), kappa=np.ones(nb), sigma=np.ones(nb), G=1.0)
+    k.evaluate(("mach", "h_over_r", "toomre_q"), ctx, np.stack([x, y, z], axis=1), np.stack([vx, vy, vz], axis=1),
+               np.abs(m) + 1.0)
 
 
 _TABLES: list = []

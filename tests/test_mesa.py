@@ -394,7 +394,8 @@ def test_bad_composition_is_a_parameter_error(composition_dir):
     for X, Z in ((0.9, 0.2), (-0.1, 0.02), (0.7, -0.01)):
         with pytest.raises(ParameterError):  # --set values are range-checked before the model runs
             _eval(composition_dir, np.array([14.0]), np.array([7.0]), X, Z)
-        with pytest.raises(ParameterError, match="init_eos_mesa"):  # .in values reach Phantom's test
+        # .in values get the same checks as --set (issue 21 item 10), naming the .in as their source
+        with pytest.raises(ParameterError, match=r"\.in"):
             compute(10, np.array([1e-3]), u=np.array([1e14]), tables=composition_dir,
                     infile={"X": str(X), "Z": str(Z)})
     n = 3

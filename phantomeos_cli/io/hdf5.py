@@ -195,7 +195,7 @@ class HDF5Source(RowSource):
 MAX_SINKS_WITHOUT_NPTMASS = 1_000_000
 
 
-def check_sink_count(path, nsink: int, header) -> None:
+def check_sink_count(path: str | os.PathLike, nsink: int, header: dict) -> None:
     """The sink block must hold the header's ``nptmass`` sinks (a corrupt or hostile file held 1e7 of
     them in 760 KB: 'info' took 182 s and 747 MB, an ieos 13 run hours); without nptmass, at most
     :data:`MAX_SINKS_WITHOUT_NPTMASS`."""

@@ -17,12 +17,12 @@ from ..errors import escape_undecodable
 FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
 
 
-def safe_text(text) -> str:
+def safe_text(text: object) -> str:
     """``text`` with undecodable bytes of file names (lone surrogates) as backslash escapes."""
     return escape_undecodable(str(text))
 
 
-def csv_text(value):
+def csv_text(value: object) -> object:
     """A text cell for a CSV: :func:`safe_text`, and a leading ``'`` where a spreadsheet would see a
     formula.  Anything but text is returned as it is."""
     if not isinstance(value, str):
