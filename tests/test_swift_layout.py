@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import phantomeos_cli as pe
-from phantomeos_cli.io.write_h5 import SWIFT_CGS_ATTR
+from phantomeos_cli.io.swift_layout import SWIFT_CGS_ATTR
 from phantomeos_cli.pipeline import recompute_to_file
 
 ROOT = Path(__file__).resolve().parents[1]

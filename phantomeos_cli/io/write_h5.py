@@ -32,6 +32,7 @@ from ..errors import OutputError
 from ..quantities import dimensions
 from ..units import Units, dataset_units
 from .atomic import SPACE_MARGIN, atomic_output, check_free_space, raise_if_stopped, reserve_space
+from .swift_layout import swift_attrs, write_swift_groups
 from .text import safe_text
 
 if TYPE_CHECKING:
@@ -52,33 +53,6 @@ SUFFIXES = {"h5": ".eos.h5", "splash": ".cols", "phantom": ".eos"}
 
 #: HDF5 chunk of the output datasets (rows): 1 MiB of float64
 H5_CHUNK_ROWS = 1 << 17
-
-#: SWIFT's unit convention (read by swiftsimio; docs/output.md): exponents of (U_M, U_L, U_t, U_T) per dimension
-SWIFT_EXPONENTS = {"density": (1, -3, 0, 0), "pressure": (1, -1, -2, 0), "velocity": (0, 1, -1, 0),
-                   "temperature": (0, 0, 0, 1), "dimensionless": (0, 0, 0, 0), "opacity": (-1, 2, 0, 0),
-                   "energy_per_mass": (0, 2, -2, 0), "specific_entropy": (0, 2, -2, -1)}
-#: our dataset -> its name in the SWIFT-style PartType0 group (hard links: the same data, no extra space)
-SWIFT_NAMES = {"density": "Densities", "pressure": "Pressures", "sound_speed": "SoundSpeeds",
-               "temperature": "Temperatures", "gamma": "AdiabaticIndices", "mu": "MeanMolecularWeights",
-               "index": "DumpIndices", "iorig": "ParticleIDs", "iterations": "SolverIterations"}
-SWIFT_CGS_ATTR = "Conversion factor to CGS (not including cosmological corrections)"
-SWIFT_PHYS_ATTR = "Conversion factor to physical CGS (including cosmological corrections)"
-#: unique id of each row when the dump has no iorig (SWIFT readers expect ParticleIDs)
-ID_FALLBACK = "index"
-
-
-def swift_attrs(dimension: str, factor: float, description: str) -> dict:
-    """SWIFT's attributes of a dataset of ``dimension`` whose values times ``factor`` are cgs; {} for a
-    dimension the convention cannot express here."""
-    exps = SWIFT_EXPONENTS.get(dimension)
-    if exps is None:
-        return {}
-    m, length, t, temp = (np.array([float(e)]) for e in exps)
-    return {SWIFT_CGS_ATTR: np.array([float(factor)]), SWIFT_PHYS_ATTR: np.array([float(factor)]),
-            "U_M exponent": m, "U_L exponent": length, "U_t exponent": t, "U_T exponent": temp,
-            "U_I exponent": np.array([0.0]), "a-scale exponent": np.array([0.0]), "h-scale exponent": np.array([0.0]),
-            "Description": description}
-
 
 def output_name(dump_path: Path, suffix: str = ".eos.h5") -> str:
     """``disc_00100`` -> ``disc_00100.eos.h5``; an ``.h5`` twin gives the same name (not ``.h5.eos.h5``)."""
@@ -433,32 +407,6 @@ class H5Writer:
         c = next(self.dump.chunks(["iorig"], b - a, a, b))
         return np.asarray(c.columns["iorig"], dtype=np.int64)[rows - a]
 
-    def _swift_groups(self, attrs: dict) -> None:
-        """SWIFT's layout beside ours (swiftsimio.load reads it): Header, Units, and PartType0 holding
-        hard links to the root datasets under SWIFT's names (the same data; no extra space)."""
-        f = self._file
-        n = self.rows
-        code = self.system == "code"
-        t_file = float(attrs.get("time", np.nan)) * (1.0 if code else self.units.utime)
-        h = f.create_group("Header")
-        counts = np.array([n, 0, 0, 0, 0, 0, 0], dtype=np.uint64)
-        for k, v in {"NumPart_Total": counts, "NumPart_ThisFile": counts,
-                     "NumPart_Total_HighWord": np.zeros(7, dtype=np.uint64), "NumFilesPerSnapshot": np.array([1]),
-                     "Dimension": np.array([3]), "BoxSize": np.zeros(3), "Scale-factor": np.array([1.0]),
-                     "Redshift": np.array([0.0]), "Time": np.array([t_file])}.items():
-            h.attrs[k] = v
-        u = f.create_group("Units")
-        for k, v in {"Unit mass in cgs (U_M)": self.units.umass if code else 1.0,
-                     "Unit length in cgs (U_L)": self.units.udist if code else 1.0,
-                     "Unit time in cgs (U_t)": self.units.utime if code else 1.0,
-                     "Unit current in cgs (U_I)": 1.0, "Unit temperature in cgs (U_T)": 1.0}.items():
-            u.attrs[k] = np.array([float(v)])
-        g = f.create_group("PartType0")
-        for name in self._swift:
-            g[SWIFT_NAMES.get(name, "".join(w.capitalize() for w in name.split("_")))] = self._ds[name]
-        if "ParticleIDs" not in g and ID_FALLBACK in self._ds:
-            g["ParticleIDs"] = self._ds[ID_FALLBACK]
-
     def finish(self, attrs: dict) -> None:
         """Root attributes (written last, once every row is in)."""
         try:
@@ -468,7 +416,8 @@ class H5Writer:
             if not self._ds:  # no rows at all: still a valid file with the usual datasets
                 for name, dim in (("density", "density"), ("index", "dimensionless")):
                     self._dataset(name, np.int64 if name == "index" else np.float64, "", 1.0, dim)
-            self._swift_groups(attrs)
+            write_swift_groups(self._file, attrs, rows=self.rows, system=self.system, units=self.units,
+                               linked={name: self._ds[name] for name in self._swift}, datasets=self._ds)
             self._check()
         except (OSError, RuntimeError, ValueError) as exc:
             if isinstance(exc, OutputError):
