@@ -27,7 +27,17 @@ from .plot_style import (
 )
 
 
+def _scales(ax, log_x: bool, log_y: bool) -> None:
+    """Log axes where asked, plain (no offset, no scientific multiplier) elsewhere."""
+    for log, set_scale, axis in ((log_x, ax.set_xscale, ax.xaxis), (log_y, ax.set_yscale, ax.yaxis)):
+        if log:
+            set_scale("log")
+        else:
+            _plain_axis(axis)
+
+
 # --------------------------------------------------------------------------------------------- profile
+
 def radial_profile(r: np.ndarray, values: np.ndarray, *, nbins: int = 30, log: bool = False,
                    min_count: int = 3, edges=None) -> dict:
     """Median and 16th/84th percentiles of ``values`` in ``nbins`` bins of ``r`` (finite inputs).
@@ -122,14 +132,7 @@ def profile_figure(g: Gathered, quantity: str = "temperature", *, system: str = 
                        g.dump.units.temperature_coef * float(g.plan.params.get("mu")) * cs_b * cs_b) * unit.factor
         info["law"] = law_text(g.model)
     _mark_sinks_1d(ax, g, axis, length, rk)
-    if log_x:
-        ax.set_xscale("log")
-    else:
-        _plain_axis(ax.xaxis)
-    if log_y:
-        ax.set_yscale("log")
-    else:
-        _plain_axis(ax.yaxis)
+    _scales(ax, log_x, log_y)
     if constant:
         v0 = float(np.median(vk))
         ax.set_ylim(v0 - 0.05 * abs(v0), v0 + 0.05 * abs(v0)) if v0 else ax.set_ylim(-1, 1)
@@ -266,14 +269,7 @@ def phase_figure(g: Gathered, quantity: str = "temperature", *, system: str = "p
                          rasterized=True)
     cb = fig.colorbar(mesh, ax=ax)
     cb.set_label("fraction of the gas mass per cell")
-    if log_x:
-        ax.set_xscale("log")
-    else:
-        _plain_axis(ax.xaxis)
-    if log_y:
-        ax.set_yscale("log")
-    else:
-        _plain_axis(ax.yaxis)
+    _scales(ax, log_x, log_y)
     for const, axis_obj, v in ((cx, ax.xaxis, xk), (cy, ax.yaxis, yk)):
         if const:
             v0 = float(np.median(v))
