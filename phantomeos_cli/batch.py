@@ -48,9 +48,11 @@ from .run_files import (
     RunDumps,
     expand_paths,
     find_dumps,
+    forget_record,
     history_from_output,
     provenance,
     sidecar_path,
+    sidecar_record,
     up_to_date,
 )
 
@@ -122,6 +124,8 @@ def process_dump(task: Mapping) -> DumpOutcome:
             res.history = history_from_output(out, opt.get("fmt", "h5"))
             return res
         attrs = {"provenance": json.dumps(prov)}
+        if opt.get("fmt", "h5") != "h5":
+            forget_record(out)  # the old record goes before the copy changes (a kill between renames)
         s = recompute_to_file(pl.dump, out, fmt=opt.get("fmt", "h5"), system=opt.get("system", "code"),
                               chunk=int(opt.get("chunk") or 0) or None or _default_chunk(),
                               threads=opt.get("threads"),
@@ -135,8 +139,7 @@ def process_dump(task: Mapping) -> DumpOutcome:
             from .io.atomic import write_file_atomically
 
             try:
-                write_file_atomically(sidecar_path(out), json.dumps({**prov, "history": row}, sort_keys=True).encode(),
-                                      [dump])
+                write_file_atomically(sidecar_path(out), sidecar_record(out, prov, row), [dump])
             except BaseException:  # a copy without its record is no output: the dump failed, leave nothing
                 try:
                     os.unlink(out)

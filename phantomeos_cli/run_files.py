@@ -79,6 +79,8 @@ def _stored_provenance(out: Path, fmt: str) -> dict | None:
         if fmt != "h5":
             side = json.loads(sidecar_path(out).read_text())
             side.pop("history", None)
+            if side.pop("output_size", None) != os.stat(out).st_size:
+                return None  # the record names another file than the one there (or none: an older record)
             return side
         import h5py
 
@@ -91,6 +93,36 @@ def _stored_provenance(out: Path, fmt: str) -> dict | None:
 
 def sidecar_path(out: Path) -> Path:
     return Path(out).with_name(Path(out).name + ".json")
+
+
+def sidecar_record(out: Path, prov: Mapping, row: Mapping | None) -> bytes:
+    """The sidecar of a finished copy (``--format phantom``/``splash``): its provenance, its run-summary
+    row and the copy's size (a copy cut short, or another file put there, is not up to date)."""
+    return json.dumps({**prov, "history": row, "output_size": os.stat(out).st_size}, sort_keys=True).encode()
+
+
+def forget_record(out: Path) -> None:
+    """Remove the sidecar of ``out`` before the copy is rewritten, and make that durable.
+
+    The copy and its record are two files, renamed one after the other: a SIGKILL between the two
+    renames left a new copy (another selection's values) beside the old record, and the next run
+    called that pair up to date.  With the record gone first, every state a kill can leave is either
+    a whole pair or a copy without a record, which is never up to date."""
+    side = sidecar_path(out)
+    try:
+        os.unlink(side)
+    except FileNotFoundError:
+        return
+    try:
+        fd = os.open(side.parent, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)  # the unlink reaches the disk before the copy's rename does (power loss, not only kills)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def up_to_date(out: Path, fmt: str, prov: Mapping) -> bool:
