@@ -17,20 +17,47 @@ from .io.atomic import Interrupted, raise_if_stopped, request_stop
 
 
 def worker_init() -> None:
-    """In each worker process: SIGTERM removes our temporary files and exits; SIGINT is the parent's
-    to handle (the parent stops the workers)."""
+    """In each worker process: SIGTERM is a stop at the worker's next safe point (the chunk being
+    written; its temporary file is then removed and the task gives back :class:`Stopped`), so a dump
+    that was already finished still reports back and is counted; SIGUSR1 (the parent's second step,
+    when a worker does not stop in time) removes our temporary files and exits at once; SIGINT is the
+    parent's to handle (the parent stops the workers)."""
     def on_term(signum, frame):
+        request_stop("SIGTERM")
+
+    def on_exit_now(signum, frame):
         from .io.atomic import remove_live_temporaries
 
         remove_live_temporaries()
-        os._exit(128 + signum)
+        os._exit(128 + signal.SIGTERM)
 
     signal.signal(signal.SIGTERM, on_term)
+    signal.signal(signal.SIGUSR1, on_exit_now)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if os.environ.get("PHANTOM_EOS_DEBUG", "") in ("", "0"):
         from .io.atomic import install_unraisable_hook
 
         install_unraisable_hook()
+
+
+class Stopped:
+    """What a worker's task gives back when a stop signal ended it before it finished (picklable)."""
+
+    def __init__(self, signame: str):
+        self.signame = signame
+
+
+def run_in_worker(work: Callable, task: dict):
+    """``work(task)`` in a worker process: :class:`Stopped` instead of the stop's exception (which
+    the parent would take for its own), and the worker's stop forgotten after each task."""
+    from .io.atomic import clear_stop
+
+    try:
+        return work(task)
+    except Interrupted as exc:
+        return Stopped(exc.signame)
+    finally:
+        clear_stop()
 
 
 def install_handlers() -> dict | None:
@@ -81,52 +108,174 @@ def main_not_reimported() -> Iterator[None]:
         main.__dict__.update(saved)
 
 
+#: seconds the workers get, after a stop, to finish the chunk they are on (then SIGUSR1: exit now;
+#: then, after as long again, SIGKILL)
+STOP_GRACE = 10.0
+
+
+def _task_temporaries(task: dict) -> list:
+    """Our temporary files of a task's output (and its sidecar), for a worker that had to be killed."""
+    from .io.atomic import TMP_PATTERN
+
+    out = Path(task["out"])
+    try:
+        names = os.listdir(out.parent)
+    except OSError:
+        return []
+    return [out.parent / n for n in names if TMP_PATTERN.match(n)
+            and (n.startswith(f".{out.name}.phantom-eos-") or n.startswith(f".{out.name}.json.phantom-eos-"))]
+
+
+def _signal_all(procs: list, signum: int) -> None:
+    for p in procs:
+        try:
+            if p.is_alive():
+                os.kill(p.pid, signum)
+        except (OSError, ValueError):
+            pass
+
+
+def _end_workers(pool, procs: list, running: list, grace: float) -> None:
+    """Workers that did not stop: SIGUSR1 (they remove their temporary files and exit), then SIGKILL
+    (their tasks' temporary files are removed here); then the pool is shut down and joined, so its
+    queues' semaphores are released (a pool left running leaked them: 'resource_tracker: 5 leaked
+    semaphore objects')."""
+    _signal_all(procs, signal.SIGUSR1)
+    deadline = time.monotonic() + grace
+    for p in procs:
+        p.join(timeout=max(0.0, deadline - time.monotonic()))
+    alive = [p for p in procs if p.is_alive()]
+    for p in alive:
+        p.kill()
+        p.join(timeout=5)
+    if alive:
+        for t in running:
+            for tmp in _task_temporaries(t):
+                try:
+                    os.unlink(tmp)
+                except OSError:
+                    pass
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _start_forkserver() -> None:
+    """Start multiprocessing's forkserver (if it is not running yet) with SIGTERM ignored in it.
+
+    A SIGTERM to the process group (``timeout``, service managers) used to kill the forkserver too;
+    the pool then read every worker as dead (exit code 255) while the workers, which now finish their
+    chunk on SIGTERM, lived on as orphans waiting for tasks, holding the run's stdout and stderr open.
+    The forkserver ends anyway when this process does; its workers set their own SIGTERM handler
+    (:func:`worker_init`).  SIGTERM is blocked here meanwhile, so one sent to this process in that
+    moment is delivered afterwards, not lost."""
+    import threading
+    from multiprocessing import forkserver
+
+    if threading.current_thread() is not threading.main_thread():
+        forkserver.ensure_running()
+        return
+    old_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+    old = signal.signal(signal.SIGTERM, signal.SIG_IGN)  # (a blocked signal is kept pending, not ignored)
+    try:
+        forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGTERM, old)
+        signal.pthread_sigmask(signal.SIG_SETMASK, old_mask)
+
+
+def _own_stop_follows(wait: float = 1.0) -> bool:
+    """A worker said it was stopped by a signal: did the signal go to the whole process group (this
+    process gets its own within moments), or to the worker alone?"""
+    from .io.atomic import stop_requested
+
+    end = time.monotonic() + wait
+    while stop_requested() is None and time.monotonic() < end:
+        time.sleep(0.01)
+    return stop_requested() is not None
+
+
 def run_processes(tasks: list, nworkers: int, take: Callable, work: Callable, lost: Callable) -> None:
+    """``work`` of each task in ``nworkers`` processes; ``take`` of each outcome in this process.
+
+    A stop signal (first SIGINT/SIGTERM): no task is started any more, the running workers get
+    SIGTERM and stop after the chunk they are on, and every task that finished meanwhile is still
+    taken, so the counts and the run summary agree with the outputs on disk ('16 done' with 17
+    complete outputs and 16 rows, before); then :class:`Interrupted`.  A second signal, or workers
+    that do not stop within :data:`STOP_GRACE` s, end the workers at once."""
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    from .io.atomic import stop_count, stop_requested
 
     # forkserver: workers are forked from a clean server process (never from this one, which may run
     # threads: the progress bar's), and that server has imported the pipeline already, so a worker
     # starts in milliseconds instead of re-importing numpy, h5py and numba
     ctx = mp.get_context("forkserver")
     ctx.set_forkserver_preload(["phantomeos_cli.pipeline", "phantomeos_cli.batch", "h5py", "phantomeos_cli.warmup"])
+    _start_forkserver()
     pool = ProcessPoolExecutor(max_workers=nworkers, mp_context=ctx, initializer=worker_init)
-    pending = {}
+    pending: dict = {}
     it = iter(tasks)
+    stopping_since = None
+
+    def take_one(res) -> None:
+        try:
+            take(res)
+        except Interrupted:
+            if stop_count() > 1:
+                raise  # a second signal: stop at once
+            # the first: the stop is handled by the loop (the results in flight are still taken)
+
+    def submit_next() -> None:
+        nxt = next(it, None)
+        if nxt is not None:
+            pending[pool.submit(run_in_worker, work, nxt)] = nxt
+
     try:
-        for t in it:
-            pending[pool.submit(work, t)] = t
-            if len(pending) >= nworkers:
-                break
+        for _ in range(nworkers):
+            submit_next()
         while pending:
+            if stop_requested() and stopping_since is None:
+                stopping_since = time.monotonic()
+                if stop_count() > 1:
+                    raise Interrupted(stop_requested())
+                for f in pending:
+                    f.cancel()  # (only a task not yet handed to a worker can be)
+                _signal_all(list(getattr(pool, "_processes", {}).values()), signal.SIGTERM)
             done, _ = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
-            raise_if_stopped()
             for f in done:
                 t = pending.pop(f)
+                if f.cancelled():
+                    continue
                 try:
-                    take(f.result())
-                except Interrupted:
-                    raise
+                    res = f.result()
                 except Exception as exc:  # noqa: BLE001 - a worker that died (e.g. killed by the OOM killer)
-                    take(lost(t, f"{t['dump']}: the worker process died ({type(exc).__name__}: {exc}); "
-                                 f"out of memory? retry with fewer -j"))
-                nxt = next(it, None)
-                if nxt is not None:
-                    pending[pool.submit(work, nxt)] = nxt
+                    if stopping_since is not None:
+                        continue  # stopped with the others: left for the rerun
+                    res = lost(t, f"{t['dump']}: the worker process died ({type(exc).__name__}: {exc}); "
+                                  f"out of memory? retry with fewer -j")
+                if isinstance(res, Stopped):
+                    if stopping_since is not None or _own_stop_follows():
+                        continue  # left for the rerun; its temporary file is gone
+                    res = lost(t, f"{t['dump']}: the worker process was stopped by {res.signame} (a signal to the "
+                                  f"worker alone); rerun to finish it")
+                take_one(res)
+                if stopping_since is None and not stop_requested():
+                    submit_next()
+            if stop_count() > 1:
+                raise Interrupted(stop_requested())
+            if stopping_since is not None and time.monotonic() - stopping_since > STOP_GRACE:
+                break  # workers that do not stop: ended below
     except BaseException:
         for f in pending:
             f.cancel()
-        procs = list(getattr(pool, "_processes", {}).values())
-        for p in procs:  # workers remove their temporary files on SIGTERM
-            try:
-                p.terminate()
-            except Exception:  # noqa: BLE001
-                pass
-        for p in procs:
-            p.join(timeout=10)
-        pool.shutdown(wait=False, cancel_futures=True)
+        _end_workers(pool, list(getattr(pool, "_processes", {}).values()), list(pending.values()), 5.0)
         raise
-    pool.shutdown(wait=True)
+    if pending:
+        _end_workers(pool, list(getattr(pool, "_processes", {}).values()), list(pending.values()), STOP_GRACE)
+    else:
+        pool.shutdown(wait=True)
+    if stop_requested():
+        raise Interrupted(stop_requested())
 
 
 #: dask address schemes a scheduler can be reached by from another process

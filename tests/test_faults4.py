@@ -78,3 +78,52 @@ def test_item06_a_copy_of_another_size_than_its_record_is_not_up_to_date(tmp_pat
     again = run(["recompute", dump, "--format", "phantom"])
     assert again.returncode == 0 and "up to date" not in again.stdout, again.stdout
     assert "up to date" in run(["recompute", dump, "--format", "phantom"]).stdout
+
+
+# ------------------------------------------------------------------ 7. SIGINT under -j 2
+def _outputs(out: Path) -> set:
+    return {p.name[: -len(".eos.h5")] for p in out.glob("*.eos.h5")}
+
+
+@pytest.mark.parametrize("after", [0.0, 0.1])
+def test_item07_sigint_under_j2_counts_and_csv_agree_with_the_outputs(tmp_path, after):
+    """Ctrl-C (SIGINT to the process group) during `-j 2`: it said '16 done' while 17 complete
+    outputs existed and the CSV had 16 rows (a dump finished in a worker but not yet taken was
+    dropped, and a worker killed after its rename), and printed 'resource_tracker: 5 leaked semaphore
+    objects'.  Now every finished dump is taken before the run stops."""
+    import re
+
+    from phantomeos_cli.history import read_history
+
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    shutil.copy(SAMPLES / "star.in", run_dir / "star.in")
+    for i in range(16):
+        shutil.copy(SAMPLES / "star_00000", run_dir / f"star_{i:05d}")
+    out = tmp_path / "out"
+    proc = subprocess.Popen(EXE + ["recompute", str(run_dir), "-o", f"{out}/", "-j", "2"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(_outputs(out) if out.is_dir() else ()) < 3:
+        time.sleep(0.002)
+    time.sleep(after)
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail("the run hung after SIGINT")
+    assert proc.returncode == 130, (proc.returncode, err)
+    m = re.search(r"stopped by SIGINT: (\d+) dump\(s\) done, (\d+) left", err)
+    assert m, err
+    files = _outputs(out)
+    rows = {r["dump"] for r in read_history(out / "phantom-eos-run.csv")}
+    assert int(m.group(1)) == len(files) == len(rows) and rows == files, (m.group(0), sorted(files), sorted(rows))
+    assert int(m.group(2)) == 16 - len(files) > 0
+    assert "leaked" not in err and "resource_tracker" not in err and "Traceback" not in err, err
+    assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
+    again = run(["recompute", run_dir, "-o", f"{out}/", "-j", "2"])
+    assert again.returncode == 0, again.stderr
+    assert len(_outputs(out)) == 16 and len(read_history(out / "phantom-eos-run.csv")) == 16
+    assert f"{len(files)} up to date" in again.stdout + again.stderr, again.stdout + again.stderr

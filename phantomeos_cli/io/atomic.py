@@ -120,6 +120,11 @@ def signals_seen() -> list:
     return list(_SEEN)
 
 
+def stop_count() -> int:
+    """How many stop signals have come since the last :func:`clear_stop` (a second one stops at once)."""
+    return len(_STOP)
+
+
 def stop_requested() -> str | None:
     return _STOP[0] if _STOP else None
 
