@@ -53,6 +53,8 @@ from .run_files import (
     provenance,
     sidecar_path,
     sidecar_record,
+    tables_fingerprint,
+    tables_read_since,
     up_to_date,
 )
 
@@ -119,11 +121,16 @@ def process_dump(task: Mapping) -> DumpOutcome:
         pl = plan(dump, infile=opt.get("infile"), overrides=opt.get("overrides"), quantities=opt.get("quantities"),
                   tables=opt.get("tables"), strict=bool(opt.get("strict")), select=opt.get("select"))
         prov = provenance(dump, pl.infile_path, opt, pl.dump.layout)  # the layout plan() scanned
+        if pl.model.needs_tables:  # which tables the search sees: another set of tables is another output
+            prov["tables_seen"] = tables_fingerprint(opt.get("tables"), dump.parent)
         if not opt.get("force") and up_to_date(out, opt.get("fmt", "h5"), prov):
             res.status = "skipped"
             res.history = history_from_output(out, opt.get("fmt", "h5"))
             return res
         attrs = {"provenance": json.dumps(prov)}
+        from .io.atomic import READ_LOG
+
+        mark = len(READ_LOG)
         if opt.get("fmt", "h5") != "h5":
             forget_record(out)  # the old record goes before the copy changes (a kill between renames)
         s = recompute_to_file(pl.dump, out, fmt=opt.get("fmt", "h5"), system=opt.get("system", "code"),
@@ -133,13 +140,15 @@ def process_dump(task: Mapping) -> DumpOutcome:
                                      if opt.get("history", True) else ("temperature",)),
                               with_median=bool(opt.get("history", True)),
                               extra_attrs=attrs, plan_=pl,
-                              summary_attrs=lambda s: {"history_row": json.dumps(history_row(s), sort_keys=True)})
+                              summary_attrs=lambda s: {"history_row": json.dumps(history_row(s), sort_keys=True),
+                                                       **_tables_read(mark, json.dumps)})
         row = history_row(s)
         if opt.get("fmt", "h5") != "h5":  # a copy or sidecar has no attributes: what it was made from goes beside it
             from .io.atomic import write_file_atomically
 
             try:
-                write_file_atomically(sidecar_path(out), sidecar_record(out, prov, row), [dump])
+                write_file_atomically(sidecar_path(out), sidecar_record(out, {**prov, **_tables_read(mark)}, row),
+                                      [dump])
             except BaseException:  # a copy without its record is no output: the dump failed, leave nothing
                 try:
                     os.unlink(out)
@@ -170,6 +179,12 @@ def process_dump(task: Mapping) -> DumpOutcome:
     finally:
         res.seconds = time.perf_counter() - t0
     return res
+
+
+def _tables_read(mark: int, encode: Callable = lambda x: x) -> dict:
+    """{'tables_read': the EOS tables read since ``mark``} for the output's record (nothing if none)."""
+    read = tables_read_since(mark)
+    return {"tables_read": encode(read)} if read else {}
 
 
 def _default_chunk() -> int:

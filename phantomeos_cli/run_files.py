@@ -81,14 +81,75 @@ def _stored_provenance(out: Path, fmt: str) -> dict | None:
             side.pop("history", None)
             if side.pop("output_size", None) != os.stat(out).st_size:
                 return None  # the record names another file than the one there (or none: an older record)
-            return side
-        import h5py
+            read = side.pop("tables_read", {})
+        else:
+            import h5py
 
-        with h5py.File(out, "r") as f:
-            raw = f.attrs.get("provenance")
-        return json.loads(raw) if raw is not None else None
+            with h5py.File(out, "r") as f:
+                raw = f.attrs.get("provenance")
+                read = json.loads(f.attrs.get("tables_read", "{}"))
+            if raw is None:
+                return None
+            side = json.loads(raw)
+        return side if tables_unchanged(read) else None
     except Exception:  # noqa: BLE001 - an unreadable output is simply not up to date
         return None
+
+
+# ------------------------------------------------------------------ EOS tables in the record (issue 21, item 14)
+def _identity(path: str | os.PathLike) -> list | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return [st.st_size, st.st_mtime_ns]
+
+
+def tables_fingerprint(tables_dir: str | os.PathLike | None, run_dir: str | os.PathLike | None) -> dict:
+    """What the table search of an EOS with tables would see (before it runs): its base folders
+    (``--tables``, ``$PHANTOM_EOS_TABLES``, ``$PHANTOM_DIR``, as absolute paths) and a hash of every
+    regular file (name, size, mtime) in the folders it looks in below them (BASE, BASE/*,
+    BASE/data/eos/*, BASE/eos/*).  Another ``$PHANTOM_EOS_TABLES``, or a file added, changed or
+    removed under ``--tables``, changes it (both still gave 'up to date': T 9.6e5 against 2.4e5 K).
+    The run's own folder, which the search also reads, is left out (our outputs are written there);
+    the table files read from it are recorded after the run (:func:`tables_read_since`)."""
+    from .eos.tables import search_bases
+
+    run = os.path.abspath(run_dir) if run_dir else None
+    bases = [os.path.abspath(b) for b in search_bases(tables_dir) if os.path.abspath(b) != run]
+    h = hashlib.sha256()
+    for b in bases:
+        dirs = [Path(b)]
+        for sub in (Path(b), Path(b) / "data" / "eos", Path(b) / "eos"):
+            try:
+                dirs += sorted(e for e in sub.iterdir() if e.is_dir())
+            except OSError:
+                pass
+        for d in dict.fromkeys(dirs):
+            try:
+                entries = sorted(os.scandir(d), key=lambda e: e.name)
+            except OSError:
+                continue
+            for e in entries:
+                try:
+                    if e.is_file():
+                        st = e.stat()
+                        h.update(f"{e.path}\0{st.st_size}\0{st.st_mtime_ns}\n".encode("utf-8", "backslashreplace"))
+                except OSError:
+                    pass
+    return {"bases": bases, "files_sha256": h.hexdigest()}
+
+
+def tables_read_since(mark: int) -> dict:
+    """{path: [size, mtime_ns]} of the EOS tables this process has read since ``READ_LOG`` had ``mark`` entries."""
+    from .io.atomic import READ_LOG
+
+    return {p: _identity(p) for p in dict.fromkeys(READ_LOG[mark:])}
+
+
+def tables_unchanged(read: Mapping) -> bool:
+    """Are the table files an output recorded as read still there, with the same size and mtime?"""
+    return all(_identity(p) == list(v) for p, v in read.items())
 
 
 def sidecar_path(out: Path) -> Path:

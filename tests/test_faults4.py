@@ -127,3 +127,73 @@ def test_item07_sigint_under_j2_counts_and_csv_agree_with_the_outputs(tmp_path, 
     assert again.returncode == 0, again.stderr
     assert len(_outputs(out)) == 16 and len(read_history(out / "phantom-eos-run.csv")) == 16
     assert f"{len(files)} up to date" in again.stdout + again.stderr, again.stdout + again.stderr
+
+
+# ------------------------------------------------------------------ 14. EOS tables in the up-to-date record
+def _t_max(out: Path) -> float:
+    import h5py
+    import numpy as np
+
+    with h5py.File(out, "r") as f:
+        return float(np.nanmax(f["temperature"][()]))
+
+
+def _mesa(folder: Path, mu: float) -> Path:
+    from phantomeos_cli.testing import mesa_tables
+
+    return mesa_tables.write_uniform_tables(folder, mu=mu)
+
+
+def test_item14_other_or_changed_tables_are_not_up_to_date(tmp_path):
+    """New or changed files under the same --tables path, or another $PHANTOM_EOS_TABLES, still gave
+    'up to date' (T 9.6e5 K against 2.4e5 K).  The tables the search sees, and the files it read, are
+    part of the record."""
+    dump = _star(tmp_path / "run")
+    out = tmp_path / "o.eos.h5"
+    env = {k: v for k, v in os.environ.items() if k not in ("PHANTOM_EOS_TABLES", "PHANTOM_DIR")}
+    a = _mesa(tmp_path / "A" / "mesa", 0.6)  # found as A/mesa below --tables A
+    args = ["recompute", dump, "--set", "ieos=10", "-o", out]
+
+    def rec(*extra, **more):
+        proc = run(args + list(extra), env={**env, **more})
+        assert proc.returncode == 0, proc.stderr
+        return "up to date" in proc.stdout + proc.stderr
+
+    assert not rec("--tables", a.parent)
+    t_a = _t_max(out)
+    assert rec("--tables", a.parent)  # nothing changed: up to date
+    # a new table set in a folder the search looks in first (A itself, before A/mesa): another output
+    _mesa(tmp_path / "A", 1.2)
+    assert not rec("--tables", a.parent)
+    t_new = _t_max(out)
+    assert t_new > 1.5 * t_a  # mu 1.2 instead of 0.6: T about doubles (radiation takes a part)
+    assert rec("--tables", a.parent)
+    # the same files rewritten in place (another composition): another output
+    _mesa(tmp_path / "A", 0.6)
+    assert not rec("--tables", a.parent)
+    assert abs(_t_max(out) / t_a - 1.0) < 1e-12
+    # $PHANTOM_EOS_TABLES instead of --tables, then another one
+    b = _mesa(tmp_path / "B", 1.2)
+    assert not rec(PHANTOM_EOS_TABLES=str(a))
+    assert rec(PHANTOM_EOS_TABLES=str(a))
+    assert not rec(PHANTOM_EOS_TABLES=str(b))
+    assert abs(_t_max(out) / t_new - 1.0) < 1e-12  # B is the same table as the second A
+
+
+def test_item14_a_table_file_read_from_the_run_folder_is_recorded(tmp_path):
+    """Tables found in the dump's own folder (searched after --tables and $PHANTOM_EOS_TABLES): the
+    files read are recorded with their size and mtime, and a changed one is not up to date."""
+    dump = _star(tmp_path / "run")
+    env = {k: v for k, v in os.environ.items() if k not in ("PHANTOM_EOS_TABLES", "PHANTOM_DIR")}
+    _mesa(tmp_path / "run", 0.6)
+    args = ["recompute", dump, "--set", "ieos=10", "--format", "phantom"]
+    first = run(args, env=env)
+    assert first.returncode == 0 and "up to date" not in first.stdout, first.stderr
+    import json
+
+    record = json.loads((tmp_path / "run" / "star_00000.eos.json").read_text())
+    assert record["tables_read"] and all(str(tmp_path / "run") in p for p in record["tables_read"])
+    assert "up to date" in run(args, env=env).stdout
+    _mesa(tmp_path / "run", 1.2)
+    again = run(args, env=env)
+    assert again.returncode == 0 and "up to date" not in again.stdout, again.stdout

@@ -65,6 +65,8 @@ def _run_file_kind(path: Path) -> str | None:
 _LIVE: set = set()
 #: other files this process has read as inputs (EOS tables): no output may replace them
 _READ_INPUTS: set = set()
+#: every input noted, in order, repeats included (a run takes the part of one dump: the tables it read)
+READ_LOG: list = []
 
 
 def note_input(path: str | os.PathLike) -> None:
@@ -72,6 +74,7 @@ def note_input(path: str | os.PathLike) -> None:
     rename an output onto it (``-o`` aimed at the table the run reads replaced the table)."""
     try:
         _READ_INPUTS.add(str(Path(path).resolve()))
+        READ_LOG.append(str(Path(path).resolve()))
     except OSError:
         pass
 
