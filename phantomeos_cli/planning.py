@@ -319,7 +319,9 @@ class Plan:
             return self._empty(a)
         chunk = self.read(a, b, have)
         t1 = time.perf_counter()
-        out = self.evaluate(chunk, keep)
+        from .responsive import evaluate_responsively  # in blocks, with stop checks, when the chunk is long
+
+        out = evaluate_responsively(self, chunk, keep)
         out.seconds["read"] = t1 - t0
         return out
 

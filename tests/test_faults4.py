@@ -197,3 +197,74 @@ def test_item14_a_table_file_read_from_the_run_folder_is_recorded(tmp_path):
     _mesa(tmp_path / "run", 1.2)
     again = run(args, env=env)
     assert again.returncode == 0 and "up to date" not in again.stdout, again.stdout
+
+
+# ------------------------------------------------------------------ 20. signals during a long kernel
+def _many_sinks(folder: Path, n: int, nsink: int) -> Path:
+    import numpy as np
+    from test_robustness import header, write_native
+
+    rng = np.random.default_rng(3)
+    parts = {"x": rng.normal(size=n), "y": rng.normal(size=n), "z": rng.normal(size=n),
+             "h": rng.uniform(0.1, 0.2, n).astype(np.float32), "u": rng.uniform(1, 2, n)}
+    sinks = {"x": rng.normal(size=nsink), "y": rng.normal(size=nsink), "z": rng.normal(size=nsink),
+             "m": rng.uniform(0.1, 1.0, nsink), "h": np.full(nsink, 0.01)}
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "many.in").write_text("ieos = 13\n")
+    return write_native(folder / "many_00000", header(n, massoftype=[1e-6] + [0.0] * 7, ieos=13, nptmass=nsink),
+                        parts, sinks)
+
+
+def test_item20_blocks_of_a_long_chunk_give_the_same_values(tmp_path, monkeypatch):
+    import numpy as np
+
+    from phantomeos_cli import responsive
+    from phantomeos_cli.pipeline import recompute_dump
+
+    dump = _many_sinks(tmp_path, 3000, 40)
+    whole = recompute_dump(dump, chunk=1 << 20)
+    monkeypatch.setattr(responsive, "WORK_PER_CALL", 40 * 700)  # blocks of 700 rows
+    calls = []
+    real = responsive._join
+    monkeypatch.setattr(responsive, "_join", lambda parts, *a: calls.append(len(parts)) or real(parts, *a))
+    blocks = recompute_dump(dump, chunk=1 << 20)
+    assert calls == [5]
+    np.testing.assert_array_equal(blocks.index, whole.index)
+    for q in whole.result:
+        np.testing.assert_array_equal(blocks.result[q], whole.result[q])
+    assert blocks.result.flags == whole.result.flags
+    star = recompute_dump(SAMPLES / "star_00000", select="x > 0")
+    monkeypatch.setattr(responsive, "WORK_PER_CALL", 256)
+    small = recompute_dump(SAMPLES / "star_00000", select="x > 0")
+    np.testing.assert_array_equal(small.index, star.index)
+    np.testing.assert_array_equal(small.result["temperature"], star.result["temperature"])
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_item20_sigterm_during_a_long_kernel_stops_within_seconds(tmp_path, jobs):
+    """ieos 13 loops over every sink for every particle: 200,000 particles and 20,000 sinks is one
+    chunk of 4e9 particle-sink pairs, and SIGTERM waited until the kernel was done.  Now the chunk is
+    evaluated in blocks with a stop check before each."""
+    run_dir = tmp_path / "run"
+    _many_sinks(run_dir, 200_000, 20_000)
+    shutil.copy(run_dir / "many_00000", run_dir / "many_00001")
+    out = tmp_path / "out"
+    proc = subprocess.Popen(EXE + ["recompute", str(run_dir), "-o", f"{out}/", "-j", jobs, "--threads", "1"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not (out.is_dir() and [p for p in out.iterdir() if p.name.endswith(".tmp")]):
+        time.sleep(0.01)
+    time.sleep(1.0)  # inside the kernel by now
+    t0 = time.time()
+    proc.send_signal(signal.SIGTERM)
+    try:
+        _, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail("SIGTERM ignored for 60 s inside the kernel")
+    took = time.time() - t0
+    assert proc.returncode == 143, (proc.returncode, err)
+    assert "stopped by SIGTERM" in err and "Traceback" not in err, err
+    assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
+    assert took < 20, took  # a hang guard (the kernel alone takes minutes), not a benchmark
