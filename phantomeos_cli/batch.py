@@ -4,9 +4,9 @@
   ``prefix_NNNNN``, native or ``.h5``; when both a native dump and its ``.h5`` twin exist, the native
   one only); never ``.in``, ``.ev``, ``.log`` or our own outputs.
 * Resumable: every output records what it was made from (:func:`provenance`: the dump's size, mtime
-  and a hash of its header, the .in file's hash, the tool's version and every option that changes
-  values) in its HDF5 attribute ``provenance`` (or, for ``--format phantom`` copies, a sidecar
-  ``NAME.eos.json``).  A rerun skips outputs whose record matches (:func:`up_to_date`) and counts
+  and a hash of its header, the .in file's hash, the tool's version, every option that changes
+  values, and the EOS tables seen and read) in its HDF5 attribute ``provenance`` (or, for
+  ``--format phantom`` copies, a sidecar ``NAME.eos.json``, removed before the copy is rewritten).  A rerun skips outputs whose record matches (:func:`up_to_date`) and counts
   them; ``force`` redoes everything.
 * Parallel: ``jobs`` worker processes, a dump per worker (memory: ``jobs`` dumps in flight, each
   bounded by its chunk); or a dask.distributed cluster (``scheduler``: an address, or 'local' for a
