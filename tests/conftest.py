@@ -10,6 +10,12 @@
   too, ``-m slow`` only them (any ``-m`` expression decides on its own).  A run whose every collected test
   is slow (e.g. one named on the command line) runs them, so that no selection ends with "no tests ran".
   README.md ("Developing") says what each tier costs.
+* **Two workers for the whole suite.**  When pytest runs the whole suite (no test paths, node ids, ``-k``
+  or ``-m`` given: ``python -m pytest -q``, the README's command) and pytest-xdist is installed (the
+  ``dev`` extra), the run uses ``-n 2 --dist loadfile`` (one worker per core; a test file runs in one
+  worker, so its module fixtures are built once).  ``-n N`` on the command line decides instead (``-n 0``:
+  one process); ``$PHANTOM_EOS_TEST_WORKERS`` sets the default count (0 or 1: one process).  The kernel
+  warm-up runs in the controlling process before the workers start.
 * **Fuzzing.**  ``--fuzz-cases N`` (or $PHANTOM_EOS_FUZZ_CASES) sets how many mutated dumps
   tests/test_fuzz.py tries in the default run (64); its slow tier tries ``--fuzz-slow-cases`` (or
   $PHANTOM_EOS_FUZZ_SLOW_CASES, 400) more with other seeds; ``--fuzz-seed S`` (or $PHANTOM_EOS_FUZZ_SEED)
@@ -24,6 +30,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import pytest
 
 HERE = Path(__file__).resolve().parent
 #: a run collecting at least this many tests warms the kernels first (a targeted run compiles only what it calls)
@@ -50,6 +58,44 @@ def pytest_addoption(parser):
 def pytest_configure(config):
     config.addinivalue_line(
         "markers", "slow: the slow tier (long fuzz runs, large-N scale tests); deselected unless --slow or -m slow")
+
+
+def _is_worker(config) -> bool:
+    return hasattr(config, "workerinput")
+
+
+def _whole_suite(config) -> bool:
+    """True for a run of the whole suite: no paths or node ids, no -k, -m or --lf selecting a part."""
+    import pytest
+
+    source = getattr(config, "args_source", None)
+    return (source == pytest.Config.ArgsSource.TESTPATHS and not config.getoption("keyword")
+            and not config.getoption("markexpr") and not config.getoption("lf", False)
+            and not config.getoption("collectonly"))
+
+
+def default_workers() -> int:
+    """Workers of a whole-suite run: $PHANTOM_EOS_TEST_WORKERS, else one per core, at most 2."""
+    env = os.environ.get("PHANTOM_EOS_TEST_WORKERS", "").strip()
+    if env:
+        return max(0, int(env))
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_cmdline_main(config):
+    # runs before pytest-xdist's own pytest_cmdline_main (a conftest registers after the plugin; among
+    # tryfirst hooks the later registered is called first), so setting numprocesses here is as if
+    # "-n 2 --dist loadfile" had been typed
+    if _is_worker(config) or not config.pluginmanager.hasplugin("xdist"):
+        return
+    if config.getoption("numprocesses", None) is not None or not _whole_suite(config):
+        return
+    workers = default_workers()
+    if workers > 1:
+        config.option.numprocesses = workers
+        if config.getoption("dist", "no") == "no":
+            config.option.dist = "loadfile"
 
 
 def fuzz_settings(config) -> tuple[int, int]:
@@ -79,11 +125,32 @@ def pytest_collection_modifyitems(config, items):
     items[:] = keep
 
 
+def _distributed(config) -> bool:
+    """True in the controlling process of a pytest-xdist run (it collects nothing; its workers do)."""
+    return (not _is_worker(config) and config.pluginmanager.hasplugin("xdist")
+            and config.getoption("dist", "no") != "no" and bool(config.getoption("tx", None)))
+
+
+def pytest_sessionstart(session):
+    # under pytest-xdist the controller warms the kernels before its workers start (xdist starts them in
+    # its own trylast pytest_sessionstart); a worker never warms
+    config = session.config
+    if _distributed(config) and not config.option.collectonly:
+        _warm(config, ntests=None)
+
+
 def pytest_collection_finish(session):
     config = session.config
+    if _is_worker(config) or _distributed(config) or config.option.collectonly:
+        return
+    _warm(config, ntests=len(session.items))
+
+
+def _warm(config, ntests: int | None) -> None:
+    """Run tests/kernel_warmup.py unless told not to (``ntests`` None: a distributed run, always big)."""
     mode = config.getoption("--warm-kernels")
-    if (config.option.collectonly or mode == "no" or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
-            or (mode == "auto" and len(session.items) < WARM_MIN_TESTS)):
+    if (mode == "no" or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
+            or (mode == "auto" and ntests is not None and ntests < WARM_MIN_TESTS)):
         return
     jobs = max(1, min(2, os.cpu_count() or 1))
     with tempfile.TemporaryDirectory(prefix="phantom-eos-warmup-report-") as tmp:
@@ -110,9 +177,31 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
         if _WARMUP["returncode"]:
             terminalreporter.write_line(f"the warm-up failed (exit {_WARMUP['returncode']}); the tests compiled "
                                         f"what it did not:\n{_WARMUP['stderr']}")
-    mod = sys.modules.get("test_fuzz")
-    outcomes = getattr(mod, "OUTCOMES", None)
-    if outcomes:
+    lines = _fuzz_lines() or _FROM_WORKERS.get("fuzz")
+    if lines:
         terminalreporter.section("phantom-eos fuzz outcomes")
-        for line in mod.summary_lines():
+        for line in lines:
             terminalreporter.write_line(line)
+
+
+_FROM_WORKERS: dict = {}
+
+
+def _fuzz_lines() -> list | None:
+    mod = sys.modules.get("test_fuzz")
+    return mod.summary_lines() if getattr(mod, "OUTCOMES", None) else None
+
+
+def pytest_sessionfinish(session):
+    # a worker hands its fuzz counts to the controller, which prints them (loadfile: one worker ran them all)
+    if _is_worker(session.config):
+        lines = _fuzz_lines()
+        if lines:
+            session.config.workeroutput["phantom_eos_fuzz"] = lines
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    lines = getattr(node, "workeroutput", {}).get("phantom_eos_fuzz")
+    if lines:
+        _FROM_WORKERS.setdefault("fuzz", []).extend(lines)
