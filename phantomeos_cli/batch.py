@@ -6,8 +6,9 @@
 * Resumable: every output records what it was made from (:func:`provenance`: the dump's size, mtime
   and a hash of its header, the .in file's hash, the tool's version, every option that changes
   values, and the EOS tables seen and read) in its HDF5 attribute ``provenance`` (or, for
-  ``--format phantom`` copies, a sidecar ``NAME.eos.json``, removed before the copy is rewritten).  A rerun skips outputs whose record matches (:func:`up_to_date`) and counts
-  them; ``force`` redoes everything.
+  ``--format phantom`` copies, a sidecar ``NAME.eos.json``, removed before the copy is rewritten).
+  A rerun skips outputs whose record matches (:func:`up_to_date`) and counts them; ``force`` redoes
+  everything.
 * Parallel: ``jobs`` worker processes, a dump per worker (memory: ``jobs`` dumps in flight, each
   bounded by its chunk); or a dask.distributed cluster (``scheduler``: an address, or 'local' for a
   LocalCluster on this machine), which runs the same task per dump and sends back the same
@@ -141,7 +142,7 @@ def process_dump(task: Mapping) -> DumpOutcome:
                               with_median=bool(opt.get("history", True)),
                               extra_attrs=attrs, plan_=pl,
                               summary_attrs=lambda s: {"history_row": json.dumps(history_row(s), sort_keys=True),
-                                                       **_tables_read(mark, json.dumps)})
+                                                       "provenance": json.dumps({**prov, **_tables_read(mark)})})
         row = history_row(s)
         if opt.get("fmt", "h5") != "h5":  # a copy or sidecar has no attributes: what it was made from goes beside it
             from .io.atomic import write_file_atomically
@@ -181,10 +182,10 @@ def process_dump(task: Mapping) -> DumpOutcome:
     return res
 
 
-def _tables_read(mark: int, encode: Callable = lambda x: x) -> dict:
+def _tables_read(mark: int) -> dict:
     """{'tables_read': the EOS tables read since ``mark``} for the output's record (nothing if none)."""
     read = tables_read_since(mark)
-    return {"tables_read": encode(read)} if read else {}
+    return {"tables_read": read} if read else {}
 
 
 def _default_chunk() -> int:

@@ -87,10 +87,10 @@ def _stored_provenance(out: Path, fmt: str) -> dict | None:
 
             with h5py.File(out, "r") as f:
                 raw = f.attrs.get("provenance")
-                read = json.loads(f.attrs.get("tables_read", "{}"))
             if raw is None:
                 return None
             side = json.loads(raw)
+            read = side.pop("tables_read", {})
         return side if tables_unchanged(read) else None
     except Exception:  # noqa: BLE001 - an unreadable output is simply not up to date
         return None
