@@ -126,6 +126,11 @@ def _task_temporaries(task: dict) -> list:
             and (n.startswith(f".{out.name}.phantom-eos-") or n.startswith(f".{out.name}.json.phantom-eos-"))]
 
 
+def _workers(pool) -> list:
+    """The pool's worker processes (none once the pool has been shut down or found broken)."""
+    return list((getattr(pool, "_processes", None) or {}).values())
+
+
 def _signal_all(procs: list, signum: int) -> None:
     for p in procs:
         try:
@@ -240,7 +245,7 @@ def run_processes(tasks: list, nworkers: int, take: Callable, work: Callable, lo
                     raise Interrupted(stop_requested())
                 for f in pending:
                     f.cancel()  # (only a task not yet handed to a worker can be)
-                _signal_all(list(getattr(pool, "_processes", {}).values()), signal.SIGTERM)
+                _signal_all(_workers(pool), signal.SIGTERM)
             done, _ = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
             for f in done:
                 t = pending.pop(f)
@@ -268,10 +273,10 @@ def run_processes(tasks: list, nworkers: int, take: Callable, work: Callable, lo
     except BaseException:
         for f in pending:
             f.cancel()
-        _end_workers(pool, list(getattr(pool, "_processes", {}).values()), list(pending.values()), 5.0)
+        _end_workers(pool, _workers(pool), list(pending.values()), 5.0)
         raise
     if pending:
-        _end_workers(pool, list(getattr(pool, "_processes", {}).values()), list(pending.values()), STOP_GRACE)
+        _end_workers(pool, _workers(pool), list(pending.values()), STOP_GRACE)
     else:
         pool.shutdown(wait=True)
     if stop_requested():
