@@ -168,6 +168,11 @@ def _warm(config, ntests: int | None) -> None:
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    workers = config.getoption("numprocesses", None) if _distributed(config) else None
+    if workers:
+        terminalreporter.section("phantom-eos test workers")
+        terminalreporter.write_line(f"{workers} pytest-xdist workers, --dist {config.getoption('dist')} "
+                                    f"(-n 0 runs in one process; $PHANTOM_EOS_TEST_WORKERS sets the count)")
     if _WARMUP:
         terminalreporter.section("phantom-eos kernel warm-up")
         report = _WARMUP.get("report") or {}

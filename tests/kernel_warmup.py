@@ -15,6 +15,8 @@ The tasks come from the registry, not from a hand list, so that a new EOS is war
   reads tables, from :mod:`phantomeos_cli.testing`), and, for models registered ``from_h``, the dump's
   path too (:func:`phantomeos_cli.api.evaluate` on a state holding float32 h, int8 itype, massoftype
   and separate x, y, z columns, as the pipeline hands a chunk over);
+* ``variants:N`` for every closed form: the other argument types its kernel is called with (mu and
+  gamma per particle; float64 h and int64 itype on the from-h path);
 * ``dump:NAME`` for every sample dump in sample_dumps/: ``recompute_to_file`` (the pipeline, its
   statistics and writers).
 
@@ -54,7 +56,8 @@ def tasks() -> list[str]:
 
     models = all_models()
     order = sorted(models, key=lambda i: (not models[i].needs_tables, not models[i].iterative, i))
-    return [f"ieos:{i}" for i in order] + [f"dump:{d}" for d in sample_dumps()]
+    return ([f"ieos:{i}" for i in order] + [f"variants:{i}" for i in variant_ieos()]
+            + [f"dump:{d}" for d in sample_dumps()])
 
 
 def write_tables(folder: Path) -> Path:
@@ -119,6 +122,64 @@ def _warm_ieos(ieos: int, tables: Path) -> None:
         state.extra["tables"] = tables
     with np.errstate(all="ignore"), run_directories([tables]):
         evaluate(model, state, res.params, qs)
+
+
+def _warm_variants(ieos: int) -> None:
+    """The other argument types a closed form's kernel is called with (tests/test_closed_form_kernels.py,
+    and users): mu and gamma per particle (compute() with arrays), and the from-h path with float64 h
+    and int64 itype, or with per-particle parameters (numba compiles a signature per argument type)."""
+    import numpy as np
+
+    import phantomeos_cli as pe
+    from phantomeos_cli.api import evaluate, normalise_quantities
+    from phantomeos_cli.eos.registry import EOSState, get_model
+    from phantomeos_cli.units import Units
+
+    model = get_model(ieos)
+    rng = np.random.default_rng(ieos)
+    rho = 10.0 ** rng.uniform(-4, -2, N)
+    kw = _inputs(model, N, Path("."), rng)
+    kw.pop("tables", None)
+    params = {s.name: (s.minimum if s.minimum is not None and s.minimum > 0 else 0.5) for s in model.parameters
+              if s.default is None and s.header_key not in HEADER}
+    per = dict(params)
+    names = set(model.param_names())
+    if "mu" in names:
+        per["mu"] = rng.uniform(0.5, 2.5, N)
+    if "gamma" in names:
+        per["gamma"] = rng.choice([5 / 3, 1.4, 1.0], N)
+    variants = []
+    with np.errstate(all="ignore"):
+        plain = pe.compute(ieos, rho, header=HEADER, units=UNITS, params=params, **kw)
+        variants.append((np.float64, np.int64, plain.params))
+        if per != params:
+            res = pe.compute(ieos, rho, header=HEADER, units=UNITS, params=per, **kw)
+            variants.append((np.float32, np.int8, res.params))
+    if not model.from_h:
+        return
+    qs = normalise_quantities(model, None)
+    for hdtype, idtype, resolved in variants:
+        state = EOSState(rho=None, units=Units.from_mapping(UNITS), quantities=frozenset(qs),
+                         h=(1.2 * np.cbrt(1e-3 / rho)).astype(hdtype), itype=np.ones(N, dtype=idtype),
+                         massoftype=np.array([1e-3]), hfact=1.2)
+        if "u" in kw:
+            state.u = kw["u"]
+        if "xyz" in kw:
+            state.x, state.y, state.z = (np.ascontiguousarray(kw["xyz"][:, k]) for k in range(3))
+        if "sinks" in kw:
+            state.sinks = np.asarray(kw["sinks"], dtype=np.float64)
+        if "temperature" in kw:
+            state.temperature = kw["temperature"]
+        with np.errstate(all="ignore"):
+            evaluate(model, state, resolved, qs)
+
+
+def variant_ieos() -> list[int]:
+    """The closed forms (no tables, no iteration) whose kernels the tests call with other argument types."""
+    from phantomeos_cli.eos.registry import all_models
+
+    return [i for i, m in sorted(all_models().items()) if not m.needs_tables and not m.iterative
+            and (m.from_h or {"mu", "gamma"} & set(m.param_names()))]
 
 
 def _warm_derived(model, rho, params: dict, kw: dict) -> None:
@@ -192,6 +253,8 @@ def run_task(task: str, tmp: str) -> tuple[str, float, str | None, dict]:
         kind, what = task.split(":", 1)
         if kind == "ieos":
             _warm_ieos(int(what), _tables(Path(tmp)))
+        elif kind == "variants":
+            _warm_variants(int(what))
         else:
             _warm_dump(what, Path(tmp))
     except Exception:  # noqa: BLE001 - reported, and tests/test_kernel_warmup.py fails on it

@@ -35,6 +35,9 @@ def test_warmup_covers_every_ieos_every_sample_dump_and_every_kernel_module(tmp_
     assert {f"ieos:{i}" for i in supported()} <= tasks
     dumps = {p.name for p in (ROOT / "sample_dumps").iterdir() if p.is_file() and p.name.endswith("_00000")}
     assert dumps and {f"dump:{d}" for d in dumps} <= tasks
+    # the closed forms' other argument types (per-particle mu/gamma, float64 h, int64 itype) are warmed too:
+    # tests/test_closed_form_kernels.py calls them, and each compiled where first called took ~7 s
+    assert {"variants:1", "variants:2", "variants:3"} <= tasks
 
     load_all()
     inline = set(report["inline"])
@@ -95,3 +98,15 @@ def test_slow_marker_is_registered(tiny_suite):
     assert "@pytest.mark.slow: the slow tier" in res.stdout, res.stdout
     res = _pytest(tiny_suite, "--strict-markers")
     assert res.returncode == 0, res.stdout
+
+
+def test_whole_suite_worker_count_follows_the_environment(monkeypatch):
+    """$PHANTOM_EOS_TEST_WORKERS sets the workers of a whole-suite run; unset, one per core, at most 2."""
+    import conftest
+
+    monkeypatch.setenv("PHANTOM_EOS_TEST_WORKERS", "0")
+    assert conftest.default_workers() == 0
+    monkeypatch.setenv("PHANTOM_EOS_TEST_WORKERS", "3")
+    assert conftest.default_workers() == 3
+    monkeypatch.delenv("PHANTOM_EOS_TEST_WORKERS")
+    assert 1 <= conftest.default_workers() <= 2
