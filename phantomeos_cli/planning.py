@@ -174,6 +174,16 @@ class Plan:
     sinks_all: np.ndarray | None = None  # sinks for the selection's r_sinkN
     kinematics: object = None  # eos.derived.kinematics.Context when mach, h_over_r or toomre_q is asked
     composition: dict | None = None  # X, Z for Saha's fractions of an EOS without its own (--set X=, Z=)
+    #: the part of the selection decided from EOS values (selection_eos.AfterEOS), or None
+    after: object = None
+    before: object = None  # the part decided from dump columns alone (== selection when after is None)
+
+    @property
+    def eos_quantities(self) -> tuple:
+        """The quantities evaluated: those asked for, then those the selection's part after the EOS needs."""
+        if self.after is None:
+            return self.quantities
+        return self.quantities + tuple(q for q in self.after.quantities if q not in self.quantities)
 
     @property
     def temperature_start(self) -> str | None:
@@ -184,8 +194,8 @@ class Plan:
         """Bool mask of ``chunk``'s rows that are gas (h > 0) and that the selection, if any, keeps
         (``chunk`` holds at least :attr:`selection_columns`)."""
         keep = gas_rows(chunk.columns.get("itype"), chunk.columns["h"])
-        if self.selection is not None:
-            keep &= self.selection.mask(chunk.columns, chunk.index, self.sinks_all, self.dump.massoftype(),
+        if self.before is not None:
+            keep &= self.before.mask(chunk.columns, chunk.index, self.sinks_all, self.dump.massoftype(),
                                         self.dump.units.udist, float(self.dump.header.get("hfact", float("nan"))))
         return keep
 
@@ -193,8 +203,8 @@ class Plan:
     def selection_columns(self) -> list[str]:
         """Columns read first, to decide which rows are evaluated (h and itype, and the selection's)."""
         cols = ["h"] + (["itype"] if "itype" in self.dump.source.dtypes else [])
-        if self.selection is not None:
-            cols += sorted(c for c in self.selection.columns if c in self.dump.source.dtypes)
+        if self.before is not None:
+            cols += sorted(c for c in self.before.columns if c in self.dump.source.dtypes)
         return list(dict.fromkeys(cols))
 
     @property
@@ -212,6 +222,8 @@ class Plan:
         cols += self.dust_columns + self.stored_columns
         if self.kinematics is not None:
             cols += ["x", "y", "z", "vx", "vy", "vz"]
+        if self.after is not None:
+            cols += sorted(c for c in self.after.columns if c in self.dump.source.dtypes)
         return list(dict.fromkeys(cols))
 
     def read(self, start: int, stop: int, have: dict | None = None) -> Chunk:
@@ -244,7 +256,7 @@ class Plan:
         def col(name):
             return np.ascontiguousarray(c[name][rows], dtype=np.float64)
 
-        state = EOSState(rho=None, units=self.dump.units, quantities=frozenset(self.quantities))
+        state = EOSState(rho=None, units=self.dump.units, quantities=frozenset(self.eos_quantities))
         if self.model.from_h and not self.dust_columns:
             # rho is formed in the model's compiled pass, fused with the EOS
             state.h, state.itype, state.massoftype, state.hfact = hr, it, mot, hfact
@@ -281,11 +293,16 @@ class Plan:
             state.extra["kinematics_v"] = np.column_stack([col(k) for k in ("vx", "vy", "vz")])
         try:
             with run_directories([self.dump.path.parent]):
-                res = evaluate(self.model, state, self.params, self.quantities)
+                res = evaluate(self.model, state, self.params, self.eos_quantities)
         except PhantomEOSError as exc:
             raise _named(exc, self.dump) from None
         if bad_h.any():
             _reflag(res, FLAG_H_NONFINITE, bad_h)
+        if self.after is not None:  # the selection's part on EOS values (selection_eos.py)
+            try:
+                res, rows, it = self._after(c, rows, chunk.index, res, it)
+            except PhantomEOSError as exc:
+                raise _named(exc, self.dump) from None
         if self.strict and res.flags:
             from .errors import StrictModeError
 
@@ -302,7 +319,7 @@ class Plan:
         """(first, stop, keep, columns): the part of rows [start, stop) holding selected gas rows,
         which of its rows they are, and the columns read for it; only the selection's own columns
         (and h, itype) are read for this (first == stop: nothing selected, no EOS input is read)."""
-        if self.selection is None:
+        if self.before is None:
             return start, stop, None, {}
         c = next(self.dump.chunks(self.selection_columns, stop - start, start, stop))
         keep = self.kept_rows(c)
@@ -337,6 +354,18 @@ class Plan:
         return ChunkResult(start=at, stop=at, rows=empty, index=empty, density=np.empty(0), itype=None,
                            massoftype=self.dump.massoftype(), result=res, stored={},
                            seconds={"read": 0.0, "density": 0.0, "eos": 0.0})
+
+    def _after(self, c: dict, rows: np.ndarray, index: np.ndarray, res: EOSResult, it):
+        """The rows of ``res`` the selection's part after the EOS keeps; the quantities evaluated only
+        for it dropped."""
+        from .selection_eos import take
+
+        keep = self.after.mask(c, rows, index[rows], res, self.sinks_all, self.dump.massoftype(),
+                               self.dump.units.udist, float(self.dump.header.get("hfact", float("nan"))))
+        res = take(res, keep)
+        for q in [q for q in res if q not in self.quantities]:
+            del res[q]
+        return res, rows[keep], None if it is None else it[keep]
 
     def ranges(self, chunk: int = DEFAULT_CHUNK) -> list[tuple[int, int]]:
         chunk = max(int(chunk), 1)
@@ -455,26 +484,31 @@ def plan(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
     selection = None
     if select is not None:
         from .selection import Selection, parse
+        from .selection_eos import check_names, split
 
         selection = select if isinstance(select, Selection) else parse(select)
         try:
-            selection.check(set(dump.source.dtypes), dump.nsink, str(dump.path), dump.units.udist)
+            check_names(selection, set(dump.source.dtypes), dump.nsink, str(dump.path), dump.units.udist)
+            before, after = split(selection, set(dump.source.dtypes), model)
         except PhantomEOSError as exc:
             raise _named(exc, dump) from None
     pl = Plan(dump=dump, ieos=ieos, model=model, params=params, quantities=quantities, infile_path=infile_path,
               warnings=warns + list(params.warnings), u_mode=u_mode, use_xyz=use_xyz, sinks=sinks,
               use_temperature=use_temperature, dust_columns=dust, stored_columns=stored_cols, tables=tables,
               strict=strict, selection=selection)
+    if selection is not None:
+        pl.before, pl.after = before, after
     if selection is not None and selection.sinks_needed():
         pl.sinks_all = dump.sink_array()
     pl.composition = composition
     from .eos.derived import kinematics
 
-    if set(quantities) & set(kinematics.KINEMATIC):
+    kin = [q for q in pl.eos_quantities if q in kinematics.KINEMATIC]
+    if kin:
         missing = [k for k in ("x", "y", "z", *kinematics.VELOCITY_COLUMNS) if k not in dump.source.dtypes]
         if missing:
             raise DumpReadError(f"{dump.path}: the dump has no {', '.join(missing)} column(s); "
-                                f"{', '.join(q for q in quantities if q in kinematics.KINEMATIC)} need(s) velocities "
+                                f"{', '.join(kin)} need(s) velocities "
                                 f"and positions (a small dump has no velocities: use a full dump)")
         pl.kinematics = kinematics.prepare(pl, DEFAULT_CHUNK)
     return pl
