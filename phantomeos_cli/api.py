@@ -348,8 +348,8 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *,
 
         from .eos.derived import spec as derived_spec
 
-        helpers = tuple(q for q in eos_outputs() if q in derived_spec.base_needs(derived) and q in model.yields
-                        and q not in qs)
+        need = derived_spec.base_needs(derived, model)
+        helpers = tuple(q for q in eos_outputs() if q in need and q in model.yields and q not in qs)
         state = replace(state, quantities=frozenset(q for q in qs if q not in derived) | frozenset(helpers))
     with np.errstate(all="ignore"):
         raw = model.func(state, p)

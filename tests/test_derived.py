@@ -441,3 +441,27 @@ def test_set_x_z_gives_saha_its_composition_on_the_command_line(star_run, tmp_pa
     bad = CliRunner().invoke(cli, ["recompute", str(star_run / "star_00000"), "-q", "x_HII", "--set", "X=1.5",
                                    "-o", str(tmp_path / "y.eos.h5")])
     assert bad.exit_code != 0 and "X=1.5" in bad.output
+
+
+# ---- ieos 12's and 20's entropy at the EOS's own T (no second solve) equals Phantom's re-solve from P ------
+@pytest.mark.parametrize("ieos, params", [(12, {"mu": 0.6}), (20, {"X": 0.7, "Z": 0.02})])
+def test_entropy_at_the_eos_temperature_equals_the_resolve_from_pressure(ieos, params):
+    rng = np.random.default_rng(ieos)
+    n = 4000
+    rho = 10 ** rng.uniform(-14, 0, n)
+    T = 10 ** rng.uniform(1.5, 8, n)
+    u = 1.5 * 8.314e7 * T / 0.6 + radconst * T ** 4 / rho
+    qs = ["entropy", "pressure", "temperature"] + (["mu"] if ieos == 20 else [])
+    r = pe.compute(ieos, rho, u=u, params=params, quantities=qs)
+    ok = np.isfinite(r["temperature"])
+    assert ok.sum() > 0.95 * n
+    mu = r["mu"] if ieos == 20 else 0.6
+    resolved = O.entropy(rho, r["pressure"], mu, 2)  # Phantom's entropy(rho, P, mu, 2): T solved again from P
+    gas = kb_on_mh / mu * np.abs(np.log(r["temperature"] ** 1.5 / rho))
+    scale = (gas + 4.0 * radconst * r["temperature"] ** 3 / (3.0 * rho))[ok]
+    err = np.abs(r["entropy"][ok] - resolved[ok]) / scale
+    assert err.max() <= 1e-14, err.max()
+    # the kernel itself: the same expression as entropy_cgs's after its solve, at a given T (round-off)
+    s_at = entropy.entropy_gasrad_at(rho[ok], r["temperature"][ok], np.broadcast_to(mu, (n,))[ok])
+    np.testing.assert_array_equal(s_at, r["entropy"][ok])
+    assert np.isnan(entropy.entropy_gasrad_at(np.array([1.0, -1.0, 1.0]), np.array([0.0, 10.0, np.nan]), 0.6)).all()

@@ -182,8 +182,10 @@ def selection_options(func: _F) -> _F:
     func = click.option("--select", "select", default=None, metavar="EXPR",
                         help="Only particles where EXPR holds, e.g. 'R < 10 au', 'abs(z) < 0.1*R', 'r_sink1 < 0.5', "
                              "'itype == 1', 'index in 1000:2000'. Names: the dump's columns, index, R, r, m, rho, "
-                             "r_sinkN, R_sinkN; functions abs sqrt log10 log exp min max. Only the selection's "
-                             "columns are read for every particle; EOS inputs only where it keeps rows.")(func)
+                             "r_sinkN, R_sinkN; EOS outputs and derived quantities, recomputed, code units ('T > 1e4', "
+                             "'x_HII > 0.5', 'entropy < 2e-6'); functions abs sqrt log10 log exp min max. Only the "
+                             "selection's columns are read for every particle; EOS inputs only where its terms on "
+                             "columns keep rows.")(func)
     return func
 
 

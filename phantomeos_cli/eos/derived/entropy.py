@@ -66,6 +66,35 @@ def entropy_cgs(rho, pres, mu, ientropy, out):
             out[i] = kb_on_mh / m * math.log(temp ** 1.5 / r) + 4.0 * radconst * (temp * temp * temp) / (3.0 * r)
 
 
+@kernel
+def entropy_gasrad_at_cgs(rho, temp, mu, out):
+    """out[i] = ientropy 2's s at the EOS's own temperature temp[i] (no solve of T from P): the same
+    expression as :func:`entropy_cgs` after its solve (cgs; mu may be length 1)."""
+    mstride = 0 if mu.shape[0] == 1 else 1
+    for i in range(rho.shape[0]):
+        r = rho[i]
+        temp_i = temp[i]
+        m = mu[i * mstride]
+        if not (temp_i > 0.0 and r > 0.0 and math.isfinite(temp_i) and math.isfinite(r) and m > 0.0):
+            out[i] = math.nan  # no gas state (as entropy_cgs where P <= 0 or not finite)
+            continue
+        out[i] = kb_on_mh / m * math.log(temp_i ** 1.5 / r) + 4.0 * radconst * (temp_i * temp_i * temp_i) / (3.0 * r)
+
+
+def entropy_gasrad_at(rho_cgs: ArrayLike, temp: ArrayLike, mu: ArrayLike) -> np.ndarray:
+    """ientropy 2 (gas + radiation) at the temperature ``temp`` [K] the EOS solved (cgs): erg g^-1 K^-1.
+
+    Phantom's ``entropy(rho, P, mu, 2)`` re-solves T from P = rho Rg T/mu + a T^4/3; where P came from
+    that very law at the EOS's T (ieos 12; ieos 20 with its own mu), the root is the EOS's T to the
+    solvers' tolerance (1e-15 relative), so the second solve (5-10 clamped Newton steps, most of the
+    cost) is skipped; tests/test_derived.py holds the two within 1e-14 of s's scale."""
+    rho = np.ascontiguousarray(rho_cgs, dtype=np.float64)
+    out = np.empty(rho.shape[0])
+    entropy_gasrad_at_cgs(rho, np.ascontiguousarray(temp, dtype=np.float64),
+                          np.ascontiguousarray(np.atleast_1d(np.asarray(mu, dtype=np.float64))), out)
+    return out
+
+
 def entropy(rho_cgs: ArrayLike, pres_cgs: ArrayLike, mu: ArrayLike, ientropy: int) -> np.ndarray:
     """eos::entropy for arrays (cgs): erg g^-1 K^-1."""
     if ientropy not in (1, 2):

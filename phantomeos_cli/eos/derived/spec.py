@@ -2,10 +2,11 @@
 
 A derived quantity is evaluated after the EOS, from the outputs it shares with it (temperature,
 pressure, mu): the EOS is asked for those outputs only when a derived quantity needs them, and no
-second temperature solve is made (ieos 12's and 20's entropy re-solve T from P, as Phantom's
-``entropy(rho, P, mu, 2)`` does: a few Newton steps of the closed gas + radiation law, not the EOS's
-solve).  The per-particle work runs in the compiled kernels of this package, in one pass per
-quantity over the particles (not yet fused into the EOS kernels' own pass).
+second temperature solve is made (ieos 12's and 20's entropy is Phantom's ``entropy(rho, P, mu, 2)``
+at the EOS's own T, the root its re-solve of T from P finds to 1e-15: see
+:func:`.entropy.entropy_gasrad_at`).  The per-particle work runs in the compiled kernels of this
+package, in one pass per quantity over the particles (not fused into the EOS kernels' own pass: see
+docs/derived.md).
 
 Everything here is driven by :data:`DERIVED` (name -> :class:`Derived`); the quantity table
 (:mod:`phantomeos_cli.quantities`) holds their dimensions, aliases and labels.
@@ -98,7 +99,8 @@ def _only(ieos: frozenset | set, what: str) -> Callable[[EOSModel], str | None]:
 _FRACTION_PHANTOM = "ieos 20: ionization_mod::get_xion; other gas EOS: ionization_mod::ionisation_fraction (Saha)"
 
 DERIVED: dict[str, Derived] = {d.name: d for d in (
-    Derived("entropy", _entropy_unavailable, ("pressure",), "P and mu (T re-derived from P as Phantom does)",
+    Derived("entropy", _entropy_unavailable, ("pressure",),
+            "P and mu (T re-derived from P as Phantom does; ieos 12, 20: the EOS's T)",
             "eos::entropy (ientropy 1; 2 for ieos 12 and 20)"),
     Derived("x_H2", _only({20}, "only ieos 20's HORMONE fit has molecular hydrogen (get_xion)"), ("temperature",),
             "T (and X, Z)", "ionization_mod::get_xion: 1 - xion(1)"),
@@ -147,13 +149,15 @@ def _models():
     return all_models()
 
 
-def base_needs(names: tuple) -> set:
-    """EOS outputs the derived ``names`` are computed from."""
+def base_needs(names: tuple, model: EOSModel | None = None) -> set:
+    """EOS outputs the derived ``names`` are computed from (by ``model``, when given)."""
     need: set = set()
     for n in names:
         need.update(DERIVED[n].needs)
     if "entropy" in names:
         need.add("mu")  # used when the model yields it (else the parameter)
+        if model is None or model.ieos in IENTROPY_2:
+            need.add("temperature")  # ientropy 2 at the EOS's own T
     return need
 
 
@@ -221,9 +225,11 @@ def evaluate(names: tuple, model: EOSModel, state: EOSState, p: Params, out: dic
     rho_cgs = rho * units.unit_density
     if "entropy" in names:
         mu = out["mu"] if "mu" in model.yields else np.asarray(p.mu, dtype=float)
-        ient = 2 if model.ieos in IENTROPY_2 else 1
         with np.errstate(all="ignore"):
-            s = _entropy.entropy(rho_cgs, out["pressure"] * units.unit_pressure, mu, ient)
+            if model.ieos in IENTROPY_2:  # at the EOS's own T: no second solve (entropy.entropy_gasrad_at)
+                s = _entropy.entropy_gasrad_at(rho_cgs, out["temperature"], mu)
+            else:
+                s = _entropy.entropy(rho_cgs, out["pressure"] * units.unit_pressure, mu, 1)
         res["entropy"] = s / units.unit_ergg
     fr = [q for q in _FRACTIONS + ("e_rec",) if q in names]
     if fr:
