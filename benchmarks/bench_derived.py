@@ -4,8 +4,9 @@
 
 Per EOS (ieos 2, 12, 20) and quantity: the best of ``--repeat`` wall times of compute() asked for P, T, cs
 and for P, T, cs plus that quantity, the extra ns/particle and the ratio.  The derived quantities run as
-one more compiled pass over the EOS's outputs (no second EOS solve); entropy of ieos 12 and 20 re-solves T
-from P as Phantom's entropy(.., 2) does.  Numbers are only meaningful on a quiet machine.
+one more compiled pass over the EOS's outputs (no second EOS solve: entropy of ieos 12 and 20 is taken at
+the EOS's own T, not re-solved from P).  mach, h_over_r and toomre_q need a dump (velocities, annuli) and
+kappa_bar/kappa_part the Lombardi table: not measured here.  Numbers are only meaningful on a quiet machine.
 """
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ from phantomeos_cli.units import Units  # noqa: E402
 BASE = ["pressure", "temperature", "sound_speed"]
 CASES = {2: (["entropy", "x_HII"], {"gamma": 5 / 3, "mu": 0.6}),
          12: (["entropy", "x_HII", "beta_rad"], {"mu": 0.6}),
-         20: (["entropy", "x_HII", "e_rec", "beta_rad"], {"X": 0.7, "Z": 0.02})}
+         20: (["entropy", "x_H2", "x_HII", "e_rec", "beta_rad", "sound_speed_exact"], {"X": 0.7, "Z": 0.02})}
 
 
 def inputs(n, rng, units):
@@ -72,9 +73,9 @@ def main(argv=None):
         for r in rows:
             print(f"| {r[0]:.0e} | {r[1]} | `{r[2]}` | {r[3]:.1f} | {r[4]:.1f} | {r[5]:.2f} |")
     else:
-        print(f"{'N':>9} {'ieos':>4} {'quantity':<10} {'base ns':>8} {'extra ns':>9} {'ratio':>6}")
+        print(f"{'N':>9} {'ieos':>4} {'quantity':<17} {'base ns':>8} {'extra ns':>9} {'ratio':>6}")
         for r in rows:
-            print(f"{r[0]:>9.0e} {r[1]:>4} {r[2]:<10} {r[3]:>8.1f} {r[4]:>9.1f} {r[5]:>6.2f}")
+            print(f"{r[0]:>9.0e} {r[1]:>4} {r[2]:<17} {r[3]:>8.1f} {r[4]:>9.1f} {r[5]:>6.2f}")
 
 
 if __name__ == "__main__":

@@ -157,7 +157,8 @@ def test_compute_ieos24_opacities_as_quantities(tmp_path):
 
 @pytest.mark.parametrize("ieos, q, words", [(2, "x_H2", "ieos 20"), (1, "kappa_bar", "ieos 24"),
                                             (2, "e_rec", "ieos 20"), (2, "beta_rad", "radiation"),
-                                            (16, "entropy", "nuclear"), (23, "x_HII", "Tillotson")])
+                                            (16, "entropy", "nuclear"), (23, "x_HII", "Tillotson"),
+                                            (10, "entropy", "ientropy 3")])
 def test_quantity_the_eos_cannot_give_is_one_line(ieos, q, words):
     with pytest.raises(UnsupportedEOSError) as e:
         pe.compute(ieos, np.ones(2), u=np.ones(2), quantities=[q])

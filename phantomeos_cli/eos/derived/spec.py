@@ -36,7 +36,8 @@ X_DEFAULT, Z_DEFAULT = 0.74, 0.02
 #: ieos whose entropy includes radiation (ientropy 2); every other EOS with a temperature uses ientropy 1
 IENTROPY_2 = frozenset({12, 20})
 #: ieos with no entropy: ientropy 3 (MESA's own entropy table) is not built; no gas temperature/mu
-NO_ENTROPY = {10: "ieos 10's entropy is Phantom's ientropy 3 (the MESA tables' entropy), not built yet",
+NO_ENTROPY = {10: "ieos 10's entropy is Phantom's ientropy 3 (the MESA tables' entropy column), not built yet "
+                  "(docs/derived.md says why)",
               15: "the Helmholtz EOS has no mean molecular weight parameter for Phantom's entropy formula",
               16: "a nuclear EOS: Phantom's gas entropy formula does not apply",
               25: "a zero-temperature degenerate gas: no entropy",
