@@ -257,6 +257,17 @@ def derived_shipped_table() -> list[str]:
         s = entropy.entropy(d["rho_cgs"][m], d["P_cgs"][m], d["mu"][m], i)
         lines.append(f"| `entropy.csv` | eos::entropy, ientropy {i} | `entropy` | {int(m.sum())} | "
                      f"{_fmt(rel(s, d['entropy'][m]))} |")
+    with open(ROOT / "tests" / "data" / "tabulated" / "mesa_entropy.csv", newline="") as fh:
+        mrows = list(csv.DictReader(fh))
+    for cfg in dict.fromkeys(r["config"] for r in mrows):
+        rs = [r for r in mrows if r["config"] == cfg]
+        rho, eint, want = (np.array([float(r[k]) for r in rs]) for k in ("rho", "eint", "entropy"))
+        tab = ROOT / "tests" / "data" / "tabulated" / "tables" / "ieos10"
+        s = compute(10, rho, u=eint, params={"X": float(rs[0]["X"]), "Z": float(rs[0]["Z"])}, tables=tab,
+                    quantities=["entropy"])["entropy"]
+        lines.append(f"| `tabulated/mesa_entropy.csv` | eos::entropy, ientropy 3 (ieos 10, {cfg}, synthetic tables) | "
+                     f"`entropy` | {rho.size} | {_fmt(rel(s, want))} ({int(np.sum(s == want))} of {rho.size} "
+                     f"bit-identical) |")
     d = load("opacity.csv")
     import tempfile
 

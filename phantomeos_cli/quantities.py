@@ -71,7 +71,7 @@ QUANTITIES: dict[str, Quantity] = {q.name: q for q in (
     # derived quantities (phantomeos_cli/eos/derived; its spec.py says why an EOS cannot give one, and
     # tests/test_derived.py holds ``ieos`` here equal to what spec.py decides)
     Quantity("entropy", "specific_entropy", ("s",), "specific entropy", "s", source="derived",
-             needs=("pressure",), ieos=(1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 13, 14, 20, 21, 22, 24)),
+             needs=("pressure",), ieos=(1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13, 14, 20, 21, 22, 24)),
     Quantity("x_H2", "dimensionless", ("xH2",), "fraction of H in molecules", r"x_{\rm H_2}", source="derived",
              needs=("temperature",), ieos=(20,)),
     Quantity("x_HII", "dimensionless", ("xHII",), "fraction of H ionised", r"x_{\rm HII}", source="derived",

@@ -157,8 +157,7 @@ def test_compute_ieos24_opacities_as_quantities(tmp_path):
 
 @pytest.mark.parametrize("ieos, q, words", [(2, "x_H2", "ieos 20"), (1, "kappa_bar", "ieos 24"),
                                             (2, "e_rec", "ieos 20"), (2, "beta_rad", "radiation"),
-                                            (16, "entropy", "nuclear"), (23, "x_HII", "Tillotson"),
-                                            (10, "entropy", "ientropy 3")])
+                                            (16, "entropy", "nuclear"), (23, "x_HII", "Tillotson")])
 def test_quantity_the_eos_cannot_give_is_one_line(ieos, q, words):
     with pytest.raises(UnsupportedEOSError) as e:
         pe.compute(ieos, np.ones(2), u=np.ones(2), quantities=[q])
@@ -466,3 +465,45 @@ def test_entropy_at_the_eos_temperature_equals_the_resolve_from_pressure(ieos, p
     s_at = entropy.entropy_gasrad_at(rho[ok], r["temperature"][ok], np.broadcast_to(mu, (n,))[ok])
     np.testing.assert_array_equal(s_at, r["entropy"][ok])
     assert np.isnan(entropy.entropy_gasrad_at(np.array([1.0, -1.0, 1.0]), np.array([0.0, 10.0, np.nan]), 0.6)).all()
+
+
+# ---- ieos 10: ientropy 3, the MESA tables' entropy, against Phantom's own eos::entropy ------------------
+MESA_TABLES = __import__("pathlib").Path(__file__).parent / "data" / "tabulated" / "tables" / "ieos10"
+MESA_ENTROPY = MESA_TABLES.parents[1] / "mesa_entropy.csv"
+
+
+@pytest.mark.parametrize("config", ["X0.70_Z0.02", "X0.74_Z0.01"])
+def test_mesa_entropy_is_phantoms_bit_for_bit(config):
+    import csv
+
+    from phantomeos_cli.eos.mesa.model import FLAG_BEYOND, FLAG_EDGE
+
+    with open(MESA_ENTROPY) as fh:
+        rows = [r for r in csv.DictReader(fh) if r["config"] == config]
+    assert len(rows) > 500
+    rho = np.array([float(r["rho"]) for r in rows])
+    eint = np.array([float(r["eint"]) for r in rows])
+    want = np.array([float(r["entropy"]) for r in rows])
+    ierr = np.array([int(r["ierr"]) for r in rows])
+    assert 0 < ierr.sum() < ierr.size  # interior (cubic) and edge/extrapolated (bilinear) rows both
+    X, Z = float(rows[0]["X"]), float(rows[0]["Z"])
+    r = pe.compute(10, rho, u=eint, params={"X": X, "Z": Z}, tables=MESA_TABLES, quantities=["entropy"])
+    np.testing.assert_array_equal(r["entropy"], want)  # cgs units: code units of 1
+    assert r.flags.get(FLAG_BEYOND, 0) + r.flags.get(FLAG_EDGE, 0) == ierr.sum()  # Phantom's ierr = 1 rows
+    # in code units: divided by unit_ergg
+    from phantomeos_cli.units import Units
+
+    U = Units.from_dist_mass_G1(6.9595e10, 1.9891e33)
+    rc = pe.compute(10, rho / U.unit_density, u=eint / U.unit_ergg, units=U, params={"X": X, "Z": Z},
+                    tables=MESA_TABLES, quantities=["entropy", "pressure"])
+    np.testing.assert_allclose(rc["entropy"] * U.unit_ergg, want, rtol=1e-14)
+    assert list(rc) == ["entropy", "pressure"]
+
+
+def test_mesa_entropy_bad_inputs_are_nan_and_flagged():
+    from phantomeos_cli.eos.mesa.model import FLAG_BAD_INPUT
+
+    r = pe.compute(10, np.array([1e-6, -1.0, 1e-6]), u=np.array([1e13, 1e13, 0.0]), params={"X": 0.7, "Z": 0.02},
+                   tables=MESA_TABLES, quantities=["entropy"])
+    assert np.isfinite(r["entropy"][0]) and np.isnan(r["entropy"][1:]).all()
+    assert sum(r.flags.values()) == 2 and (FLAG_BAD_INPUT in r.flags or any("rho < 0" in k for k in r.flags))

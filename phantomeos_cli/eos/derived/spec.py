@@ -36,9 +36,7 @@ X_DEFAULT, Z_DEFAULT = 0.74, 0.02
 #: ieos whose entropy includes radiation (ientropy 2); every other EOS with a temperature uses ientropy 1
 IENTROPY_2 = frozenset({12, 20})
 #: ieos with no entropy: ientropy 3 (MESA's own entropy table) is not built; no gas temperature/mu
-NO_ENTROPY = {10: "ieos 10's entropy is Phantom's ientropy 3 (the MESA tables' entropy column), not built yet "
-                  "(docs/derived.md says why)",
-              15: "the Helmholtz EOS has no mean molecular weight parameter for Phantom's entropy formula",
+NO_ENTROPY = {15: "the Helmholtz EOS has no mean molecular weight parameter for Phantom's entropy formula",
               16: "a nuclear EOS: Phantom's gas entropy formula does not apply",
               25: "a zero-temperature degenerate gas: no entropy",
               11: "no mean molecular weight (ieos 11 has polyk only)",
@@ -101,8 +99,8 @@ _FRACTION_PHANTOM = "ieos 20: ionization_mod::get_xion; other gas EOS: ionizatio
 
 DERIVED: dict[str, Derived] = {d.name: d for d in (
     Derived("entropy", _entropy_unavailable, ("pressure",),
-            "P and mu (T re-derived from P as Phantom does; ieos 12, 20: the EOS's T)",
-            "eos::entropy (ientropy 1; 2 for ieos 12 and 20)"),
+            "P and mu (T re-derived from P as Phantom does; ieos 12, 20: the EOS's T; ieos 10: rho, u, tables)",
+            "eos::entropy (ientropy 1; 2 for ieos 12 and 20; 3, the MESA tables' at (rho, u), for ieos 10)"),
     Derived("x_H2", _only({20}, "only ieos 20's HORMONE fit has molecular hydrogen (get_xion)"), ("temperature",),
             "T (and X, Z)", "ionization_mod::get_xion: 1 - xion(1)"),
     Derived("x_HII", _saha_unavailable, ("temperature",), "T, X, Z", _FRACTION_PHANTOM),
@@ -185,6 +183,17 @@ def take_composition(model: EOSModel, quantities: tuple, overrides: dict) -> dic
     return comp
 
 
+def _mesa_entropy(model: EOSModel, state: EOSState, p: Params, rho_cgs: np.ndarray) -> np.ndarray:
+    """ieos 10's entropy: Phantom's ``entropy(rho, P, mu, 3, eint_in=u)``, the tables' column 9 at the
+    particle's (rho, u) (:func:`phantomeos_cli.eos.mesa.model.entropy_cgs`), erg g^-1 K^-1."""
+    from ..mesa import model as mesa
+
+    X = mesa._scalar_composition(p.X, "X")
+    Z = mesa._scalar_composition(p.Z, "Z")
+    u_cgs = np.asarray(state.u, dtype=float) * state.units.unit_ergg
+    return mesa.entropy_cgs(mesa.find_table_dir(state.extra.get("tables")), X, Z, rho_cgs, u_cgs)
+
+
 def _per_particle(p, name: str, n: int):
     return np.broadcast_to(np.asarray(p.values[name], dtype=float), (n,)) if name in p.values else None
 
@@ -227,7 +236,9 @@ def evaluate(names: tuple, model: EOSModel, state: EOSState, p: Params, out: dic
     if "entropy" in names:
         mu = out["mu"] if "mu" in model.yields else np.asarray(p.mu, dtype=float)
         with np.errstate(all="ignore"):
-            if model.ieos in IENTROPY_2:  # at the EOS's own T: no second solve (entropy.entropy_gasrad_at)
+            if model.ieos == 10:  # ientropy 3: the MESA tables' entropy at (rho, u)
+                s = _mesa_entropy(model, state, p, rho_cgs)
+            elif model.ieos in IENTROPY_2:  # at the EOS's own T: no second solve (entropy.entropy_gasrad_at)
                 s = _entropy.entropy_gasrad_at(rho_cgs, out["temperature"], mu)
             else:
                 s = _entropy.entropy(rho_cgs, out["pressure"] * units.unit_pressure, mu, 1)

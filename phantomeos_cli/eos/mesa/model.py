@@ -68,6 +68,8 @@ DATA_EXISTS_QUIRK = True
 RG_MESA = 8.31446261815324e7
 #: 0-based table columns we need: logP, logPgas, logT, Gamma1
 COLUMNS = (1, 2, 3, 10)
+#: 0-based column of log10(S/(k_B N_A)), Phantom's ivout 9 (eos::entropy's ientropy 3), read only for -q entropy
+ENTROPY_COLUMN = 8
 
 FLAG_BAD_INPUT = "u <= 0 or rho <= 0 (log10 undefined in Phantom's table lookup); set to NaN"
 FLAG_BEYOND = ("beyond the table's (logE, logV) range: linearly extrapolated, as Phantom does "
@@ -207,13 +209,14 @@ _combined: dict = {}
 _combined_lock = threading.Lock()
 
 
-def build_table(directory: str | os.PathLike, X: float, Z: float) -> MesaTable:
-    """Phantom's init_eos_mesa(X, Z) for the tables in ``directory`` (cached per process)."""
+def build_table(directory: str | os.PathLike, X: float, Z: float, columns: tuple = COLUMNS) -> MesaTable:
+    """Phantom's init_eos_mesa(X, Z) for the tables in ``directory`` (cached per process); ``columns``
+    (0-based) of the records kept (default :data:`COLUMNS`; ``(ENTROPY_COLUMN,)`` for the entropy)."""
     directory = Path(directory)
     names = table_filenames()
     paths = [directory / n for n in names]
     stats = tuple((str(p.resolve()), p.stat().st_size, p.stat().st_mtime_ns) for p in paths)
-    key = (stats, float(X), float(Z), DATA_EXISTS_QUIRK)
+    key = (stats, float(X), float(Z), DATA_EXISTS_QUIRK, tuple(columns))
     with _combined_lock:
         if key in _combined:
             return _combined[key]
@@ -228,8 +231,8 @@ def build_table(directory: str | os.PathLike, X: float, Z: float) -> MesaTable:
 
     def cols(iz, ix):
         f = _load(paths[iz * nh + ix])
-        # stored (nv, ne, nvar) -> (ne, nv, 4)
-        return np.ascontiguousarray(np.asarray(f.data[:, :, list(COLUMNS)]).transpose(1, 0, 2))
+        # stored (nv, ne, nvar) -> (ne, nv, len(columns))
+        return np.ascontiguousarray(np.asarray(f.data[:, :, list(columns)]).transpose(1, 0, 2))
 
     a11, a21, a12, a22 = cols(iz1, ix1), cols(iz2, ix1), cols(iz1, ix2), cols(iz2, ix2)
     # Phantom's expression and evaluation order, weights included even when zero
@@ -268,6 +271,22 @@ def lookup(tab: MesaTable, rho_cgs: np.ndarray, u_cgs: np.ndarray) -> dict:
     kernels.lookup_kernel(tab.data, tab.logE, tab.logV, rho_cgs, u_cgs, vals, interior, beyond)
     return {"P": vals[:, 0], "Pgas": vals[:, 1], "T": vals[:, 2], "Gamma1": vals[:, 3],
             "interior": interior, "beyond": beyond}
+
+
+def entropy_cgs(directory: str | os.PathLike, X: float, Z: float, rho_cgs: np.ndarray, u_cgs: np.ndarray
+                ) -> np.ndarray:
+    """eos::entropy(rho, P, mu, 3, eint_in=u) [erg g^-1 K^-1]: getvalue_mesa(rho, u, 9) times k_B N_A in
+    Phantom's order ((s kboltz) avogadro), the table's ivout 9 exponentiated as getvalue_mesa does."""
+    from ...constants import avogadro, kboltz
+
+    tab = build_table(directory, X, Z, (ENTROPY_COLUMN,))
+    s = np.empty(rho_cgs.shape[0])
+    kernels.lookup_column_kernel(np.ascontiguousarray(tab.data[:, :, 0]), tab.logE, tab.logV,
+                                 np.ascontiguousarray(rho_cgs, dtype=float), np.ascontiguousarray(u_cgs, dtype=float),
+                                 s)
+    s = s * kboltz * avogadro
+    s[~((rho_cgs > 0.0) & (u_cgs > 0.0))] = np.nan  # as the EOS's outputs (FLAG_BAD_INPUT)
+    return s
 
 
 def _scalar_composition(val, name: str) -> float:
