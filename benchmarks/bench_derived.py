@@ -5,7 +5,8 @@
 Per EOS (ieos 2, 12, 20) and quantity: the best of ``--repeat`` wall times of compute() asked for P, T, cs
 and for P, T, cs plus that quantity, the extra ns/particle and the ratio.  The derived quantities run as
 one more compiled pass over the EOS's outputs (no second EOS solve: entropy of ieos 12 and 20 is taken at
-the EOS's own T, not re-solved from P).  mach, h_over_r and toomre_q need a dump (velocities, annuli) and
+the EOS's own T, not re-solved from P; ieos 10's is one more lookup of the MESA tables, synthetic ones
+written to a temporary folder here, inputs inside the table).  mach, h_over_r and toomre_q need a dump (velocities, annuli) and
 kappa_bar/kappa_part the Lombardi table: not measured here.  Numbers are only meaningful on a quiet machine.
 """
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -29,8 +31,16 @@ from phantomeos_cli.units import Units  # noqa: E402
 
 BASE = ["pressure", "temperature", "sound_speed"]
 CASES = {2: (["entropy", "x_HII"], {"gamma": 5 / 3, "mu": 0.6}),
+         10: (["entropy", "x_HII", "beta_rad"], {"X": 0.7, "Z": 0.02}),
          12: (["entropy", "x_HII", "beta_rad"], {"mu": 0.6}),
          20: (["entropy", "x_H2", "x_HII", "e_rec", "beta_rad", "sound_speed_exact"], {"X": 0.7, "Z": 0.02})}
+
+
+def inputs_mesa(n, rng, units):
+    """(rho, u) code units inside the synthetic MESA table (logE 12.2..15.8, logV 0.5..13.5)."""
+    loge = rng.uniform(12.2, 15.8, n)
+    rho = 10 ** (rng.uniform(0.5, 13.5, n) + 0.7 * loge - 20.0)
+    return rho / units.unit_density, 10 ** loge / units.unit_ergg
 
 
 def inputs(n, rng, units):
@@ -59,14 +69,18 @@ def main(argv=None):
     units = Units.from_dist_mass_G1(6.9595e10, 1.9891e33)
     rng = np.random.default_rng(20)
     rows = []
-    for n in args.n:
-        for ieos, (extra, params) in CASES.items():
-            rho, u = inputs(n, rng, units)
-            t0 = best(lambda: compute(ieos, rho, u=u, units=units, params=params, quantities=BASE), args.repeat)
-            for q in extra:
-                t1 = best(lambda: compute(ieos, rho, u=u, units=units, params=params, quantities=BASE + [q]),
-                          args.repeat)
-                rows.append((n, ieos, q, t0 / n * 1e9, (t1 - t0) / n * 1e9, t1 / t0))
+    with tempfile.TemporaryDirectory() as tmp:
+        from phantomeos_cli.testing.mesa_tables import write_synthetic_tables
+
+        write_synthetic_tables(tmp)
+        for n in args.n:
+            for ieos, (extra, params) in CASES.items():
+                rho, u = (inputs_mesa if ieos == 10 else inputs)(n, rng, units)
+                kw = dict(u=u, units=units, params=params, tables=tmp if ieos == 10 else None)
+                t0 = best(lambda: compute(ieos, rho, quantities=BASE, **kw), args.repeat)
+                for q in extra:
+                    t1 = best(lambda: compute(ieos, rho, quantities=BASE + [q], **kw), args.repeat)
+                    rows.append((n, ieos, q, t0 / n * 1e9, (t1 - t0) / n * 1e9, t1 / t0))
     if args.markdown:
         print("| N | ieos | quantity | P, T, cs [ns/particle] | extra [ns/particle] | ratio |")
         print("|---|---|---|---|---|---|")
