@@ -174,16 +174,13 @@ class Plan:
     sinks_all: np.ndarray | None = None  # sinks for the selection's r_sinkN
     kinematics: object = None  # eos.derived.kinematics.Context when mach, h_over_r or toomre_q is asked
     composition: dict | None = None  # X, Z for Saha's fractions of an EOS without its own (--set X=, Z=)
-    #: the part of the selection decided from EOS values (selection_eos.AfterEOS), or None
-    after: object = None
-    before: object = None  # the part decided from dump columns alone (== selection when after is None)
+    before: object = None  # the selection's part decided from dump columns alone (selection_eos.py)
+    after: object = None  # its part decided from EOS values (selection_eos.AfterEOS), or None
 
     @property
     def eos_quantities(self) -> tuple:
         """The quantities evaluated: those asked for, then those the selection's part after the EOS needs."""
-        if self.after is None:
-            return self.quantities
-        return self.quantities + tuple(q for q in self.after.quantities if q not in self.quantities)
+        return self.quantities if self.after is None else self.after.evaluated(self.quantities)
 
     @property
     def temperature_start(self) -> str | None:
@@ -298,11 +295,8 @@ class Plan:
             raise _named(exc, self.dump) from None
         if bad_h.any():
             _reflag(res, FLAG_H_NONFINITE, bad_h)
-        if self.after is not None:  # the selection's part on EOS values (selection_eos.py)
-            try:
-                res, rows, it = self._after(c, rows, chunk.index, res, it)
-            except PhantomEOSError as exc:
-                raise _named(exc, self.dump) from None
+        if self.after is not None:  # the selection's part on EOS values
+            res, rows, it = self.after.apply(self, c, rows, chunk.index, res, it)
         if self.strict and res.flags:
             from .errors import StrictModeError
 
@@ -354,18 +348,6 @@ class Plan:
         return ChunkResult(start=at, stop=at, rows=empty, index=empty, density=np.empty(0), itype=None,
                            massoftype=self.dump.massoftype(), result=res, stored={},
                            seconds={"read": 0.0, "density": 0.0, "eos": 0.0})
-
-    def _after(self, c: dict, rows: np.ndarray, index: np.ndarray, res: EOSResult, it):
-        """The rows of ``res`` the selection's part after the EOS keeps; the quantities evaluated only
-        for it dropped."""
-        from .selection_eos import take
-
-        keep = self.after.mask(c, rows, index[rows], res, self.sinks_all, self.dump.massoftype(),
-                               self.dump.units.udist, float(self.dump.header.get("hfact", float("nan"))))
-        res = take(res, keep)
-        for q in [q for q in res if q not in self.quantities]:
-            del res[q]
-        return res, rows[keep], None if it is None else it[keep]
 
     def ranges(self, chunk: int = DEFAULT_CHUNK) -> list[tuple[int, int]]:
         chunk = max(int(chunk), 1)
@@ -483,13 +465,10 @@ def plan(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
     stored_cols = [q for q in STORED_QUANTITIES if compare_stored and q in quantities and dump.has(q)]
     selection = None
     if select is not None:
-        from .selection import Selection, parse
-        from .selection_eos import check_names, split
+        from .selection_eos import prepare
 
-        selection = select if isinstance(select, Selection) else parse(select)
         try:
-            check_names(selection, set(dump.source.dtypes), dump.nsink, str(dump.path), dump.units.udist)
-            before, after = split(selection, set(dump.source.dtypes), model)
+            selection, before, after = prepare(select, dump, model)  # checked; split at the EOS
         except PhantomEOSError as exc:
             raise _named(exc, dump) from None
     pl = Plan(dump=dump, ieos=ieos, model=model, params=params, quantities=quantities, infile_path=infile_path,
@@ -498,8 +477,8 @@ def plan(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
               strict=strict, selection=selection)
     if selection is not None:
         pl.before, pl.after = before, after
-    if selection is not None and selection.sinks_needed():
-        pl.sinks_all = dump.sink_array()
+        if selection.sinks_needed():
+            pl.sinks_all = dump.sink_array()
     pl.composition = composition
     from .eos.derived import kinematics
 

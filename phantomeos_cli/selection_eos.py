@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError, UnsupportedEOSError
+from .errors import ParameterError, PhantomEOSError, UnsupportedEOSError
 from .selection import DERIVED as _POSITION_NAMES
 from .selection import Selection
 
@@ -98,6 +98,10 @@ class AfterEOS:
         need = set(self.names.values())
         return tuple(q for q in QUANTITIES if q in need)
 
+    def evaluated(self, asked: tuple) -> tuple:
+        """The quantities the EOS evaluates: those ``asked`` for, then the ones this part needs."""
+        return tuple(asked) + tuple(q for q in self.quantities if q not in asked)
+
     @property
     def columns(self) -> set:
         """Dump columns the part after the EOS reads (beside the EOS values)."""
@@ -111,6 +115,21 @@ class AfterEOS:
         env = {k: np.asarray(columns[k])[rows] for k in self.columns if k in columns}
         env.update({n: result[q] for n, q in self.names.items()})
         return self.after.mask(env, index, sinks, massoftype, udist, hfact)
+
+    def apply(self, plan, c: dict, rows: np.ndarray, index: np.ndarray, res, itype):
+        """(result, rows, itype) of the rows a chunk's EOS ``res`` kept (``rows`` of the chunk's columns
+        ``c``, file positions ``index``) that this part keeps; the quantities evaluated only for the
+        selection dropped.  One-line errors name ``plan``'s dump."""
+        d = plan.dump
+        try:
+            keep = self.mask(c, rows, index[rows], res, plan.sinks_all, d.massoftype(), d.units.udist,
+                             float(d.header.get("hfact", float("nan"))))
+        except PhantomEOSError as exc:
+            raise (exc if str(d.path) in str(exc) else type(exc)(f"{d.path}: {exc}")) from None
+        res = take(res, keep)
+        for q in [q for q in res if q not in plan.quantities]:
+            del res[q]
+        return res, rows[keep], None if itype is None else itype[keep]
 
 
 def split(selection: Selection, columns: set, model) -> tuple[Selection | None, AfterEOS | None]:
@@ -134,6 +153,17 @@ def split(selection: Selection, columns: set, model) -> tuple[Selection | None, 
     pre = _part(selection, before) if before else None
     post = _part(selection, after)
     return pre, AfterEOS(pre, post, names)
+
+
+def prepare(select, dump, model) -> tuple:
+    """(selection, before, after) of ``select`` (text or a Selection) for ``dump`` evaluated with
+    ``model``: parsed, its names checked (:func:`check_names`), split at the EOS (:func:`split`)."""
+    from .selection import parse
+
+    selection = select if isinstance(select, Selection) else parse(select)
+    cols = set(dump.source.dtypes)
+    check_names(selection, cols, dump.nsink, str(dump.path), dump.units.udist)
+    return (selection, *split(selection, cols, model))
 
 
 def check_names(selection: Selection, columns: set, nsink: int, where: str, udist: float) -> None:
