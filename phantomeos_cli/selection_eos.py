@@ -25,12 +25,18 @@ automatic window is likewise the extent of the gas the first part keeps.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import ParameterError, PhantomEOSError, UnsupportedEOSError
 from .selection import DERIVED as _POSITION_NAMES
 from .selection import Selection
+
+if TYPE_CHECKING:
+    from .api import EOSResult
+    from .eos.registry import EOSModel
+    from .io.dump import Dump
 
 #: node kinds whose value is true/false whatever their operands (a conjunction's term of another kind,
 #: e.g. a bare number, is only true/false inside the conjunction: such a selection is not split)
@@ -108,15 +114,16 @@ class AfterEOS:
         return Selection(text=self.after.text, tree=self.after.tree,
                          names=self.after.names - set(self.names)).columns
 
-    def mask(self, columns: dict, rows: np.ndarray, index: np.ndarray, result, sinks, massoftype, udist: float,
-             hfact: float) -> np.ndarray:
+    def mask(self, columns: dict, rows: np.ndarray, index: np.ndarray, result: EOSResult, sinks: np.ndarray | None,
+             massoftype: np.ndarray, udist: float, hfact: float) -> np.ndarray:
         """Bool mask over ``rows`` (positions in the chunk whose file positions are ``index``) of the
         particles the part after the EOS keeps, from the chunk's ``columns`` and the EOS ``result``."""
         env = {k: np.asarray(columns[k])[rows] for k in self.columns if k in columns}
         env.update({n: result[q] for n, q in self.names.items()})
         return self.after.mask(env, index, sinks, massoftype, udist, hfact)
 
-    def apply(self, plan, c: dict, rows: np.ndarray, index: np.ndarray, res, itype):
+    def apply(self, plan: Any, c: dict, rows: np.ndarray, index: np.ndarray, res: EOSResult,
+              itype: np.ndarray | None) -> tuple:
         """(result, rows, itype) of the rows a chunk's EOS ``res`` kept (``rows`` of the chunk's columns
         ``c``, file positions ``index``) that this part keeps; the quantities evaluated only for the
         selection dropped.  One-line errors name ``plan``'s dump."""
@@ -132,7 +139,7 @@ class AfterEOS:
         return res, rows[keep], None if itype is None else itype[keep]
 
 
-def split(selection: Selection, columns: set, model) -> tuple[Selection | None, AfterEOS | None]:
+def split(selection: Selection, columns: set, model: EOSModel) -> tuple[Selection | None, AfterEOS | None]:
     """(the selection decided before the EOS or None, the part after it or None) for a dump with
     ``columns`` evaluated with ``model``; a one-line error for a quantity ``model`` cannot give."""
     names = quantity_names(selection, columns)
@@ -155,7 +162,7 @@ def split(selection: Selection, columns: set, model) -> tuple[Selection | None, 
     return pre, AfterEOS(pre, post, names)
 
 
-def prepare(select, dump, model) -> tuple:
+def prepare(select: str | Selection, dump: Dump, model: EOSModel) -> tuple:
     """(selection, before, after) of ``select`` (text or a Selection) for ``dump`` evaluated with
     ``model``: parsed, its names checked (:func:`check_names`), split at the EOS (:func:`split`)."""
     from .selection import parse
@@ -180,7 +187,7 @@ def check_names(selection: Selection, columns: set, nsink: int, where: str, udis
         raise ParameterError(msg) from None
 
 
-def take(res, keep: np.ndarray):
+def take(res: EOSResult, keep: np.ndarray) -> EOSResult:
     """The EOS result ``res`` of n particles cut to those ``keep`` marks (arrays, density, flags,
     solver diagnostics, per-particle extra outputs)."""
     from .api import EOSResult
