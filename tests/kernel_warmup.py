@@ -125,9 +125,10 @@ def _warm_ieos(ieos: int, tables: Path) -> None:
 
 
 def _warm_variants(ieos: int) -> None:
-    """The other argument types a closed form's kernel is called with (tests/test_closed_form_kernels.py,
-    and users): mu and gamma per particle (compute() with arrays), and the from-h path with float64 h
-    and int64 itype, or with per-particle parameters (numba compiles a signature per argument type)."""
+    """The other argument types an EOS's kernel is called with (tests/test_closed_form_kernels.py,
+    test_faults3.py, and users): mu, gamma, X, Z per particle (compute() with arrays), and a closed form's
+    from-h path with float64 h and int64 itype, or with per-particle parameters (numba compiles a
+    signature per argument type)."""
     import numpy as np
 
     import phantomeos_cli as pe
@@ -148,6 +149,9 @@ def _warm_variants(ieos: int) -> None:
         per["mu"] = rng.uniform(0.5, 2.5, N)
     if "gamma" in names:
         per["gamma"] = rng.choice([5 / 3, 1.4, 1.0], N)
+    if "X" in names and "Z" in names:
+        per["X"] = rng.uniform(0.6, 0.75, N)
+        per["Z"] = rng.uniform(0.0, 0.03, N)
     variants = []
     with np.errstate(all="ignore"):
         plain = pe.compute(ieos, rho, header=HEADER, units=UNITS, params=params, **kw)
@@ -155,7 +159,7 @@ def _warm_variants(ieos: int) -> None:
         if per != params:
             res = pe.compute(ieos, rho, header=HEADER, units=UNITS, params=per, **kw)
             variants.append((np.float32, np.int8, res.params))
-    if not model.from_h:
+    if not model.from_h or model.iterative:
         return
     qs = normalise_quantities(model, None)
     for hdtype, idtype, resolved in variants:
@@ -175,11 +179,12 @@ def _warm_variants(ieos: int) -> None:
 
 
 def variant_ieos() -> list[int]:
-    """The closed forms (no tables, no iteration) whose kernels the tests call with other argument types."""
+    """The EOS without tables whose kernels the tests call with other argument types: per-particle mu,
+    gamma, X, Z (every such EOS), float64 h and int64 itype (the closed forms read from h)."""
     from phantomeos_cli.eos.registry import all_models
 
-    return [i for i, m in sorted(all_models().items()) if not m.needs_tables and not m.iterative
-            and (m.from_h or {"mu", "gamma"} & set(m.param_names()))]
+    return [i for i, m in sorted(all_models().items()) if not m.needs_tables
+            and ((m.from_h and not m.iterative) or {"mu", "gamma", "X", "Z"} & set(m.param_names()))]
 
 
 def _warm_derived(model, rho, params: dict, kw: dict) -> None:
