@@ -10,6 +10,13 @@ Options every kernel gets: ``nogil=True`` (chunks run on threads), ``error_model
 gives inf or NaN, as Fortran does, instead of raising), no ``fastmath`` (it would change results
 against Phantom's gfortran build).
 
+Loading from the cache skips numba's context refresh (:class:`_CacheLoad`): numba's ``load_overload``
+installs every typing and lowering registry it has (numba.np.*, and with numba.np.arraymath scipy's
+BLAS, which numba imports to check that ``np.dot`` could work) before it reads a cached kernel, although
+rebuilding one needs none of them: about half of a fresh small recompute's CPU time
+(``benchmarks/bench_startup.py``).  A process that compiles anything still gets them, from numba's
+compiler, which refreshes the contexts itself before it types a function.
+
 For debugging, numba's own switch ``NUMBA_DISABLE_JIT=1`` runs the same kernels as plain Python
 (slowly): the only switch there is.
 
@@ -22,6 +29,12 @@ from collections.abc import Callable
 from typing import Any
 
 import numba
+
+try:
+    from numba.core.caching import FunctionCache as _FunctionCache
+    from numba.core.runtime import rtsys as _rtsys
+except ImportError:  # another numba layout: its own cache class, refresh included
+    _FunctionCache = None
 
 #: every dispatcher made by :func:`kernel`, in definition order (for cache statistics)
 _KERNELS: list = []
@@ -38,10 +51,34 @@ def kernel(func: Callable | None = None, *, inline: bool = False, **options: Any
         if inline:
             opts["inline"] = "always"
         dispatcher = numba.njit(**opts)(f)
+        _load_without_refresh(dispatcher)
         _KERNELS.append(dispatcher)
         return dispatcher
 
     return deco(func) if func is not None else deco
+
+
+if _FunctionCache is not None and hasattr(_FunctionCache, "_load_overload"):
+    class _CacheLoad(_FunctionCache):
+        """numba's function cache, loading a cached kernel without refreshing the target context first
+        (see the module docstring): ``Cache.load_overload`` less its ``target_context.refresh()``, keeping the
+        one part of it a loaded kernel needs, the start of numba's runtime (NRT, which allocates arrays).  A
+        miss returns None, and numba then compiles, refreshing the contexts in its compiler."""
+
+        def load_overload(self, sig, target_context):
+            _rtsys.initialize(target_context)  # numba's runtime (array allocation), which the refresh starts
+            with self._guard_against_spurious_io_errors():
+                return self._load_overload(sig, target_context)
+else:  # pragma: no cover - a numba without these internals keeps its own loading
+    _CacheLoad = None
+
+
+def _load_without_refresh(dispatcher) -> None:
+    """Give ``dispatcher`` the :class:`_CacheLoad` cache (same state, one method changed); nothing for
+    NUMBA_DISABLE_JIT (a plain function) or a numba whose cache class differs."""
+    cache = getattr(dispatcher, "_cache", None)
+    if _CacheLoad is not None and type(cache) is _FunctionCache:
+        cache.__class__ = _CacheLoad
 
 
 def compiled_kernels() -> list:
