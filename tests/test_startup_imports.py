@@ -99,3 +99,49 @@ else:
 """
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
+
+
+#: what numba's context refresh imports (every lowering registry; scipy's BLAS for numba's np.dot check):
+#: a process that only loads cached kernels needs none of it (eos/backend.py's _CacheLoad)
+REFRESH_ONLY = {"scipy.linalg", "numba.np.arraymath", "numba.np.linalg", "numba.typed.typeddict"}
+
+
+def test_recompute_from_the_cache_skips_numbas_registries(tmp_path):
+    """A recompute whose kernels are in numba's cache (the first child compiles them if they are not)
+    loads them without numba's context refresh: no scipy.linalg, no numba.np.arraymath; and the values
+    are those of the compiling process, bit for bit."""
+    import h5py
+    import numpy as np
+
+    for dump in ("star_00000", "disc_00000"):
+        child_modules(tmp_path, dump, f"{dump}.warm.h5")  # compiles whatever is not cached yet
+        mods = child_modules(tmp_path, dump, f"{dump}.loaded.h5")
+        assert "numba.core.dispatcher" in mods  # the test sees numba's modules
+        assert not mods & REFRESH_ONLY, (dump, sorted(mods & REFRESH_ONLY))
+        with h5py.File(tmp_path / f"{dump}.warm.h5") as a, h5py.File(tmp_path / f"{dump}.loaded.h5") as b:
+            for q in ("pressure", "sound_speed", "temperature"):
+                if q in a:
+                    np.testing.assert_array_equal(a[q][()], b[q][()])
+
+
+def test_compiling_after_a_cached_load_still_refreshes(tmp_path):
+    """After kernels were loaded from the cache without the refresh, a function compiled in the same
+    process gets numba's registries from its compiler (np.dot needs numba.np.linalg and scipy's BLAS)."""
+    code = r"""
+import sys
+import numba, numpy as np
+from phantomeos_cli.cli import main
+try:
+    main(["recompute", sys.argv[1], "-o", sys.argv[2], "--quiet", "-j", "1"])
+except SystemExit as e:
+    assert not e.code, e.code
+assert "numba.np.linalg" not in sys.modules
+f = numba.njit(lambda a, b: np.dot(a, b) + a.sum())
+a = np.arange(4.0)
+assert f(a, a) == 14.0 + 6.0, f(a, a)
+print("ok")
+"""
+    child_modules(tmp_path, "star_00000", "warm.h5")
+    res = subprocess.run([sys.executable, "-c", code, str(SAMPLES / "star_00000"), str(tmp_path / "o.h5")],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0 and res.stdout.strip().endswith("ok"), res.stderr[-2000:]
