@@ -33,7 +33,7 @@ sys.path.insert(0, str(HERE))
 from report import print_table  # noqa: E402
 
 import phantomeos_cli as pe  # noqa: E402
-from phantomeos_cli import api  # noqa: E402
+from phantomeos_cli import api, memory  # noqa: E402
 
 SOLAR = {"udist": 1.496e13, "umass": 1.9891e33, "utime": 5.0226e6}
 
@@ -69,8 +69,13 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--no-huge", action="store_true",
                     help="numpy's arrays without transparent huge pages (fault counts then count 4 kB pages)")
+    ap.add_argument("--default-malloc", action="store_true",
+                    help="leave glibc's malloc thresholds alone (by default the process calls "
+                         "phantomeos_cli.memory.keep_block_memory(), as the command line does)")
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args()
+    if not a.default_malloc:
+        memory.keep_block_memory()  # the library leaves the allocator to its caller (memory.py): we opt in
     if a.no_huge:
         np._core.multiarray._set_madvise_hugepage(False)
     load0 = os.getloadavg()
@@ -100,7 +105,8 @@ def main() -> None:
     thp = Path("/sys/kernel/mm/transparent_hugepage/enabled")
     thp_text = thp.read_text().strip() if thp.is_file() else "unknown"
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load "
-            f"{load0[0]:.2f} -> {load1[0]:.2f} (1-min), {load1[1]:.2f} (5-min); threads=1; {a.reps} calls per mode, "
+            f"{load0[0]:.2f} -> {load1[0]:.2f} (1-min), {load1[1]:.2f} (5-min); threads=1; "
+            f"malloc {'glibc default' if a.default_malloc else 'keep_block_memory()'}; {a.reps} calls per mode, "
             f"interleaved; block {api.BLOCK} particles; transparent huge pages: {thp_text}"
             f"{', off for numpy (--no-huge)' if a.no_huge else ''}")
     cols = ["ieos", "N", "outputs", "ns/particle min", "ns/particle median", "median / smallest N",

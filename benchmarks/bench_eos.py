@@ -34,6 +34,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 import phantomeos_cli as pe  # noqa: E402
+from phantomeos_cli import memory  # noqa: E402
 
 
 def load_case_modules(folder: Path = HERE, failures: list | None = None):
@@ -89,6 +90,7 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--cases-dir", type=Path, default=HERE, help="folder of the cases_*.py files (default: benchmarks/)")
     args = ap.parse_args(argv)
+    memory.keep_block_memory()  # glibc keeps the blocks' memory, as in the command line (the library leaves it)
     rng = np.random.default_rng(12345)
     failures: list[str] = []
     mods = load_case_modules(args.cases_dir, failures)

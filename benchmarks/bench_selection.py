@@ -31,6 +31,8 @@ import numpy as np
 import phantomeos_cli as pe
 from phantomeos_cli.pipeline import recompute_to_file
 from phantomeos_cli.analysis.plots import plot
+from phantomeos_cli.memory import keep_block_memory
+keep_block_memory()  # as the command line's process does (the library leaves the allocator to its caller)
 pe.compute(3, np.ones(4), xyz=np.ones((4, 3)), params={"polyk": 1e-3})
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 what, dump, out = sys.argv[1], sys.argv[2], sys.argv[3]

@@ -31,7 +31,7 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 import phantomeos_cli as pe  # noqa: E402
-from phantomeos_cli import constants  # noqa: E402
+from phantomeos_cli import constants, memory  # noqa: E402
 
 DRIVER_PARAMS = {"polyk": "polyk", "polyk2": "polyk2", "gamma": "gamma", "qfacdisc": "qfacdisc", "mu": "gmw",
                  "X": "X_in", "Z": "Z_in", "isink": "isink", "irecomb": "irecomb", "cs_min": "cs_min"}
@@ -172,6 +172,7 @@ def main() -> None:
     ap.add_argument("--ieos", type=int, nargs="*")
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args()
+    memory.keep_block_memory()  # glibc keeps the blocks' memory, as in the command line (the library leaves it)
     if not a.driver or not Path(a.driver).is_file():  # exit 1: nothing to compare is not a table
         sys.exit("bench_vs_phantom: no Phantom driver given (--driver or $PHANTOM_EOS_DRIVER): build "
                  "../shared/phantom_driver with its build.sh outside the project; nothing to compare")

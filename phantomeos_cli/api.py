@@ -11,7 +11,6 @@ from numpy.typing import ArrayLike
 from . import parallel
 from .eos.registry import EOSModel, EOSState, get_model
 from .errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
-from .memory import keep_block_memory
 from .params import Params, resolve
 from .quantities import canonical_name, derived_outputs, dimensions, eos_outputs
 from .units import Units
@@ -262,7 +261,6 @@ def evaluate_blocks(model: EOSModel, state: EOSState, p: Params, qs: tuple, boun
     block's temporaries live per thread.  Identical values to one evaluate() on everything (every
     particle's value depends on that particle alone)."""
     n = state.n
-    keep_block_memory()
     dest = dict(dest)
     for q in qs:
         if q not in dest:

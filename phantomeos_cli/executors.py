@@ -18,7 +18,11 @@ from .io.atomic import Interrupted, raise_if_stopped, request_stop
 
 def worker_init() -> None:
     """In each worker process: SIGTERM removes our temporary files and exits; SIGINT is the parent's
-    to handle (the parent stops the workers)."""
+    to handle (the parent stops the workers).  The worker is the run's own process: its allocator keeps
+    the blocks' memory for reuse (:func:`phantomeos_cli.memory.keep_block_memory`)."""
+    from .memory import keep_block_memory
+
+    keep_block_memory()
     def on_term(signum, frame):
         from .io.atomic import remove_live_temporaries
 

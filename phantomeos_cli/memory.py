@@ -10,6 +10,17 @@ per process, the values glibc's own dynamic rule reaches after freeing one 32 MB
 32 MB from the heap, up to 64 MB of freed heap kept for reuse.  Nothing is done on other C libraries, when
 the user set ``MALLOC_MMAP_THRESHOLD_`` or ``MALLOC_TRIM_THRESHOLD_`` themselves, or with
 ``PHANTOM_EOS_MALLOC=0``.
+
+Who calls it: the processes that are phantom-eos's own, never the library on its caller's behalf.  The
+``phantom-eos`` entry point (:func:`phantomeos_cli.cli.main.main`) and the run's worker processes
+(:func:`phantomeos_cli.executors.worker_init`) call it first thing.  ``compute()``, ``recompute()`` and the
+other library functions do not: the setting is process-wide and cannot be taken back (``mallopt`` of
+either threshold also switches off glibc's dynamic adjustment of both for the rest of the process), so it
+would change how every other package in a notebook or an application allocates, and how much freed
+memory each malloc arena keeps (up to 64 MB each, one arena per thread that allocates), for the rest of
+that process.  A library user who wants the same reuse (large N called repeatedly, with ``out=``) calls
+``phantomeos_cli.memory.keep_block_memory()`` once; without it the values are the same and only the
+first-touch page faults of the block temporaries come back (see docs/performance.md).
 """
 from __future__ import annotations
 

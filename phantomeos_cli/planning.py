@@ -26,7 +26,6 @@ from .errors import DumpReadError, MissingInputError, PhantomEOSError
 from .io.dump import Chunk, Dump
 from .io.frames import as_dump
 from .io.infile import infile_for_dump, read_infile
-from .memory import keep_block_memory
 from .params import Params, resolve
 
 if TYPE_CHECKING:
@@ -345,9 +344,8 @@ class Plan:
 
     def results(self, chunk: int = DEFAULT_CHUNK, threads: int | None = None) -> Iterator[ChunkResult]:
         """Every chunk's result, in file order, computed on ``threads`` threads (at most threads + 1
-        chunks in memory).  The chunks' arrays are reused by the allocator from chunk to chunk
-        (:func:`phantomeos_cli.memory.keep_block_memory`), not faulted in afresh."""
-        keep_block_memory()
+        chunks in memory).  The chunks' arrays are reused by the allocator from chunk to chunk where the
+        process set :func:`phantomeos_cli.memory.keep_block_memory` (the command line and its workers do)."""
         return parallel.imap_ordered(self.evaluate_range, self.ranges(chunk), parallel.thread_count(threads))
 
 

@@ -92,7 +92,11 @@ def test_out_refused_with_a_reason(bad, words):
 
 def test_reused_buffers_fault_in_no_memory():
     """The first-touch hypothesis, counted: a repeated call with out= takes (nearly) no minor page faults,
-    where fresh output arrays take one per page of every output (load-independent counts)."""
+    where fresh output arrays take one per page of every output (load-independent counts).  The process opts
+    in to glibc keeping the blocks' memory, as the command line does (the library leaves it to its caller)."""
+    from phantomeos_cli.memory import keep_block_memory
+
+    keep_block_memory()
     n = 2_000_000
     rho, kw = inputs(2, n, bad=False)
     qs = ["pressure", "sound_speed"]

@@ -51,6 +51,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from ..errors import one_line
     from ..io.atomic import Interrupted, remove_live_temporaries, signals_seen
+    from ..memory import keep_block_memory
+
+    keep_block_memory()  # the process is ours: glibc keeps the blocks' memory for reuse (memory.py says why here)
 
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args or os.environ.get("PHANTOM_EOS_DEBUG", "") not in ("", "0")
