@@ -13,7 +13,12 @@ disc's sample for the locally isothermal ones) is recomputed:
   kernels, compiles nothing): what every run after the first pays;
 * "imports only": a process that imports phantomeos_cli's command line and numba and exits;
 * load-independent columns: the CPU time (user + system) of the later processes, and the modules a
-  recompute imports (all, and the EOS modules: only the dump's family is loaded).
+  recompute imports (all, and the EOS modules: only the dump's family is loaded);
+* where that CPU time goes (median of ``--repeats`` more processes, each timing its own stages with
+  ``time.process_time``): ``import numpy``, ``import numba`` (numba imports scipy's top package), the
+  command line's modules, and the command itself (reading, the EOS family's module, the kernels from
+  numba's cache, writing); and whether ``scipy.linalg`` was imported (it is when numba's context
+  refresh runs, i.e. when something was compiled: see ``phantomeos_cli/eos/backend.py``).
 
 Bytecode is written once under a private PYTHONPYCACHEPREFIX (PYTHONDONTWRITEBYTECODE is dropped for the
 children), as an installed package has it.
@@ -55,6 +60,25 @@ print(len(sys.modules), sum(m.startswith("phantomeos_cli.eos.") for m in sys.mod
 """
 
 
+STAGES = r"""
+import sys, time
+T = time.process_time
+t = [T()]
+import numpy
+t.append(T())
+import numba
+t.append(T())
+from phantomeos_cli.cli.main import main
+t.append(T())
+try:
+    main(sys.argv[1:])
+except SystemExit as e:
+    assert not e.code, e.code
+t.append(T())
+print(*(f"{b - a:.4f}" for a, b in zip(t, t[1:])), int("scipy.linalg" in sys.modules))
+"""
+
+
 def _timed(cmd: list[str], env: dict) -> float:
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
@@ -88,18 +112,23 @@ def main() -> None:
             CPU.clear()
             later = [_timed(cmd, env_i) for _ in range(a.repeats)]
             cpu = statistics.median(CPU)
+            stages = [subprocess.run([sys.executable, "-c", STAGES, *cmd[1:]], env=env_i, check=True,
+                                     capture_output=True, text=True).stdout.split() for _ in range(a.repeats)]
+            split = [statistics.median(float(x[k]) for x in stages) for k in range(4)]
+            linalg = "yes" if any(x[4] == "1" for x in stages) else "no"
             counted = subprocess.run([sys.executable, "-c", COUNT, *cmd[1:]], env=env_i, check=True,
                                      capture_output=True, text=True).stdout.split()
             rows.append((ieos, dump + (" " + " ".join(extra) if extra else ""), first, statistics.median(later),
-                         min(later), cpu, counted[-2], counted[-1]))
+                         min(later), cpu, counted[-2], counted[-1], split, linalg))
     load1 = os.getloadavg()[0]
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load {load0:.2f} -> "
             f"{load1:.2f}; imports only (numba + the command line): median {statistics.median(imports):.2f} s, "
             f"min {min(imports):.2f} s over {a.repeats} processes")
     cols = ["ieos", "dump", "first process s (compiles)", "later processes s, median", "min",
-            "later CPU s (user + sys), median", "modules imported", "of them phantomeos_cli.eos.*"]
-    lines = [[str(i), d, f"{f:.2f}", f"{m:.2f}", f"{mn:.2f}", f"{c:.2f}", nm, ne]
-             for i, d, f, m, mn, c, nm, ne in rows]
+            "later CPU s (user + sys), median", "CPU s: numpy / numba / CLI / command (in-process)",
+            "scipy.linalg imported", "modules imported", "of them phantomeos_cli.eos.*"]
+    lines = [[str(i), d, f"{f:.2f}", f"{m:.2f}", f"{mn:.2f}", f"{c:.2f}", " / ".join(f"{x:.2f}" for x in sp), li,
+              nm, ne] for i, d, f, m, mn, c, nm, ne, sp, li in rows]
     print_table(head, cols, lines, a.markdown)
 
 
