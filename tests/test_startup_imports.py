@@ -145,3 +145,30 @@ print("ok")
     res = subprocess.run([sys.executable, "-c", code, str(SAMPLES / "star_00000"), str(tmp_path / "o.h5")],
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0 and res.stdout.strip().endswith("ok"), res.stderr[-2000:]
+
+
+def test_the_program_freezes_the_collector_before_its_shutdown_a_caller_keeps_it(tmp_path):
+    """main() as the program (argv None) ends with gc.freeze() (its shutdown skips the collections), its
+    output written; main([...]) called by a program leaves that program's collector alone."""
+    code = r"""
+import gc, sys
+from phantomeos_cli.cli import main
+argv = ["recompute", sys.argv[1], "-o", sys.argv[2], "--quiet", "-j", "1", "--no-history"]
+try:
+    main(argv)
+except SystemExit as e:
+    assert not e.code, e.code
+print(gc.get_freeze_count())
+sys.argv = ["phantom-eos", *argv, "--force"]
+try:
+    main()
+except SystemExit as e:
+    assert not e.code, e.code
+print(gc.get_freeze_count())
+"""
+    res = subprocess.run([sys.executable, "-c", code, str(SAMPLES / "star_00000"), str(tmp_path / "o.h5")],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    called, program = map(int, res.stdout.split()[-2:])
+    assert called == 0 and program > 0
+    assert (tmp_path / "o.h5").is_file()

@@ -46,7 +46,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     status 1; ``--debug`` (anywhere on the command line, or PHANTOM_EOS_DEBUG=1) shows the traceback.
     A closed pipe (``| head``) ends quietly.  SIGINT and SIGTERM stop any command cleanly (no
     temporary file left; exit 130 / 143).  The exit status a command sets (``check``: 1 or 3) is
-    the process's exit status."""
+    the process's exit status.
+
+    Called as the program (``argv`` None: the console script, ``python -m phantomeos_cli``), it ends by
+    freezing the garbage collector (:func:`gc.freeze`): the interpreter's shutdown then skips its cyclic
+    collections over everything numba built, about 0.15 s of CPU of a small recompute; every output is
+    closed by then and nothing else changes (see docs/performance.md)."""
     import os
 
     from ..errors import one_line
@@ -114,6 +119,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.exit(1)
     finally:
         _restore(old)
+        if argv is None:  # the process ends here: its shutdown need not collect what it will free anyway
+            import gc
+
+            gc.freeze()
 
 
 def _hard_exit(code: int) -> None:
