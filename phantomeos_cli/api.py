@@ -9,55 +9,31 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import parallel
+from .blocks import (  # noqa: F401 - the out= buffers and block helpers, importable from here
+    DIAGNOSTICS,
+    _cat,
+    _merge_bookkeeping,
+    _output_arrays,
+    merge_results,
+    output_buffers,
+    params_slice,
+    state_slice,
+)
 from .eos.registry import EOSModel, EOSState, get_model
 from .errors import MissingInputError, ParameterError, StrictModeError, UnsupportedEOSError
+from .evaluation import (  # noqa: F401 - the result, evaluate() and the shared flags, importable from here
+    FLAG_NONFINITE_INPUT,
+    FLAG_RHO_NEGATIVE,
+    FLAG_RHO_ZERO,
+    EOSResult,
+    _nothing_to_flag,
+    evaluate,
+    flag_nonfinite_output,
+)
 from .memory import keep_block_memory
 from .params import Params, resolve
 from .quantities import canonical_name, derived_outputs, dimensions, eos_outputs
 from .units import Units
-
-
-class EOSResult(dict):
-    """dict of output arrays (code units, T in K) with the run's bookkeeping as attributes.
-
-    ``ieos``: the equation of state evaluated; ``units``: the :class:`~phantomeos_cli.units.Units`
-    the arrays are in (code units of that system; temperature in K), see :meth:`unit_of`;
-    ``params``: the resolved :class:`~phantomeos_cli.params.Params` (``params.ignored``: names given
-    that this ieos does not use); ``flag_masks``: {reason: bool mask}; ``flags``: {reason: count} of
-    particles that got NaN where Phantom stops or has no value; ``iterations``/``converged``:
-    per-particle solver diagnostics for iterative EOS (None otherwise); ``extra``: additional
-    model outputs (e.g. opacities) not among the standard quantities.
-    """
-
-    ieos: int
-    units: Units
-    density: np.ndarray
-    params: Params
-    flags: dict
-    flag_masks: dict
-    iterations: np.ndarray | None
-    converged: np.ndarray | None
-    extra: dict
-    warnings: list
-    model: EOSModel
-
-    @property
-    def n_flagged(self) -> int:
-        return int(sum(self.flags.values()))
-
-    def unit_of(self, quantity: str) -> str:
-        """Units of an output array, in words (e.g. 'code units (umass/(udist utime^2))', 'K')."""
-        from .units import code_unit_text
-
-        return code_unit_text(dimensions()[canonical_name(quantity) or quantity])
-
-    def with_units(self, system: str = "cgs") -> dict:
-        """{name: unyt array} of density and every output, in ``system`` 'cgs' (the factors of the
-        HDF5 output's ``unit_cgs``) or 'code' (a registry with the dump's code_length/mass/time);
-        needs unyt (``pip install 'phantom-eos[units]'``).  See :mod:`phantomeos_cli.unitful`."""
-        from .unitful import with_units
-
-        return with_units(self, system=system)
 
 
 def default_quantities(model: EOSModel) -> tuple:
@@ -211,50 +187,6 @@ def compute(ieos: int, rho: ArrayLike, *, u: ArrayLike | None = None, xyz: Array
 BLOCK = 1 << 17
 
 
-#: per-particle solver diagnostics compute()'s ``out=`` may also hold (integer and bool arrays)
-DIAGNOSTICS = ("iterations", "converged")
-
-
-def output_buffers(quantities: Iterable[str], n: int, diagnostics: bool = False) -> dict:
-    """``{quantity: np.empty(n)}`` for compute()'s ``out=`` (canonical names), with ``iterations``
-    (int64) and ``converged`` (bool) when ``diagnostics`` (iterative EOS): allocate once, reuse for
-    every call of that size (a streamed recompute, a time loop)."""
-    bufs = {canonical_name(q) or q: np.empty(n, dtype=np.float64) for q in quantities}
-    if diagnostics:
-        bufs["iterations"] = np.empty(n, dtype=np.int64)
-        bufs["converged"] = np.empty(n, dtype=bool)
-    return bufs
-
-
-def _output_arrays(out: Mapping | None, qs: tuple, n: int) -> dict:
-    """compute()'s ``out=`` checked: {canonical quantity: array}, each float64, (n,), C-contiguous and
-    writeable, each a quantity asked for; a one-line error otherwise."""
-    if out is None:
-        return {}
-    if not isinstance(out, Mapping):
-        raise ParameterError(f"out must be a mapping of quantity names to arrays, not {type(out).__name__}")
-    dest = {}
-    for name, arr in out.items():
-        if name in DIAGNOSTICS:
-            kind = "b" if name == "converged" else "iu"
-            if not (isinstance(arr, np.ndarray) and arr.dtype.kind in kind and arr.shape == (n,)
-                    and arr.flags.c_contiguous and arr.flags.writeable):
-                raise ParameterError(f"out[{name!r}] must be a writeable C-contiguous "
-                                     f"{'bool' if kind == 'b' else 'integer'} array of shape ({n},)")
-            dest[name] = arr
-            continue
-        q = canonical_name(name) or name
-        if q not in qs:
-            raise ParameterError(f"out[{name!r}]: not one of the quantities computed ({', '.join(qs)})")
-        if not (isinstance(arr, np.ndarray) and arr.dtype == np.float64 and arr.shape == (n,)
-                and arr.flags.c_contiguous and arr.flags.writeable):
-            raise ParameterError(f"out[{name!r}] must be a writeable C-contiguous float64 array of shape ({n},); "
-                                 f"got {getattr(arr, 'dtype', type(arr).__name__)} {getattr(arr, 'shape', '')}"
-                                 f" (make it with phantomeos_cli.api.output_buffers)")
-        dest[q] = arr
-    return dest
-
-
 def evaluate_blocks(model: EOSModel, state: EOSState, p: Params, qs: tuple, bounds: list, dest: dict,
                     threads: int = 1, extra_warnings: Iterable[str] = ()) -> EOSResult:
     """:func:`evaluate` on consecutive particle ranges ``bounds`` (on ``threads`` threads), each range's
@@ -303,182 +235,6 @@ def evaluate_blocks(model: EOSModel, state: EOSState, p: Params, qs: tuple, boun
         warnings += [w for w in r.warnings if w not in warnings]
     res.warnings = warnings
     return res
-
-
-def _cat(vals: list):
-    return None if any(v is None for v in vals) else np.concatenate(vals)
-
-
-def _merge_bookkeeping(out: EOSResult, parts: list, sizes: list, diagnostics: bool = True) -> None:
-    """(iterations, converged,) extra outputs and flags of consecutive parts, joined into ``out``."""
-    if diagnostics:
-        out.iterations, out.converged = _cat([r.iterations for r in parts]), _cat([r.converged for r in parts])
-    out.extra = {k: np.concatenate([r.extra[k] for r in parts]) if np.ndim(parts[0].extra[k]) else parts[0].extra[k]
-                 for k in parts[0].extra}
-    reasons = list(dict.fromkeys(k for r in parts for k in r.flag_masks))
-    out.flag_masks = {k: np.concatenate([r.flag_masks.get(k, np.zeros(sz, dtype=bool)) for r, sz in zip(parts, sizes)])
-                      for k in reasons}
-    out.flags = {k: int(sum(r.flags.get(k, 0) for r in parts)) for k in reasons}
-
-
-#: reasons compute() itself adds to the model's flags (the same for every EOS)
-FLAG_NONFINITE_INPUT = "non-finite input (rho or u)"
-FLAG_RHO_NEGATIVE = "rho < 0: no physical gas state; every output NaN"
-FLAG_RHO_ZERO = "rho = 0: no gas (Phantom's value kept where it is finite, e.g. P = 0 for isothermal EOS)"
-
-
-def flag_nonfinite_output(q: str) -> str:
-    return (f"non-finite {q} from finite inputs without a model reason (over/underflow: the input lies "
-            f"outside the range the EOS can represent)")
-
-
-def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *,
-             extra_warnings: Iterable[str] = ()) -> EOSResult:
-    """Run ``model`` on a validated state and package an :class:`EOSResult`: pressure from P/rho,
-    the outputs asked for, and flags.  Besides the model's own flags, the same rules for every EOS:
-    non-finite rho or u is flagged; rho < 0 gives NaN outputs and a flag; rho = 0 is flagged (Phantom's
-    value kept where finite); any other non-finite output is flagged as such, so that every NaN or inf
-    in a result is counted under some reason."""
-    # numpy's overflow/invalid warnings are not printed (two lines of file:line noise per chunk on the
-    # command line): every non-finite value they announce is flagged below, with a reason
-    derived = tuple(q for q in qs if q in derived_outputs())
-    helpers: tuple = ()  # EOS outputs computed only for the derived quantities
-    if derived:
-        from dataclasses import replace
-
-        from .eos.derived import spec as derived_spec
-
-        helpers = tuple(q for q in eos_outputs() if q in derived_spec.base_needs(derived) and q in model.yields
-                        and q not in qs)
-        state = replace(state, quantities=frozenset(q for q in qs if q not in derived) | frozenset(helpers))
-    with np.errstate(all="ignore"):
-        raw = model.func(state, p)
-    rho = state.rho if state.rho is not None else np.asarray(raw["density"], dtype=np.float64)
-    n = rho.shape[0]
-    out = EOSResult()
-    masks = {k: np.asarray(v, dtype=bool) for k, v in (raw.get("flags") or {}).items()}
-    for q in tuple(q for q in qs if q not in derived) + helpers:
-        if q == "pressure":
-            if "pressure" in raw:
-                arr = raw["pressure"]
-            else:
-                with np.errstate(over="ignore", invalid="ignore"):
-                    arr = raw["ponrho"] * rho
-        elif q in raw:
-            arr = raw[q]
-        else:
-            raise UnsupportedEOSError(f"ieos={model.ieos} ({model.name}) did not produce {q}")
-        arr = np.asarray(arr, dtype=np.float64)
-        if arr.shape != (n,) or not arr.flags.writeable:
-            arr = np.broadcast_to(arr, (n,)).copy()
-        out[q] = arr
-    if derived:
-        values, dflags, dwarns = derived_spec.evaluate(derived, model, state, p, out, raw, rho)
-        for q in helpers:
-            del out[q]
-        ordered = {q: (values[q] if q in values else out[q]) for q in qs}
-        out.clear()
-        out.update(ordered)
-        for k, m in dflags.items():
-            masks[k] = masks[k] | m if k in masks else m
-        raw = dict(raw, warnings=list(raw.get("warnings") or ()) + [w for w in dwarns
-                                                                     if w not in (raw.get("warnings") or ())])
-    u_in = state.u if state.u is not None and "u" in (model.needs | model.optional) else None
-    if not _nothing_to_flag(masks, rho, u_in, out, raw.get("nothing_to_flag") is True and not derived):
-        # (else the rules below would add nothing and change nothing)
-        covered = np.zeros(n, dtype=bool)  # particles some reason already accounts for
-        for m in masks.values():
-            covered |= np.broadcast_to(m, (n,))
-
-        def add(reason, mask):
-            mask = mask & ~covered
-            if mask.any():
-                masks[reason] = mask
-                covered[mask] = True
-
-        bad_in = ~np.isfinite(rho)
-        if u_in is not None:
-            bad_in |= ~np.isfinite(u_in)
-        add(FLAG_NONFINITE_INPUT, bad_in)
-        with np.errstate(invalid="ignore"):
-            neg = rho < 0.0
-        if neg.any():
-            for arr in out.values():
-                arr[neg] = np.nan
-            add(FLAG_RHO_NEGATIVE, neg)
-        add(FLAG_RHO_ZERO, rho == 0.0)
-        for q, arr in out.items():
-            bad = ~np.isfinite(arr)
-            if bad.any():
-                add(flag_nonfinite_output(q), bad)
-    out.ieos = model.ieos
-    out.units = state.units
-    out.params = p
-    out.model = model
-    out.iterations = raw.get("iterations")
-    out.converged = raw.get("converged")
-    eos_names = eos_outputs()  # an extra output asked as a derived quantity (kappa_bar) is in ``out``
-    out.extra = {k: v for k, v in raw.items()
-                 if k not in eos_names and k not in out
-                 and k not in ("ponrho", "pressure", "flags", "iterations", "converged", "warnings", "density",
-                               "nothing_to_flag")}
-    out.density = rho
-    out.warnings = list(extra_warnings) + list(raw.get("warnings") or ())
-    out.flag_masks = {k: m for k, m in masks.items() if m.any()}
-    out.flags = {k: int(np.count_nonzero(m)) for k, m in out.flag_masks.items()}
-    return out
-
-
-def _nothing_to_flag(masks: dict, rho: np.ndarray, u, out: dict, model_says_so: bool = False) -> bool:
-    """True when evaluate's generic rules would add no reason and change no value: no model mask is set,
-    rho is finite and > 0, u (if it counts) is finite, every output is finite.  One compiled pass per
-    array (no temporaries), instead of the rules' several numpy passes, for the common case of a clean
-    chunk; no pass at all when the model's own kernel checked the same in its pass (it returns
-    ``nothing_to_flag`` = True: every particle with finite rho > 0, finite u where it reads u, finite
-    outputs, no flag)."""
-    from .eos.common import count_nonfinite, count_not_positive_finite
-
-    if any(np.any(m) for m in masks.values()):
-        return False
-    if model_says_so:
-        return True
-    if rho.dtype != np.float64 or (u is not None and np.asarray(u).dtype != np.float64):
-        return False
-    if count_not_positive_finite(rho, u if u is not None else rho[:0], u is not None):
-        return False
-    return all(arr.dtype == np.float64 and not count_nonfinite(arr) for arr in out.values())
-
-
-def state_slice(state: EOSState, a: int, b: int) -> EOSState:
-    """The particles [a, b) of a state (sinks, units and the rest shared)."""
-    def cut(x):
-        return None if x is None else x[a:b]
-    return EOSState(rho=cut(state.rho), units=state.units, quantities=state.quantities, u=cut(state.u),
-                    xyz=cut(state.xyz), sinks=state.sinks, temperature=cut(state.temperature), extra=state.extra,
-                    h=cut(state.h), itype=cut(state.itype), massoftype=state.massoftype, hfact=state.hfact,
-                    x=cut(state.x), y=cut(state.y), z=cut(state.z))
-
-
-def params_slice(p: Params, n: int, a: int, b: int) -> Params:
-    """Per-particle parameter arrays (mu, gamma, X, Z of length n) cut to [a, b); scalars shared."""
-    vals = {k: (v[a:b] if isinstance(v, np.ndarray) and v.ndim == 1 and v.shape[0] == n else v)
-            for k, v in p.values.items()}
-    return Params(values=vals, sources=p.sources, warnings=p.warnings, ignored=p.ignored)
-
-
-def merge_results(parts: list, model: EOSModel, units: Units, p: Params) -> EOSResult:
-    """One EOSResult from the results of consecutive particle ranges (in order)."""
-    out = EOSResult()
-    for q in parts[0]:
-        out[q] = np.concatenate([r[q] for r in parts])
-    out.ieos, out.units, out.params, out.model = model.ieos, units, p, model
-    out.density = _cat([r.density for r in parts])
-    warnings: list = []
-    for r in parts:
-        warnings += [w for w in r.warnings if w not in warnings]
-    out.warnings = warnings
-    _merge_bookkeeping(out, parts, [len(r[next(iter(r))]) if len(r) else 0 for r in parts])
-    return out
 
 
 def _numeric(x, name: str) -> np.ndarray:
