@@ -100,7 +100,7 @@ def test_the_walk_finds_functions():
     assert len(found) > 100
     assert "phantomeos_cli.planning.plan" in found  # plan() moved from pipeline.py (issue 18)
     assert "phantomeos_cli.io.dump.Dump.chunks" in found
-    assert "phantomeos_cli.io.write_h5.GuardedFile.seek" in found
+    assert "phantomeos_cli.io.guarded_file.GuardedFile.seek" in found  # moved from io/write_h5.py (issue 18)
     assert "phantomeos_cli.io.atomic.atomic_output" in found  # decorated (contextlib)
 
 

@@ -18,8 +18,6 @@ memory for one chunk only, whatever the dump's size.
 """
 from __future__ import annotations
 
-import io
-import json
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -27,65 +25,29 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._version import __version__
 from ..errors import OutputError
-from ..quantities import dimensions
-from ..units import Units, dataset_units
-from .atomic import SPACE_MARGIN, atomic_output, check_free_space, raise_if_stopped, reserve_space
+from ..units import dataset_units
+from .atomic import atomic_output, check_free_space, raise_if_stopped, reserve_space
+from .guarded_file import GuardedFile
+from .output_layout import (  # noqa: F401 - the output's names and layout, importable from here
+    H5_CHUNK_ROWS,
+    SUFFIXES,
+    _columns,
+    columns_for_output,
+    extra_dimensions,
+    h5_output_bytes,
+    output_name,
+    output_path_for,
+    result_attrs,
+)
 from .swift_layout import swift_attrs, write_swift_groups
 from .text import safe_text
 
 if TYPE_CHECKING:
-    from typing_extensions import Buffer  # collections.abc.Buffer from Python 3.12 on
-
     # DumpResult and EOSResult live in modules that import this one (phantomeos_cli.pipeline; .api through
     # .unitful): named in full from the package root, so that not even this type-checking-only import
     # closes a cycle (tests/test_layout.py)
     import phantomeos_cli
-
-    from ..eos.registry import EOSModel
-    from ..params import Params
-    from .dump import Dump
-
-
-#: file name suffix of the output per format (``--format``)
-SUFFIXES = {"h5": ".eos.h5", "splash": ".cols", "phantom": ".eos"}
-
-#: HDF5 chunk of the output datasets (rows): 1 MiB of float64
-H5_CHUNK_ROWS = 1 << 17
-
-def output_name(dump_path: Path, suffix: str = ".eos.h5") -> str:
-    """``disc_00100`` -> ``disc_00100.eos.h5``; an ``.h5`` twin gives the same name (not ``.h5.eos.h5``)."""
-    name = Path(dump_path).name
-    for ext in (".h5", ".hdf5"):
-        if name.endswith(ext):
-            name = name[: -len(ext)]
-            break
-    return name + suffix
-
-
-def output_path_for(dump_path: Path, out: str | os.PathLike | None, many: bool, suffix: str = ".eos.h5") -> Path:
-    """DUMP.eos.h5 (or DUMP + suffix) beside the dump; or OUT (a file for one dump, a folder for
-    several, or when it exists as a folder or ends with a path separator)."""
-    name = output_name(dump_path, suffix)
-    if out is None:
-        return Path(dump_path).with_name(name)
-    text = str(out)
-    out = Path(out)
-    if out.is_dir() or many or text.endswith(os.sep) or text.endswith("/"):
-        return out / name
-    return out
-
-
-def extra_dimensions(result: phantomeos_cli.api.EOSResult) -> dict:
-    """{extra output: dimension} the result's model declares (registry ``extra_outputs``; for a result
-    without its model, what any registered model declares); anything else is dimensionless."""
-    model = getattr(result, "model", None)
-    if model is not None:
-        return model.extra_dimensions
-    from ..eos.registry import all_models
-
-    return {n: d for m in all_models().values() for n, d in m.extra_outputs}
 
 
 def check_same_input(out_path: str | os.PathLike, dump_path: str | os.PathLike) -> None:
@@ -112,176 +74,6 @@ def check_same_input(out_path: str | os.PathLike, dump_path: str | os.PathLike) 
         raise OutputError(f"{path}: holds the results of {made_from}, not of {name}; refusing to replace it "
                           f"(a native dump and its .h5 twin give the same name): write elsewhere with -o, or "
                           f"remove {path.name} first")
-
-
-def _columns(result, density, units: Units, system: str) -> dict:
-    """{name: (array, dimension)} of one chunk (or a whole result), in ``system`` units."""
-    cols = {"density": (density, "density")}
-    dims = dimensions()
-    for q, arr in result.items():
-        cols[q] = (arr, dims[q])
-    n = np.shape(density)[0]
-    extra_dims = extra_dimensions(result)
-    for name, arr in result.extra.items():
-        arr = np.asarray(arr)
-        if arr.shape == (n,):
-            cols[name] = (arr, extra_dims.get(name, "dimensionless"))
-    out = {}
-    for name, (arr, dim) in cols.items():
-        arr = np.asarray(arr, dtype=np.float64)
-        if system == "cgs" and dim not in ("temperature", "dimensionless", "opacity"):
-            arr = arr * units.cgs_factor(dim)
-        out[name] = (arr, dim)
-    return out
-
-
-def columns_for_output(dr: phantomeos_cli.pipeline.DumpResult, system: str = "code") -> dict:
-    """{name: (array, dimension)} for everything a DumpResult carries, in ``system`` units."""
-    return _columns(dr.result, dr.density, dr.dump.units, system)
-
-
-class GuardedFile(io.RawIOBase):
-    """The temporary file an HDF5 output is written to, handed to h5py as a Python file object
-    (h5py's 'fileobj' driver).  libhdf5 does not survive a failed write: after 'No space left on
-    device' its close fails and the process segfaults on exit (h5py issue 914, a libhdf5 bug), so
-    every write error is caught here and never reaches libhdf5: the first one is kept
-    (:attr:`failed`), the bytes of that and every later write are held in memory (so reads of them
-    stay consistent), and the writer stops at its next check and removes the file.  Exceptions
-    raised by signal handlers while libhdf5 is calling us (Ctrl-C, SIGTERM) are held the same way
-    (:attr:`pending`) and raised by the writer once libhdf5 has returned."""
-
-    def __init__(self, path):
-        super().__init__()
-        self.path = str(path)
-        self.fd = os.open(self.path, os.O_RDWR | getattr(os, "O_CLOEXEC", 0))
-        self.pos = 0
-        self.size = 0  # logical end of file (what libhdf5 sees), preallocated space aside
-        self.failed = None  # the first OSError of a write
-        self.pending = None  # a BaseException raised by a signal handler inside a callback
-        self._held = []  # (offset, bytes) written after a failure, newest last
-
-    # --- io.RawIOBase
-    def readable(self) -> bool:
-        return True
-
-    def writable(self) -> bool:
-        return True
-
-    def seekable(self) -> bool:
-        return True
-
-    def _guarded(self, func, *args):
-        while True:
-            try:
-                return func(*args)
-            except OSError:
-                raise
-            except BaseException as exc:  # noqa: BLE001 - a signal handler's exception; redo the (idempotent) call
-                if self.pending is None:
-                    self.pending = exc
-
-    def seek(self, offset: int, whence: int = 0) -> int:
-        def go():
-            if whence == 0:
-                self.pos = offset
-            elif whence == 1:
-                self.pos += offset
-            else:
-                self.pos = self.size + offset
-            return self.pos
-        return self._guarded(go)
-
-    def tell(self) -> int:
-        return self.pos
-
-    def _pread_into(self, view, at):
-        got = 0
-        while got < len(view):
-            n = os.preadv(self.fd, [view[got:]], at + got)
-            if n <= 0:
-                break
-            got += n
-        return got
-
-    def readinto(self, b: Buffer) -> int:
-        view = memoryview(b).cast("B")
-        at = self.pos
-
-        def go():
-            n = min(len(view), max(self.size - at, 0))
-            try:
-                got = self._pread_into(view[:n], at)
-            except OSError as exc:
-                self.failed = self.failed or exc
-                got = 0
-            view[got:] = bytes(len(view) - got)  # past the end reads as zeros, as libhdf5's own driver does
-            for off, data in self._held:  # bytes held after a failed write win
-                a, z = max(off, at), min(off + len(data), at + len(view))
-                if a < z:
-                    view[a - at:z - at] = data[a - off:z - off]
-            self.pos = at + len(view)
-            return len(view)
-        return self._guarded(go)
-
-    def write(self, b: Buffer) -> int:
-        data = memoryview(b).cast("B")
-        at = self.pos
-
-        def go():
-            if self.failed is None:
-                done = 0
-                try:
-                    while done < len(data):
-                        n = os.pwrite(self.fd, data[done:], at + done)
-                        if n <= 0:
-                            raise OSError(28, "No space left on device")
-                        done += n
-                except OSError as exc:
-                    self.failed = exc
-            if self.failed is not None:
-                self._held.append((at, bytes(data)))
-            self.pos = at + len(data)
-            self.size = max(self.size, self.pos)
-            return len(data)
-        return self._guarded(go)
-
-    def truncate(self, size: int | None = None) -> int:
-        size = self.pos if size is None else int(size)
-
-        def go():
-            self.size = size
-            return size
-        return self._guarded(go)
-
-    def flush(self) -> None:
-        pass
-
-    def finish(self) -> None:
-        """Cut the file to what libhdf5 wrote (preallocated space beyond it released); fsync-free."""
-        if self.failed is None:
-            try:
-                os.ftruncate(self.fd, self.size)
-            except OSError as exc:
-                self.failed = exc
-
-    def close(self) -> None:
-        if self.fd is not None:
-            try:
-                os.close(self.fd)
-            except OSError as exc:
-                self.failed = self.failed or exc
-            self.fd = None
-        super().close()
-
-
-def h5_output_bytes(rows: int, n_columns: int, chunk_rows: int) -> int:
-    """Bytes an output of ``rows`` rows and ``n_columns`` 8-byte datasets (plus ``index`` and the
-    solver columns) takes on disk: chunked datasets hold whole chunks, so a dataset of 3000 rows in
-    chunks of 131072 takes 1 MiB (the old estimate, 8 bytes a value, was 40 times too small and let
-    a nearly full disk through to libhdf5)."""
-    chunk_rows = max(int(chunk_rows), 1)
-    nchunks = -(-max(int(rows), 0) // chunk_rows)
-    return (n_columns + 2) * nchunks * chunk_rows * 8 + SPACE_MARGIN
 
 
 class H5Writer:
@@ -477,19 +269,6 @@ def _exc_info():
 def _short(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
-
-
-def result_attrs(*, ieos: int, model: EOSModel, dump: Dump, infile_path: str | os.PathLike | None, params: Params,
-                 system: str, flags: dict, warnings: list, extra: dict | None = None) -> dict:
-    """The root attributes of an output file."""
-    units = dump.units
-    a = {"ieos": int(ieos), "eos_name": model.name, "dump": dump.path.name, "dump_format": dump.format,
-         "infile": str(infile_path) if infile_path else "", "parameters": params.to_json(),
-         "phantom_eos_version": __version__, "units_system": system, "udist": units.udist, "umass": units.umass,
-         "utime": units.utime, "time": float(dump.header.get("time", np.nan)), "flags": json.dumps(flags),
-         "warnings": json.dumps(warnings)}
-    a.update(extra or {})
-    return a
 
 
 def write_h5(dr: phantomeos_cli.pipeline.DumpResult, out_path: str | os.PathLike | None, *,
