@@ -135,6 +135,49 @@ def test_params_sits_below_the_registry():
     assert graph["phantomeos_cli._version"] == set()
 
 
+#: the longest a module of the package may be (issue 18: rooms of one purpose)
+MAX_MODULE_LINES = 500
+#: compiled kernels (numba, eos/backend.kernel): one solver's per-particle arithmetic, long by nature and
+#: held to its oracle bit for bit; exempt from MAX_MODULE_LINES, by name
+KERNEL_FILES = frozenset({
+    "eos/gasradrec/kernels.py",
+    "eos/helmholtz/kernels.py",
+    "eos/idealplusrad/kernels.py",
+    "eos/mesa/kernels.py",
+    "eos/shen/kernels.py",
+    "eos/stamatellos/kernels.py",
+})
+
+
+def _long_modules(pkg: Path, limit: int, exempt: frozenset) -> dict:
+    """{path relative to ``pkg``: lines} of every ``.py`` file under ``pkg`` longer than ``limit``
+    lines (counted as ``wc -l`` does), the ``exempt`` ones aside."""
+    out = {}
+    for f in sorted(pkg.rglob("*.py")):
+        rel = f.relative_to(pkg).as_posix()
+        lines = f.read_bytes().count(b"\n")
+        if rel not in exempt and lines > limit:
+            out[rel] = lines
+    return out
+
+
+def test_no_module_outside_the_kernels_is_over_500_lines():
+    """issue 18 item 4: split a module that grows past MAX_MODULE_LINES by purpose (docs/DEVELOPING.md
+    lists the rooms); only the compiled kernel files named in KERNEL_FILES may be longer."""
+    assert {f for f in KERNEL_FILES if not (PKG / f).is_file()} == set()  # a renamed kernel leaves the list
+    long = _long_modules(PKG, MAX_MODULE_LINES, KERNEL_FILES)
+    assert not long, f"modules over {MAX_MODULE_LINES} lines (split them by purpose): {long}"
+
+
+def test_the_line_count_sees_a_long_module_and_its_exemption(tmp_path):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "long.py").write_text("x = 1\n" * 501)
+    (tmp_path / "sub" / "kernels.py").write_text("x = 1\n" * 900)
+    (tmp_path / "short.py").write_text("x = 1\n" * 500)
+    assert _long_modules(tmp_path, 500, frozenset({"sub/kernels.py"})) == {"sub/long.py": 501}
+    assert _long_modules(tmp_path, 500, frozenset()) == {"sub/kernels.py": 900, "sub/long.py": 501}
+
+
 def test_the_runtime_never_imports_the_oracles():
     for f in PKG.rglob("*.py"):
         text = f.read_text()
