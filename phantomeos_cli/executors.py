@@ -21,7 +21,12 @@ def worker_init() -> None:
     written; its temporary file is then removed and the task gives back :class:`Stopped`), so a dump
     that was already finished still reports back and is counted; SIGUSR1 (the parent's second step,
     when a worker does not stop in time) removes our temporary files and exits at once; SIGINT is the
-    parent's to handle (the parent stops the workers)."""
+    parent's to handle (the parent stops the workers).  The worker is the run's own process: its
+    allocator keeps the blocks' memory for reuse (:func:`phantomeos_cli.memory.keep_block_memory`)."""
+    from .memory import keep_block_memory
+
+    keep_block_memory()
+
     def on_term(signum, frame):
         request_stop("SIGTERM")
 

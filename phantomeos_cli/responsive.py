@@ -52,7 +52,7 @@ def evaluate_responsively(plan, chunk, keep: np.ndarray | None = None):
 
 
 def _join(parts: list, offsets: list, chunk, plan):
-    from .api import merge_results
+    from .blocks import merge_results
 
     first = parts[0]
     res = merge_results([p.result for p in parts], plan.model, plan.dump.units, plan.params)

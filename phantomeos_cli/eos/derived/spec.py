@@ -2,10 +2,11 @@
 
 A derived quantity is evaluated after the EOS, from the outputs it shares with it (temperature,
 pressure, mu): the EOS is asked for those outputs only when a derived quantity needs them, and no
-second temperature solve is made (ieos 12's and 20's entropy re-solve T from P, as Phantom's
-``entropy(rho, P, mu, 2)`` does: a few Newton steps of the closed gas + radiation law, not the EOS's
-solve).  The per-particle work runs in the compiled kernels of this package, in one pass per
-quantity over the particles (not yet fused into the EOS kernels' own pass).
+second temperature solve is made (ieos 12's and 20's entropy is Phantom's ``entropy(rho, P, mu, 2)``
+at the EOS's own T, the root its re-solve of T from P finds to 1e-15: see
+:func:`.entropy.entropy_gasrad_at`).  The per-particle work runs in the compiled kernels of this
+package, in one pass per quantity over the particles (not fused into the EOS kernels' own pass: see
+docs/derived.md).
 
 Everything here is driven by :data:`DERIVED` (name -> :class:`Derived`); the quantity table
 (:mod:`phantomeos_cli.quantities`) holds their dimensions, aliases and labels.
@@ -35,8 +36,7 @@ X_DEFAULT, Z_DEFAULT = 0.74, 0.02
 #: ieos whose entropy includes radiation (ientropy 2); every other EOS with a temperature uses ientropy 1
 IENTROPY_2 = frozenset({12, 20})
 #: ieos with no entropy: ientropy 3 (MESA's own entropy table) is not built; no gas temperature/mu
-NO_ENTROPY = {10: "ieos 10's entropy is Phantom's ientropy 3 (the MESA tables' entropy), not built yet",
-              15: "the Helmholtz EOS has no mean molecular weight parameter for Phantom's entropy formula",
+NO_ENTROPY = {15: "the Helmholtz EOS has no mean molecular weight parameter for Phantom's entropy formula",
               16: "a nuclear EOS: Phantom's gas entropy formula does not apply",
               25: "a zero-temperature degenerate gas: no entropy",
               11: "no mean molecular weight (ieos 11 has polyk only)",
@@ -98,8 +98,9 @@ def _only(ieos: frozenset | set, what: str) -> Callable[[EOSModel], str | None]:
 _FRACTION_PHANTOM = "ieos 20: ionization_mod::get_xion; other gas EOS: ionization_mod::ionisation_fraction (Saha)"
 
 DERIVED: dict[str, Derived] = {d.name: d for d in (
-    Derived("entropy", _entropy_unavailable, ("pressure",), "P and mu (T re-derived from P as Phantom does)",
-            "eos::entropy (ientropy 1; 2 for ieos 12 and 20)"),
+    Derived("entropy", _entropy_unavailable, ("pressure",),
+            "P and mu (T re-derived from P as Phantom does; ieos 12, 20: the EOS's T; ieos 10: rho, u, tables)",
+            "eos::entropy (ientropy 1; 2 for ieos 12 and 20; 3, the MESA tables' at (rho, u), for ieos 10)"),
     Derived("x_H2", _only({20}, "only ieos 20's HORMONE fit has molecular hydrogen (get_xion)"), ("temperature",),
             "T (and X, Z)", "ionization_mod::get_xion: 1 - xion(1)"),
     Derived("x_HII", _saha_unavailable, ("temperature",), "T, X, Z", _FRACTION_PHANTOM),
@@ -147,13 +148,15 @@ def _models():
     return all_models()
 
 
-def base_needs(names: tuple) -> set:
-    """EOS outputs the derived ``names`` are computed from."""
+def base_needs(names: tuple, model: EOSModel | None = None) -> set:
+    """EOS outputs the derived ``names`` are computed from (by ``model``, when given)."""
     need: set = set()
     for n in names:
         need.update(DERIVED[n].needs)
     if "entropy" in names:
         need.add("mu")  # used when the model yields it (else the parameter)
+        if model is None or model.ieos in IENTROPY_2:
+            need.add("temperature")  # ientropy 2 at the EOS's own T
     return need
 
 
@@ -178,6 +181,17 @@ def take_composition(model: EOSModel, quantities: tuple, overrides: dict) -> dic
     if comp and not (0.0 <= X <= 1.0 and 0.0 <= Z <= 1.0 - X):
         raise MissingInputError(f"composition X={X}, Z={Z}: need 0 <= X <= 1 and 0 <= Z <= 1 - X")
     return comp
+
+
+def _mesa_entropy(model: EOSModel, state: EOSState, p: Params, rho_cgs: np.ndarray) -> np.ndarray:
+    """ieos 10's entropy: Phantom's ``entropy(rho, P, mu, 3, eint_in=u)``, the tables' column 9 at the
+    particle's (rho, u) (:func:`phantomeos_cli.eos.mesa.model.entropy_cgs`), erg g^-1 K^-1."""
+    from ..mesa import model as mesa
+
+    X = mesa._scalar_composition(p.X, "X")
+    Z = mesa._scalar_composition(p.Z, "Z")
+    u_cgs = np.asarray(state.u, dtype=float) * state.units.unit_ergg
+    return mesa.entropy_cgs(mesa.find_table_dir(state.extra.get("tables")), X, Z, rho_cgs, u_cgs)
 
 
 def _per_particle(p, name: str, n: int):
@@ -221,9 +235,13 @@ def evaluate(names: tuple, model: EOSModel, state: EOSState, p: Params, out: dic
     rho_cgs = rho * units.unit_density
     if "entropy" in names:
         mu = out["mu"] if "mu" in model.yields else np.asarray(p.mu, dtype=float)
-        ient = 2 if model.ieos in IENTROPY_2 else 1
         with np.errstate(all="ignore"):
-            s = _entropy.entropy(rho_cgs, out["pressure"] * units.unit_pressure, mu, ient)
+            if model.ieos == 10:  # ientropy 3: the MESA tables' entropy at (rho, u)
+                s = _mesa_entropy(model, state, p, rho_cgs)
+            elif model.ieos in IENTROPY_2:  # at the EOS's own T: no second solve (entropy.entropy_gasrad_at)
+                s = _entropy.entropy_gasrad_at(rho_cgs, out["temperature"], mu)
+            else:
+                s = _entropy.entropy(rho_cgs, out["pressure"] * units.unit_pressure, mu, 1)
         res["entropy"] = s / units.unit_ergg
     fr = [q for q in _FRACTIONS + ("e_rec",) if q in names]
     if fr:
