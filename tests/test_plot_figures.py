@@ -299,10 +299,15 @@ def test_every_kind_is_readable_on_real_dumps(kind):
 
 
 # ------------------------------------------------------------------------------ item 7: the slow tier
+#: the synthetic native dumps of the slow tier (benchmarks/make_big_dump.py, written chunk by chunk): a
+#: locally isothermal disc (ieos 3: h, x, y, z; 28 bytes a particle on disk) and an adiabatic star (ieos 2:
+#: h, x, y, z, u; 36 bytes a particle, rho ~ (1 - r^2)^1.5 in solar units)
+BIG = {"disc": dict(ieos=3), "star": dict(ieos=2, geometry="star")}
+
+
 @pytest.fixture(scope="module")
-def big_disc(tmp_path_factory):
-    """Native ieos 3 discs of 1e6, 1e7, 1e8 particles (benchmarks/make_big_dump.py: h, x, y, z; 28 bytes a
-    particle on disk), made once per module on first use."""
+def big_dump(tmp_path_factory):
+    """big_dump(geometry, n): the dump, made once per module on first use (in a temporary folder)."""
     import importlib.util
 
     bench = Path(__file__).resolve().parents[1] / "benchmarks"
@@ -312,25 +317,51 @@ def big_disc(tmp_path_factory):
     where = tmp_path_factory.mktemp("big")
     made = {}
 
-    def get(n):
-        if n not in made:
-            made[n] = mod.make(where, n, 3)
-        return made[n]
+    def get(geometry, n):
+        if (geometry, n) not in made:
+            made[geometry, n] = mod.make(where, n, **BIG[geometry])
+        return made[geometry, n]
 
     return get
 
 
+def test_the_big_star_is_a_star(big_dump):
+    """The slow tier's star (at a size the default tier affords): a sphere of radius 1 R_sun about the
+    origin, 1 M_sun, T falling outwards; the profile is against spherical r in R_sun, and readable."""
+    d = big_dump("star", 20_000)
+    g = plotting.gather(d)
+    r = np.linalg.norm(g.xyz, axis=1)
+    # half the mass of rho ~ (1 - r^2)^1.5 lies within 0.5937 (the root of int_0^r s^2 (1-s^2)^1.5 ds = pi/64)
+    assert r.max() < 0.995 and np.median(r) == pytest.approx(0.5937, abs=0.01)
+    assert g.mass.sum() == pytest.approx(1.0) and g.dump.units.udist == pytest.approx(6.9595e10)
+    inner, outer = g.values["temperature"][r < 0.2], g.values["temperature"][r > 0.8]
+    assert np.median(inner) > 3 * np.median(outer)
+    fig, info = plotting.profile_figure(g, **DEFAULT)
+    assert info["axis"] == "r" and info["x_unit"] == "Rsun"
+    assert_readable(fig)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("n", [10**6, 10**7, 10**8], ids=["1e6", "1e7", "1e8"])
+@pytest.mark.parametrize("n", [10**6, 10**7], ids=["1e6", "1e7"])
+@pytest.mark.parametrize("geometry", ["disc", "star"])
 @pytest.mark.parametrize("kind", ["profile", "hist", "phase", "map", "history"])
-def test_every_kind_is_readable_at_large_n(big_disc, kind, n):
-    """The same inspection at 1e6-1e8 particles (the profile's cloud is then a 2-D histogram of all of
-    them).  Memory: profile/hist/phase keep ~56 bytes a particle (about 6 GB at 1e8), map the particles of
-    its window; 1e8 needs ~3 GB of disk for the dump."""
-    dump = big_disc(n)
+def test_every_kind_is_readable_at_large_n(big_dump, kind, geometry, n):
+    """The same inspection at 1e6 and 1e7 particles, of a disc and a star (the profile's cloud is then a
+    2-D histogram of all of them; every particle is counted in the profile, histogram and phase diagram).
+    Memory: profile/hist/phase keep ~56 bytes a particle, a map the particles of its window, a history
+    nothing per particle.  1e8 is measured in benchmarks/bench_plot_scale.py (docs/perf/bench_plot_scale.md),
+    not here: a figure of it takes minutes and ~3.6 GB of disk for the dump."""
+    dump = big_dump(geometry, n)
     fig, info = _figure(kind, dump, pixels=200) if kind == "map" else _figure(kind, dump)
     if kind == "profile":
+        assert info["axis"] == ("R" if geometry == "disc" else "r")
         assert info["cloud"]["mode"] == "cells" and info["cloud"]["counts"].sum() == n
     if kind in ("profile", "hist", "phase"):
         assert info["n_shown"] == n
+    if kind == "hist":
+        assert info["counts"].sum() == n
+    if kind == "phase":
+        assert info["hist"].sum() == pytest.approx(1.0)
+    if kind == "map":
+        assert info["n_gas"] == n and np.isfinite(info["image"]).mean() > 0.3
     assert_readable(fig)
