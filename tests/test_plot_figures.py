@@ -341,6 +341,51 @@ def test_the_big_star_is_a_star(big_dump):
     assert_readable(fig)
 
 
+#: what a figure may hold at its peak per particle of the dump, beyond its fixed cost (numpy's own
+#: allocations, tracemalloc): gather keeps 48 (x, y, z, the quantity, density, mass) and joins one column at a
+#: time (+24); the figures add their scaled values and bin indices (before: gather 156, profile +88, phase +90)
+PEAK_PER_PARTICLE = {"gather": 80, "profile": 56, "hist": 32, "phase": 40}
+
+
+def _peak_bytes(fn):
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        out = fn()
+        return tracemalloc.get_traced_memory()[1], out
+    finally:
+        tracemalloc.stop()
+
+
+def test_plot_memory_per_particle_is_bounded(big_dump, monkeypatch):
+    """The peak memory of gathering a star and of each figure, per particle: the rise of the peak between
+    a dump of 50 000 and one of 250 000 particles over the rise in N (what does not grow with N cancels),
+    with small chunks and blocks so that every N-sized array is the figure's own.  Fails on the tree before
+    (the chunks and the joined columns side by side, the centre of mass and the phase diagram on copies
+    of every particle, the profile's copies of r and the values)."""
+    from phantomeos_cli.analysis import geometry, plot_cloud
+
+    monkeypatch.setattr(geometry, "BLOCK", 1 << 12)
+    monkeypatch.setattr(plot_cloud, "BLOCK", 1 << 12)
+    small, large = 50_000, 250_000
+    plotting.gather(big_dump("star", 2000))  # compiled and imported before anything is measured
+    peaks = {}
+    for n in (small, large):
+        d = big_dump("star", n)
+        peaks[n, "gather"], g = _peak_bytes(lambda: plotting.gather(d, chunk=1 << 12))
+        for kind, make in (("profile", plotting.profile_figure), ("hist", plotting.histogram_figure),
+                           ("phase", plotting.phase_figure)):
+            peaks[n, kind], (fig, _) = _peak_bytes(lambda: make(g, size=(400, 300), dpi=50))
+            assert_readable(fig)
+            del fig
+        del g
+    slope = {k: (peaks[large, k] - peaks[small, k]) / (large - small) for k in PEAK_PER_PARTICLE}
+    assert slope["gather"] >= 48, slope  # what it keeps: the measurement sees every array
+    for k, bound in PEAK_PER_PARTICLE.items():
+        assert slope[k] <= bound, (k, slope)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("n", [10**6, 10**7], ids=["1e6", "1e7"])
 @pytest.mark.parametrize("geometry", ["disc", "star"])

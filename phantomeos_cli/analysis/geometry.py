@@ -21,6 +21,8 @@ import numpy as np
 from ..errors import ParameterError
 
 AXES = ("x", "y", "z", "R", "r")
+#: rows per block where a per-particle result is computed by blocks (no N x 3 temporaries)
+BLOCK = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -89,11 +91,16 @@ def axis_values(xyz: np.ndarray, axis: str, centre) -> np.ndarray:
         raise ParameterError(f"--axis {axis!r}: choose one of {', '.join(AXES)}")
     if axis in "xyz":
         return np.asarray(xyz[:, "xyz".index(axis)], dtype=float)
-    d = np.asarray(xyz, dtype=float) - np.asarray(centre, dtype=float)
-    r2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
-    if axis == "r":
-        r2 = r2 + d[:, 2] * d[:, 2]
-    return np.sqrt(r2)
+    xyz = np.asarray(xyz, dtype=float)
+    c = np.asarray(centre, dtype=float)
+    out = np.empty(xyz.shape[0])
+    for a in range(0, xyz.shape[0], BLOCK):  # by blocks: no N x 3 temporaries beside the result
+        d = xyz[a:a + BLOCK] - c
+        r2 = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
+        if axis == "r":
+            r2 = r2 + d[:, 2] * d[:, 2]
+        np.sqrt(r2, out=out[a:a + BLOCK])
+    return out
 
 
 def is_flat(xyz: np.ndarray, centre, ratio: float = 0.3) -> bool:

@@ -13,6 +13,8 @@ import numpy as np
 SCATTER_MAX = 100_000
 #: cells of the 2-D histogram (x, y)
 CELLS = (300, 200)
+#: points per block where every particle is binned (cell counts, the phase diagram): no N-sized temporaries
+BLOCK = 1 << 20
 #: stacking order on a profile: band, cloud, median, law
 Z_BAND, Z_CLOUD, Z_MEDIAN, Z_LAW = 1.0, 2.0, 3.0, 4.0
 
@@ -34,9 +36,11 @@ def _edges(v: np.ndarray, n: int, log: bool) -> np.ndarray:
 
 
 def cell_counts(x: np.ndarray, y: np.ndarray, xe: np.ndarray, ye: np.ndarray, log_x: bool, log_y: bool,
-                block: int = 1 << 22) -> np.ndarray:
+                block: int | None = None) -> np.ndarray:
     """Counts of (x, y) in the cells of edges ``xe``, ``ye`` (evenly spaced, in log where ``log_*``):
-    (len(xe)-1, len(ye)-1), by blocks of ``block`` points (no N-sized temporaries beyond a block)."""
+    (len(xe)-1, len(ye)-1), by blocks of ``block`` points (default :data:`BLOCK`; no N-sized temporaries
+    beyond a block)."""
+    block = block or BLOCK
     nx, ny = xe.size - 1, ye.size - 1
     tx = (np.log10 if log_x else np.asarray)
     ty = (np.log10 if log_y else np.asarray)

@@ -126,7 +126,11 @@ def gather(dump, quantity: str = "temperature", *, infile=None, overrides=None, 
         parts["density"].append(np.asarray(cr.density, dtype=np.float64)[keep])
         for reason, n in cr.result.flags.items():
             flags[reason] = flags.get(reason, 0) + n
-    cat = {k: (np.concatenate(v) if v else np.zeros((0, 3) if k == "xyz" else 0)) for k, v in parts.items()}
+    cat = {}
+    for k in list(parts):  # one column at a time, its chunks freed as it is joined: a peak of one column more
+        v = parts.pop(k)
+        cat[k] = np.concatenate(v) if v else np.zeros((0, 3) if k == "xyz" else 0)
+        del v
     if cat["mass"].size == 0 and window is None:
         from ..errors import DumpReadError
 
@@ -134,13 +138,26 @@ def gather(dump, quantity: str = "temperature", *, infile=None, overrides=None, 
                 else "(itype 1 or 3 with h > 0)")
         raise DumpReadError(f"{pl.dump.path}: no gas particles {what} to plot")
     own = eos_centre(pl.model, pl.params, sinks)
-    gas_com = None
-    if cat["mass"].size and cat["mass"].sum() > 0:
-        ok = np.isfinite(cat["xyz"]).all(axis=1)
-        gas_com = (cat["xyz"][ok] * cat["mass"][ok, None]).sum(axis=0) / cat["mass"][ok].sum()
+    gas_com = _mass_centre(cat["xyz"], cat["mass"]) if cat["mass"].size and cat["mass"].sum() > 0 else None
     cen = parse_centre(centre, pl.model, pl.params, sinks, gas_com=gas_com)
     values = {x: cat[x] for x in wanted}
     values["density"] = cat["density"]
-    return Gathered(pl, cat["xyz"], values, cat["mass"], cat["h"] if parts["h"] else None, sinks, cen, own, flags)
+    return Gathered(pl, cat["xyz"], values, cat["mass"], cat["h"] if cat["h"].size else None, sinks, cen, own, flags)
+
+
+def _mass_centre(xyz: np.ndarray, mass: np.ndarray) -> np.ndarray:
+    """The mass-weighted mean position of the rows with finite positions, by blocks (no N-sized
+    temporaries)."""
+    from .geometry import BLOCK as block
+
+    num, den = np.zeros(3), 0.0
+    for a in range(0, mass.size, block):
+        p, m = xyz[a:a + block], mass[a:a + block]
+        ok = np.isfinite(p).all(axis=1)
+        if not ok.all():
+            p, m = p[ok], m[ok]
+        num += m @ p
+        den += float(m.sum())
+    return num / den
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
+from . import plot_cloud
 from .plot_cloud import Z_BAND, Z_LAW, Z_MEDIAN, draw_cloud
 from .plot_data import Gathered
 from .plot_style import (
@@ -58,17 +59,19 @@ def radial_profile(r: np.ndarray, values: np.ndarray, *, nbins: int = 30, log: b
     edges = np.asarray(edges, dtype=float)
     nbins = edges.size - 1
     centres = np.sqrt(edges[:-1] * edges[1:]) if log else 0.5 * (edges[:-1] + edges[1:])
-    which = np.clip(np.searchsorted(edges, r, side="right") - 1, 0, nbins - 1)
+    which = np.searchsorted(edges, r, side="right")
+    which -= 1
+    np.clip(which, 0, nbins - 1, out=which)
     order = np.argsort(which, kind="stable")
     counts = np.bincount(which, minlength=nbins)
+    del which
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
     med, p16, p84, r_med = (np.full(nbins, np.nan) for _ in range(4))
-    vs, rs = v[order], r[order]
-    for b in range(nbins):  # a loop over bins, not particles
+    for b in range(nbins):  # a loop over bins, not particles; a bin's values copied, not all of them sorted
         if counts[b] >= min_count:
-            sl = slice(starts[b], starts[b] + counts[b])
-            p16[b], med[b], p84[b] = np.percentile(vs[sl], [16.0, 50.0, 84.0])
-            r_med[b] = np.median(rs[sl])
+            rows = order[starts[b]:starts[b] + counts[b]]
+            p16[b], med[b], p84[b] = np.percentile(v[rows], [16.0, 50.0, 84.0])
+            r_med[b] = np.median(r[rows])
     return {"edges": edges, "centres": centres, "count": counts, "median": med, "p16": p16, "p84": p84,
             "r_median": r_med}
 
@@ -91,13 +94,23 @@ def profile_figure(g: Gathered, quantity: str = "temperature", *, system: str = 
     length = _length(g, system)
     r_code = axis_values(g.xyz, axis, g.centre.position)
     keep, excluded = _excluded(g.values[q], ~np.isfinite(r_code))
-    rk, vk = r_code[keep] * length.factor, g.values[q][keep] * unit.factor
+    everyone, n_shown = bool(keep.all()), int(keep.sum())
+    if everyone:  # no copies of every particle beside the scaled values (r_code is ours unless it is x, y or z)
+        rk = r_code * length.factor if np.shares_memory(r_code, g.xyz) else r_code
+        if rk is r_code:
+            rk *= length.factor
+        vk = g.values[q] * unit.factor
+    else:
+        rk, vk = r_code[keep], g.values[q][keep]
+        rk *= length.factor
+        vk *= unit.factor
+    del r_code, keep
     fig = _new_figure(size, dpi)
     ax = fig.add_subplot(1, 1, 1)
     about = f" from {g.centre.label}" if axis in "Rr" else ""
     ax.set_xlabel(f"{_AXIS_WORDS[axis]}{about}{length.bracket()}")
     ax.set_ylabel(quantity_label(q, unit))
-    info = {"kind": "profile", "quantity": q, "axis": axis, "centre": g.centre.label, "n_shown": int(keep.sum()),
+    info = {"kind": "profile", "quantity": q, "axis": axis, "centre": g.centre.label, "n_shown": n_shown,
             "excluded": excluded, "x_unit": length.name, "y_unit": unit.name, "law": None,
             "min_count": PROFILE_MIN_COUNT}
     ax.set_title(_title(g, f"{PLOT_QUANTITIES[q][2]} against {_AXIS_WORDS[axis].split()[-1]}", system)
@@ -170,7 +183,7 @@ def histogram_figure(g: Gathered, quantity: str = "temperature", *, system: str 
     q = canonical_quantity(quantity)
     unit = _unit_for(g, PLOT_QUANTITIES[q][0], system)
     keep, excluded = _excluded(g.values[q])
-    vk = g.values[q][keep] * unit.factor
+    vk = g.values[q] * unit.factor if keep.all() else g.values[q][keep] * unit.factor
     fig = _new_figure(size, dpi)
     ax = fig.add_subplot(1, 1, 1)
     info = {"kind": "hist", "quantity": q, "n_shown": int(keep.sum()), "excluded": excluded, "unit": unit.name}
@@ -228,21 +241,20 @@ def phase_figure(g: Gathered, quantity: str = "temperature", *, system: str = "p
         raise ParameterError(f"phase diagram of {q}: choose -q temperature or pressure (against density)")
     ux = _unit_for(g, "density", system)
     uy = _unit_for(g, PLOT_QUANTITIES[q][0], system)
-    x = g.values["density"] * ux.factor
-    y = g.values[q] * uy.factor
-    m = g.mass
+    x, y, m = g.values["density"], g.values[q], g.mass  # code units; scaled below, by blocks where they are binned
     keep = np.isfinite(x) & np.isfinite(y) & np.isfinite(m)
-    excluded = {"NaN or inf": int((~keep).sum())} if (~keep).any() else {}
-    xk, yk, mk = x[keep], y[keep], m[keep]
+    n_bad = int(keep.size - np.count_nonzero(keep))
+    excluded = {"NaN or inf": n_bad} if n_bad else {}
+    everyone = n_bad == 0
     fig = _new_figure(size, dpi)
     ax = fig.add_subplot(1, 1, 1)
-    info = {"kind": "phase", "quantity": q, "n_shown": int(keep.sum()), "excluded": excluded,
+    info = {"kind": "phase", "quantity": q, "n_shown": int(keep.size - n_bad), "excluded": excluded,
             "x_unit": ux.name, "y_unit": uy.name}
     ax.set_xlabel(quantity_label("density", ux))
     ax.set_ylabel(quantity_label(q, uy))
     ax.set_title(_title(g, f"density-{PLOT_QUANTITIES[q][2]} phase diagram (mass-weighted)", system) + "\n"
                  + _subtitle(info["n_shown"], excluded), fontsize=9)
-    if xk.size == 0:
+    if n_bad == keep.size:
         _empty(ax)
         info.update(data=None, log_x=False, log_y=False)
         return fig, info
@@ -259,10 +271,28 @@ def phase_figure(g: Gathered, quantity: str = "temperature", *, system: str = "p
             return np.geomspace(lo, hi * (1 + 1e-12), nbins + 1), True, False
         return np.linspace(lo, hi if hi > lo else lo + 1.0, nbins + 1), False, False
 
-    ex, log_x, cx = edges_for(xk)
-    ey, log_y, cy = edges_for(yk)
-    total = float(mk.sum())
-    H, _, _ = np.histogram2d(xk, yk, bins=[ex, ey], weights=mk / total)
+    def shown(v, factor, kept):  # the kept values in the shown unit: one array of them at a time
+        return v * factor if everyone else v[kept] * factor
+
+    vx = shown(x, ux.factor, keep)
+    ex, log_x, cx = edges_for(vx)
+    x_const = float(np.median(vx)) if cx else None
+    del vx
+    vy = shown(y, uy.factor, keep)
+    ey, log_y, cy = edges_for(vy)
+    y_const = float(np.median(vy)) if cy else None
+    del vy
+    total = float(m.sum() if everyone else m[keep].sum())
+    H = np.zeros((ex.size - 1, ey.size - 1))
+    block = plot_cloud.BLOCK  # binned by blocks: no N-sized temporaries beyond a block
+    for a in range(0, keep.size, block):
+        sl = slice(a, a + block)
+        kb = keep[sl]
+        bx, by, bm = x[sl] * ux.factor, y[sl] * uy.factor, m[sl] / total
+        if not kb.all():
+            bx, by, bm = bx[kb], by[kb], bm[kb]
+        H += np.histogram2d(bx, by, bins=[ex, ey], weights=bm)[0]
+    del keep
     Hm = np.ma.masked_where(H <= 0, H)
     vmin = float(H[H > 0].min()) if (H > 0).any() else 1e-6
     mesh = ax.pcolormesh(ex, ey, Hm.T, norm=LogNorm(vmin=vmin, vmax=float(H.max())), cmap="viridis",
@@ -270,9 +300,8 @@ def phase_figure(g: Gathered, quantity: str = "temperature", *, system: str = "p
     cb = fig.colorbar(mesh, ax=ax)
     cb.set_label("fraction of the gas mass per cell")
     _scales(ax, log_x, log_y)
-    for const, axis_obj, v in ((cx, ax.xaxis, xk), (cy, ax.yaxis, yk)):
-        if const:
-            v0 = float(np.median(v))
+    for v0, axis_obj in ((x_const, ax.xaxis), (y_const, ax.yaxis)):
+        if v0 is not None:
             axis_obj.set_ticks([v0])
             axis_obj.set_ticklabels([fmt_value(v0)])
     ax.grid(True, alpha=0.3)
