@@ -343,16 +343,16 @@ def test_the_big_star_is_a_star(big_dump):
 
 #: what a figure may hold at its peak per particle of the dump, beyond its fixed cost (numpy's own
 #: allocations, tracemalloc): gather keeps 48 (x, y, z, the quantity, density, mass) and joins one column at a
-#: time (+24); the figures add their scaled values and bin indices (before: gather 156, profile +88, phase +90)
-PEAK_PER_PARTICLE = {"gather": 80, "profile": 56, "hist": 32, "phase": 40}
+#: time (+24); the figures add their scaled values and bin indices (this tree: gather 71, profile 16, hist 8, phase 4; before: gather 152, phase 64)
+PEAK_PER_PARTICLE = {"gather": 80, "profile": 40, "hist": 24, "phase": 24}
 
 
-def _peak_bytes(fn):
+def _peak_bytes(fn, *args, **kwargs):
     import tracemalloc
 
     tracemalloc.start()
     try:
-        out = fn()
+        out = fn(*args, **kwargs)
         return tracemalloc.get_traced_memory()[1], out
     finally:
         tracemalloc.stop()
@@ -360,7 +360,7 @@ def _peak_bytes(fn):
 
 def test_plot_memory_per_particle_is_bounded(big_dump, monkeypatch):
     """The peak memory of gathering a star and of each figure, per particle: the rise of the peak between
-    a dump of 50 000 and one of 250 000 particles over the rise in N (what does not grow with N cancels),
+    a dump of 20 000 and one of 100 000 particles over the rise in N (what does not grow with N cancels),
     with small chunks and blocks so that every N-sized array is the figure's own.  Fails on the tree before
     (the chunks and the joined columns side by side, the centre of mass and the phase diagram on copies
     of every particle, the profile's copies of r and the values)."""
@@ -368,18 +368,21 @@ def test_plot_memory_per_particle_is_bounded(big_dump, monkeypatch):
 
     monkeypatch.setattr(geometry, "BLOCK", 1 << 12)
     monkeypatch.setattr(plot_cloud, "BLOCK", 1 << 12)
-    small, large = 50_000, 250_000
-    plotting.gather(big_dump("star", 2000))  # compiled and imported before anything is measured
+    monkeypatch.setattr(plot_cloud, "SCATTER_MAX", 1000)  # the profile's cloud as cells at both sizes
+    small, large = 20_000, 100_000
+    warm = plotting.gather(big_dump("star", 2000))  # compiled, imported, fonts and caches loaded first
+    for make in (plotting.profile_figure, plotting.histogram_figure, plotting.phase_figure):
+        assert_readable(make(warm, size=(400, 300), dpi=50)[0])
     peaks = {}
     for n in (small, large):
         d = big_dump("star", n)
-        peaks[n, "gather"], g = _peak_bytes(lambda: plotting.gather(d, chunk=1 << 12))
+        peaks[n, "gather"], g = _peak_bytes(plotting.gather, d, chunk=1 << 12)
         for kind, make in (("profile", plotting.profile_figure), ("hist", plotting.histogram_figure),
                            ("phase", plotting.phase_figure)):
-            peaks[n, kind], (fig, _) = _peak_bytes(lambda: make(g, size=(400, 300), dpi=50))
+            peaks[n, kind], (fig, _) = _peak_bytes(make, g, size=(400, 300), dpi=50)
             assert_readable(fig)
-            del fig
-        del g
+            fig = None
+        g = None
     slope = {k: (peaks[large, k] - peaks[small, k]) / (large - small) for k in PEAK_PER_PARTICLE}
     assert slope["gather"] >= 48, slope  # what it keeps: the measurement sees every array
     for k, bound in PEAK_PER_PARTICLE.items():
