@@ -441,3 +441,69 @@ def test_set_x_z_gives_saha_its_composition_on_the_command_line(star_run, tmp_pa
     bad = CliRunner().invoke(cli, ["recompute", str(star_run / "star_00000"), "-q", "x_HII", "--set", "X=1.5",
                                    "-o", str(tmp_path / "y.eos.h5")])
     assert bad.exit_code != 0 and "X=1.5" in bad.output
+
+
+# ---- ieos 12's and 20's entropy at the EOS's own T (no second solve) equals Phantom's re-solve from P ------
+@pytest.mark.parametrize("ieos, params", [(12, {"mu": 0.6}), (20, {"X": 0.7, "Z": 0.02})])
+def test_entropy_at_the_eos_temperature_equals_the_resolve_from_pressure(ieos, params):
+    rng = np.random.default_rng(ieos)
+    n = 4000
+    rho = 10 ** rng.uniform(-14, 0, n)
+    T = 10 ** rng.uniform(1.5, 8, n)
+    u = 1.5 * 8.314e7 * T / 0.6 + radconst * T ** 4 / rho
+    qs = ["entropy", "pressure", "temperature"] + (["mu"] if ieos == 20 else [])
+    r = pe.compute(ieos, rho, u=u, params=params, quantities=qs)
+    ok = np.isfinite(r["temperature"])
+    assert ok.sum() > 0.95 * n
+    mu = r["mu"] if ieos == 20 else 0.6
+    resolved = O.entropy(rho, r["pressure"], mu, 2)  # Phantom's entropy(rho, P, mu, 2): T solved again from P
+    gas = kb_on_mh / mu * np.abs(np.log(r["temperature"] ** 1.5 / rho))
+    scale = (gas + 4.0 * radconst * r["temperature"] ** 3 / (3.0 * rho))[ok]
+    err = np.abs(r["entropy"][ok] - resolved[ok]) / scale
+    assert err.max() <= 1e-14, err.max()
+    # the kernel itself: the same expression as entropy_cgs's after its solve, at a given T (round-off)
+    s_at = entropy.entropy_gasrad_at(rho[ok], r["temperature"][ok], np.broadcast_to(mu, (n,))[ok])
+    np.testing.assert_array_equal(s_at, r["entropy"][ok])
+    assert np.isnan(entropy.entropy_gasrad_at(np.array([1.0, -1.0, 1.0]), np.array([0.0, 10.0, np.nan]), 0.6)).all()
+
+
+# ---- ieos 10: ientropy 3, the MESA tables' entropy, against Phantom's own eos::entropy ------------------
+MESA_TABLES = __import__("pathlib").Path(__file__).parent / "data" / "tabulated" / "tables" / "ieos10"
+MESA_ENTROPY = MESA_TABLES.parents[1] / "mesa_entropy.csv"
+
+
+@pytest.mark.parametrize("config", ["X0.70_Z0.02", "X0.74_Z0.01"])
+def test_mesa_entropy_is_phantoms_bit_for_bit(config):
+    import csv
+
+    from phantomeos_cli.eos.mesa.model import FLAG_BEYOND, FLAG_EDGE
+
+    with open(MESA_ENTROPY) as fh:
+        rows = [r for r in csv.DictReader(fh) if r["config"] == config]
+    assert len(rows) > 500
+    rho = np.array([float(r["rho"]) for r in rows])
+    eint = np.array([float(r["eint"]) for r in rows])
+    want = np.array([float(r["entropy"]) for r in rows])
+    ierr = np.array([int(r["ierr"]) for r in rows])
+    assert 0 < ierr.sum() < ierr.size  # interior (cubic) and edge/extrapolated (bilinear) rows both
+    X, Z = float(rows[0]["X"]), float(rows[0]["Z"])
+    r = pe.compute(10, rho, u=eint, params={"X": X, "Z": Z}, tables=MESA_TABLES, quantities=["entropy"])
+    np.testing.assert_array_equal(r["entropy"], want)  # cgs units: code units of 1
+    assert r.flags.get(FLAG_BEYOND, 0) + r.flags.get(FLAG_EDGE, 0) == ierr.sum()  # Phantom's ierr = 1 rows
+    # in code units: divided by unit_ergg
+    from phantomeos_cli.units import Units
+
+    U = Units.from_dist_mass_G1(6.9595e10, 1.9891e33)
+    rc = pe.compute(10, rho / U.unit_density, u=eint / U.unit_ergg, units=U, params={"X": X, "Z": Z},
+                    tables=MESA_TABLES, quantities=["entropy", "pressure"])
+    np.testing.assert_allclose(rc["entropy"] * U.unit_ergg, want, rtol=1e-14)
+    assert list(rc) == ["entropy", "pressure"]
+
+
+def test_mesa_entropy_bad_inputs_are_nan_and_flagged():
+    from phantomeos_cli.eos.mesa.model import FLAG_BAD_INPUT
+
+    r = pe.compute(10, np.array([1e-6, -1.0, 1e-6]), u=np.array([1e13, 1e13, 0.0]), params={"X": 0.7, "Z": 0.02},
+                   tables=MESA_TABLES, quantities=["entropy"])
+    assert np.isfinite(r["entropy"][0]) and np.isnan(r["entropy"][1:]).all()
+    assert sum(r.flags.values()) == 2 and (FLAG_BAD_INPUT in r.flags or any("rho < 0" in k for k in r.flags))
