@@ -11,6 +11,7 @@ import signal
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 from .errors import ParameterError, one_line
 from .io.atomic import Interrupted, raise_if_stopped, request_stop
@@ -52,7 +53,7 @@ class Stopped:
         self.signame = signame
 
 
-def run_in_worker(work: Callable, task: dict):
+def run_in_worker(work: Callable, task: dict) -> Any:
     """``work(task)`` in a worker process: :class:`Stopped` instead of the stop's exception (which
     the parent would take for its own), and the worker's stop forgotten after each task."""
     from .io.atomic import clear_stop
