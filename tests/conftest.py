@@ -6,7 +6,8 @@
   compiling them wherever they happen to be first called.  ``--warm-kernels yes|no|auto`` (or
   $PHANTOM_EOS_WARM_KERNELS) forces it on or off; the time it took is printed at the end of the run.
 * **The slow tier.**  Tests marked ``@pytest.mark.slow`` (long fuzz runs, large-N scale tests: what the
-  default run's tests already cover at a smaller size) are deselected by default; ``--slow`` runs them
+  default run's tests already cover at a smaller size; the closed forms' other argument types beyond ieos 1
+  and 2, each a compilation of its own) are deselected by default; ``--slow`` runs them
   too, ``-m slow`` only them (any ``-m`` expression decides on its own).  A run whose every collected test
   is slow (e.g. one named on the command line) runs them, so that no selection ends with "no tests ran".
   README.md ("Developing") says what each tier costs.

@@ -178,13 +178,17 @@ def _warm_variants(ieos: int) -> None:
             evaluate(model, state, resolved, qs)
 
 
+#: the EOS whose other argument types the default tier calls (per-particle mu and gamma, float64 h and
+#: int64 itype: tests/test_closed_form_kernels.py for 1 and 2; per-particle mu of 12 in test_faults3.py);
+#: the other closed forms' are slow-tier tests, which compile their own (about 7 s of CPU each)
+VARIANT_IEOS = (1, 2, 12)
+
+
 def variant_ieos() -> list[int]:
-    """The EOS without tables whose kernels the tests call with other argument types: per-particle mu,
-    gamma, X, Z (every such EOS), float64 h and int64 itype (the closed forms read from h)."""
+    """The EOS of :data:`VARIANT_IEOS` that are registered (a variants:N task each)."""
     from phantomeos_cli.eos.registry import all_models
 
-    return [i for i, m in sorted(all_models().items()) if not m.needs_tables
-            and ((m.from_h and not m.iterative) or {"mu", "gamma", "X", "Z"} & set(m.param_names()))]
+    return [i for i in VARIANT_IEOS if i in all_models()]
 
 
 def _warm_derived(model, rho, params: dict, kw: dict) -> None:

@@ -18,6 +18,7 @@ import platform
 
 import numpy as np
 import pytest
+from kernel_warmup import VARIANT_IEOS
 from oracles import closed_forms as oracle
 from oracles import model_replaced
 from oracles.zerotemp import zerotemp_cgs_numpy
@@ -298,17 +299,34 @@ def test_kernel_equals_oracle_rho_given(ieos, variant):
     assert res["sound_speed"].shape == kw["rho"].shape
 
 
-@pytest.mark.parametrize("ieos", [i for i in CLOSED_FORMS if {"mu", "gamma"} & set(get_model(i).param_names())])
+def _variant_tier(ieos):
+    """The other argument types (per-particle mu/gamma, float64 h, int64 itype) of ieos 1 and 2 are in the
+    default tier (tests/kernel_warmup.py compiles them first); the other closed forms' are the slow tier:
+    each is a compilation of its own (about 7 s of CPU), together more than a minute of the suite."""
+    return pytest.param(ieos, marks=() if ieos in VARIANT_IEOS else pytest.mark.slow)
+
+
+@pytest.mark.parametrize("ieos", [_variant_tier(i) for i in CLOSED_FORMS
+                                  if {"mu", "gamma"} & set(get_model(i).param_names())])
 def test_kernel_equals_oracle_per_particle_mu_gamma(ieos):
     kw = _inputs(ieos, 0, 3000, per=True)
     res, ref = both_via_compute(kw)
     assert_same_result(res, ref, f"ieos {ieos} per-particle")
 
 
-@pytest.mark.parametrize("how", ["float32 h, no itype", "float32 h, itype 1 and 2", "float64 h, int64 itype",
-                                 "per-particle mu/gamma"])
+@pytest.mark.parametrize("how", ["float32 h, no itype", "float32 h, itype 1 and 2"])
 @pytest.mark.parametrize("ieos", CLOSED_FORMS)
 def test_kernel_equals_oracle_from_h(ieos, how):
+    _from_h_case(ieos, how)
+
+
+@pytest.mark.parametrize("how", ["float64 h, int64 itype", "per-particle mu/gamma"])
+@pytest.mark.parametrize("ieos", [_variant_tier(i) for i in CLOSED_FORMS])
+def test_kernel_equals_oracle_from_h_other_types(ieos, how):
+    _from_h_case(ieos, how)
+
+
+def _from_h_case(ieos, how):
     rng = np.random.default_rng(ieos)
     kw = _inputs(ieos, 0, 3000, per=how.startswith("per"))
     n = kw["rho"].shape[0]

@@ -37,7 +37,7 @@ def test_warmup_covers_every_ieos_every_sample_dump_and_every_kernel_module(tmp_
     assert dumps and {f"dump:{d}" for d in dumps} <= tasks
     # the closed forms' other argument types (per-particle mu/gamma, float64 h, int64 itype) are warmed too:
     # tests/test_closed_form_kernels.py calls them, and each compiled where first called took ~7 s
-    assert {"variants:1", "variants:2", "variants:3"} <= tasks
+    assert {"variants:1", "variants:2", "variants:12"} <= tasks
 
     load_all()
     inline = set(report["inline"])
