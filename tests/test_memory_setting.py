@@ -56,8 +56,13 @@ def test_the_command_line_sets_it_and_the_switch_turns_it_off(tmp_path):
 
 
 @pytest.mark.skipif(not GLIBC, reason="glibc's mallopt")
-def test_the_runs_worker_processes_set_it():
-    code = ("import signal\nfrom phantomeos_cli import memory\nfrom phantomeos_cli.executors import worker_init\n"
-            "worker_init()\nsignal.signal(signal.SIGINT, signal.default_int_handler)\nprint(memory._done)")
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert res.returncode == 0 and res.stdout.strip() == "True", res.stderr[-2000:]
+def test_the_runs_worker_processes_set_it(tmp_path):
+    # hermetic: no MALLOC_*/PHANTOM_EOS_MALLOC of the test process, and not the test process's cwd
+    code = ("import os, signal, sys\nfrom phantomeos_cli import memory\nfrom phantomeos_cli.executors import worker_init\n"
+            "worker_init()\nsignal.signal(signal.SIGINT, signal.default_int_handler)\n"
+            "print(sorted(k for k in os.environ if 'MALLOC' in k), memory.__file__, file=sys.stderr)\n"
+            "print(memory._done)")
+    environ = {k: v for k, v in os.environ.items() if not k.startswith("MALLOC_") and k != "PHANTOM_EOS_MALLOC"}
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=environ,
+                         cwd=tmp_path)
+    assert res.returncode == 0 and res.stdout.strip() == "True", (res.stdout, res.stderr[-2000:])
