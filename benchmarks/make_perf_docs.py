@@ -92,8 +92,11 @@ JOBS: dict[str, Job] = {
                                 ("--n", "1e4", "--ieos", "2", "--reps", "1", "--no-huge", "--markdown"), markdown=True),
     "bench_splash": Job("benchmarks/bench_splash.py", ("--n", "1000000", "10000000", "--markdown"),
                         ("--n", "20000", "--dir", "{tmp}", "--markdown"), markdown=True),
+    # the disc's four kinds that stream (a map of 1e8 particles holds sarracen's copy of every particle; the
+    # star and the map are drawn at 1e6 and 1e7 by the slow tier, tests/test_plot_figures.py)
     "bench_plot_scale": Job("benchmarks/bench_plot_scale.py", ("--n", "1000000", "10000000", "100000000",
-                                                               "--markdown"),
+                                                               "--geometry", "disc", "--kind", "profile", "hist",
+                                                               "phase", "history", "--markdown"),
                             ("--n", "20000", "--kind", "profile", "map", "--dir", "{tmp}", "--markdown"),
                             markdown=True),
     "bench_batch": Job("benchmarks/bench_batch.py", ("--dumps", "60", "--n", "300000", "--markdown"),
