@@ -10,15 +10,12 @@ alone, so the values are the same).  Chunks of ordinary runs stay one call.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
 from .io.atomic import raise_if_stopped
 from .io.dump import Chunk
-
-if TYPE_CHECKING:  # planning imports this module: annotations only
-    from .planning import ChunkResult, Plan
 
 #: the work units (particles, or particle-sink pairs) of one kernel call between two checks: about
 #: 0.02-0.1 s of a closed-form kernel
@@ -28,7 +25,7 @@ WORK_PER_CALL = 1 << 24
 ITERATIVE_COST = 32
 
 
-def rows_per_call(plan: Plan) -> int:
+def rows_per_call(plan: Any) -> int:
     """The rows of one kernel call for ``plan`` (a :class:`~phantomeos_cli.planning.Plan`)."""
     cost = 1
     if plan.sinks is not None and "sinks" in (plan.model.needs | plan.model.optional):
@@ -38,7 +35,7 @@ def rows_per_call(plan: Plan) -> int:
     return max(1, WORK_PER_CALL // cost)
 
 
-def evaluate_responsively(plan: Plan, chunk: Chunk, keep: np.ndarray | None = None) -> ChunkResult:
+def evaluate_responsively(plan: Any, chunk: Chunk, keep: np.ndarray | None = None) -> Any:
     """``plan.evaluate(chunk, keep)``, in row blocks of :func:`rows_per_call` rows with a check for a
     stop signal before each, when the chunk is larger than one block."""
     n = chunk.stop - chunk.start

@@ -90,9 +90,8 @@ def _warm_ieos(ieos: int, tables: Path) -> None:
 
     import phantomeos_cli as pe
     from phantomeos_cli.api import evaluate, normalise_quantities
-    from phantomeos_cli.eos.registry import EOSState, get_model
+    from phantomeos_cli.eos.registry import get_model
     from phantomeos_cli.eos.tables import run_directories
-    from phantomeos_cli.units import Units
 
     model = get_model(ieos)
     rng = np.random.default_rng(ieos)
@@ -107,17 +106,7 @@ def _warm_ieos(ieos: int, tables: Path) -> None:
     if not model.from_h:
         return
     qs = normalise_quantities(model, None)
-    state = EOSState(rho=None, units=Units.from_mapping(UNITS), quantities=frozenset(qs),
-                     h=(1.2 * np.cbrt(1e-3 / rho)).astype(np.float32), itype=np.ones(N, dtype=np.int8),
-                     massoftype=np.array([1e-3]), hfact=1.2)
-    if "u" in kw:
-        state.u = kw["u"]
-    if "xyz" in kw:
-        state.x, state.y, state.z = (np.ascontiguousarray(kw["xyz"][:, k]) for k in range(3))
-    if "sinks" in kw:
-        state.sinks = np.asarray(kw["sinks"], dtype=np.float64)
-    if "temperature" in kw:
-        state.temperature = kw["temperature"]
+    state = _h_state(rho, kw, qs, np.float32, np.int8)
     if model.needs_tables:
         state.extra["tables"] = tables
     with np.errstate(all="ignore"), run_directories([tables]):
@@ -133,8 +122,7 @@ def _warm_variants(ieos: int) -> None:
 
     import phantomeos_cli as pe
     from phantomeos_cli.api import evaluate, normalise_quantities
-    from phantomeos_cli.eos.registry import EOSState, get_model
-    from phantomeos_cli.units import Units
+    from phantomeos_cli.eos.registry import get_model
 
     model = get_model(ieos)
     rng = np.random.default_rng(ieos)
@@ -163,19 +151,30 @@ def _warm_variants(ieos: int) -> None:
         return
     qs = normalise_quantities(model, None)
     for hdtype, idtype, resolved in variants:
-        state = EOSState(rho=None, units=Units.from_mapping(UNITS), quantities=frozenset(qs),
-                         h=(1.2 * np.cbrt(1e-3 / rho)).astype(hdtype), itype=np.ones(N, dtype=idtype),
-                         massoftype=np.array([1e-3]), hfact=1.2)
-        if "u" in kw:
-            state.u = kw["u"]
-        if "xyz" in kw:
-            state.x, state.y, state.z = (np.ascontiguousarray(kw["xyz"][:, k]) for k in range(3))
-        if "sinks" in kw:
-            state.sinks = np.asarray(kw["sinks"], dtype=np.float64)
-        if "temperature" in kw:
-            state.temperature = kw["temperature"]
         with np.errstate(all="ignore"):
-            evaluate(model, state, resolved, qs)
+            evaluate(model, _h_state(rho, kw, qs, hdtype, idtype), resolved, qs)
+
+
+def _h_state(rho, kw: dict, qs, hdtype, idtype):
+    """The state the pipeline hands a from-h model: h (``hdtype``) giving ``rho`` through massoftype 1e-3,
+    itype 1 (``idtype``), and the inputs of ``kw`` as separate contiguous columns."""
+    import numpy as np
+
+    from phantomeos_cli.eos.registry import EOSState
+    from phantomeos_cli.units import Units
+
+    state = EOSState(rho=None, units=Units.from_mapping(UNITS), quantities=frozenset(qs),
+                     h=(1.2 * np.cbrt(1e-3 / rho)).astype(hdtype), itype=np.ones(rho.shape[0], dtype=idtype),
+                     massoftype=np.array([1e-3]), hfact=1.2)
+    if "u" in kw:
+        state.u = kw["u"]
+    if "xyz" in kw:
+        state.x, state.y, state.z = (np.ascontiguousarray(kw["xyz"][:, k]) for k in range(3))
+    if "sinks" in kw:
+        state.sinks = np.asarray(kw["sinks"], dtype=np.float64)
+    if "temperature" in kw:
+        state.temperature = kw["temperature"]
+    return state
 
 
 #: the EOS whose other argument types the default tier calls (per-particle mu and gamma, float64 h and
