@@ -87,8 +87,9 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *,
         need = derived_spec.base_needs(derived, model)
         helpers = tuple(q for q in eos_outputs() if q in need and q in model.yields and q not in qs)
         state = replace(state, quantities=frozenset(q for q in qs if q not in derived) | frozenset(helpers))
+    inputs = state.read_only()  # one compiled specialisation whoever made the arrays (EOSState.read_only)
     with np.errstate(all="ignore"):
-        raw = model.func(state, p)
+        raw = model.func(inputs, p)
     rho = state.rho if state.rho is not None else np.asarray(raw["density"], dtype=np.float64)
     n = rho.shape[0]
     out = EOSResult()
@@ -109,7 +110,7 @@ def evaluate(model: EOSModel, state: EOSState, p: Params, qs: tuple, *,
             arr = np.broadcast_to(arr, (n,)).copy()
         out[q] = arr
     if derived:
-        values, dflags, dwarns = derived_spec.evaluate(derived, model, state, p, out, raw, rho)
+        values, dflags, dwarns = derived_spec.evaluate(derived, model, inputs, p, out, raw, rho)
         for q in helpers:
             del out[q]
         ordered = {q: (values[q] if q in values else out[q]) for q in qs}

@@ -8,7 +8,7 @@ from numpy.typing import ArrayLike
 from ..errors import MissingInputError, ParameterError
 from ..params import Params
 from .backend import kernel
-from .registry import EOSState, ParamSpec
+from .registry import EOSState, ParamSpec, read_only
 
 
 def _polyk_from_rk2(rk2: float) -> float:
@@ -62,10 +62,11 @@ def sqrt_nowarn(x: ArrayLike) -> np.ndarray:
 # (calloc'd pages cost nothing until written) that the kernels write only where the code is not 0; each
 # family maps its codes to its flag reasons with :func:`flags_from_status`.
 
-_NO_RHO = np.empty(0, dtype=np.float64)
-_NO_H = np.empty(0, dtype=np.float32)
-_ONE_TYPE = np.ones(1, dtype=np.int8)
-_ONE_MASS = np.ones(1, dtype=np.float64)
+# (read-only, as the inputs they stand for: registry.EOSState.read_only)
+_NO_RHO = read_only(np.empty(0, dtype=np.float64))
+_NO_H = read_only(np.empty(0, dtype=np.float32))
+_ONE_TYPE = read_only(np.ones(1, dtype=np.int8))
+_ONE_MASS = read_only(np.ones(1, dtype=np.float64))
 _NO_DENSITY = np.empty(0, dtype=np.float64)
 
 
@@ -84,7 +85,7 @@ def density_args(state: EOSState) -> tuple:
     the array the kernel writes the density into (length n when formed from h, else length 0)."""
     if state.rho is not None:
         rho = _native(state.rho, np.float64)
-        return rho.shape[0], False, (rho, _NO_H, _ONE_TYPE, 0, _ONE_MASS, 1.0), _NO_DENSITY
+        return rho.shape[0], False, (read_only(rho), _NO_H, _ONE_TYPE, 0, _ONE_MASS, 1.0), _NO_DENSITY
     if state.h is None or state.massoftype is None or state.hfact is None:
         raise MissingInputError("a state without rho needs h, massoftype and hfact to form the density")
     h = np.asarray(state.h)
@@ -102,7 +103,7 @@ def density_args(state: EOSState) -> tuple:
         if itype.shape != h.shape:
             raise MissingInputError(f"itype has shape {itype.shape} but h has {h.shape}")
     n = h.shape[0]
-    return n, True, (_NO_RHO, h, itype, istride, mot, float(state.hfact)), np.empty(n)
+    return n, True, (_NO_RHO, read_only(h), read_only(itype), istride, read_only(mot), float(state.hfact)), np.empty(n)
 
 
 def check_types(bad_types: int, state: EOSState) -> None:
@@ -113,11 +114,13 @@ def check_types(bad_types: int, state: EOSState) -> None:
 
 
 def per_particle(value: ArrayLike, n: int) -> tuple:
-    """(array, stride) of a parameter that may be per particle: stride 0 for a single value."""
+    """(array, stride) of a parameter that may be per particle: stride 0 for a single value.  Read-only
+    either way (a per-particle array is a broadcast view, read-only; a single value is made so), so that
+    one compiled specialisation serves both (registry.EOSState.read_only)."""
     a = np.asarray(value, dtype=np.float64)
     if a.ndim == 0 or a.size == 1:
-        return np.ascontiguousarray(a.reshape(1)), 0
-    return _native(np.broadcast_to(a, (n,))), 1
+        return read_only(np.ascontiguousarray(a.reshape(1))), 0
+    return read_only(_native(np.broadcast_to(a, (n,)))), 1
 
 
 def scalar(p: Params, name: str, ieos: int) -> float:

@@ -27,7 +27,7 @@ import math
 import pkgutil
 import re
 from collections.abc import Callable, Collection, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -47,6 +47,19 @@ CENTRES = ("origin", "sink isink", "all sinks (mass-weighted)", "sinks 1 and 2 (
 GEOMETRIES = ("disc",)
 #: dimensions an extra output may have (units.py's, and opacity: cm^2/g, stored in cgs)
 EXTRA_DIMENSIONS = (*CODE_UNIT_TEXT, "opacity")
+
+
+def read_only(a: np.ndarray) -> np.ndarray:
+    """``a`` itself when read-only, else a read-only view of it (no copy): see :meth:`EOSState.read_only`."""
+    if not a.flags.writeable:
+        return a
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
+#: the array fields of :class:`EOSState` that :meth:`EOSState.read_only` makes read-only
+_ARRAY_FIELDS = ("rho", "u", "xyz", "sinks", "temperature", "h", "itype", "massoftype", "x", "y", "z")
 
 
 @dataclass
@@ -80,6 +93,15 @@ class EOSState:
     @property
     def n(self) -> int:
         return int((self.rho if self.rho is not None else self.h).shape[0])
+
+    def read_only(self) -> EOSState:
+        """This state with every array input as a read-only view (no copy): what a model function is
+        handed.  numba compiles one specialisation per argument type, and a read-only array is another
+        type than a writable one: arrays read from a dump (memory maps, buffers) are read-only, arrays a
+        caller made are not, so without this the same kernel was compiled twice (and a test run compiled
+        both).  Models only read their inputs; a kernel that tried to write one would fail to compile."""
+        return replace(self, **{f: read_only(getattr(self, f)) for f in _ARRAY_FIELDS
+                                if isinstance(getattr(self, f), np.ndarray)})
 
     def positions(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """(x, y, z) 1-D arrays (views of ``xyz`` when that is what was given), or None."""
