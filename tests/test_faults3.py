@@ -294,10 +294,11 @@ def test_item15_check_jump_factor_must_exceed_one():
 @pytest.mark.parametrize("args,what", [
     (["--box", "100,200,100,200"], "holds no gas particle"),
     (["--box", "10,0,0,10"], "xmin < xmax"),
-    (["--box", "0,0,0,0"], "xmin < xmax"),
+    # a second window of the same message: slow tier (each case is a plotting process, 3-4 s of CPU)
+    pytest.param(["--box", "0,0,0,0"], "xmin < xmax", marks=pytest.mark.slow),
     (["--box", "0,1e300,0,10"], "cannot be drawn"),
     (["--box", "-1e999,10,0,10"], "must be finite"),
-    (["--box", "-1e308,1e308,0,10"], "cannot be drawn"),
+    pytest.param(["--box", "-1e308,1e308,0,10"], "cannot be drawn", marks=pytest.mark.slow),
     (["--centre", "1e308,0,0"], "must be finite"),
 ])
 def test_item22_map_windows_that_cannot_be_drawn_are_one_line_errors(tmp_path, args, what):

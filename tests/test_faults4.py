@@ -40,7 +40,11 @@ def _star(folder: Path) -> Path:
     return folder / "star_00000"
 
 
-@pytest.mark.parametrize("target,when", [(".eos", "before"), (".eos", "after"), (".eos.json", "before"),
+# the copy killed before its rename and the record killed after its own in the default tier; the other two
+# orders (the same code paths, 6 s of CPU each: a killed process and three recomputes) in the slow tier
+@pytest.mark.parametrize("target,when", [(".eos", "before"),
+                                         pytest.param(".eos", "after", marks=pytest.mark.slow),
+                                         pytest.param(".eos.json", "before", marks=pytest.mark.slow),
                                          (".eos.json", "after")])
 def test_item06_a_kill_between_copy_and_record_never_gives_a_stale_up_to_date(tmp_path, target, when):
     """Run A (--select 'x > 0') writes the copy and its record; run B (another selection) is SIGKILLed
