@@ -399,7 +399,8 @@ def test_kernel_clean_verdict_is_the_generic_rules_verdict(ieos, mode):
                              sinks=None if kw.get("sinks") is None else np.atleast_2d(np.asarray(kw["sinks"], float)))
         else:
             _, state, _ = h_state(kw, h_for(kw, rng, np.float32) if n > 10 else np.full(n, 0.5, np.float32), None)
-        raw = model.func(state, resolve(model, overrides=kw["params"]))
+        # read-only inputs, as api.evaluate hands them to the model (registry.EOSState.read_only)
+        raw = model.func(state.read_only(), resolve(model, overrides=kw["params"]))
         rho = state.rho if state.rho is not None else raw["density"]
         outs = {q: np.asarray(raw[q] if q in raw else raw["ponrho"] * rho, dtype=float) for q in model.yields}
         u = state.u if "u" in (model.needs | model.optional) else None

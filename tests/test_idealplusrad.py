@@ -13,7 +13,7 @@ from phantomeos_cli import compute
 from phantomeos_cli.eos import get_model
 from phantomeos_cli.eos.idealplusrad import kernels as K
 from phantomeos_cli.eos.idealplusrad import model as ipr
-from phantomeos_cli.eos.registry import EOSState
+from phantomeos_cli.eos.registry import EOSState, read_only
 from phantomeos_cli.params import resolve
 from phantomeos_cli.units import Units
 
@@ -174,12 +174,18 @@ def _mixed_inputs(n=5000):
     return np.concatenate([rho, specials_rho]), np.concatenate([u, specials_u])
 
 
+def _kernel(rho, u, *args, **kw):
+    """The kernel's wrapper with rho and u read-only, as the model hands them over (registry.EOSState.read_only):
+    the specialisation the warm-up compiled and users run, not one of the test's own."""
+    return K.evaluate(read_only(rho), read_only(u), *args, **kw)
+
+
 @pytest.mark.parametrize("rtol", [1e-15, 1e-9, 1e-6])
 def test_kernel_equals_oracle(rtol):
     rho, u = _mixed_inputs()
     for mu in (0.6, np.linspace(0.5, 2.5, rho.size)):
         a = oracle.evaluate_numpy(rho, u, mu, STAR, rtol)
-        b = K.evaluate(rho, u, mu, STAR, rtol)
+        b = _kernel(rho, u, mu, STAR, rtol)
         assert set(a) == set(b)
         for key in a:
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
@@ -195,7 +201,7 @@ def test_kernel_every_n(n):
     assert rho.size == n
     for mu in (0.6, np.linspace(0.5, 2.5, n)):
         a = oracle.evaluate_numpy(rho, u, mu, STAR)
-        b = K.evaluate(rho, u, mu, STAR)
+        b = _kernel(rho, u, mu, STAR)
         for key in a:
             assert b[key].shape == (n,), key
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
@@ -358,11 +364,11 @@ def test_masked_iteration_with_a_poor_first_guess(monkeypatch):
     monkeypatch.setattr(K, "RAD_GUESS", flat_rad)
     rho, T = _regime_grid()
     u = u_of(rho, T, 0.6)
-    out = K.evaluate(rho, u, 0.6, Units())
+    out = _kernel(rho, u, 0.6, Units())
     assert (out["status"] == ipr.ST_OK).all()
     assert out["iterations"].max() > out["iterations"].min() >= 2
     np.testing.assert_allclose(out["temperature"], T, rtol=2e-15)
-    short = K.evaluate(rho, u, 0.6, Units(), maxiter=2)
+    short = _kernel(rho, u, 0.6, Units(), maxiter=2)
     unconv = short["status"] == ipr.ST_UNCONVERGED
     assert unconv.any() and np.isnan(short["temperature"][unconv]).all()
     assert np.isfinite(short["temperature"][~unconv]).all()

@@ -358,7 +358,6 @@ def _peak_bytes(fn, *args, **kwargs):
         tracemalloc.stop()
 
 
-@pytest.mark.slow  # dumps of 20 000 and 100 000 particles, every figure at both: 14 s of CPU
 def test_plot_memory_per_particle_is_bounded(big_dump, monkeypatch):
     """The peak memory of gathering a star and of each figure, per particle: the rise of the peak between
     a dump of 20 000 and one of 100 000 particles over the rise in N (what does not grow with N cancels),
