@@ -101,7 +101,11 @@ def main() -> None:
         # bytecode as an installed package has it (PYTHONDONTWRITEBYTECODE would recompile every module of
         # the project in every process): written once under a private prefix, nothing written in the tree
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-        env.update(NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"), PYTHONPYCACHEPREFIX=str(Path(tmp) / "pyc"))
+        # every process runs this tree's code: the ``phantom-eos`` entry point imports the installed package,
+        # ``python -c`` the one in the working folder, and in a clone beside the installed checkout these
+        # differ (another source path is another numba cache entry: a compilation, and scipy.linalg)
+        env.update(NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"), PYTHONPYCACHEPREFIX=str(Path(tmp) / "pyc"),
+                   PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), env.get("PYTHONPATH")))))
         imports = [_timed([sys.executable, "-c", "import numba, phantomeos_cli.cli"], env) for _ in range(a.repeats)]
         for ieos in a.ieos:
             dump, extra = CASES[ieos]
