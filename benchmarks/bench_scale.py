@@ -157,6 +157,9 @@ def main() -> None:
         for n in a.n:
             dump = make(a.dir, n, ieos)
             out = a.dir / "out.h5"
+            # a run stopped before its own unlink below leaves the results of another dump here, which
+            # recompute rightly refuses to replace (--force replaces only this dump's own results)
+            out.unlink(missing_ok=True)
             nout = 4  # density, pressure, sound_speed, temperature
             floor, nopass, nopass_warm, runs, warm, cached = [], [], [], {1: [], 2: []}, {1: [], 2: []}, []
             split = {}
