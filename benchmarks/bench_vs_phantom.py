@@ -9,8 +9,16 @@ build it with ../shared/phantom_driver/build.sh, outside the project).  Without 
 and exits 1 (benchmarks/make_perf_docs.py then writes nothing).  Cases are the project's benchmark cases (benchmarks/cases_*.py) whose parameters the driver
 can set (polyk, polyk2, gamma, qfacdisc, mu, X, Z, isink, irecomb, cs_min, sinks) and whose units are
 Phantom's set_units(dist, mass, G=1); ieos 12 and 20 also run warm (temperature guess 1.01 x converged T).
-Columns: Phantom (the driver's loop), ours with 1 and 2 threads (compute(threads=...)), and the numpy floor
-(a pass reading the same inputs and writing P, cs, T: rho*u, sqrt(u), u*c into preallocated arrays).
+Columns: Phantom (the driver's loop), ours with 1 and 2 threads (compute(threads=...)), ours with 1 thread
+writing into output buffers made once and reused (compute(out=...), made by api.output_buffers and touched by an
+untimed call, as Phantom's driver allocates its arrays once before its timed passes), and the numpy floor (a
+pass reading the same inputs and writing P, cs, T: rho*u, sqrt(u), u*c into preallocated arrays).  Two ratios:
+Phantom over ours with fresh outputs (what a plain compute() call costs) and over ours with out= (both sides
+preallocated: the like-for-like comparison of the loops).
+
+ieos 20: Phantom stops (fatal) on some inputs; those particles are found first with the driver's mode 1
+(one pass from istart; it prints FAILIDX i; the search resumes at i+1 on the same input file) and left out
+of both sides.
 """
 from __future__ import annotations
 
@@ -31,7 +39,7 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 import phantomeos_cli as pe  # noqa: E402
-from phantomeos_cli import constants, memory  # noqa: E402
+from phantomeos_cli import api, constants, memory  # noqa: E402
 
 DRIVER_PARAMS = {"polyk": "polyk", "polyk2": "polyk2", "gamma": "gamma", "qfacdisc": "qfacdisc", "mu": "gmw",
                  "X": "X_in", "Z": "Z_in", "isink": "isink", "irecomb": "irecomb", "cs_min": "cs_min"}
@@ -105,36 +113,49 @@ def _phantom(driver: str, nml: Path) -> list:
 
 
 def _validated(driver: str, case: dict, tmp: Path, tin=None) -> tuple[dict, object]:
-    """The case without the particles where Phantom stops with a fatal error (mode 1 of the driver
-    prints FAILIDX i; the particle is dropped and the pass resumes there), as the throughput data did."""
+    """The case without the particles where Phantom stops with a fatal error, as the throughput data did.
+    Mode 1 of the driver runs one pass from ``istart`` and prints FAILIDX i (1-based) where Phantom stops;
+    that particle is dropped and the search resumes at i+1 on the same input file (each particle is
+    independent: its temperature guess is its own), so the file is written once, not once per failure."""
     kw = dict(case["kwargs"])
-    keep = np.ones(np.asarray(kw["rho"]).size, dtype=bool)
+    n = np.asarray(kw["rho"]).size
+    keep = np.ones(n, dtype=bool)
+    infile, nml = tmp / "val.bin", tmp / "val.nml"
+    _write_input(infile, kw, tin)
+    _namelist(nml, case, infile, Path("none"), 1)
+    base = nml.read_text()
     start = 1
-    for _ in range(100000):
-        sub = {k: (np.asarray(v)[keep] if k in ("rho", "u", "xyz", "temperature") and v is not None else v)
-               for k, v in kw.items()}
-        infile, nml = tmp / "val.bin", tmp / "val.nml"
-        _write_input(infile, sub, None if tin is None else np.asarray(tin)[keep])
-        _namelist(nml, {**case, "kwargs": sub}, infile, Path("none"), 1)
-        nml.write_text(nml.read_text().replace("mode = 0", f"mode = 1,\nistart = {start}"))
+    while start <= n:
+        nml.write_text(base.replace("mode = 0", f"mode = 1,\nistart = {start}"))
         res = subprocess.run([driver, str(nml)], capture_output=True, text=True, timeout=3600)
         fail = [int(line.split()[1]) for line in res.stdout.splitlines() if line.startswith("FAILIDX")]
         if not fail:
+            if res.returncode != 0:
+                raise RuntimeError(f"driver failed in mode 1: {res.stdout[-400:]} {res.stderr[-400:]}")
             break
-        i = fail[0]  # 1-based among the kept particles
-        keep[np.flatnonzero(keep)[i - 1]] = False
-        start = i
+        i = fail[0]
+        if i < start:
+            raise RuntimeError(f"driver reported FAILIDX {i} before istart {start}")
+        keep[i - 1] = False
+        start = i + 1
     dropped = int((~keep).sum())
     out = {k: (np.asarray(v)[keep] if k in ("rho", "u", "xyz", "temperature") and v is not None else v)
            for k, v in kw.items()}
     return {**case, "kwargs": out, "dropped": dropped}, (None if tin is None else np.asarray(tin)[keep])
 
 
-def _ours(case: dict, tin, threads: int, reps: int) -> tuple[list, object]:
+def _ours(case: dict, tin, threads: int, reps: int, reuse: bool = False) -> tuple[list, object]:
+    """``reps`` timed compute() calls; ``reuse``: into output buffers made once (api.output_buffers),
+    touched by the untimed first call."""
     kw = dict(case["kwargs"])
     if tin is not None:
         kw["temperature"] = tin
-    pe.compute(case["ieos"], **kw, threads=threads)  # warm the kernels and tables
+    res = pe.compute(case["ieos"], **kw, threads=threads)  # warm the kernels and tables
+    if reuse:
+        kw["out"] = api.output_buffers(list(res), np.asarray(kw["rho"]).size,
+                                       diagnostics=res.iterations is not None)
+        del res
+        pe.compute(case["ieos"], **kw, threads=threads)  # the buffers' first touch, untimed
     times, res = [], None
     for _ in range(reps):
         t0 = time.perf_counter()
@@ -194,13 +215,14 @@ def main() -> None:
                     infile, outfile, nml = tmp / "in.bin", tmp / "out.bin", tmp / "cfg.nml"
                     _write_input(infile, case["kwargs"], tin)
                     _namelist(nml, case, infile, outfile, a.reps)
-                    ph, o1, o2, fl = [], [], [], []
+                    ph, o1, o2, ob, fl = [], [], [], [], []
                     res = None
                     for _ in range(a.sets):
                         ph += _phantom(a.driver, nml)
                         t1, res = _ours(case, tin, 1, a.reps)
                         o1 += t1
                         o2 += _ours(case, tin, 2, a.reps)[0]
+                        ob += _ours(case, tin, 1, a.reps, reuse=True)[0]
                         fl += _floor(case, a.reps)
                     out = np.fromfile(outfile, dtype=np.float64).reshape(3, -1)
                     rho = np.asarray(case["kwargs"]["rho"], dtype=float)
@@ -210,12 +232,12 @@ def main() -> None:
                     n_used = rho.size
                     ns = lambda ts: (1e9 * min(ts) / n_used, 1e9 * statistics.median(ts) / n_used)  # noqa: E731
                     label = case["label"] + (f" ({case['dropped']} Phantom-fatal dropped)" if case.get("dropped") else "")
-                    rows.append((case["ieos"], label, variant, n_used, ns(ph), ns(o1), ns(o2), ns(fl), err))
+                    rows.append((case["ieos"], label, variant, n_used, ns(ph), ns(o1), ns(o2), ns(ob), ns(fl), err))
     load1 = os.getloadavg()[0]
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, "
             f"load {load0:.2f} -> {load1:.2f}; {a.sets} interleaved sets x {a.reps} repeats; ns/particle min/median")
-    cols = ["ieos", "case", "", "N", "Phantom", "ours 1 thr", "ours 2 thr", "numpy floor", "Phantom/ours(1)",
-            "worst rel diff"]
+    cols = ["ieos", "case", "", "N", "Phantom", "ours 1 thr", "ours 2 thr", "ours 1 thr out=", "numpy floor",
+            "Phantom/ours(1)", "Phantom/ours(1, out=)", "worst rel diff"]
     if a.markdown:
         print(head + "\n")
         print("| " + " | ".join(cols) + " |")
@@ -223,9 +245,10 @@ def main() -> None:
     else:
         print("# " + head)
         print("  ".join(f"{c:>12}" for c in cols))
-    for ieos, label, variant, n, ph, o1, o2, fl, err in rows:
+    for ieos, label, variant, n, ph, o1, o2, ob, fl, err in rows:
         cells = [str(ieos), label, variant, f"{n:.0e}", f"{ph[0]:.1f}/{ph[1]:.1f}", f"{o1[0]:.1f}/{o1[1]:.1f}",
-                 f"{o2[0]:.1f}/{o2[1]:.1f}", f"{fl[0]:.2f}/{fl[1]:.2f}", f"{ph[1] / o1[1]:.2f}x", f"{err:.2g}"]
+                 f"{o2[0]:.1f}/{o2[1]:.1f}", f"{ob[0]:.1f}/{ob[1]:.1f}", f"{fl[0]:.2f}/{fl[1]:.2f}",
+                 f"{ph[1] / o1[1]:.2f}x", f"{ph[1] / ob[1]:.2f}x", f"{err:.2g}"]
         print(("| " + " | ".join(cells) + " |") if a.markdown else "  ".join(f"{c:>12}" for c in cells))
 
 
