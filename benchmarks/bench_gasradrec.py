@@ -2,7 +2,7 @@
 and the numpy oracle of the tests (tests/oracles/gasradrec.py, put in the registry here).
 
 python benchmarks/bench_gasradrec.py [--n 100000] [--repeat 5] [--solvers kernel oracle]
-               [--rtol 1e-6 1e-9 1e-12 1e-15]
+               [--rtol 1e-6 1e-9 1e-12 1e-14]
 Prints, for cold (own guess) and warm (temp_in = converged T) starts, particles/s and ns/particle
 (median over --repeat runs of compute(); wall clock and, in brackets, this process's CPU time, which
 is less sensitive to other jobs on a shared machine), the
@@ -55,7 +55,8 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=100_000)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--solvers", nargs="+", default=["kernel", "oracle"])
-    ap.add_argument("--rtol", type=float, nargs="+", default=[1e-6, 1e-9, 1e-12, 1e-15])
+    ap.add_argument("--rtol", type=float, nargs="+", default=[1e-6, 1e-9, 1e-12, 1e-14],
+                    help="eos_rtol values (its range: 1e-14 to 1e-3; the default list ends at the tightest)")
     a = ap.parse_args(argv)
     rng = np.random.default_rng(2024)
     rho, u, d, uc = _inputs(a.n, rng)

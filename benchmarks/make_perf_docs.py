@@ -179,6 +179,15 @@ def published_commits(root: Path = ROOT) -> dict[str, list[str]]:
     return found
 
 
+def job_env(root: Path) -> dict:
+    """The environment of a job: this one with ``root`` first on PYTHONPATH, so that every benchmark
+    imports the package of the checkout being regenerated (the one stamped on the files), not an
+    installed copy of another checkout (an editable install points wherever it was made)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(root), *filter(None, [env.get("PYTHONPATH")])])
+    return env
+
+
 def run_job(name: str, job: Job, staged: Path, stamp: str, driver: str | None, quick: bool) -> str | None:
     """Run one job and write its file to ``staged``; None when it succeeded, else why it failed."""
     args = list(job.quick if quick else job.args)
@@ -193,7 +202,7 @@ def run_job(name: str, job: Job, staged: Path, stamp: str, driver: str | None, q
         t0 = time.time()
         print(f"{name}: {shown}", file=sys.stderr, flush=True)
         res = subprocess.run([sys.executable, str(ROOT / job.script), *args], capture_output=True, text=True,
-                             cwd=ROOT)
+                             cwd=ROOT, env=job_env(ROOT))
         load1 = os.getloadavg()
     if res.returncode != 0:
         return f"exit {res.returncode}\n{res.stderr[-2000:]}"

@@ -4,6 +4,7 @@ one commit, a dirty tree is refused, and every generated page the docs show has 
 from __future__ import annotations
 
 import importlib.util
+import os
 import re
 import subprocess
 import sys
@@ -139,3 +140,27 @@ def test_every_generated_page_has_a_job_with_a_quick_command(mpd):
         assert (ROOT / job.script).is_file(), name
         assert job.quick != job.args or job.writes_file, f"{name}: --quick would run the full benchmark"
     assert len({mpd.target(n) for n in names}) == len(names)
+
+
+def test_jobs_import_the_checkout_being_regenerated_not_an_installed_copy(mpd, tmp_path):
+    """A job runs with the regenerated root first on PYTHONPATH: a benchmark that imports the package
+    gets that checkout's code even where an editable install points at another checkout (the
+    regeneration of a clone once timed the installed checkout's code in three benchmarks)."""
+    root = tmp_path / "clone"
+    (root / "phantomeos_cli").mkdir(parents=True)
+    (root / "phantomeos_cli" / "__init__.py").write_text("WHICH = 'the clone'\n")
+    probe = "import phantomeos_cli; print(getattr(phantomeos_cli, 'WHICH', phantomeos_cli.__file__))"
+    res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=tmp_path,
+                         env=mpd.job_env(root), timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "the clone"
+
+
+def test_bench_gasradrec_runs_with_its_default_tolerances():
+    """Its default --rtol list stays inside eos_rtol's range (1e-14 to 1e-3): a value below it made the
+    benchmark, and with it the whole regeneration, fail."""
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_gasradrec.py"), "--n", "50", "--repeat",
+                          "1", "--solvers", "kernel"], capture_output=True, text=True, timeout=600,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert res.returncode == 0, res.stderr[-1500:]
+    assert "1e-14" in res.stdout and "1e-06" in res.stdout
