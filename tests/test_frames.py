@@ -146,7 +146,7 @@ def test_add_columns_gives_nan_where_no_eos_value():
     """Rows that are not gas (here itype 2, dust) get NaN; gas rows their values."""
     path = SAMPLES / "star_00000"
     sdf = gas(read(path)).copy()
-    it = np.ones(len(sdf), dtype=np.int32)
+    it = np.ones(len(sdf), dtype=np.int8)  # as Phantom stores itype (int8)
     it[::7] = 2
     sdf["itype"] = it
     out = pe.add_columns(sdf, path=path)

@@ -224,7 +224,8 @@ def test_model_equals_oracle_model():
     rho, u = _mixed_inputs(3000)
     p = resolve(get_model(12), overrides={"mu": 0.6})
     st = EOSState(rho=rho, u=u, units=STAR, quantities=frozenset())
-    a, b = oracle.idealplusrad_numpy(st, p), ipr.idealplusrad(st, p)
+    # read-only inputs, as compute() hands a model (EOSState.read_only): the specialisation users run
+    a, b = oracle.idealplusrad_numpy(st, p), ipr.idealplusrad(st.read_only(), p)
     for key in ("ponrho", "sound_speed", "temperature", "gamma", "iterations", "converged"):
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
     assert {k: v.sum() for k, v in a["flags"].items()} == {k: v.sum() for k, v in b["flags"].items()}

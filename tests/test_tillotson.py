@@ -240,7 +240,7 @@ def _both_backends(rho, u, units, params=None):
     st = EOSState(rho=rho, u=np.asarray(u, float), units=units, quantities=frozenset())
     with oracle.numpy_math():
         a = oracle.tillotson(st, p)
-    b = till.tillotson(st, p)
+    b = till.tillotson(st.read_only(), p)  # as compute() hands it (EOSState.read_only)
     with np.errstate(all="ignore"):
         return ({"ponrho": (a["ponrho"] * rho) / rho, "sound_speed": a["sound_speed"]},
                 {"ponrho": b["pressure"] / rho, "sound_speed": b["sound_speed"]})

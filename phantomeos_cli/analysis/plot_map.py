@@ -50,11 +50,6 @@ def map_figure(dump, quantity: str = "temperature", *, system: str = "physical",
     coverage (the interpolated sum of m/rho W) is under 0.1 are left blank.  The window (``window``:
     (xmin, xmax, ymin, ymax) code units; default: 99.9 % of the gas about the centre) is found from the
     positions alone; the EOS is then evaluated only for the particles within 2h of it."""
-    import pandas as pd
-    import sarracen
-    import sarracen.interpolate as interp
-    from matplotlib.colors import LogNorm
-
     from .geometry import default_axis, parse_centre
 
     q = canonical_quantity(quantity)
@@ -82,6 +77,13 @@ def map_figure(dump, quantity: str = "temperature", *, system: str = "physical",
     if np.asarray(g.values[q]).size == 0:
         raise empty_window_error(str(pos_plan.dump.path), win, gas_xyz)
     del gas_xyz
+    # sarracen (with seaborn and scipy.stats: about 2 s) only once the window is known to be drawable, so
+    # that a window refused above is a prompt one-line error
+    import pandas as pd
+    import sarracen
+    import sarracen.interpolate as interp
+    from matplotlib.colors import LogNorm
+
     unit = _unit_for(g, PLOT_QUANTITIES[q][0], system)
     length = _length(g, system)
     good = np.isfinite(g.values[q]) & np.isfinite(g.h) & (g.h > 0)

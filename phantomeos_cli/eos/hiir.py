@@ -65,7 +65,7 @@ from .common import (
     scalar,
     unclean,
 )
-from .registry import EOSState, ParamSpec, register
+from .registry import EOSState, ParamSpec, read_only, register
 
 #: Phantom's eos_HIIR parameters
 TION = 10000.0
@@ -237,7 +237,7 @@ def hiir_isothermal(state: EOSState, p: Params) -> dict:
                 out_warnings.append(
                     f"ieos=21: {n_ion} particle(s) have stored T = 1e4 K (ionised in the run); evaluated as "
                     f"neutral (T = -1), as Phantom's analysis tools do, because hii_stored_T=0")
-        t_in, ts = np.full(1, -1.0), 0
+        t_in, ts = read_only(np.full(1, -1.0)), 0  # read-only as a given T is: one specialisation
     elif state.temperature is None:
         raise MissingInputError(
             "ieos=21 (HII region) needs each particle's stored temperature (the dump's 'temperature' column; "

@@ -33,7 +33,7 @@ from .common import (
     scalar,
     unclean,
 )
-from .registry import EOSState, ParamSpec, register
+from .registry import EOSState, ParamSpec, read_only, register
 
 _TINY = np.finfo(np.float64).tiny
 #: with u stored polyk plays no part, so it is optional (a default of 0 keeps resolution quiet)
@@ -45,7 +45,7 @@ FLAG_GAMMA_UNSET = "gamma < tiny (Phantom stops: 'gamma not set for ideal gas eo
 
 ST_U_NEGATIVE, ST_GAMMA_UNSET = 1, 2
 _REASONS = {ST_U_NEGATIVE: FLAG_U_NEGATIVE, ST_GAMMA_UNSET: FLAG_GAMMA_UNSET}
-_NO_U = np.empty(0, dtype=np.float64)
+_NO_U = read_only(np.empty(0, dtype=np.float64))  # as a given u is (EOSState.read_only): one specialisation
 
 
 @kernel(inline=True)

@@ -54,6 +54,7 @@ from numpy.typing import ArrayLike
 
 from ...constants import Rg, radconst
 from ..backend import kernel
+from ..registry import read_only
 from . import ionization as ion
 
 if TYPE_CHECKING:
@@ -385,7 +386,7 @@ def _run_all(rho, u, temp, has_temp, X, Y, mu, eion, udens, uergg, upres, uvel, 
         muout[i] = 1.0 / imu
 
 
-_EMPTY = np.zeros((1, 1))
+_EMPTY = read_only(np.zeros((1, 1)))  # read-only like every array input: one compiled specialisation
 
 
 @kernel
@@ -415,8 +416,10 @@ def energy_grid(d: np.ndarray, T: np.ndarray, X: float, Y: float, eion: Sequence
 
 
 def _per_particle(a, n):
-    """float64, C-contiguous, length n (a scalar is broadcast)."""
-    return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n,)))
+    """float64, C-contiguous, length n (a scalar is broadcast), read-only: a per-particle array handed in
+    is read-only (EOSState.read_only) and a copy made here would not be, and numba compiles one
+    specialisation per flag, so without it mixed X, Y, mu and T arrays compiled up to 8 of _run_all."""
+    return read_only(np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n,))))
 
 
 def run(rho: np.ndarray, u: ArrayLike, temp: ArrayLike | None, X: ArrayLike, Y: ArrayLike, mu: ArrayLike,
@@ -431,7 +434,8 @@ def run(rho: np.ndarray, u: ArrayLike, temp: ArrayLike | None, X: ArrayLike, Y: 
     st = np.empty(n, dtype=np.int8)
     has_temp = temp is not None
     tab, lgd0, dlgd, lgu0, dlgu = table if table is not None else (_EMPTY, 0.0, 1.0, 0.0, 1.0)
-    _run_all(np.ascontiguousarray(rho, dtype=float), np.ascontiguousarray(u, dtype=float),
+    tab = read_only(tab)  # the guess table or the placeholder: the same array type either way
+    _run_all(read_only(np.ascontiguousarray(rho, dtype=float)), read_only(np.ascontiguousarray(u, dtype=float)),
              _per_particle(temp, n) if has_temp else _EMPTY[0], has_temp, _per_particle(X, n), _per_particle(Y, n),
              _per_particle(mu, n), tuple(float(e) for e in eion),
              float(units.unit_density), float(units.unit_ergg), float(units.unit_pressure),

@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike
 
 from ... import constants as K
 from ..backend import kernel
+from ..registry import read_only
 from .physics import A1, A2, ASOLI3, B1, B2, C1, C2, D1, E1, ESQU, FORTH, KERGAVO, LIGHT2, SIONCON, THIRD
 
 if TYPE_CHECKING:
@@ -428,8 +429,9 @@ def pres_sound(table: HelmTable, temp: ArrayLike, den: ArrayLike, abar: float, z
     g = table.grid
     pq, pc = packed_cells(table)
     res = np.empty((den.size, 5))
+    # temp, den read-only whoever made them: one compiled specialisation (registry.EOSState.read_only)
     pres_sound_kernel(pq, pc, g.t, g.d, g.dt, g.dt2, g.dti, g.dt2i, g.dd, g.dd2, g.ddi, g.tlo, g.tstpi, g.dlo,
-                      g.dstpi, g.imax, g.jmax, np.ascontiguousarray(temp).ravel(), np.ascontiguousarray(den).ravel(),
-                      float(abar), float(zbar), res)
+                      g.dstpi, g.imax, g.jmax, read_only(np.ascontiguousarray(temp).ravel()),
+                      read_only(np.ascontiguousarray(den).ravel()), float(abar), float(zbar), res)
     return {name: np.ascontiguousarray(res[:, k]).reshape(shape)
             for k, name in enumerate(("pres", "sound", "ener", "denerdt", "gam1"))}

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..backend import kernel
+from ..registry import read_only
 from .constants import (
     AMU,
     AMU_FM3,
@@ -298,8 +299,9 @@ def eos_shen_nl3(tab: phantomeos_cli.eos.shen.model.ShenTable, rho_cgs: ArrayLik
     """(P [dyn/cm^2], cs [cm/s], code) for arrays (broadcast against each other), as model.eos_shen_nl3."""
     rho, T = np.broadcast_arrays(np.asarray(rho_cgs, dtype=np.float64), np.asarray(temp_K, dtype=np.float64))
     shape = rho.shape
-    rho = np.ascontiguousarray(rho).reshape(-1)
-    T = np.ascontiguousarray(T).reshape(-1)
+    # read-only whoever made them: one compiled specialisation (registry.EOSState.read_only)
+    rho = read_only(np.ascontiguousarray(rho).reshape(-1))
+    T = read_only(np.ascontiguousarray(T).reshape(-1))
     n = rho.shape[0]
     mode = 0 if tab.collapsed else (1 if tab.ybnd else 2)
     G, V = _packed(tab)
@@ -307,5 +309,5 @@ def eos_shen_nl3(tab: phantomeos_cli.eos.shen.model.ShenTable, rho_cgs: ArrayLik
     code = np.empty(n, dtype=np.int8)
     dl0 = math.log10(tab.d_axis[0])
     dinv = (tab.nr - 1) / (math.log10(tab.d_axis[-1]) - dl0)
-    _kernel(tab.t_axis, tab.d_axis, dl0, dinv, G, V, mode, tab.j0, rho, T, p, cs, code)
+    _kernel(read_only(tab.t_axis), read_only(tab.d_axis), dl0, dinv, G, V, mode, tab.j0, rho, T, p, cs, code)
     return p.reshape(shape), cs.reshape(shape), code.reshape(shape)
