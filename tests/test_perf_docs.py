@@ -4,7 +4,6 @@ one commit, a dirty tree is refused, and every generated page the docs show has 
 from __future__ import annotations
 
 import importlib.util
-import os
 import re
 import subprocess
 import sys
@@ -156,11 +155,11 @@ def test_jobs_import_the_checkout_being_regenerated_not_an_installed_copy(mpd, t
     assert res.stdout.strip() == "the clone"
 
 
-def test_bench_gasradrec_runs_with_its_default_tolerances():
+def test_bench_gasradrec_runs_with_its_default_tolerances(mpd):
     """Its default --rtol list stays inside eos_rtol's range (1e-14 to 1e-3): a value below it made the
     benchmark, and with it the whole regeneration, fail."""
     res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_gasradrec.py"), "--n", "50", "--repeat",
                           "1", "--solvers", "kernel"], capture_output=True, text=True, timeout=600,
-                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+                         env=mpd.job_env(ROOT))
     assert res.returncode == 0, res.stderr[-1500:]
     assert "1e-14" in res.stdout and "1e-06" in res.stdout

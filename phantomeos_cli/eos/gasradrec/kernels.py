@@ -418,7 +418,8 @@ def energy_grid(d: np.ndarray, T: np.ndarray, X: float, Y: float, eion: Sequence
 def _per_particle(a, n):
     """float64, C-contiguous, length n (a scalar is broadcast), read-only: a per-particle array handed in
     is read-only (EOSState.read_only) and a copy made here would not be, and numba compiles one
-    specialisation per flag, so without it mixed X, Y, mu and T arrays compiled up to 8 of _run_all."""
+    specialisation per flag, so without it mixed X, Y, mu and T arrays were several of _run_all (5 in one
+    test run)."""
     return read_only(np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (n,))))
 
 
