@@ -409,6 +409,7 @@ def plan(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
         quantities = normalise_quantities(model, quantities)
         ieos_source = "--set" if "ieos" in overrides else (".in" if "ieos" in infile_dict else "header")
         overrides.pop("ieos", None)
+        from .eos.derived.kinematic_names import KINEMATIC, VELOCITY_COLUMNS
         from .eos.derived.spec import take_composition
 
         composition = take_composition(model, quantities, overrides)  # --set X, Z for Saha's fractions
@@ -480,11 +481,11 @@ def plan(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
         if selection.sinks_needed():
             pl.sinks_all = dump.sink_array()
     pl.composition = composition
-    from .eos.derived import kinematics
-
-    kin = [q for q in pl.eos_quantities if q in kinematics.KINEMATIC]
+    kin = [q for q in pl.eos_quantities if q in KINEMATIC]
     if kin:
-        missing = [k for k in ("x", "y", "z", *kinematics.VELOCITY_COLUMNS) if k not in dump.source.dtypes]
+        from .eos.derived import kinematics  # its kernels only when a kinematic quantity is asked for
+
+        missing = [k for k in ("x", "y", "z", *VELOCITY_COLUMNS) if k not in dump.source.dtypes]
         if missing:
             raise DumpReadError(f"{dump.path}: the dump has no {', '.join(missing)} column(s); "
                                 f"{', '.join(kin)} need(s) velocities "

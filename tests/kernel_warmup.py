@@ -197,7 +197,7 @@ def _warm_derived(model, rho, params: dict, kw: dict) -> None:
     import numpy as np
 
     import phantomeos_cli as pe
-    from phantomeos_cli.eos.derived.kinematics import KINEMATIC
+    from phantomeos_cli.eos.derived.kinematic_names import KINEMATIC
     from phantomeos_cli.eos.derived.spec import provided
     from phantomeos_cli.errors import MissingInputError, ParameterError
 

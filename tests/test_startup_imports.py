@@ -64,14 +64,18 @@ def test_recompute_loads_only_the_dumps_eos_family(tmp_path):
     families = {family(m.func.__module__) for m in all_models().values()}
     assert len(families) > 10
     DERIVED_FAMILIES.update(_families_of_derived())
-    assert len(DERIVED_FAMILIES) <= 1, DERIVED_FAMILIES  # (the test still sees every other family)
+    assert DERIVED_FAMILIES, "the derived modules import ieos 20's family: the test below would see it"
     for dump in ("star_00000", "disc_00000"):
         ieos = int(read_dump(SAMPLES / dump).header["ieos"])
         own = family(get_model(ieos).func.__module__)
         mods = child_modules(tmp_path, dump, f"{dump}.eos.h5")
         loaded = {family(m) for m in mods if m.startswith("phantomeos_cli.eos.")
                   and m.split(".")[2] not in NOT_FAMILIES}
-        assert loaded - DERIVED_FAMILIES == {own} - DERIVED_FAMILIES and own in loaded, (dump, sorted(loaded))
+        assert loaded == {own}, (dump, sorted(loaded))
+        # P, cs and T only: no derived quantity's module (their kernels) is imported, only the names
+        derived = {m for m in mods if m.startswith("phantomeos_cli.eos.derived.")}
+        assert derived <= {"phantomeos_cli.eos.derived.spec", "phantomeos_cli.eos.derived.kinematic_names"}, \
+            (dump, sorted(derived))
 
 
 def test_native_copy_imports_no_h5py(tmp_path):
@@ -104,6 +108,9 @@ else:
 #: what numba's context refresh imports (every lowering registry; scipy's BLAS for numba's np.dot check):
 #: a process that only loads cached kernels needs none of it (eos/backend.py's _CacheLoad)
 REFRESH_ONLY = {"scipy.linalg", "numba.np.arraymath", "numba.np.linalg", "numba.typed.typeddict"}
+#: imported by nothing a cached recompute runs: numba's array module (imported when a loaded kernel's code
+#: allocates or views an array), scipy and PyYAML (numba's import looks at them; eos/backend._import_numba)
+NOT_ON_LOAD = {"numba.np.arrayobj", "scipy", "yaml"}
 
 
 def test_recompute_from_the_cache_skips_numbas_registries(tmp_path):
@@ -118,6 +125,7 @@ def test_recompute_from_the_cache_skips_numbas_registries(tmp_path):
         mods = child_modules(tmp_path, dump, f"{dump}.loaded.h5")
         assert "numba.core.dispatcher" in mods  # the test sees numba's modules
         assert not mods & REFRESH_ONLY, (dump, sorted(mods & REFRESH_ONLY))
+        assert not mods & NOT_ON_LOAD, (dump, sorted(mods & NOT_ON_LOAD))
         with h5py.File(tmp_path / f"{dump}.warm.h5") as a, h5py.File(tmp_path / f"{dump}.loaded.h5") as b:
             for q in ("pressure", "sound_speed", "temperature"):
                 if q in a:
@@ -172,3 +180,64 @@ print(gc.get_freeze_count())
     called, program = map(int, res.stdout.split()[-2:])
     assert called == 0 and program > 0
     assert (tmp_path / "o.h5").is_file()
+
+
+def test_numbas_import_skips_scipy_and_yaml_and_both_still_import_afterwards(tmp_path):
+    """The package imports numba without scipy and PyYAML (numba only looks at them); a later
+    ``import scipy.linalg`` and ``import yaml`` work; with a ``.numba_config.yaml`` in the current folder numba
+    reads it (PyYAML is not blocked then), as it would without us."""
+    code = r"""
+import sys
+from phantomeos_cli.eos import backend  # where the package imports numba
+assert "numba" in sys.modules
+print(int("scipy" in sys.modules), int("yaml" in sys.modules))
+import numba.core.config as c
+print(int(c.OPT))
+import scipy.linalg, yaml
+print("ok", scipy.linalg.__name__, yaml.__name__)
+"""
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    first, opt, ok = res.stdout.strip().splitlines()[-3:]
+    assert first == "0 0" and ok.startswith("ok")
+    (tmp_path / ".numba_config.yaml").write_text("opt: '1'\n")  # a string: numba parses NUMBA_OPT from text
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    first, opt2, ok = res.stdout.strip().splitlines()[-3:]
+    assert first.split()[1] == "1" and opt2 == "1" and opt != "1", (first, opt, opt2)
+
+
+EXTENSIONS = r"""
+import sys
+import importlib.metadata as md
+calls = []
+real = md.entry_points
+def spy(*a, **k):
+    calls.append(1)
+    return real(*a, **k)
+md.entry_points = spy
+from phantomeos_cli.cli import main
+argv = ["recompute", sys.argv[1], "-o", sys.argv[2], "--quiet", "-j", "1", "--no-history"]
+if sys.argv[3] == "program":
+    sys.argv = ["phantom-eos", *argv]
+    argv = None
+try:
+    main(argv)
+except SystemExit as e:
+    assert not e.code, e.code
+print(len(calls))
+"""
+
+
+def test_the_program_does_not_look_for_numba_extensions_a_caller_does(tmp_path):
+    """The phantom-eos process (main() with argv None) skips numba's scan of installed packages for numba
+    extensions; main([...]) called from another program leaves numba's behaviour alone (it scans once)."""
+    child_modules(tmp_path, "star_00000", "warm.h5")
+    counts = {}
+    for how in ("program", "called"):
+        res = subprocess.run([sys.executable, "-c", EXTENSIONS, str(SAMPLES / "star_00000"),
+                              str(tmp_path / f"{how}.h5"), how], capture_output=True, text=True, timeout=300)
+        assert res.returncode == 0, res.stderr[-2000:]
+        assert (tmp_path / f"{how}.h5").is_file()
+        counts[how] = int(res.stdout.split()[-1])
+    assert counts == {"program": 0, "called": 1}, counts

@@ -24,10 +24,13 @@ MEDIAN_RTOL = 2.0 ** (-MANTISSA_BITS - 1)
 
 
 @kernel
-def _accumulate(v, m, use_mass, hist, pos, neg, counts, sums):
+def _accumulate(v, bits, m, use_mass, hist, pos, neg, counts, sums):
     """One pass: counts = [n_nan, n_posinf, n_neginf, n_negative, n_zero], sums = [min, max,
-    sum m, sum m x]; histograms of |x| bit patterns for positive and negative finite values."""
-    bits = v.view(np.int64)
+    sum m, sum m x]; histograms of |x| bit patterns for positive and negative finite values.
+
+    ``bits`` is ``v.view(np.int64)``, made by the caller: a ``.view`` inside the kernel makes loading it
+    from numba's cache import numba.np.arrayobj (with numpy.ma and numba's string support), about 50 ms of
+    every fresh process's start-up (benchmarks/bench_startup.py)."""
     nnan = npinf = nninf = nneg = nzero = 0
     lo, hi, sm, smx = sums[0], sums[1], sums[2], sums[3]
     for i in range(v.shape[0]):
@@ -107,7 +110,7 @@ class RunningStats:
              if mass is not None else np.empty(0))
         counts = np.zeros(5, dtype=np.int64)
         sums = np.array([math.inf, -math.inf, 0.0, 0.0])
-        _accumulate(v, m, mass is not None, self.with_median, self._pos, self._neg, counts, sums)
+        _accumulate(v, v.view(np.int64), m, mass is not None, self.with_median, self._pos, self._neg, counts, sums)
         self.n += v.size
         self.n_nan += int(counts[0])
         self.n_posinf += int(counts[1])

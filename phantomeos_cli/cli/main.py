@@ -59,6 +59,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     from ..memory import keep_block_memory
 
     keep_block_memory()  # the process is ours: glibc keeps the blocks' memory for reuse (memory.py says why here)
+    if argv is None:  # the program's own process: no numba extension can change our kernels
+        from ..eos.backend import skip_numba_extensions
+
+        skip_numba_extensions()
 
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args or os.environ.get("PHANTOM_EOS_DEBUG", "") not in ("", "0")

@@ -25,10 +25,41 @@ them as oracles; they are not on the run-time path.
 """
 from __future__ import annotations
 
+import os
+import sys
+import threading
 from collections.abc import Callable
 from typing import Any
 
-import numba
+#: modules numba imports at its own import only to look at them, blocked while it imports (see _import_numba)
+_SKIPPED_AT_NUMBA_IMPORT = ("scipy", "yaml")
+
+
+def _import_numba():
+    """``import numba``, less two imports it makes only to look: scipy (its version is checked; numba imports
+    scipy.linalg itself when a kernel needs BLAS) and PyYAML (to read a ``.numba_config.yaml`` in the current
+    folder, so it is not blocked when one is there).  About 30 ms of every fresh process
+    (benchmarks/bench_startup.py).  Only while this process has one thread (another thread's import of scipy
+    must not fail), and each is unblocked at once, so a later ``import scipy`` works as usual."""
+    if "numba" in sys.modules or threading.active_count() > 1:
+        import numba
+
+        return numba
+    blocked = [m for m in _SKIPPED_AT_NUMBA_IMPORT if m not in sys.modules]
+    if os.path.exists(".numba_config.yaml"):
+        blocked = [m for m in blocked if m != "yaml"]
+    for m in blocked:
+        sys.modules[m] = None  # 'import m' raises ImportError, which numba's import expects and passes
+    try:
+        import numba
+    finally:
+        for m in blocked:
+            if m in sys.modules and sys.modules[m] is None:
+                del sys.modules[m]
+    return numba
+
+
+numba = _import_numba()
 
 try:
     from numba.core.caching import FunctionCache as _FunctionCache
@@ -79,6 +110,21 @@ def _load_without_refresh(dispatcher) -> None:
     cache = getattr(dispatcher, "_cache", None)
     if _CacheLoad is not None and type(cache) is _FunctionCache:
         cache.__class__ = _CacheLoad
+
+
+def skip_numba_extensions() -> None:
+    """Do not look for numba extension packages (entry points of group ``numba_extensions``) in this process.
+
+    numba scans every installed distribution's entry points before its first compilation or cache load (about
+    30 ms with 160 packages installed).  The kernels here use numpy and math only, so no extension changes
+    them; the command line (a process of its own) calls this, a library user's process keeps numba's
+    behaviour."""
+    try:
+        from numba.core import entrypoints
+    except ImportError:  # pragma: no cover - another numba layout
+        return
+    if hasattr(entrypoints, "_already_initialized"):
+        entrypoints._already_initialized = True
 
 
 def compiled_kernels() -> list:

@@ -55,13 +55,13 @@ def _loop(kind, from_h, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmas
     vectorises: (1) the base of the power law, polyk's r^2 = (x-cx)^2 + (y-cy)^2 + (z-cz)^2 (kind 3) or
     sum_i m_i/r_i in sink order (kind 13, sinks outer so that particles vectorise), with the status;
     (2) base**(-q) or base**(2q); (3) P/rho = polyk*that (/(sum m)^(2q) for kind 13), the floor
-    (gfortran's max: cs_min^2 unless P/rho > it), P, cs, T."""
-    dens, pres, cs, temp, status = o
+    (gfortran's max: cs_min^2 unless P/rho > it), P, cs, T.  ``o`` ends with the block's scratch (base,
+    status: float64 and uint8 arrays of BLOCK elements) made by the caller: an allocation inside the kernel
+    makes loading it from numba's cache import numba's array module, about 40 ms of a fresh process."""
+    dens, pres, cs, temp, status, base, sb = o
     cx, cy, cz = centre
     nsink = sinks.shape[0]
     expo = mq if kind == 3 else q2
-    base = np.empty(BLOCK)
-    sb = np.empty(BLOCK, dtype=np.uint8)  # the block's status
     nflag = 0
     nbad_type = 0
     nunclean = 0
@@ -119,7 +119,8 @@ def _loop(kind, from_h, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmas
 
 @kernel
 def _disc(kind, from_h, d, x, y, z, centre, sinks, polyk, qfacdisc, floor, mu, ms, tcoef, o):
-    """Every particle in one pass (``d``: common.density_args' tuple; ``o``: density, P, cs, T, status);
+    """Every particle in one pass (``d``: common.density_args' tuple; ``o``: density, P, cs, T, status and
+    the block's scratch, see _loop);
     returns (particles with a nonzero status, particles of unknown type).  kind 3: the power law about
     ``centre`` (ieos 3, 6); kind 13: Farris over ``sinks`` (ieos 13, 14)."""
     mq = -qfacdisc
@@ -153,7 +154,7 @@ def _run(kind: int, ieos: int, state: EOSState, p, centre=(0.0, 0.0, 0.0), sinks
     polyk, qfacdisc = scalar(p, "polyk", ieos), scalar(p, "qfacdisc", ieos)
     nflag, nbad_type, nunclean = _disc(kind, from_h, d, x, y, z, tuple(float(c) for c in centre), sinks, polyk,
                                        qfacdisc, cs_min * cs_min, mu, ms, state.units.temperature_coef,
-                                       (dens, pres, cs, temp, status))
+                                       (dens, pres, cs, temp, status, np.empty(BLOCK), np.empty(BLOCK, np.uint8)))
     check_types(nbad_type, state)
     out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
            "flags": flags_from_status(status, nflag, reasons), "nothing_to_flag": nunclean == 0}

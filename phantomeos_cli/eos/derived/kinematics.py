@@ -27,6 +27,7 @@ import numpy as np
 
 from ...constants import gg
 from ..backend import kernel
+from .kinematic_names import KINEMATIC, VELOCITY_COLUMNS
 
 MAX_ANNULI = 64
 MIN_PER_ANNULUS = 8
@@ -36,8 +37,6 @@ def n_annuli(n_gas: int) -> int:
     """Annuli for ``n_gas`` particles: sqrt(n)/2, between 8 and MAX_ANNULI (about 90 particles each for 2000)."""
     return int(min(MAX_ANNULI, max(8, int(math.sqrt(max(n_gas, 0)) / 2))))
 FLAT_RATIO = 0.3
-KINEMATIC = ("mach", "h_over_r", "toomre_q")
-VELOCITY_COLUMNS = ("vx", "vy", "vz")
 
 
 @dataclass

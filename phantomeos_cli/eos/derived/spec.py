@@ -21,12 +21,11 @@ import numpy as np
 
 from ...errors import MissingInputError, UnsupportedEOSError
 from ..registry import EOSModel, EOSState
-from . import entropy as _entropy
-from . import exact20 as _exact20
-from . import kinematics as _kinematics
-from . import radiation as _radiation
-from . import saha as _saha
-from . import xion as _xion
+from .kinematic_names import KINEMATIC
+
+# The modules that compute the quantities (and their compiled kernels, ieos 20's among them) are imported
+# by :func:`evaluate` only, when a derived quantity is asked for: a recompute of P, cs and T loads none of
+# them (about 20 ms of a fresh process; benchmarks/bench_startup.py counts the modules loaded).
 
 if TYPE_CHECKING:
     from ...params import Params
@@ -227,6 +226,13 @@ def evaluate(names: tuple, model: EOSModel, state: EOSState, p: Params, out: dic
     """{name: array} of the derived ``names`` (code units; fractions dimensionless; opacities cm^2/g), the
     flags {reason: mask} they add and warnings, from the EOS outputs ``out`` (code units) and the model's
     raw result."""
+    from . import entropy as _entropy
+    from . import exact20 as _exact20
+    from . import kinematics as _kinematics
+    from . import radiation as _radiation
+    from . import saha as _saha
+    from . import xion as _xion
+
     units = state.units
     n = rho.shape[0]
     res: dict = {}
@@ -278,7 +284,7 @@ def evaluate(names: tuple, model: EOSModel, state: EOSState, p: Params, out: dic
                 res["sound_speed_exact"] = np.sqrt(cs2) / units.unit_velocity
         if "gamma_exact" in names:
             res["gamma_exact"] = gam
-    kin = [q for q in _kinematics.KINEMATIC if q in names]
+    kin = [q for q in KINEMATIC if q in names]
     if kin:
         ctx = state.extra.get("kinematics")
         if ctx is None:
