@@ -11,13 +11,15 @@ disc's sample for the locally isothermal ones) is recomputed:
   are compiled and written to it;
 * "later processes": the median and min of ``--repeats`` more runs with that cache (each loads the
   kernels, compiles nothing): what every run after the first pays;
-* "imports only": a process that imports phantomeos_cli's command line and numba and exits;
+* "imports only": a process that imports phantomeos_cli's command line and numba (as the package imports
+  it) and exits;
 * load-independent columns: the CPU time (user + system) of the later processes, and the modules a
   recompute imports (all, and the EOS modules: only the dump's family is loaded);
 * where that CPU time goes (median of ``--repeats`` more processes, each timing its own stages with
-  ``time.process_time``): ``import numpy``, ``import numba`` (numba imports scipy's top package), the
-  command line's modules, and the command itself (reading, the EOS family's module, the kernels from
-  numba's cache, writing); and whether ``scipy.linalg`` was imported (it is when numba's context
+  ``time.process_time``), in the order a recompute imports them: ``import numpy``, the command line's modules,
+  numba (as ``phantomeos_cli.eos.backend`` imports it, without scipy and PyYAML), and the command itself, run
+  as the program runs it (reading, the EOS family's module, the kernels and numba's runtime from the cache,
+  writing); and whether ``scipy.linalg`` was imported (it is when numba's context
   refresh runs, i.e. when something was compiled: see ``phantomeos_cli/eos/backend.py``).
 
 Bytecode is written once under a private PYTHONPYCACHEPREFIX (PYTHONDONTWRITEBYTECODE is dropped for the
@@ -66,12 +68,13 @@ T = time.process_time
 t = [T()]
 import numpy
 t.append(T())
-import numba
-t.append(T())
 from phantomeos_cli.cli.main import main
 t.append(T())
+from phantomeos_cli.eos import backend  # numba, as the package imports it (eos/backend.py: _import_numba)
+t.append(T())
+sys.argv = ["phantom-eos", *sys.argv[1:]]
 try:
-    main(sys.argv[1:])
+    main()  # as the program runs it (argv None)
 except SystemExit as e:
     assert not e.code, e.code
 t.append(T())
@@ -106,7 +109,8 @@ def main() -> None:
         # differ (another source path is another numba cache entry: a compilation, and scipy.linalg)
         env.update(NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"), PYTHONPYCACHEPREFIX=str(Path(tmp) / "pyc"),
                    PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), env.get("PYTHONPATH")))))
-        imports = [_timed([sys.executable, "-c", "import numba, phantomeos_cli.cli"], env) for _ in range(a.repeats)]
+        imports = [_timed([sys.executable, "-c", "import phantomeos_cli.cli, phantomeos_cli.eos.backend"], env)
+                   for _ in range(a.repeats)]
         for ieos in a.ieos:
             dump, extra = CASES[ieos]
             env_i = dict(env, NUMBA_CACHE_DIR=str(Path(tmp) / f"numba-cache-{ieos}"))
@@ -129,7 +133,7 @@ def main() -> None:
             f"{load1:.2f}; imports only (numba + the command line): median {statistics.median(imports):.2f} s, "
             f"min {min(imports):.2f} s over {a.repeats} processes")
     cols = ["ieos", "dump", "first process s (compiles)", "later processes s, median", "min",
-            "later CPU s (user + sys), median", "CPU s: numpy / numba / CLI / command (in-process)",
+            "later CPU s (user + sys), median", "CPU s: numpy / CLI / numba / command (in-process)",
             "scipy.linalg imported", "modules imported", "of them phantomeos_cli.eos.*"]
     lines = [[str(i), d, f"{f:.2f}", f"{m:.2f}", f"{mn:.2f}", f"{c:.2f}", " / ".join(f"{x:.2f}" for x in sp), li,
               nm, ne] for i, d, f, m, mn, c, nm, ne, sp, li in rows]

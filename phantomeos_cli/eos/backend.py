@@ -63,7 +63,8 @@ numba = _import_numba()
 
 try:
     from numba.core.caching import FunctionCache as _FunctionCache
-    from numba.core.runtime import rtsys as _rtsys
+
+    from .nrt_cache import start_runtime
 except ImportError:  # another numba layout: its own cache class, refresh included
     _FunctionCache = None
 
@@ -93,11 +94,14 @@ if _FunctionCache is not None and hasattr(_FunctionCache, "_load_overload"):
     class _CacheLoad(_FunctionCache):
         """numba's function cache, loading a cached kernel without refreshing the target context first
         (see the module docstring): ``Cache.load_overload`` less its ``target_context.refresh()``, keeping the
-        one part of it a loaded kernel needs, the start of numba's runtime (NRT, which allocates arrays).  A
+        one part of it a loaded kernel needs, the start of numba's runtime (NRT, which allocates arrays; started from
+        its object code kept beside the kernels, :mod:`.nrt_cache`).  A
         miss returns None, and numba then compiles, refreshing the contexts in its compiler."""
 
         def load_overload(self, sig, target_context):
-            _rtsys.initialize(target_context)  # numba's runtime (array allocation), which the refresh starts
+            # numba's runtime (array allocation), which the refresh starts: from its object code kept in the
+            # kernels' cache folder (nrt_cache.py), or numba's own start
+            start_runtime(target_context, getattr(self, "_cache_path", None))
             with self._guard_against_spurious_io_errors():
                 return self._load_overload(sig, target_context)
 else:  # pragma: no cover - a numba without these internals keeps its own loading

@@ -174,7 +174,7 @@ class EOSModel:
 
 
 #: modules of ``phantomeos_cli.eos`` that hold no model (every other module or subpackage is a family)
-NOT_FAMILIES = frozenset({"registry", "common", "tables", "backend", "derived"})
+NOT_FAMILIES = frozenset({"registry", "common", "tables", "backend", "nrt_cache", "derived"})
 
 _REGISTRY: dict[int, EOSModel] = {}
 _LOADED = False
