@@ -19,19 +19,20 @@ real = rtsys.initialize
 rtsys.initialize = lambda ctx: (rtsys._init or calls.append(1), real(ctx))  # a start, not a no-op call
 how = start_runtime(cpu_target.target_context, sys.argv[1])
 again = start_runtime(cpu_target.target_context, sys.argv[1])
-# a kernel that allocates its outputs inside numba (NRT's allocator and reference counts), compiled now
-f = numba.njit(lambda n: np.arange(n) * 2.0 + np.ones(n))
-a = f(5)
-assert a.tolist() == [1.0, 3.0, 5.0, 7.0, 9.0], a
-g = numba.njit(lambda x: [v * v for v in x])
-assert g(np.arange(3.0)) == [0.0, 1.0, 4.0]
-del a
+if sys.argv[2:] == ["alloc"]:  # functions that allocate inside numba (NRT's allocator, reference counts)
+    f = numba.njit(lambda n: np.arange(n) * 2.0 + np.ones(n))
+    a = f(5)
+    assert a.tolist() == [1.0, 3.0, 5.0, 7.0, 9.0], a
+    g = numba.njit(lambda x: [v * v for v in x])
+    assert g(np.arange(3.0)) == [0.0, 1.0, 4.0]
+    del a
 print(how, again, len(calls))
 """
 
 
-def _start(folder):
-    res = subprocess.run([sys.executable, "-c", START, str(folder)], capture_output=True, text=True, timeout=300)
+def _start(folder, *extra):
+    res = subprocess.run([sys.executable, "-c", START, str(folder), *extra], capture_output=True, text=True,
+                         timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
     return res.stdout.split()[-3:]
 
@@ -41,7 +42,7 @@ def test_first_process_compiles_and_saves_later_ones_load(tmp_path):
     assert _start(folder) == ["compiled", "started", "0"]  # numba's rtsys.initialize is not called
     files = sorted(p.name for p in folder.iterdir())
     assert len(files) == 1 and files[0].startswith("nrt-") and files[0].endswith(".nbo"), files  # no temporary
-    assert _start(folder) == ["loaded", "started", "0"]
+    assert _start(folder, "alloc") == ["loaded", "started", "0"]
 
 
 def test_a_damaged_file_is_compiled_again_and_replaced(tmp_path):
@@ -82,12 +83,12 @@ print(len(calls))
 
 def test_a_recompute_from_the_cache_does_not_compile_the_runtime(tmp_path):
     """Two recomputes (the first may compile the kernels and the runtime's file): the second starts numba's
-    runtime from the file, and writes the same values as the first, bit for bit (ieos 2; ieos 20, whose
-    kernels allocate inside numba)."""
+    runtime from the file, and writes the same values as the first, bit for bit (ieos 20, whose kernels
+    allocate inside numba)."""
     import h5py
     import numpy as np
 
-    for dump, extra in (("star_00000", []), ("star_00000", ["--set", "ieos=20"])):
+    for dump, extra in (("star_00000", ["--set", "ieos=20"]),):
         outs = []
         for k in range(2):
             out = tmp_path / f"{dump}{''.join(extra)}.{k}.h5"

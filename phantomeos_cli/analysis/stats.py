@@ -88,6 +88,7 @@ class RunningStats:
     with_median: bool = True
     _pos: np.ndarray | None = field(default=None, repr=False)
     _neg: np.ndarray | None = field(default=None, repr=False)
+    _cum: tuple | None = field(default=None, repr=False, compare=False)
 
     @property
     def n_finite(self) -> int:
@@ -142,29 +143,20 @@ class RunningStats:
     @property
     def median(self) -> float:
         """The median of the finite values (see the module docstring for its accuracy)."""
-        nf = self.n_finite
-        if nf == 0:
-            return math.nan
-        if self.min == self.max:
-            return self.min
-        if not self.with_median:
-            return math.nan
-        k = (nf - 1) // 2  # 0-based rank of the (lower) median
-        nneg = int(self._neg.sum())
-        if k < nneg:  # among the negatives: the largest |x| comes first
-            c = np.cumsum(self._neg[::-1])
-            b = _NBINS - 1 - int(np.searchsorted(c, k, side="right"))
-            return float(np.clip(-_bin_centre(b), self.min, self.max))
-        k -= nneg
-        if k < self.n_zero:
-            return 0.0
-        k -= self.n_zero
-        b = int(np.searchsorted(np.cumsum(self._pos), k, side="right"))
-        return float(np.clip(_bin_centre(b), self.min, self.max))
+        return self.quantile(0.5)
+
+    def _cumulative(self) -> tuple:
+        """(cumulative counts of the negatives' histogram, largest |x| first; of the positives'), computed once
+        per set of values (a run summary asks for the median and two quantiles of each quantity)."""
+        key = (self.n, self.n_negative, self.n_zero)
+        if self._cum is None or self._cum[0] != key:
+            self._cum = (key, np.cumsum(self._neg[::-1]), np.cumsum(self._pos))
+        return self._cum[1], self._cum[2]
 
     def quantile(self, q: float) -> float:
-        """The ``q`` quantile (0..1) of the finite values, from the same histogram as :attr:`median`
-        (the centre of the bin holding rank floor(q (n - 1)), within :data:`MEDIAN_RTOL`)."""
+        """The ``q`` quantile (0..1) of the finite values, from the histogram (the centre of the bin holding
+        rank floor(q (n - 1)), within :data:`MEDIAN_RTOL`); ``q`` = 0.5 is :attr:`median`, the lower median
+        for an even count."""
         nf = self.n_finite
         if nf == 0:
             return math.nan
@@ -173,16 +165,16 @@ class RunningStats:
         if not self.with_median:
             return math.nan
         k = int(math.floor(min(max(float(q), 0.0), 1.0) * (nf - 1)))
-        nneg = int(self._neg.sum())
-        if k < nneg:
-            c = np.cumsum(self._neg[::-1])
-            b = _NBINS - 1 - int(np.searchsorted(c, k, side="right"))
+        neg, pos = self._cumulative()
+        nneg = int(neg[-1])
+        if k < nneg:  # among the negatives: the largest |x| comes first
+            b = _NBINS - 1 - int(np.searchsorted(neg, k, side="right"))
             return float(np.clip(-_bin_centre(b), self.min, self.max))
         k -= nneg
         if k < self.n_zero:
             return 0.0
         k -= self.n_zero
-        b = int(np.searchsorted(np.cumsum(self._pos), k, side="right"))
+        b = int(np.searchsorted(pos, k, side="right"))
         return float(np.clip(_bin_centre(b), self.min, self.max))
 
     def as_dict(self) -> dict:
