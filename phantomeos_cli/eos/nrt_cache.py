@@ -19,12 +19,13 @@ import hashlib
 import os
 import pickle
 import tempfile
+from typing import Any
 
 _PREFIX = "nrt-"
 _SUFFIX = ".nbo"
 
 
-def _key(ctx) -> str:
+def _key(ctx: Any) -> str:
     import llvmlite
     import numba
     from numba.core import config
@@ -34,15 +35,15 @@ def _key(ctx) -> str:
     return hashlib.sha1(repr(parts).encode()).hexdigest()[:20]
 
 
-def cache_file(ctx, folder: str) -> str:
+def cache_file(ctx: Any, folder: str) -> str:
     """The file that holds the runtime's object code for this numba, llvmlite and target in ``folder``."""
     return os.path.join(folder, f"{_PREFIX}{_key(ctx)}{_SUFFIX}")
 
 
-def start_runtime(ctx, folder: str | None) -> str:
-    """Start numba's runtime for target context ``ctx`` (nothing if it is started); returns how: 'started'
-    (already), 'loaded' (from ``folder``), 'compiled' (and saved there when it can be) or 'numba' (numba's own
-    ``rtsys.initialize``, when anything here does not apply)."""
+def start_runtime(ctx: Any, folder: str | None) -> str:
+    """Start numba's runtime for target context ``ctx`` (numba's CPU context; nothing if it is started);
+    returns how: 'started' (already), 'loaded' (from ``folder``), 'compiled' (and saved there when it can be)
+    or 'numba' (numba's own ``rtsys.initialize``, when anything here does not apply)."""
     from numba.core.compiler_lock import global_compiler_lock
     from numba.core.runtime import rtsys
 
