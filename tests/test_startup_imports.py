@@ -241,3 +241,35 @@ def test_the_program_does_not_look_for_numba_extensions_a_caller_does(tmp_path):
         assert (tmp_path / f"{how}.h5").is_file()
         counts[how] = int(res.stdout.split()[-1])
     assert counts == {"program": 0, "called": 1}, counts
+
+
+#: kernels that still allocate arrays inside themselves (so loading them from the cache imports numba's array
+#: module): the tabulated lookups of ieos 10 and 16, whose start-up reads their tables anyway
+ALLOCATING_KERNELS = {("eos/mesa/kernels.py", "lookup_kernel"), ("eos/mesa/kernels.py", "lookup_column_kernel"),
+                      ("eos/shen/kernels.py", "_kernel")}
+
+
+def test_kernels_get_their_scratch_from_the_caller():
+    """No compiled kernel makes or views an array inside itself (np.empty, .view, ...) but the listed ones:
+    such a kernel, loaded from numba's cache, imports numba.np.arrayobj (with numpy.ma and numba's string
+    support) in every process that uses it; block scratch is made by the Python caller instead."""
+    import ast
+
+    alloc = {"empty", "zeros", "ones", "full", "array", "arange", "empty_like", "zeros_like", "full_like",
+             "concatenate", "linspace"}
+    methods = {"copy", "view", "astype", "reshape", "ravel"}
+    root = Path(__file__).resolve().parents[1] / "phantomeos_cli"
+    found, kernels = set(), 0
+    for f in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if not isinstance(node, ast.FunctionDef) or not any(ast.unparse(d).startswith("kernel")
+                                                                   for d in node.decorator_list):
+                continue
+            kernels += 1
+            for sub in ast.walk(node):
+                if isinstance(sub, ast.Call) and isinstance(sub.func, ast.Attribute) and (
+                        (isinstance(sub.func.value, ast.Name) and sub.func.value.id == "np" and sub.func.attr in alloc)
+                        or sub.func.attr in methods):
+                    found.add((f.relative_to(root).as_posix(), node.name))
+    assert kernels > 50  # the scan sees the kernels
+    assert found == ALLOCATING_KERNELS, sorted(found ^ ALLOCATING_KERNELS)

@@ -193,15 +193,12 @@ def _loop(from_h, ms, d, tables, mu, tcoef, o):
     """Blocks of particles in phases, so that the pow calls run in a tight loop of their own and the rest
     vectorises: (1) the branch, rho/rho_ref and gamma-1 of it, and the list of particles whose exponent is
     not 0; (2) the power for those (x**0 = 1 for the others, exactly what pow gives); (3) the transition
-    formula for the (rare) branch-1 particles; (4) P/rho = coef*power, P, cs, gamma, T, status."""
-    dens, pres, cs, gamma, temp, status = o
+    formula for the (rare) branch-1 particles; (4) P/rho = coef*power, P, cs, gamma, T, status.
+    ``o`` ends with the block's scratch arrays (BLOCK elements each), made by the caller: an allocation
+    inside a kernel makes loading it from numba's cache import numba's array module."""
+    dens, pres, cs, gamma, temp, status, bi, xb, eb, pb, todo = o
     want_gamma = gamma.shape[0] > 0
     bounds, coef, ref, gam, log10polyk2, slope, log10rhocritT = tables
-    bi = np.empty(BLOCK, dtype=np.int64)
-    xb = np.empty(BLOCK)
-    eb = np.empty(BLOCK)
-    pb = np.empty(BLOCK)
-    todo = np.empty(BLOCK, dtype=np.int64)
     nflag = 0
     nbad_type = 0
     nunclean = 0
@@ -254,6 +251,12 @@ def _loop(from_h, ms, d, tables, mu, tcoef, o):
     return nflag, nbad_type, nunclean
 
 
+def _scratch() -> tuple:
+    """The kernel's block scratch: branch, rho/rho_ref, exponent, power, the particles needing a pow."""
+    return (np.empty(BLOCK, dtype=np.int64), np.empty(BLOCK), np.empty(BLOCK), np.empty(BLOCK),
+            np.empty(BLOCK, dtype=np.int64))
+
+
 @kernel
 def _barotropic(from_h, d, tables, mu, ms, tcoef, o):
     """Every particle in one pass (``d``: common.density_args' tuple; ``tables``: the thresholds' running
@@ -293,7 +296,7 @@ def barotropic(state: EOSState, p: Params) -> dict:
     tables = (np.maximum.accumulate(s.thresholds()), coef, ref, gam, float(s.log10polyk2), float(s.slope),
               float(s.log10rhocritT))
     nflag, nbad_type, nunclean = _barotropic(from_h, d, tables, mu, ms, state.units.temperature_coef,
-                                             (dens, pres, cs, gamma, temp, status))
+                                             (dens, pres, cs, gamma, temp, status, *_scratch()))
     check_types(nbad_type, state)
     out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
            "flags": flags_from_status(status, nflag, {ST_TRANSITION_NAN: FLAG_TRANSITION_NAN}),

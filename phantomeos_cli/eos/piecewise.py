@@ -125,11 +125,10 @@ def piecewise_setup(p: Params, units: Units) -> PiecewiseSetup:
 def _loop(from_h, ms, d, bounds, k, gam, mu, tcoef, o):
     """Blocks of particles in phases, so that the pow calls run in a tight loop of their own and the rest
     vectorises: (1) the piece and gamma_i - 1; (2) rho**(gamma_i - 1); (3) P/rho = K_i*that, P, cs,
-    gamma, T."""
-    dens, pres, cs, gamma, temp = o
+    gamma, T.  ``o`` ends with the block's scratch arrays (BLOCK elements each), made by the
+    caller: an allocation inside a kernel makes loading it from numba's cache import numba's array module."""
+    dens, pres, cs, gamma, temp, bi, pb = o
     want_gamma = gamma.shape[0] > 0
-    bi = np.empty(BLOCK, dtype=np.int64)
-    pb = np.empty(BLOCK)
     nbad_type = 0
     nunclean = 0
     n = pres.shape[0]
@@ -189,7 +188,7 @@ def piecewise(state: EOSState, p: Params) -> dict:
     bounds = np.maximum.accumulate(np.array(s.rhocrit, dtype=np.float64))
     nbad_type, nunclean = _piecewise(from_h, d, bounds, np.array(s.k, dtype=np.float64),
                                      np.array(s.gamma, dtype=np.float64), mu, ms, state.units.temperature_coef,
-                                     (dens, pres, cs, gamma, temp))
+                                     (dens, pres, cs, gamma, temp, np.empty(BLOCK, dtype=np.int64), np.empty(BLOCK)))
     check_types(nbad_type, state)
     out = {"pressure": pres, "sound_speed": cs, "temperature": temp, "flags": {},
            "nothing_to_flag": nunclean == 0}

@@ -90,14 +90,11 @@ def _loop(from_h, istrat, ms, d, x, y, z, prm, floor, mu, tcoef, o):
     (1) R^2 = x^2 + y^2; (2) cs2mid = polyk R2**mq, cs2atm = polyk2 R2**mq2, zq = z0 R2**hb;
     istrat = 1: (3) c = cos(pi/2 z/zq) where z < zq (elsewhere cs^2 = cs2atm and c is not used), (4) cs^2;
     other istrat: (3) tanh((|z| - alpha_z zq)/zq), (4) the base of the 1/4 power, (5) its power;
-    then the floor (case(7)'s max: cs_min^2 if it is > cs^2, so NaN stays NaN), P, cs, T, status."""
-    dens, pres, cs, temp, status = o
+    then the floor (case(7)'s max: cs_min^2 if it is > cs^2, so NaN stays NaN), P, cs, T, status.
+    ``o`` ends with the block's scratch arrays (BLOCK elements each), made by the caller: an allocation
+    inside a kernel makes loading it from numba's cache import numba's array module."""
+    dens, pres, cs, temp, status, r2b, midb, atmb, zqb, wb = o
     polyk, polyk2, mq, mq2, hb, alpha_z, z0 = prm
-    r2b = np.empty(BLOCK)
-    midb = np.empty(BLOCK)
-    atmb = np.empty(BLOCK)
-    zqb = np.empty(BLOCK)
-    wb = np.empty(BLOCK)
     nflag = 0
     nbad_type = 0
     nunclean = 0
@@ -215,7 +212,7 @@ def stratified(state: EOSState, p: Params) -> dict:
     nflag, nbad_type, nunclean = _stratified(from_h, d, x, y, z, 1 if int(p.istrat) == 1 else 0, f["polyk"],
                                              f["polyk2"], f["qfacdisc"], f["qfacdisc2"], f["alpha_z"], f["beta_z"],
                                              f["z0"], f["cs_min"] * f["cs_min"], mu, ms, state.units.temperature_coef,
-                                             (dens, pres, cs, temp, status))
+                                             (dens, pres, cs, temp, status, *(np.empty(BLOCK) for _ in range(5))))
     check_types(nbad_type, state)
     out = {"pressure": pres, "sound_speed": cs, "temperature": temp,
            "flags": flags_from_status(status, nflag, {ST_ON_AXIS: FLAG_ON_AXIS}), "nothing_to_flag": nunclean == 0}
