@@ -38,9 +38,10 @@ _SKIPPED_AT_NUMBA_IMPORT = ("scipy", "yaml")
 def _import_numba():
     """``import numba``, less two imports it makes only to look: scipy (its version is checked; numba imports
     scipy.linalg itself when a kernel needs BLAS) and PyYAML (to read a ``.numba_config.yaml`` in the current
-    folder, so it is not blocked when one is there).  About 30 ms of every fresh process
-    (benchmarks/bench_startup.py).  Only while this process has one thread (another thread's import of scipy
-    must not fail), and each is unblocked at once, so a later ``import scipy`` works as usual."""
+    folder, so it is not blocked when one is there): 35 ms of every fresh process by ``python -X importtime``
+    here (benchmarks/bench_startup.py times the whole start-up).  Only while this process has one thread
+    (another thread's import of scipy must not fail), and each is unblocked at once, so a later
+    ``import scipy`` works as usual."""
     if "numba" in sys.modules or threading.active_count() > 1:
         import numba
 
@@ -119,10 +120,10 @@ def _load_without_refresh(dispatcher) -> None:
 def skip_numba_extensions() -> None:
     """Do not look for numba extension packages (entry points of group ``numba_extensions``) in this process.
 
-    numba scans every installed distribution's entry points before its first compilation or cache load (about
-    30 ms with 160 packages installed).  The kernels here use numpy and math only, so no extension changes
-    them; the command line (a process of its own) calls this, a library user's process keeps numba's
-    behaviour."""
+    numba scans every installed distribution's entry points before its first compilation or cache load (28 to
+    38 ms with 159 packages installed, measured here).  The kernels here use numpy and math only, so no
+    extension changes them; the command line (a process of its own) calls this, a library user's process
+    keeps numba's behaviour."""
     try:
         from numba.core import entrypoints
     except ImportError:  # pragma: no cover - another numba layout
