@@ -77,6 +77,16 @@ class Model(Protocol):
 _DECLARED: dict[int, tuple] = {}
 
 
+#: names of the parameters many families share (eos.shared_params notes them when imported): known to be
+#: some EOS's without loading every family
+_SHARED: set = set()
+
+
+def note_shared_parameters(parameters: Iterable[ParamSpec]) -> None:
+    """Record the names of the parameters the families share (``eos.shared_params`` calls this)."""
+    _SHARED.update(n for spec in parameters for n in spec.names())
+
+
 def note_parameters(ieos: int, parameters: Iterable[ParamSpec]) -> None:
     """Record the parameter names of a registered ``ieos`` (the registry's ``register()`` calls this)."""
     _DECLARED[ieos] = tuple(n for spec in parameters for n in spec.names())
@@ -197,8 +207,10 @@ def split_overrides(model: Model, overrides: Mapping, *, strict: bool = False,
     Phantom EOS parameter that ``model`` does not use is ignored (listed), or refused when
     ``strict``; a name no EOS knows is refused, suggesting the nearest known one."""
     canon = {n: spec.name for spec in model.parameters for n in spec.names()}
-    # every model's names only when some name is not this model's (they mean loading every family)
-    known = known_parameters() if any(k != "ieos" and k not in canon for k in overrides) else {}
+    # every model's names only when some name is neither this model's nor a shared one (they mean loading
+    # every family), or when --strict must say which ieos use an ignored name
+    known = known_parameters() if any(k != "ieos" and k not in canon and (strict or k not in _SHARED)
+                                      for k in overrides) else {}
     source = "compute() params" if source == "argument" else source
     used: dict = {}
     given_as: dict = {}
@@ -212,7 +224,7 @@ def split_overrides(model: Model, overrides: Mapping, *, strict: bool = False,
                 raise ParameterError(f"{source}: {given_as[name]} and {key} are the same parameter ({name}); "
                                      f"give it once")
             used[name], given_as[name] = value, key
-        elif key in known:
+        elif key in known or key in _SHARED:
             ignored.append(key)
         else:
             unknown.append(key)

@@ -78,6 +78,42 @@ def test_recompute_loads_only_the_dumps_eos_family(tmp_path):
             (dump, sorted(derived))
 
 
+def test_set_of_shared_parameters_loads_only_the_dumps_family(tmp_path):
+    """--set ieos=12 and --set of a parameter the families share (mu) are checked without importing every
+    family: the recompute imports ieos 12's family (and the derived modules' own) and no other; a family's
+    own parameter (gamma0pwp, ieos 9's) is still checked against every family, which loads them all."""
+    from phantomeos_cli.eos.registry import NOT_FAMILIES, get_model
+
+    own = family(get_model(12).func.__module__)
+    derived = DERIVED_FAMILIES or _families_of_derived()
+    for args in (("--set", "ieos=12"), ("--set", "ieos=12", "--set", "mu=0.6", "--set", "X=0.7")):
+        mods = child_modules(tmp_path, "star_00000", "s12.eos.h5", *args, "--force")
+        loaded = {family(m) for m in mods if m.startswith("phantomeos_cli.eos.")
+                  and m.split(".")[2] not in NOT_FAMILIES}
+        assert own in loaded and loaded <= {own} | derived, (args, sorted(loaded))
+    mods = child_modules(tmp_path, "star_00000", "s12.eos.h5", "--set", "ieos=12", "--set", "gamma0pwp=1.6",
+                         "--force")
+    assert family(get_model(9).func.__module__) in {family(m) for m in mods}  # the full check ran
+
+
+def test_shared_parameter_names_are_every_familys_names_for_them():
+    """The shortcut accepts only names the full check accepts: each shared spec is a parameter of some
+    registered model, under every name it has, and an unknown name is still refused (exit 2, one line)."""
+    from phantomeos_cli.eos.registry import all_models, shared_parameter_names
+    from phantomeos_cli.eos.shared_params import SHARED
+    from phantomeos_cli.params import known_parameters
+
+    all_models()
+    known = known_parameters()
+    assert shared_parameter_names() <= set(known)
+    for spec in SHARED:
+        assert any(spec in m.parameters for m in all_models().values()), spec.name
+    res = subprocess.run([sys.executable, "-m", "phantomeos_cli", "recompute", str(SAMPLES / "star_00000"),
+                          "--set", "mu=1", "--set", "muu=2"], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 2 and "no EOS has a parameter 'muu'" in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+
+
 def test_native_copy_imports_no_h5py(tmp_path):
     """--format phantom writes a native copy: h5py (and every heavy optional package) stays unimported."""
     mods = {m.split(".")[0] for m in child_modules(tmp_path, "star_00000", "star_00000.eos", "--format", "phantom")}

@@ -106,7 +106,7 @@ class OneLineUsageError(click.ClickException):
 def set_overrides(items: Iterable[str]) -> dict:
     """``--set NAME=VALUE ...`` as {name: text}; a malformed item or a name no EOS knows is a usage
     error (exit 2) before any work (an unknown name failed every dump, exit 1)."""
-    from ..eos.registry import all_models
+    from ..eos.registry import all_models, shared_parameter_names
     from ..errors import PhantomEOSError, one_line
     from ..params import _suggestion, known_parameters, parse_set_options
 
@@ -116,6 +116,8 @@ def set_overrides(items: Iterable[str]) -> dict:
         raise OneLineUsageError(one_line(str(exc))) from None
     if not out:
         return out  # (no name to check: the families are not all loaded for nothing)
+    if all(key in shared_parameter_names() for key in out):
+        return out  # ieos and the parameters every family shares (mu, gamma, polyk, ...): known without a family
     all_models()  # every family registered: their parameter names are known
     known = known_parameters()
     for key in out:

@@ -174,7 +174,7 @@ class EOSModel:
 
 
 #: modules of ``phantomeos_cli.eos`` that hold no model (every other module or subpackage is a family)
-NOT_FAMILIES = frozenset({"registry", "common", "tables", "backend", "nrt_cache", "derived"})
+NOT_FAMILIES = frozenset({"registry", "common", "shared_params", "tables", "backend", "nrt_cache", "derived"})
 
 _REGISTRY: dict[int, EOSModel] = {}
 _LOADED = False
@@ -336,6 +336,14 @@ def unsupported_ieos() -> int:
     examples, which stays unsupported whatever is added)."""
     load_all()
     return next(i for i in range(1, len(_REGISTRY) + 2) if i not in _REGISTRY)
+
+
+def shared_parameter_names() -> frozenset:
+    """``ieos`` and every name (aliases and .in keys included) of the parameters the families share
+    (:mod:`.shared_params`): known to be some EOS's without importing any family."""
+    from .shared_params import SHARED
+
+    return frozenset({"ieos"}.union(*(spec.names() for spec in SHARED)))
 
 
 def all_models() -> Mapping[int, EOSModel]:
