@@ -87,6 +87,12 @@ def note_shared_parameters(parameters: Iterable[ParamSpec]) -> None:
     _SHARED.update(n for spec in parameters for n in spec.names())
 
 
+def shared_names() -> frozenset:
+    """``ieos`` and the shared parameters' names noted so far (all of them once ``eos.shared_params`` is
+    imported: ``eos.registry.shared_parameter_names`` makes sure it is)."""
+    return frozenset(_SHARED | {"ieos"})
+
+
 def note_parameters(ieos: int, parameters: Iterable[ParamSpec]) -> None:
     """Record the parameter names of a registered ``ieos`` (the registry's ``register()`` calls this)."""
     _DECLARED[ieos] = tuple(n for spec in parameters for n in spec.names())

@@ -116,7 +116,7 @@ def set_overrides(items: Iterable[str]) -> dict:
         raise OneLineUsageError(one_line(str(exc))) from None
     if not out:
         return out  # (no name to check: the families are not all loaded for nothing)
-    if all(key in shared_parameter_names() for key in out):
+    if set(out) <= shared_parameter_names():
         return out  # ieos and the parameters every family shares (mu, gamma, polyk, ...): known without a family
     all_models()  # every family registered: their parameter names are known
     known = known_parameters()

@@ -9,9 +9,9 @@ from ..errors import MissingInputError, ParameterError
 from ..params import Params
 from .backend import kernel
 from .registry import EOSState, read_only
-from .shared_params import CS_MIN, GAMMA, ISINK, MU, POLYK, POLYK2, QFACDISC, QFACDISC2, X_H, Z_METAL
 
-__all__ = ["CS_MIN", "GAMMA", "ISINK", "MU", "POLYK", "POLYK2", "QFACDISC", "QFACDISC2", "X_H", "Z_METAL"]
+# re-exported: the families import the shared parameters from here
+from .shared_params import CS_MIN, GAMMA, ISINK, MU, POLYK, POLYK2, QFACDISC, QFACDISC2, X_H, Z_METAL  # noqa: F401
 
 
 def sqrt_nowarn(x: ArrayLike) -> np.ndarray:

@@ -158,7 +158,7 @@ def _hiir_iso(from_h, d, t_in, ts, polykion, polyk, mu, ms, tcoef, o):
     status); returns (flagged particles, particles of unknown type)."""
     if from_h:
         return _iso_loop(True, ts, ms, d, t_in, polykion, polyk, mu, tcoef, o)
-    if ts == 1 and ms == 0:  # a dump's T, one mu: constant strides, so that the loop vectorises
+    if ts == 1 and ms == 0:  # a dump's T, one mu: the loop compiled with constant strides (measured faster)
         return _iso_loop(False, 1, 0, d, t_in, polykion, polyk, mu, tcoef, o)
     return _iso_loop(False, ts, ms, d, t_in, polykion, polyk, mu, tcoef, o)
 
@@ -217,7 +217,7 @@ def _hiir_adiab(from_h, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv,
     status); returns (flagged particles, particles of unknown type)."""
     if from_h:
         return _adiab_loop(True, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv, tcoef, o)
-    if gs == 0 and ms == 0 and us == 0:  # one gamma, mu and uIon: constant strides, so that the loop vectorises
+    if gs == 0 and ms == 0 and us == 0:  # one gamma, mu and uIon: constant strides (measured faster)
         return _adiab_loop(False, d, u, gamma, 0, mu, 0, uion, 0, derive, polykion, vv, tcoef, o)
     return _adiab_loop(False, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv, tcoef, o)
 

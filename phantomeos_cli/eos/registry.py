@@ -340,10 +340,12 @@ def unsupported_ieos() -> int:
 
 def shared_parameter_names() -> frozenset:
     """``ieos`` and every name (aliases and .in keys included) of the parameters the families share
-    (:mod:`.shared_params`): known to be some EOS's without importing any family."""
-    from .shared_params import SHARED
+    (:mod:`.shared_params`, which notes them in :mod:`..params` when imported): known to be some EOS's
+    without importing any family."""
+    from ..params import shared_names
+    from . import shared_params  # noqa: F401 - imported for the names it notes
 
-    return frozenset({"ieos"}.union(*(spec.names() for spec in SHARED)))
+    return shared_names()
 
 
 def all_models() -> Mapping[int, EOSModel]:
