@@ -199,12 +199,15 @@ def evaluate_blocks(model: EOSModel, state: EOSState, p: Params, qs: tuple, boun
             dest[q] = np.empty(n, dtype=np.float64)
 
     lock = threading.Lock()
+    direct = _writable_in_place(dest, state, p)
 
     def one(r):
         a, b = r
-        res = evaluate(model, state_slice(state, a, b), params_slice(p, n, a, b), qs)
+        views = {q: dest[q][a:b] for q in qs} if direct else None
+        res = evaluate(model, state_slice(state, a, b, views), params_slice(p, n, a, b), qs)
         for q in qs:
-            dest[q][a:b] = res[q]
+            if views is None or res[q] is not views[q]:  # (a kernel that wrote into the view: no copy)
+                dest[q][a:b] = res[q]
             del res[q]  # (the block's arrays go back to the allocator now, for the next block)
         for name in DIAGNOSTICS:  # the solver's per-particle diagnostics, likewise
             v = getattr(res, name)
@@ -233,6 +236,21 @@ def evaluate_blocks(model: EOSModel, state: EOSState, p: Params, qs: tuple, boun
         warnings += [w for w in r.warnings if w not in warnings]
     res.warnings = warnings
     return res
+
+
+def _writable_in_place(dest: dict, state: EOSState, p: Params) -> bool:
+    """Whether the kernels may write into ``dest`` directly (EOSState.out): no destination overlaps an
+    input (rho, u, positions, temperature, h, a per-particle parameter) or another destination.  An
+    out= array that does is filled as before, block by block from the kernel's own arrays, so that
+    no input is overwritten before it is read."""
+    arrays = list(dest.values())
+    inputs = [a for a in (state.rho, state.u, state.xyz, state.temperature, state.h, state.x, state.y, state.z)
+              if isinstance(a, np.ndarray)]
+    inputs += [v for v in p.values.values() if isinstance(v, np.ndarray)]
+    for i, a in enumerate(arrays):
+        if any(np.may_share_memory(a, b) for b in inputs + arrays[i + 1:]):
+            return False
+    return True
 
 
 def _numeric(x, name: str) -> np.ndarray:

@@ -73,14 +73,15 @@ def _merge_bookkeeping(out: EOSResult, parts: list, sizes: list, diagnostics: bo
     out.flags = {k: int(sum(r.flags.get(k, 0) for r in parts)) for k in reasons}
 
 
-def state_slice(state: EOSState, a: int, b: int) -> EOSState:
-    """The particles [a, b) of a state (sinks, units and the rest shared)."""
+def state_slice(state: EOSState, a: int, b: int, out: dict | None = None) -> EOSState:
+    """The particles [a, b) of a state (sinks, units and the rest shared); ``out``: the block's output
+    destinations (EOSState.out)."""
     def cut(x):
         return None if x is None else x[a:b]
     return EOSState(rho=cut(state.rho), units=state.units, quantities=state.quantities, u=cut(state.u),
                     xyz=cut(state.xyz), sinks=state.sinks, temperature=cut(state.temperature), extra=state.extra,
                     h=cut(state.h), itype=cut(state.itype), massoftype=state.massoftype, hfact=state.hfact,
-                    x=cut(state.x), y=cut(state.y), z=cut(state.z))
+                    x=cut(state.x), y=cut(state.y), z=cut(state.z), out=out)
 
 
 def params_slice(p: Params, n: int, a: int, b: int) -> Params:

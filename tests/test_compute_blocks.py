@@ -112,3 +112,80 @@ def test_reused_buffers_fault_in_no_memory():
     assert faults(out=out) < pages_of_one_output / 50
     fresh = faults()
     assert fresh > 0  # the counter sees first touches (huge pages: fewer, but not none)
+
+
+def _spy_outputs(monkeypatch, module):
+    """Record the arrays a family's kernels were handed to fill (its common.outputs call)."""
+    handed = []
+    real = module.outputs
+
+    def spy(n, k, state=None):
+        arrs = real(n, k, state)
+        handed.append(arrs)
+        return arrs
+
+    monkeypatch.setattr(module, "outputs", spy)
+    return handed
+
+
+@pytest.mark.parametrize("ieos, kw", [
+    (21, {"temperature": np.where(np.arange(3000) % 3 == 0, 1e4, 20.0), "params": {"polyk": 0.1, "mu": 2.38}}),
+    (2, {"u": np.linspace(0.1, 2.0, 3000), "params": {"gamma": 5 / 3}}),
+])
+@pytest.mark.parametrize("threads", [1, 2])
+def test_kernels_write_into_the_destination(monkeypatch, ieos, kw, threads):
+    """Each block's kernel fills views of the out= (or result) arrays itself: no block-sized arrays to copy
+    from.  Values bit for bit those of one evaluation of everything."""
+    from phantomeos_cli.eos import hiir, ideal
+
+    n = 3000
+    rho = np.random.default_rng(1).uniform(1e-10, 1e-8, n)
+    whole = compute(ieos, rho, threads=1, **kw)
+    handed = _spy_outputs(monkeypatch, hiir if ieos == 21 else ideal)
+    monkeypatch.setattr(api, "BLOCK", 700)
+    monkeypatch.setattr(api.parallel, "MIN_SPLIT", 100)
+    out = api.output_buffers(["pressure", "sound_speed", "temperature"], n)
+    res = compute(ieos, rho, out=out, threads=threads, **kw)
+    assert len(handed) == 5
+    for arrs in handed:
+        for q, a in zip(("pressure", "sound_speed", "temperature"), arrs):
+            assert np.shares_memory(a, out[q]), q
+    same(res, whole)
+    handed.clear()
+    fresh = compute(ieos, rho, threads=threads, **kw)  # no out=: the result arrays, likewise
+    assert all(np.shares_memory(arrs[0], fresh["pressure"]) for arrs in handed) and len(handed) == 5
+    same(fresh, whole)
+
+
+def test_destination_that_is_an_input_is_filled_after_the_kernel(monkeypatch):
+    """out= given the input rho itself (P in place of rho): the kernels get arrays of their own, so
+    every particle's rho is read before its P replaces it; the values are those of separate arrays."""
+    from phantomeos_cli.eos import isothermal
+
+    n = 3000
+    rho = np.random.default_rng(2).uniform(1e-10, 1e-8, n)
+    expect = compute(1, rho.copy(), params={"polyk": 0.1}, quantities=["pressure"])["pressure"]
+    handed = _spy_outputs(monkeypatch, isothermal)
+    monkeypatch.setattr(api, "BLOCK", 700)
+    buf = rho.copy()
+    res = compute(1, buf, params={"polyk": 0.1}, quantities=["pressure"], out={"pressure": buf})
+    assert res["pressure"] is buf and np.array_equal(buf, expect)
+    assert handed and not any(np.shares_memory(arrs[0], buf) for arrs in handed)
+    # a per-particle parameter array as a destination: likewise
+    mu = np.full(n, 2.38)
+    res = compute(1, rho, params={"polyk": 0.1, "mu": mu}, quantities=["temperature"], out={"temperature": mu})
+    assert np.array_equal(mu, compute(1, rho, params={"polyk": 0.1, "mu": 2.38}, quantities=["temperature"])
+                          ["temperature"])
+
+
+def test_outputs_takes_the_states_destination():
+    from phantomeos_cli.eos.common import outputs
+    from phantomeos_cli.eos.registry import EOSState
+    from phantomeos_cli.units import Units
+
+    a, c = np.empty(4), np.empty(5)
+    st = EOSState(rho=np.ones(4), units=Units.from_mapping(None), quantities=frozenset(),
+                  out={"pressure": a, "temperature": c})
+    p, cs, t = outputs(4, 3, st)
+    assert p is a and cs is not a and t is not c and t.shape == (4,)  # wrong length: a new array
+    assert all(x.shape == (4,) for x in outputs(4, 3))

@@ -60,6 +60,7 @@ from .common import (
     density_args,
     density_block,
     density_of,
+    first,
     flags_from_status,
     outputs,
     per_particle,
@@ -202,6 +203,7 @@ def _loop(from_h, ms, d, tables, mu, tcoef, o):
     nflag = 0
     nbad_type = 0
     nunclean = 0
+    mu0 = first(mu)  # see common.first
     n = pres.shape[0]
     for blk in range((n + BLOCK - 1) // BLOCK):
         b0 = blk * BLOCK
@@ -238,7 +240,7 @@ def _loop(from_h, ms, d, tables, mu, tcoef, o):
             st = 1 if trans & (ponrho != ponrho) else 0
             P = ponrho * r
             c = np.sqrt(g * ponrho)
-            T = (tcoef * mu[i * ms]) * ponrho
+            T = (tcoef * (mu0 if ms == 0 else mu[i * ms])) * ponrho
             pres[i] = P
             cs[i] = c
             if want_gamma:  # loop-invariant: gamma is written only when asked for
@@ -290,7 +292,7 @@ def barotropic(state: EOSState, p: Params) -> dict:
     coef = np.array((polyk2, 0.0, polyk, polyk, fac2, fac3, fac4))
     ref = np.array((1.0, 1.0, 1.0, rc[1], rc[2], rc[3], rc[4]))
     gam = np.array((1.0, 1.0, 1.0, float(p.gamma1), float(p.gamma2), float(p.gamma3), float(p.gamma4)))
-    pres, cs, temp = outputs(n, 3)
+    pres, cs, temp = outputs(n, 3, state)
     gamma = np.empty(n if "gamma" in state.quantities else 0)  # (gamma is phantom-eos's own extra output)
     status = np.zeros(n, dtype=np.uint8)
     tables = (np.maximum.accumulate(s.thresholds()), coef, ref, gam, float(s.log10polyk2), float(s.slope),

@@ -117,9 +117,20 @@ def flags_from_status(status: np.ndarray, nflagged: int, reasons: dict) -> dict:
     return {reason: status == code for code, reason in reasons.items()}
 
 
-def outputs(n: int, k: int) -> list:
-    """k uninitialised float64 arrays of length n (the kernel fills every element)."""
-    return [np.empty(n) for _ in range(k)]
+#: what the closed-form kernels' first outputs are, in order (:func:`outputs`)
+_OUTPUT_ORDER = ("pressure", "sound_speed", "temperature")
+
+
+def outputs(n: int, k: int, state: EOSState | None = None) -> list:
+    """The k output arrays of length n a kernel fills every element of, in the order pressure, sound
+    speed, temperature: the state's destination (``state.out``, views of compute()'s output arrays)
+    where it has one of that quantity, else uninitialised float64 arrays."""
+    dest = (state.out or {}) if state is not None else {}
+    res = []
+    for q in _OUTPUT_ORDER[:k]:
+        a = dest.get(q)
+        res.append(a if a is not None and a.shape == (n,) else np.empty(n))
+    return res
 
 
 #: particles per block of the kernels' loops when rho comes from h: it is formed for a block in a loop of
@@ -159,6 +170,16 @@ def density_block(from_h, d, dens, b0, m):
         dens[i] = (np.nan if bad else mass) * (x * x * x)
         nbad += bad
     return nbad
+
+
+@kernel(inline=True)
+def first(a):
+    """``a[0]`` (0.0 for an empty array), read once before a loop.  A per-particle parameter with stride
+    0 (one mu, one gamma) is then used as ``a0 if s == 0 else a[i * s]``: a load of ``a[0]`` inside the
+    loop is repeated every iteration, since LLVM cannot rule out that an output store changed it, and
+    with that many pointers it gives up vectorising the loop (ieos 21 at 1e7: 7.2 -> 1.6 ns/particle
+    in a standalone copy of its loop).  Where ``s`` is the literal 0 the select folds away."""
+    return a[0] if a.shape[0] > 0 else 0.0
 
 
 @kernel(inline=True)

@@ -30,6 +30,7 @@ from .common import (
     density_args,
     density_block,
     density_of,
+    first,
     flags_from_status,
     outputs,
     per_particle,
@@ -65,6 +66,7 @@ def _loop(kind, from_h, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmas
     nflag = 0
     nbad_type = 0
     nunclean = 0
+    mu0 = first(mu)  # see common.first
     n = pres.shape[0]
     for blk in range((n + BLOCK - 1) // BLOCK):
         b0 = blk * BLOCK
@@ -105,7 +107,7 @@ def _loop(kind, from_h, ms, d, x, y, z, centre, sinks, polyk, mq, qpos, q2, pmas
             ponrho = ponrho if ponrho > floor else floor  # gfortran's max(ponrho, cs_min**2)
             P = ponrho * r
             c = np.sqrt(ponrho)
-            T = (tcoef * mu[i * ms]) * ponrho
+            T = (tcoef * (mu0 if ms == 0 else mu[i * ms])) * ponrho
             pres[i] = P
             cs[i] = c
             temp[i] = T
@@ -149,7 +151,7 @@ def _run(kind: int, ieos: int, state: EOSState, p, centre=(0.0, 0.0, 0.0), sinks
     mu, ms = per_particle(p.mu, n)
     sinks = np.zeros((0, 4)) if sinks is None else np.ascontiguousarray(sinks[:, :4], dtype=np.float64)
     cs_min = scalar(p, "cs_min", ieos)
-    pres, cs, temp = outputs(n, 3)
+    pres, cs, temp = outputs(n, 3, state)
     status = np.zeros(n, dtype=np.uint8)
     polyk, qfacdisc = scalar(p, "polyk", ieos), scalar(p, "qfacdisc", ieos)
     nflag, nbad_type, nunclean = _disc(kind, from_h, d, x, y, z, tuple(float(c) for c in centre), sinks, polyk,

@@ -59,6 +59,7 @@ from .common import (
     density_args,
     density_block,
     density_of,
+    first,
     flags_from_status,
     outputs,
     per_particle,
@@ -127,6 +128,9 @@ def _iso_loop(from_h, ts, ms, d, t_in, polykion, polyk, mu, tcoef, o):
     nflag = 0
     nbad_type = 0
     nunclean = 0
+    cs_ion = np.sqrt(polykion)  # two sound speeds only: sqrt once each, not per particle
+    cs_neutral = np.sqrt(polyk)
+    mu0 = first(mu)
     n = pres.shape[0]
     step = block_size(from_h, n)
     for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
@@ -139,8 +143,8 @@ def _iso_loop(from_h, ts, ms, d, t_in, polykion, polyk, mu, tcoef, o):
             ionised = abs(t_in[i * ts] - TION) < EPSILON  # NaN compares False: neutral, as in Phantom
             ponrho = polykion if ionised else polyk
             P = ponrho * r
-            c = np.sqrt(ponrho)
-            T = TION if ionised else (tcoef * mu[i * ms]) * ponrho
+            c = cs_ion if ionised else cs_neutral
+            T = TION if ionised else (tcoef * (mu0 if ms == 0 else mu[i * ms])) * ponrho
             pres[i] = P
             cs[i] = c
             temp[i] = T
@@ -170,6 +174,9 @@ def _adiab_loop(from_h, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv,
     nbad_type = 0
     nunclean = 0
     cs_ion = np.sqrt(polykion)
+    g0 = first(gamma)
+    mu0 = first(mu)
+    ui0 = first(uion)
     n = pres.shape[0]
     step = block_size(from_h, n)
     for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
@@ -179,12 +186,12 @@ def _adiab_loop(from_h, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv,
         for j in range(m):
             i = b0 + j
             r = density_of(i, from_h, d, dens)
-            g = gamma[i * gs]
+            g = g0 if gs == 0 else gamma[i * gs]
             uu = u[i]
             if derive:  # init_eos_HIIR's uIon from this particle's gamma
                 ui = (_KB_TION / (MUION * (g - 1.0))) / vv if g > 1.0 else 1.5 * polykion
             else:
-                ui = uion[i * us]
+                ui = ui0 if us == 0 else uion[i * us]
             ionised = abs(uu - ui) < EPSILON
             st = 1 if (not ionised) & (uu < 0.0) else 0
             st = 2 if g < _TINY else st
@@ -195,7 +202,7 @@ def _adiab_loop(from_h, d, u, gamma, gs, mu, ms, uion, us, derive, polykion, vv,
             else:
                 ponrho = (g - 1.0) * uu if g > 1.0001 else (2.0 / 3.0) * uu
                 c = np.sqrt(g * ponrho)
-                t = (tcoef * mu[i * ms]) * ponrho
+                t = (tcoef * (mu0 if ms == 0 else mu[i * ms])) * ponrho
             if st != 0:
                 ponrho = np.nan
                 c = np.nan
@@ -250,7 +257,7 @@ def hiir_isothermal(state: EOSState, p: Params) -> dict:
     else:
         t_in, ts = np.ascontiguousarray(state.temperature, dtype=np.float64), 1
     mu, ms = per_particle(p.mu, n)
-    pres, cs, temp = outputs(n, 3)
+    pres, cs, temp = outputs(n, 3, state)
     status = np.zeros(n, dtype=np.uint8)
     polyk = scalar(p, "polyk", 21)
     nflag, nbad_type, nunclean = _hiir_iso(from_h, d, t_in, ts, polykion_from(state.units), polyk, mu, ms,
@@ -286,7 +293,7 @@ def hiir_adiabatic(state: EOSState, p: Params) -> dict:
     else:
         uion = np.full(1, float(uion_from(float(gamma[0]), state.units)))
     v = state.units.unit_velocity
-    pres, cs, temp = outputs(n, 3)
+    pres, cs, temp = outputs(n, 3, state)
     status = np.zeros(n, dtype=np.uint8)
     nflag, nbad_type, nunclean = _hiir_adiab(from_h, d, u, gamma, gs, mu, ms, uion, 0, derive,
                                              polykion_from(state.units), v * v, state.units.temperature_coef,

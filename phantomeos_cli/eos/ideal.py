@@ -27,6 +27,7 @@ from .common import (
     density_args,
     density_block,
     density_of,
+    first,
     flags_from_status,
     outputs,
     per_particle,
@@ -68,6 +69,8 @@ def _loop(from_h, has_u, gs, ms, d, u, gamma, mu, polyk, tcoef, o):
     nflag = 0
     nbad_type = 0
     nunclean = 0
+    g0 = first(gamma)  # see common.first
+    mu0 = first(mu)
     n = pres.shape[0]
     step = block_size(from_h, n)
     for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
@@ -78,7 +81,8 @@ def _loop(from_h, has_u, gs, ms, d, u, gamma, mu, polyk, tcoef, o):
             i = b0 + j
             r = density_of(i, from_h, d, dens)
             uu = u[i] if has_u else 0.0
-            P, c, T, st = _point(r, uu, gamma[i * gs], mu[i * ms], polyk, tcoef, has_u)
+            g = g0 if gs == 0 else gamma[i * gs]
+            P, c, T, st = _point(r, uu, g, mu0 if ms == 0 else mu[i * ms], polyk, tcoef, has_u)
             pres[i] = P
             cs[i] = c
             temp[i] = T
@@ -118,7 +122,7 @@ def _ideal_model(state: EOSState, p: Params) -> dict:
     mu, ms = per_particle(p.mu, n)
     has_u = state.u is not None
     u = np.ascontiguousarray(state.u, dtype=np.float64) if has_u else _NO_U
-    pres, cs, temp = outputs(n, 3)
+    pres, cs, temp = outputs(n, 3, state)
     status = np.zeros(n, dtype=np.uint8)
     nflag, nbad_type, nunclean = _ideal(from_h, d, has_u, u, gamma, gs, mu, ms, scalar(p, "polyk", 2),
                                         state.units.temperature_coef, (dens, pres, cs, temp, status))

@@ -27,6 +27,7 @@ from .common import (
     density_args,
     density_block,
     density_of,
+    first,
     outputs,
     per_particle,
     scalar,
@@ -52,6 +53,8 @@ def _loop(kind, from_h, gs, ms, d, polyk, gamma, mu, tcoef, o):
     dens, pres, cs, temp = o
     nbad_type = 0
     nunclean = 0
+    g0 = first(gamma)  # see common.first
+    mu0 = first(mu)
     n = pres.shape[0]
     step = block_size(from_h, n)
     for blk in range((n + step - 1) // step):  # blocks of particles, see common.density_block
@@ -61,7 +64,7 @@ def _loop(kind, from_h, gs, ms, d, polyk, gamma, mu, tcoef, o):
         for j in range(m):
             i = b0 + j
             r = density_of(i, from_h, d, dens)
-            P, c, T = _point(kind, r, polyk, gamma[i * gs], mu[i * ms], tcoef)
+            P, c, T = _point(kind, r, polyk, g0 if gs == 0 else gamma[i * gs], mu0 if ms == 0 else mu[i * ms], tcoef)
             pres[i] = P
             cs[i] = c
             temp[i] = T
@@ -95,7 +98,7 @@ def _evaluate(kind: int, state: EOSState, p) -> dict:
     n, from_h, d, dens = density_args(state)
     gamma, gs = per_particle(p.gamma if kind == 4 else 1.0, n)
     mu, ms = per_particle(p.mu if kind != 11 else 1.0, n)
-    pres, cs, temp = outputs(n, 3)
+    pres, cs, temp = outputs(n, 3, state)
     nbad_type, nunclean = _isothermal(kind, from_h, d, scalar(p, "polyk", kind), gamma, gs, mu, ms,
                                       state.units.temperature_coef, (dens, pres, cs, temp))
     check_types(nbad_type, state)

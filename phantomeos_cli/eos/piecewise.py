@@ -39,7 +39,18 @@ from ..params import Params
 from ..units import Units
 from .backend import kernel
 from .barotropic import branch, cpow
-from .common import BLOCK, MU, check_types, density_args, density_block, density_of, outputs, per_particle, unclean
+from .common import (
+    BLOCK,
+    MU,
+    check_types,
+    density_args,
+    density_block,
+    density_of,
+    first,
+    outputs,
+    per_particle,
+    unclean,
+)
 from .registry import EOSState, ParamSpec, register
 
 # module defaults of eos_piecewise; .in option names as write_options_eos_piecewise writes them
@@ -131,6 +142,7 @@ def _loop(from_h, ms, d, bounds, k, gam, mu, tcoef, o):
     want_gamma = gamma.shape[0] > 0
     nbad_type = 0
     nunclean = 0
+    mu0 = first(mu)  # see common.first
     n = pres.shape[0]
     for blk in range((n + BLOCK - 1) // BLOCK):
         b0 = blk * BLOCK
@@ -150,7 +162,7 @@ def _loop(from_h, ms, d, bounds, k, gam, mu, tcoef, o):
             ponrho = k[b] * pb[j]
             P = ponrho * r
             c = np.sqrt(g * ponrho)
-            T = (tcoef * mu[i * ms]) * ponrho
+            T = (tcoef * (mu0 if ms == 0 else mu[i * ms])) * ponrho
             pres[i] = P
             cs[i] = c
             if want_gamma:  # loop-invariant: gamma is written only when asked for
@@ -181,7 +193,7 @@ def piecewise(state: EOSState, p: Params) -> dict:
     s = piecewise_setup(p, state.units)
     n, from_h, d, dens = density_args(state)
     mu, ms = per_particle(p.mu, n)
-    pres, cs, temp = outputs(n, 3)
+    pres, cs, temp = outputs(n, 3, state)
     gamma = np.empty(n if "gamma" in state.quantities else 0)  # (gamma is phantom-eos's own extra output)
     # Phantom does not check the order of the thresholds; the if/elseif chain (first strict match) is
     # what the kernel's branch() gives for any order, from the thresholds' running maximum.

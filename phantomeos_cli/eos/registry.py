@@ -89,6 +89,10 @@ class EOSState:
     x: np.ndarray | None = None
     y: np.ndarray | None = None
     z: np.ndarray | None = None
+    #: where the family may write its outputs: {quantity: writable float64 (N,) array}, views of
+    #: compute()'s destination for this block (common.outputs hands them to the kernels), so that a
+    #: block's results need no copy into it; None or a missing name: the family allocates
+    out: dict | None = None
 
     @property
     def n(self) -> int:

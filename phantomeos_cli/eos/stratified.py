@@ -55,6 +55,7 @@ from .common import (
     density_args,
     density_block,
     density_of,
+    first,
     flags_from_status,
     outputs,
     per_particle,
@@ -98,6 +99,7 @@ def _loop(from_h, istrat, ms, d, x, y, z, prm, floor, mu, tcoef, o):
     nflag = 0
     nbad_type = 0
     nunclean = 0
+    mu0 = first(mu)  # see common.first
     n = pres.shape[0]
     for blk in range((n + BLOCK - 1) // BLOCK):
         b0 = blk * BLOCK
@@ -140,7 +142,7 @@ def _loop(from_h, istrat, ms, d, x, y, z, prm, floor, mu, tcoef, o):
             ponrho = floor if floor > cs2 else cs2  # case(7)'s max: NaN in cs2 stays NaN
             P = ponrho * r
             c = np.sqrt(ponrho)
-            T = (tcoef * mu[i * ms]) * ponrho
+            T = (tcoef * (mu0 if ms == 0 else mu[i * ms])) * ponrho
             pres[i] = P
             cs[i] = c
             temp[i] = T
@@ -207,7 +209,7 @@ def stratified(state: EOSState, p: Params) -> dict:
     x, y, z = state.positions()
     mu, ms = per_particle(p.mu, n)
     f = {k: scalar(p, k, 7) for k in ("polyk", "polyk2", "qfacdisc", "qfacdisc2", "alpha_z", "beta_z", "z0", "cs_min")}
-    pres, cs, temp = outputs(n, 3)
+    pres, cs, temp = outputs(n, 3, state)
     status = np.zeros(n, dtype=np.uint8)
     nflag, nbad_type, nunclean = _stratified(from_h, d, x, y, z, 1 if int(p.istrat) == 1 else 0, f["polyk"],
                                              f["polyk2"], f["qfacdisc"], f["qfacdisc2"], f["alpha_z"], f["beta_z"],

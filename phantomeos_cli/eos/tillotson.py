@@ -181,7 +181,7 @@ def tillotson(state: EOSState, p: Params) -> dict:
     """eos.f90 case(23): Tillotson in cgs, back to code units as Phantom does."""
     n, from_h, d, dens = density_args(state)
     un = state.units
-    pres, cs = outputs(n, 2)
+    pres, cs = outputs(n, 2, state)
     status = np.zeros(n, dtype=np.uint8)
     material = tuple(scalar(p, k, 23) for k in ("rho_0", "aparam", "bparam", "A", "B", "alpha_t", "beta_t", "u_0",
                                                  "u_iv", "u_cv"))

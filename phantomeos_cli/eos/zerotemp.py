@@ -189,7 +189,7 @@ def zerotemp(state: EOSState, p: Params) -> dict:
     units = state.units
     mu_e = mu_e_from([p[s[0]] for s in SPECIES])
     n, from_h, d, dens = density_args(state)
-    pres, cs, temp = outputs(n, 3)
+    pres, cs, temp = outputs(n, 3, state)
     status = np.zeros(n, dtype=np.uint8)
     nflag, nbad_type, nunclean = _zerotemp(from_h, d, float(mu_e), units.unit_density, units.unit_pressure,
                                            units.unit_velocity, (dens, pres, cs, temp, status))
