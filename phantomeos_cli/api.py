@@ -240,12 +240,12 @@ def evaluate_blocks(model: EOSModel, state: EOSState, p: Params, qs: tuple, boun
 
 def _writable_in_place(dest: dict, state: EOSState, p: Params) -> bool:
     """Whether the kernels may write into ``dest`` directly (EOSState.out): no destination overlaps an
-    input (rho, u, positions, temperature, h, a per-particle parameter) or another destination.  An
+    input (rho, u, positions, sinks, temperature, h, a per-particle parameter) or another destination.  An
     out= array that does is filled as before, block by block from the kernel's own arrays, so that
     no input is overwritten before it is read."""
     arrays = list(dest.values())
-    inputs = [a for a in (state.rho, state.u, state.xyz, state.temperature, state.h, state.x, state.y, state.z)
-              if isinstance(a, np.ndarray)]
+    inputs = [a for a in (state.rho, state.u, state.xyz, state.temperature, state.h, state.x, state.y, state.z,
+                          state.sinks, state.itype, state.massoftype) if isinstance(a, np.ndarray)]
     inputs += [v for v in p.values.values() if isinstance(v, np.ndarray)]
     for i, a in enumerate(arrays):
         if any(np.may_share_memory(a, b) for b in inputs + arrays[i + 1:]):
