@@ -62,3 +62,48 @@ def test_one_repeated_value_and_nothing_finite():
     empty = RunningStats()
     empty.update(np.array([np.nan, np.inf]))
     assert math.isnan(empty.median) and empty.n_nonfinite == 2
+
+
+def _quantile_by_full_cumsum(st, q):
+    """The bin search of the histogram by one cumulative sum over every bin (the way before block sums)."""
+    from phantomeos_cli.analysis import stats
+
+    k = int(math.floor(min(max(float(q), 0.0), 1.0) * (st.n_finite - 1)))
+    neg, pos = np.cumsum(st._neg[::-1]), np.cumsum(st._pos)
+    if k < neg[-1]:
+        b = stats._NBINS - 1 - int(np.searchsorted(neg, k, side="right"))
+        return float(np.clip(-stats._bin_centre(b), st.min, st.max))
+    k -= int(neg[-1])
+    if k < st.n_zero:
+        return 0.0
+    k -= st.n_zero
+    return float(np.clip(stats._bin_centre(int(np.searchsorted(pos, k, side="right"))), st.min, st.max))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_block_search_finds_the_bin_a_full_cumulative_sum_finds(seed):
+    """Quantiles by block sums then one block's cumulative sum: the same bin, every rank tried, values
+    spread over many blocks and crowded into one, both signs, on block edges (powers of two), down to
+    subnormals and up to the largest exponents."""
+    rng = np.random.default_rng(seed)
+    v = np.concatenate([_values(rng, 3001), 2.0 ** rng.integers(-60, 60, 200), -(2.0 ** rng.integers(-5, 5, 50)),
+                        1.0 + rng.uniform(0, 1e-3, 300),
+                        # the ends of the range (subnormals; the first and last blocks of both signs)
+                        5e-324 * rng.integers(1, 50, 20), -5e-324 * rng.integers(1, 50, 20),
+                        np.full(40, 2.0 ** -1018), np.full(40, -(2.0 ** 1018)),  # the second block from each end
+                        np.full(30, -(2.0 ** 1022)),  # the negatives' first block (largest |x|)
+                        2.0 ** rng.integers(1000, 1010, 20), -(2.0 ** rng.integers(1000, 1010, 20)),
+                        2.0 ** rng.integers(-1070, 1000, 100) * rng.choice([-1.0, 1.0], 100)])
+    st = RunningStats()
+    st.update(v)
+    for q in np.concatenate([np.linspace(0.0, 1.0, 401), [1e-9, 1 - 1e-9]]):
+        assert st.quantile(q) == _quantile_by_full_cumsum(st, q), q
+
+
+@pytest.mark.parametrize("x", [2.0 ** 1000, 1e300, 2.0 ** -1000, 1e-300, 1e-310, -1e300, -1e-300])
+def test_median_of_extreme_magnitudes(x):
+    """The median of values near the ends of the double range (a bin's centre was inf or 0 there)."""
+    st = RunningStats()
+    st.update(np.array([x, x * 2, x * 4] if abs(x) < 1e300 else [x, x / 2, x / 4]))
+    want = x * 2 if abs(x) < 1e300 else x / 2
+    assert st.median == pytest.approx(want, rel=MEDIAN_RTOL if abs(x) > 1e-308 else 0.5)

@@ -21,6 +21,8 @@ _SHIFT = 52 - MANTISSA_BITS
 _NBINS = 1 << (11 + MANTISSA_BITS)  # exponent and top mantissa bits of a positive double
 #: relative accuracy of :attr:`RunningStats.median` (half a bin, bins 2^-8 wide at most)
 MEDIAN_RTOL = 2.0 ** (-MANTISSA_BITS - 1)
+#: bins per block of the quantile search (RunningStats._cumulative)
+_QBLOCK = 1024
 
 
 @kernel
@@ -69,7 +71,9 @@ def _bin_centre(b: int) -> float:
     """Geometric centre of histogram bin ``b`` (bit patterns [b << shift, (b + 1) << shift))."""
     lo = np.array([b << _SHIFT], dtype=np.int64).view(np.float64)[0]
     hi = np.array([min((b + 1) << _SHIFT, 0x7FF0000000000000)], dtype=np.int64).view(np.float64)[0]
-    return float(math.sqrt(lo * hi)) if lo > 0 else float(hi / 2)
+    # sqrt(lo) * sqrt(hi): lo * hi overflows above 2^512 and underflows below 2^-537 (the centre was then
+    # inf or 0, clipped to the max or min of the values)
+    return float(math.sqrt(lo) * math.sqrt(hi)) if lo > 0 else float(hi / 2)
 
 
 @dataclass
@@ -146,12 +150,26 @@ class RunningStats:
         return self.quantile(0.5)
 
     def _cumulative(self) -> tuple:
-        """(cumulative counts of the negatives' histogram, largest |x| first; of the positives'), computed once
-        per set of values (a run summary asks for the median and two quantiles of each quantity)."""
+        """(cumulative counts per block of :data:`_QBLOCK` bins of the negatives' histogram, largest |x|
+        first; of the positives'), computed once per set of values (a run summary asks for the median and
+        two quantiles of each quantity).  Block sums read the histograms once and write nothing large; a
+        full cumulative sum of both (4 MB each) cost ~7 ms per quantity, most of a small dump's summary."""
         key = (self.n, self.n_negative, self.n_zero)
         if self._cum is None or self._cum[0] != key:
-            self._cum = (key, np.cumsum(self._neg[::-1]), np.cumsum(self._pos))
+            self._cum = (key, np.cumsum(self._neg.reshape(-1, _QBLOCK).sum(axis=1)[::-1]),
+                         np.cumsum(self._pos.reshape(-1, _QBLOCK).sum(axis=1)))
         return self._cum[1], self._cum[2]
+
+    @staticmethod
+    def _rank_bin(hist: np.ndarray, blocks: np.ndarray, k: int) -> int:
+        """The bin of ``hist`` (in the order of ``blocks``, its cumulative block sums) holding rank ``k``:
+        ``searchsorted(cumsum(hist), k, side="right")``, found block first, then inside that block."""
+        j = int(np.searchsorted(blocks, k, side="right"))
+        if j >= blocks.shape[0]:
+            return hist.shape[0]
+        before = int(blocks[j - 1]) if j > 0 else 0
+        inside = np.cumsum(hist[j * _QBLOCK:(j + 1) * _QBLOCK])
+        return j * _QBLOCK + int(np.searchsorted(inside, k - before, side="right"))
 
     def quantile(self, q: float) -> float:
         """The ``q`` quantile (0..1) of the finite values, from the histogram (the centre of the bin holding
@@ -168,13 +186,13 @@ class RunningStats:
         neg, pos = self._cumulative()
         nneg = int(neg[-1])
         if k < nneg:  # among the negatives: the largest |x| comes first
-            b = _NBINS - 1 - int(np.searchsorted(neg, k, side="right"))
+            b = _NBINS - 1 - self._rank_bin(self._neg[::-1], neg, k)
             return float(np.clip(-_bin_centre(b), self.min, self.max))
         k -= nneg
         if k < self.n_zero:
             return 0.0
         k -= self.n_zero
-        b = int(np.searchsorted(pos, k, side="right"))
+        b = self._rank_bin(self._pos, pos, k)
         return float(np.clip(_bin_centre(b), self.min, self.max))
 
     def as_dict(self) -> dict:
