@@ -199,7 +199,9 @@ def evaluate_blocks(model: EOSModel, state: EOSState, p: Params, qs: tuple, boun
             dest[q] = np.empty(n, dtype=np.float64)
 
     lock = threading.Lock()
-    direct = _writable_in_place(dest, state, p)
+    # the kernels fill the destination in place, unless something after the kernel could still fail (a
+    # derived quantity), which would leave a failed call's values in the caller's out= arrays
+    direct = not any(q in derived_outputs() for q in qs) and _writable_in_place(dest, state, p)
 
     def one(r):
         a, b = r
@@ -240,13 +242,15 @@ def evaluate_blocks(model: EOSModel, state: EOSState, p: Params, qs: tuple, boun
 
 def _writable_in_place(dest: dict, state: EOSState, p: Params) -> bool:
     """Whether the kernels may write into ``dest`` directly (EOSState.out): no destination overlaps an
-    input (rho, u, positions, sinks, temperature, h, a per-particle parameter) or another destination.  An
+    input (rho, u, positions, sinks, temperature, h, a per-particle parameter or composition) or another
+    destination.  An
     out= array that does is filled as before, block by block from the kernel's own arrays, so that
     no input is overwritten before it is read."""
     arrays = list(dest.values())
     inputs = [a for a in (state.rho, state.u, state.xyz, state.temperature, state.h, state.x, state.y, state.z,
                           state.sinks, state.itype, state.massoftype) if isinstance(a, np.ndarray)]
     inputs += [v for v in p.values.values() if isinstance(v, np.ndarray)]
+    inputs += [v for v in (state.extra.get("composition") or {}).values() if isinstance(v, np.ndarray)]
     for i, a in enumerate(arrays):
         if any(np.may_share_memory(a, b) for b in inputs + arrays[i + 1:]):
             return False

@@ -78,8 +78,13 @@ def state_slice(state: EOSState, a: int, b: int, out: dict | None = None) -> EOS
     destinations (EOSState.out)."""
     def cut(x):
         return None if x is None else x[a:b]
+    extra = state.extra
+    if extra.get("composition"):  # compute(composition=...): per-particle X, Z cut like the particles
+        n = state.n
+        extra = dict(extra, composition={k: (np.asarray(v)[a:b] if np.ndim(v) >= 1 and len(v) == n else v)
+                                         for k, v in extra["composition"].items()})
     return EOSState(rho=cut(state.rho), units=state.units, quantities=state.quantities, u=cut(state.u),
-                    xyz=cut(state.xyz), sinks=state.sinks, temperature=cut(state.temperature), extra=state.extra,
+                    xyz=cut(state.xyz), sinks=state.sinks, temperature=cut(state.temperature), extra=extra,
                     h=cut(state.h), itype=cut(state.itype), massoftype=state.massoftype, hfact=state.hfact,
                     x=cut(state.x), y=cut(state.y), z=cut(state.z), out=out)
 

@@ -189,3 +189,40 @@ def test_outputs_takes_the_states_destination():
     p, cs, t = outputs(4, 3, st)
     assert p is a and cs is not a and t is not c and t.shape == (4,)  # wrong length: a new array
     assert all(x.shape == (4,) for x in outputs(4, 3))
+
+
+def test_composition_array_given_as_a_destination():
+    """An out= array that is also compute(composition=)'s X: the kernel must not write T into X before the
+    ionisation fractions read it (found by a red-team pass of the in-place writes)."""
+    rho, u = np.array([1e-3, 2e-3, 3e-3]), np.ones(3)
+    kw = dict(u=u, params={"gamma": 5 / 3}, quantities=["temperature", "x_HII"])
+    want = compute(2, rho, composition={"X": np.full(3, 0.7), "Z": 0.02}, **kw)
+    X = np.full(3, 0.7)
+    got = compute(2, rho, out={"temperature": X}, composition={"X": X, "Z": 0.02}, **kw)
+    assert np.array_equal(got["x_HII"], want["x_HII"]) and np.array_equal(got["temperature"], want["temperature"])
+
+
+def test_a_failed_call_leaves_the_destination_untouched():
+    """A derived quantity that fails after the EOS kernel ran (mach needs velocities compute() does not take):
+    the caller's out= array keeps what it held, as before the kernels wrote in place."""
+    from phantomeos_cli.errors import PhantomEOSError
+
+    cs = np.full(3, -1.0)
+    with pytest.raises(PhantomEOSError):
+        compute(2, np.array([1e-3, 2e-3, 3e-3]), u=np.ones(3), params={"gamma": 5 / 3},
+                quantities=["sound_speed", "mach"], out={"sound_speed": cs})
+    assert np.array_equal(cs, [-1.0, -1.0, -1.0])
+
+
+def test_per_particle_composition_over_several_blocks(monkeypatch):
+    """compute(composition={'X': array}) with N over one block: each block gets its particles' X (the whole
+    array went to every block, and broadcasting it to the block failed)."""
+    n = 50
+    rng = np.random.default_rng(3)
+    rho, u = rng.uniform(1e-3, 1e-2, n), rng.uniform(0.5, 2.0, n)
+    X = rng.uniform(0.5, 0.75, n)
+    kw = dict(u=u, params={"gamma": 5 / 3}, quantities=["temperature", "x_HII"], composition={"X": X, "Z": 0.02},
+              units=UNITS)
+    whole = compute(2, rho, **kw)
+    monkeypatch.setattr(api, "BLOCK", 7)
+    same(compute(2, rho, **kw), whole)
