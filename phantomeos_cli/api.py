@@ -243,18 +243,48 @@ def evaluate_blocks(model: EOSModel, state: EOSState, p: Params, qs: tuple, boun
 def _writable_in_place(dest: dict, state: EOSState, p: Params) -> bool:
     """Whether the kernels may write into ``dest`` directly (EOSState.out): no destination overlaps an
     input (rho, u, positions, sinks, temperature, h, a per-particle parameter or composition) or another
-    destination.  An
-    out= array that does is filled as before, block by block from the kernel's own arrays, so that
-    no input is overwritten before it is read."""
-    arrays = list(dest.values())
-    inputs = [a for a in (state.rho, state.u, state.xyz, state.temperature, state.h, state.x, state.y, state.z,
-                          state.sinks, state.itype, state.massoftype) if isinstance(a, np.ndarray)]
-    inputs += [v for v in p.values.values() if isinstance(v, np.ndarray)]
-    inputs += [v for v in (state.extra.get("composition") or {}).values() if isinstance(v, np.ndarray)]
-    for i, a in enumerate(arrays):
-        if any(np.may_share_memory(a, b) for b in inputs + arrays[i + 1:]):
-            return False
-    return True
+    destination.  A destination that *is* an input (``out={"pressure": rho}``: the same elements) or
+    another destination is filled as before, block by block from the kernel's own arrays, so that no
+    input is overwritten before it is read.  One that overlaps an input or another destination only
+    in part (a shifted view of the same buffer) is refused: a block's outputs would overwrite inputs of
+    another block, on two threads in either order."""
+    named = [(k, a) for k, a in (("rho", state.rho), ("u", state.u), ("xyz", state.xyz),
+                                  ("temperature", state.temperature), ("h", state.h), ("x", state.x),
+                                  ("y", state.y), ("z", state.z), ("sinks", state.sinks), ("itype", state.itype),
+                                  ("massoftype", state.massoftype)) if isinstance(a, np.ndarray)]
+    named += [(k, v) for k, v in p.values.items() if isinstance(v, np.ndarray)]
+    named += [(f"composition[{k!r}]", v) for k, v in (state.extra.get("composition") or {}).items()
+              if isinstance(v, np.ndarray)]
+    outs = list(dest.items())
+    direct = True
+    for i, (q, a) in enumerate(outs):
+        for k, b in named + [(f"out[{r!r}]", c) for r, c in outs[i + 1:]]:
+            if not np.may_share_memory(a, b):
+                continue
+            if _same_elements(a, b):
+                direct = False
+                continue
+            try:
+                overlap = np.shares_memory(a, b, max_work=100_000)
+            except _TooHardError:  # (undecided: filled from the kernel's arrays, as before)
+                direct = False
+                continue
+            if overlap:
+                raise ParameterError(f"out[{q!r}] overlaps {k} in part (a view of the same memory at another "
+                                     f"offset or stride): give it an array of its own, or exactly that array")
+    return direct
+
+
+try:  # numpy >= 1.25
+    from numpy.exceptions import TooHardError as _TooHardError
+except ImportError:  # pragma: no cover - numpy 1.23, 1.24
+    from numpy import TooHardError as _TooHardError
+
+
+def _same_elements(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether ``a`` and ``b`` are views of exactly the same elements (start, shape, strides)."""
+    return (a.__array_interface__["data"][0] == b.__array_interface__["data"][0] and a.shape == b.shape
+            and a.strides == b.strides)
 
 
 def _numeric(x, name: str) -> np.ndarray:

@@ -226,3 +226,21 @@ def test_per_particle_composition_over_several_blocks(monkeypatch):
     whole = compute(2, rho, **kw)
     monkeypatch.setattr(api, "BLOCK", 7)
     same(compute(2, rho, **kw), whole)
+
+
+@pytest.mark.parametrize("shift", [1, -1])
+def test_destination_overlapping_an_input_in_part_is_refused(shift):
+    """out= a shifted view of the buffer rho lives in: which block's P lands on which rho would depend on
+    the blocks' order (on two threads, a race); refused with the reason, the input untouched."""
+    n = 100
+    buf = np.random.default_rng(4).uniform(1e-3, 1e-2, n + 1)
+    rho = buf[1:] if shift == 1 else buf[:-1]
+    out = buf[:-1] if shift == 1 else buf[1:]
+    before = buf.copy()
+    with pytest.raises(ParameterError, match=r"out\['pressure'\] overlaps rho in part"):
+        compute(1, rho, params={"polyk": 0.1}, quantities=["pressure"], out={"pressure": out})
+    assert np.array_equal(buf, before)
+    two = np.empty(n + 1)
+    with pytest.raises(ParameterError, match=r"overlaps out\['sound_speed'\] in part"):
+        compute(1, np.ones(n), params={"polyk": 0.1}, quantities=["pressure", "cs"],
+                out={"pressure": two[:-1], "sound_speed": two[1:]})
