@@ -80,14 +80,10 @@ def _isothermal(kind, from_h, d, polyk, gamma, gs, mu, ms, tcoef, o):
     if kind == 1:
         if from_h:
             return _loop(1, True, 0, ms, d, polyk, gamma, mu, tcoef, o)
-        if ms == 0:  # one mu: the loop compiled with a constant stride (measured faster)
-            return _loop(1, False, 0, 0, d, polyk, gamma, mu, tcoef, o)
         return _loop(1, False, 0, ms, d, polyk, gamma, mu, tcoef, o)
     if kind == 4:
         if from_h:
             return _loop(4, True, gs, ms, d, polyk, gamma, mu, tcoef, o)
-        if gs == 0 and ms == 0:  # one gamma and mu: constant strides
-            return _loop(4, False, 0, 0, d, polyk, gamma, mu, tcoef, o)
         return _loop(4, False, gs, ms, d, polyk, gamma, mu, tcoef, o)
     if from_h:
         return _loop(11, True, 0, 0, d, polyk, gamma, mu, tcoef, o)
