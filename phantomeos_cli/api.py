@@ -8,6 +8,11 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
+try:  # numpy >= 1.25
+    from numpy.exceptions import TooHardError as _TooHardError
+except ImportError:  # pragma: no cover - numpy 1.23, 1.24
+    from numpy import TooHardError as _TooHardError
+
 from . import parallel
 from .blocks import (  # noqa: F401 - the out= buffers and block helpers, importable from here
     DIAGNOSTICS,
@@ -273,12 +278,6 @@ def _writable_in_place(dest: dict, state: EOSState, p: Params) -> bool:
                 raise ParameterError(f"out[{q!r}] overlaps {k} in part (a view of the same memory at another "
                                      f"offset or stride): give it an array of its own, or exactly that array")
     return direct
-
-
-try:  # numpy >= 1.25
-    from numpy.exceptions import TooHardError as _TooHardError
-except ImportError:  # pragma: no cover - numpy 1.23, 1.24
-    from numpy import TooHardError as _TooHardError
 
 
 def _same_elements(a: np.ndarray, b: np.ndarray) -> bool:

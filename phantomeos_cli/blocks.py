@@ -73,6 +73,11 @@ def _merge_bookkeeping(out: EOSResult, parts: list, sizes: list, diagnostics: bo
     out.flags = {k: int(sum(r.flags.get(k, 0) for r in parts)) for k in reasons}
 
 
+def _cut_per_particle(v, n: int, a: int, b: int):
+    """``v[a:b]`` when ``v`` is one value per particle (an (n,) array), else ``v`` itself (shared)."""
+    return v[a:b] if isinstance(v, np.ndarray) and v.ndim == 1 and v.shape[0] == n else v
+
+
 def state_slice(state: EOSState, a: int, b: int, out: dict | None = None) -> EOSState:
     """The particles [a, b) of a state (sinks, units and the rest shared); ``out``: the block's output
     destinations (EOSState.out)."""
@@ -81,7 +86,7 @@ def state_slice(state: EOSState, a: int, b: int, out: dict | None = None) -> EOS
     extra = state.extra
     if extra.get("composition"):  # compute(composition=...): per-particle X, Z cut like the particles
         n = state.n
-        extra = dict(extra, composition={k: (np.asarray(v)[a:b] if np.ndim(v) >= 1 and len(v) == n else v)
+        extra = dict(extra, composition={k: _cut_per_particle(np.asarray(v) if np.ndim(v) else v, n, a, b)
                                          for k, v in extra["composition"].items()})
     return EOSState(rho=cut(state.rho), units=state.units, quantities=state.quantities, u=cut(state.u),
                     xyz=cut(state.xyz), sinks=state.sinks, temperature=cut(state.temperature), extra=extra,
@@ -91,8 +96,7 @@ def state_slice(state: EOSState, a: int, b: int, out: dict | None = None) -> EOS
 
 def params_slice(p: Params, n: int, a: int, b: int) -> Params:
     """Per-particle parameter arrays (mu, gamma, X, Z of length n) cut to [a, b); scalars shared."""
-    vals = {k: (v[a:b] if isinstance(v, np.ndarray) and v.ndim == 1 and v.shape[0] == n else v)
-            for k, v in p.values.items()}
+    vals = {k: _cut_per_particle(v, n, a, b) for k, v in p.values.items()}
     return Params(values=vals, sources=p.sources, warnings=p.warnings, ignored=p.ignored)
 
 
