@@ -19,6 +19,9 @@ the imports and the loading of the kernels from numba's cache, then warm):
 Columns: ieos, N, sizes, floor s (read + write), the no-EOS pass, recompute s (cold and warm, 1 and 2
 threads), ratios to the floor, the 1-to-2-thread speedup (issue 23 target 4: >= 1.6 for ieos 12 and 20, >= 1
 for ieos 2), peak MB above the interpreter, the warm split, and how much of the dump was cached.  Quote with the date, machine and load printed in the header.
+Before every timed write (dd, the no-EOS pass, the recompute cold and warm) the previous output is removed
+and the page cache synced, untimed (fresh_target): each writes a new file with nothing dirty.  The split's
+write is the writer thread's time, which overlaps the next chunk's EOS (pipeline._WriteBehind).
 """
 from __future__ import annotations
 
@@ -57,8 +60,12 @@ import resource, json, time, numpy as np, h5py, sys
 from phantomeos_cli.io.native import scan, particle_columns, read_array
 from phantomeos_cli.planning import DEFAULT_CHUNK
 from phantomeos_cli.io.write_h5 import H5_CHUNK_ROWS
+import os
 secs = []
 for _ in range(2):  # cold, then warm in the same process: as RUN times the recompute it is the floor of
+    if os.path.exists(sys.argv[2]):
+        os.unlink(sys.argv[2])
+    os.sync()
     t0 = time.perf_counter()
     lay = scan(sys.argv[1]); cols = particle_columns(lay)
     n = lay.n_particles
@@ -78,10 +85,14 @@ print(json.dumps({{"seconds": secs[0], "warm_seconds": secs[1],
 """
 
 RUN = r"""
-import resource, json, sys, time
+import os, resource, json, sys, time
 from phantomeos_cli.cli import main
+out = sys.argv[sys.argv.index("-o") + 1]
 secs = []
 for _ in range(2):  # cold (a fresh process: imports, kernels loaded from numba's cache), then warm
+    if os.path.exists(out):  # untimed, as before every timed write (see fresh_target)
+        os.unlink(out)
+    os.sync()
     t0 = time.perf_counter()
     try:
         main(sys.argv[1:])
@@ -119,9 +130,21 @@ def drop_cache(path: Path) -> None:
         os.close(fd)
 
 
+def fresh_target(path: Path) -> None:
+    """Before every timed write (dd, the no-EOS pass, each recompute, cold and warm): the previous output
+    removed (its dirty pages dropped, never written back) and ``sync``, untimed.  Every contender then
+    writes a new file into a page cache with nothing dirty, the disk idle.  Writing over the previous
+    4 GB output instead (``--force``) made the next writer wait on that file's writeback: a 1e8 recompute
+    took 7.7-8.0 s after a sync of the previous output against 3.3-3.6 s into a fresh name, and dd alike,
+    so the table depended on what ran before each cell."""
+    path.unlink(missing_ok=True)
+    os.sync()
+
+
 def io_floor(dump: Path, nbytes: int, scratch: Path) -> tuple[float, float]:
     """Seconds to read the dump's bytes (cat to /dev/null) and to write ``nbytes`` (dd from /dev/zero, 1 MiB
     blocks, no fsync: the recompute does not fsync either), each a fresh process, as a shell would."""
+    fresh_target(scratch)
     t0 = time.perf_counter()
     subprocess.run(["cat", str(dump)], stdout=subprocess.DEVNULL, check=True)
     t1 = time.perf_counter()
@@ -168,6 +191,7 @@ def main() -> None:
                     if a.drop_cache:
                         drop_cache(dump)
                     cached.append(resident(dump))
+                    fresh_target(out)
                     r, text = _child(RUN, "recompute", dump, "-o", out, "--force", "--quiet", "--profile", "-j",
                                      "1", "--threads", th, "--no-history")
                     runs[th].append((r["seconds"], r["maxrss_kb"]))
@@ -180,6 +204,7 @@ def main() -> None:
                     drop_cache(dump)
                 cached.append(resident(dump))
                 floor.append(io_floor(dump, nbytes, a.dir / "dd.out"))
+                fresh_target(out)
                 f, _ = _child(FLOOR.format(nout=nout + 1), dump, out)
                 nopass.append(f["seconds"])
                 nopass_warm.append(f["warm_seconds"])

@@ -119,8 +119,79 @@ class DumpSummary:
     def profile_line(self) -> str:
         s = self.seconds
         return (f"{self.dump.name}: read {s['read']:.3f} s, density {s['density']:.3f} s, EOS {s['eos']:.3f} s "
-                f"(thread-seconds), write {s['write']:.3f} s, total {s['total']:.3f} s wall; "
+                f"(thread-seconds), write {s['write']:.3f} s (overlapping), total {s['total']:.3f} s wall; "
                 f"{self.particles_per_second:.3g} particles/s")
+
+
+class _WriteBehind:
+    """Writes each chunk's result on a thread of its own while the caller computes the next chunk (at
+    most one chunk waiting to be written, so memory stays bounded by the chunks in flight plus one).
+
+    The write is mostly the kernel's time (page-cache pages allocated and filled) and libhdf5's, the
+    next chunk's EOS mostly compiled kernels that release the GIL: on two cores the two overlap and the
+    recompute costs about the larger of the two, not their sum (benchmarks/bench_scale.py).  Chunks are
+    written in order, one at a time, by one thread; the first error of a write is raised in the caller
+    at its next submit (or at :meth:`drain`), and on any exit the write in flight is waited for before
+    the writer is closed or abandoned.  ``overlap=False`` (a dump of one chunk): written in the
+    caller's thread, no thread started."""
+
+    def __init__(self, writer, fmt: str, overlap: bool = True):
+        self.writer, self.fmt, self.overlap = writer, fmt, overlap
+        self.seconds = 0.0  # time spent writing (on the writer's thread: overlaps the EOS)
+        self._pool = None
+        self._pending = None  # (future, [callbacks])
+
+    def __enter__(self) -> _WriteBehind:
+        if self.overlap:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="phantom-eos-write")
+        return self
+
+    def _write(self, cr: ChunkResult) -> None:
+        t0 = time.perf_counter()
+        if self.fmt == "h5":
+            self.writer.write(cr.result, cr.density, cr.index)
+        else:
+            self.writer.write(cr.result, cr.index)
+        self.seconds += time.perf_counter() - t0
+
+    def _collect(self) -> None:
+        if self._pending is not None:
+            fut, after = self._pending
+            self._pending = None
+            fut.result()
+            for func, arg in after:
+                func(arg)
+
+    def submit(self, cr: ChunkResult) -> None:
+        if self._pool is None:
+            self._write(cr)
+            return
+        self._collect()  # the previous chunk is written first: one write in flight, in order
+        self._pending = (self._pool.submit(self._write, cr), [])
+
+    def on_written(self, func: Callable, arg) -> None:
+        """``func(arg)`` once the chunk submitted last is written (now, without the thread)."""
+        if self._pending is None:
+            func(arg)
+        else:
+            self._pending[1].append((func, arg))
+
+    def drain(self) -> None:
+        self._collect()
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is None:
+            return
+        pending, self._pending = self._pending, None
+        while pending is not None:  # never close or remove the file under a write in flight
+            try:
+                pending[0].exception()
+                pending = None
+            except BaseException:  # noqa: BLE001 - a second Ctrl-C while waiting: the write still ends first
+                continue
+        self._pool.shutdown(wait=True)
 
 
 def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[pd.DataFrame],
@@ -174,16 +245,11 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
     warns = list(pl.warnings) + list(getattr(writer, "warnings", ()))
     secs = {"read": 0.0, "density": 0.0, "eos": 0.0, "write": 0.0}
     n = 0
-    with writer as w:
+    with writer as w, _WriteBehind(w, fmt, overlap=len(pl.ranges(chunk)) > 1) as wb:
         for cr in pl.results(chunk, threads):
             for k in ("read", "density", "eos"):
                 secs[k] += cr.seconds[k]
-            t0 = time.perf_counter()
-            if fmt == "h5":
-                w.write(cr.result, cr.density, cr.index)
-            else:
-                w.write(cr.result, cr.index)
-            secs["write"] += time.perf_counter() - t0
+            wb.submit(cr)  # written on the writer's thread while this thread goes on to the next chunk
             n += cr.n
             res = cr.result
             for reason, mask in res.flag_masks.items():
@@ -200,7 +266,9 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
             if cr.stored:
                 stored.update(cr.stored, res, cr.index)
             if progress is not None:
-                progress(cr.stop)
+                wb.on_written(progress, cr.stop)
+        wb.drain()
+        secs["write"] = wb.seconds
         rep = stored.report()
         if n == 0:
             warns.append(f"the selection {pl.selection.text!r} matches no gas particle: the output holds no rows"

@@ -240,17 +240,19 @@ class Plan:
         c = chunk.columns
         h = c["h"]
         itype = c.get("itype")
-        gas = gas_rows(itype, h)
-        rows = np.flatnonzero(gas if keep is None else gas & keep)
-        n = rows.size
+        gas = gas_rows(itype, h) if keep is None else gas_rows(itype, h) & keep
+        n = int(np.count_nonzero(gas))
+        every = n == h.shape[0]  # every row kept (gas only, no selection): the columns as read, views, no gather
+        rows = np.arange(n) if every else np.flatnonzero(gas)
+        take = slice(None) if every else rows
         hfact, mot = check_density_header(self.dump)
-        it = None if itype is None else itype[rows]
+        it = None if itype is None else itype[take]
         check_types(self.dump, it)
-        hr = h[rows]
+        hr = h[take]
         bad_h = ~np.isfinite(hr)
 
         def col(name):
-            return np.ascontiguousarray(c[name][rows], dtype=np.float64)
+            return np.ascontiguousarray(c[name][take], dtype=np.float64)
 
         state = EOSState(rho=None, units=self.dump.units, quantities=frozenset(self.eos_quantities))
         if self.model.from_h and not self.dust_columns:
@@ -275,7 +277,7 @@ class Plan:
             if self.model.from_h:
                 state.x, state.y, state.z = col("x"), col("y"), col("z")
             else:
-                state.xyz = np.column_stack([c[k][rows] for k in "xyz"]).astype(np.float64, copy=False)
+                state.xyz = np.column_stack([c[k][take] for k in "xyz"]).astype(np.float64, copy=False)
         state.sinks = self.sinks
         if self.use_temperature:
             state.temperature = col("temperature")
@@ -303,8 +305,10 @@ class Plan:
             raise StrictModeError(f"{self.dump.path}: ieos={self.ieos}: {detail} (drop --strict to get NaN for "
                                   f"these particles)")
         t2 = time.perf_counter()
-        stored = {q: np.asarray(c[q][rows], dtype=np.float64) for q in self.stored_columns if q in res}
-        return ChunkResult(start=chunk.start, stop=chunk.stop, rows=rows, index=chunk.index[rows],
+        if rows.shape[0] != n:  # the selection's part on EOS values dropped rows
+            take = rows
+        stored = {q: np.asarray(c[q][take], dtype=np.float64) for q in self.stored_columns if q in res}
+        return ChunkResult(start=chunk.start, stop=chunk.stop, rows=rows, index=chunk.index[take],
                            density=res.density, itype=it, massoftype=mot, result=res, stored=stored,
                            seconds={"read": 0.0, "density": t1 - t0, "eos": t2 - t1})
 

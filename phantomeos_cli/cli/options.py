@@ -156,7 +156,8 @@ _CLOSED: set = set()
 def run_options(func: _F) -> _F:
     """Options of commands that work through many dumps or large ones."""
     func = click.option("--profile", is_flag=True,
-                        help="Print a line per dump: seconds in read, density, EOS, write, and particles/s.")(func)
+                        help="Print a line per dump: seconds in read, density, EOS (summed over threads), write (on "
+                             "its own thread, overlapping the next chunk's EOS), and particles/s.")(func)
     func = click.option("--quiet", is_flag=True,
                         help="No progress bar and no per-dump lines (warnings, errors and the final count "
                              "remain).")(func)

@@ -118,7 +118,9 @@ class H5Writer:
         tmp = self._atomic.__enter__()
         try:
             self._guard = GuardedFile(tmp)
-            self._file = h5py.File(self._guard, "w")
+            # no chunk cache: every write goes straight to the file (a chunk as large as the cache, 1 MiB,
+            # was copied into it first, about a sixth of the write; benchmarks/bench_scale.py)
+            self._file = h5py.File(self._guard, "w", rdcc_nbytes=0)
             reserve_space(self._guard.fd, need, self.path)
             self._check()
         except BaseException:

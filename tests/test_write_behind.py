@@ -1,0 +1,137 @@
+"""A streamed recompute writes each chunk on a thread of its own while the next one is computed
+(pipeline._WriteBehind), and a chunk whose rows are all gas is evaluated on views of its columns:
+the file is the same bit for bit, errors on either side still leave nothing, and the write in flight
+always ends before the file is closed or removed."""
+import threading
+import time
+
+import h5py
+import numpy as np
+import pytest
+from fault_tools import copy_samples
+
+import phantomeos_cli.io.write_h5 as write_h5
+from phantomeos_cli.errors import OutputError
+from phantomeos_cli.pipeline import plan, recompute_to_file
+from phantomeos_cli.planning import Plan
+
+
+@pytest.fixture
+def star(tmp_path):
+    copy_samples(tmp_path, "star_00000", "star.in")
+    return tmp_path / "star_00000"
+
+
+def _tmps(folder):
+    return [p.name for p in folder.iterdir() if p.name.endswith(".tmp") or ".tmp" in p.name]
+
+
+def _read(path):
+    with h5py.File(path, "r") as f:
+        return {k: f[k][()] for k in f if isinstance(f[k], h5py.Dataset)}
+
+
+def test_chunks_are_written_on_another_thread_in_order_and_the_file_is_the_same(star, tmp_path, monkeypatch):
+    threads, starts = [], []
+    real = write_h5.H5Writer.write
+
+    def spy(self, result, density, index):
+        threads.append(threading.current_thread().name)
+        starts.append(int(index[0]))
+        time.sleep(0.01)  # a slow write: the next chunk is computed meanwhile and must still come after it
+        return real(self, result, density, index)
+
+    monkeypatch.setattr(write_h5.H5Writer, "write", spy)
+    s = recompute_to_file(star, tmp_path / "many.eos.h5", chunk=400, threads=1)
+    assert len(starts) == 8 and starts == sorted(starts)  # 3000 rows in chunks of 400, in file order
+    assert set(threads) == {"phantom-eos-write_0"}
+    threads.clear()
+    recompute_to_file(star, tmp_path / "one.eos.h5")  # one chunk: written on the caller's thread
+    assert threads == [threading.current_thread().name]
+    many, one = _read(tmp_path / "many.eos.h5"), _read(tmp_path / "one.eos.h5")
+    assert sorted(many) == sorted(one) and many["pressure"].shape == (s.n,) == (3000,)
+    for k in one:
+        assert np.array_equal(many[k].view(np.uint8), one[k].view(np.uint8)), k
+
+
+def test_a_failed_write_stops_the_run_within_a_chunk_and_leaves_nothing(star, tmp_path, monkeypatch):
+    real, written, evaluated = write_h5.H5Writer.write, [], []
+    real_eval = Plan.evaluate_range
+
+    def failing(self, result, density, index):
+        written.append(int(index[0]))
+        if len(written) == 3:
+            raise OutputError(f"{self.path}: cannot write (No space left on device); free some space")
+        return real(self, result, density, index)
+
+    def counting(self, bounds):
+        evaluated.append(bounds[0])
+        return real_eval(self, bounds)
+
+    monkeypatch.setattr(write_h5.H5Writer, "write", failing)
+    monkeypatch.setattr(Plan, "evaluate_range", counting)
+    with pytest.raises(OutputError, match="No space left"):
+        recompute_to_file(star, tmp_path / "full.eos.h5", chunk=100, threads=1)
+    assert len(written) == 3  # no chunk is written after the failure
+    assert len(evaluated) <= 5  # at most the next chunk and the one submitted with it: not the 30 chunks
+    assert not list(tmp_path.glob("*.eos.h5")) and not _tmps(tmp_path)
+
+
+def test_an_error_in_the_next_chunk_waits_for_the_write_in_flight(star, tmp_path, monkeypatch):
+    events = []
+    real_write, real_abandon = write_h5.H5Writer.write, write_h5.H5Writer._abandon
+    real_eval = Plan.evaluate_range
+
+    def slow(self, result, density, index):
+        time.sleep(0.2)
+        out = real_write(self, result, density, index)
+        events.append(("written", int(index[0])))
+        return out
+
+    def breaking(self, bounds):
+        if bounds[0] == 1000:
+            events.append(("error", 1000))
+            raise KeyboardInterrupt  # Ctrl-C while the chunk before is being written
+        return real_eval(self, bounds)
+
+    def abandon(self):
+        events.append(("abandon", None))
+        return real_abandon(self)
+
+    monkeypatch.setattr(write_h5.H5Writer, "write", slow)
+    monkeypatch.setattr(write_h5.H5Writer, "_abandon", abandon)
+    monkeypatch.setattr(Plan, "evaluate_range", breaking)
+    with pytest.raises(KeyboardInterrupt):
+        recompute_to_file(star, tmp_path / "int.eos.h5", chunk=500, threads=1)
+    assert events.index(("written", 501)) < events.index(("abandon", None))  # chunk 2 finished first
+    assert ("error", 1000) in events and events[-1] == ("abandon", None)
+    assert not list(tmp_path.glob("*.eos.h5")) and not _tmps(tmp_path)
+    monkeypatch.undo()
+    recompute_to_file(star, tmp_path / "ok.eos.h5", chunk=500)  # libhdf5 and the thread left healthy
+    assert _read(tmp_path / "ok.eos.h5")["pressure"].shape == (3000,)
+
+
+def test_an_all_gas_chunk_is_evaluated_on_views_of_its_columns(star, monkeypatch):
+    import phantomeos_cli.api as api
+
+    seen = []
+    real = api.evaluate
+
+    def spy(model, state, params, quantities):
+        seen.append(state)
+        return real(model, state, params, quantities)
+
+    monkeypatch.setattr(api, "evaluate", spy)
+    pl = plan(star)
+    chunk = pl.read(0, 3000)
+    all_gas = pl.evaluate(chunk)
+    assert np.shares_memory(seen[-1].u, chunk.columns["u"])  # no gathered copy
+    assert np.array_equal(all_gas.rows, np.arange(3000)) and np.array_equal(all_gas.index, np.arange(1, 3001))
+    keep = np.ones(3000, dtype=bool)
+    keep[[5, 2999]] = False
+    some = pl.evaluate(chunk, keep)
+    assert not np.shares_memory(seen[-1].u, chunk.columns["u"])
+    assert np.array_equal(some.index, np.flatnonzero(keep) + 1)
+    for q in all_gas.result:
+        assert np.array_equal(some.result[q], all_gas.result[q][keep], equal_nan=True), q
+    assert np.array_equal(chunk.columns["u"], pl.read(0, 3000).columns["u"])  # the columns are left as read
