@@ -130,21 +130,23 @@ def drop_cache(path: Path) -> None:
         os.close(fd)
 
 
-def fresh_target(path: Path) -> None:
-    """Before every timed write (dd, the no-EOS pass, each recompute, cold and warm): the previous output
+def fresh_target(*paths: Path) -> None:
+    """Before every timed write (dd, the no-EOS pass, each recompute, cold and warm): every previous output
     removed (its dirty pages dropped, never written back) and ``sync``, untimed.  Every contender then
-    writes a new file into a page cache with nothing dirty, the disk idle.  Writing over the previous
-    4 GB output instead (``--force``) made the next writer wait on that file's writeback: a 1e8 recompute
-    took 7.7-8.0 s after a sync of the previous output against 3.3-3.6 s into a fresh name, and dd alike,
-    so the table depended on what ran before each cell."""
-    path.unlink(missing_ok=True)
+    writes a new file into a page cache with nothing dirty, and no other output's writeback just before
+    it.  Writing after the previous 4 GB output had been written back (replaced with ``--force``, or
+    synced) made the next writer twice as slow: a 1e8 recompute took 7.7-8.0 s after a sync of the
+    previous output against 3.3-3.6 s after its removal, and dd 6.6 s against 3.5 s, so the table
+    depended on what ran before each cell."""
+    for path in paths:
+        path.unlink(missing_ok=True)
     os.sync()
 
 
-def io_floor(dump: Path, nbytes: int, scratch: Path) -> tuple[float, float]:
+def io_floor(dump: Path, nbytes: int, scratch: Path, *others: Path) -> tuple[float, float]:
     """Seconds to read the dump's bytes (cat to /dev/null) and to write ``nbytes`` (dd from /dev/zero, 1 MiB
     blocks, no fsync: the recompute does not fsync either), each a fresh process, as a shell would."""
-    fresh_target(scratch)
+    fresh_target(scratch, *others)
     t0 = time.perf_counter()
     subprocess.run(["cat", str(dump)], stdout=subprocess.DEVNULL, check=True)
     t1 = time.perf_counter()
@@ -191,7 +193,7 @@ def main() -> None:
                     if a.drop_cache:
                         drop_cache(dump)
                     cached.append(resident(dump))
-                    fresh_target(out)
+                    fresh_target(out, a.dir / "dd.out")
                     r, text = _child(RUN, "recompute", dump, "-o", out, "--force", "--quiet", "--profile", "-j",
                                      "1", "--threads", th, "--no-history")
                     runs[th].append((r["seconds"], r["maxrss_kb"]))
@@ -203,8 +205,8 @@ def main() -> None:
                 if a.drop_cache:
                     drop_cache(dump)
                 cached.append(resident(dump))
-                floor.append(io_floor(dump, nbytes, a.dir / "dd.out"))
-                fresh_target(out)
+                floor.append(io_floor(dump, nbytes, a.dir / "dd.out", out))
+                fresh_target(out, a.dir / "dd.out")
                 f, _ = _child(FLOOR.format(nout=nout + 1), dump, out)
                 nopass.append(f["seconds"])
                 nopass_warm.append(f["warm_seconds"])

@@ -135,3 +135,49 @@ def test_an_all_gas_chunk_is_evaluated_on_views_of_its_columns(star, monkeypatch
     for q in all_gas.result:
         assert np.array_equal(some.result[q], all_gas.result[q][keep], equal_nan=True), q
     assert np.array_equal(chunk.columns["u"], pl.read(0, 3000).columns["u"])  # the columns are left as read
+
+
+@pytest.mark.parametrize("chunk, h5rows, select", [(3000, 64, None), (333, 64, None), (100, 128, None),
+                                                   (500, 64, "index in 7:2950 and u > 0"), (250, 1024, None)])
+def test_whole_hdf5_chunks_are_written_directly_and_the_file_holds_the_same_values(star, tmp_path, monkeypatch,
+                                                                                    chunk, h5rows, select):
+    """Whole chunks go to libhdf5 as they are (write_direct_chunk), the partial ones at either end of a
+    write through the ordinary path; the file is compared with the in-memory recompute, bit for bit."""
+    from phantomeos_cli.pipeline import recompute_dump
+
+    monkeypatch.setattr(write_h5, "H5_CHUNK_ROWS", h5rows)
+    direct = []
+    real = h5py.h5d.DatasetID.write_direct_chunk
+
+    class Spy:
+        def __init__(self, real_id):
+            self._id = real_id
+
+        def __getattr__(self, name):
+            return getattr(self._id, name)
+
+        def write_direct_chunk(self, offsets, data, *a, **k):
+            direct.append((offsets, len(data)))
+            return real(self._id, offsets, data, *a, **k)
+
+    real_put = write_h5.H5Writer._put
+
+    def put(self, ds, a, arr):
+        class D:  # the dataset, its low-level id spied
+            id = Spy(ds.id)
+            dtype = ds.dtype
+
+            def __setitem__(self, key, value):
+                ds[key] = value
+        return real_put(self, D(), a, arr)
+
+    monkeypatch.setattr(write_h5.H5Writer, "_put", put)
+    recompute_to_file(star, tmp_path / "out.eos.h5", chunk=chunk, threads=1, select=select)
+    ref = recompute_dump(star, select=select)
+    got = _read(tmp_path / "out.eos.h5")
+    assert bool(direct) == (chunk >= 2 * h5rows)  # writes shorter than two chunks hold no whole aligned one
+    assert all(off[0] % h5rows == 0 for off, _ in direct)  # only whole, aligned chunks
+    assert np.array_equal(got["index"], ref.index) and got["index"].shape[0] == (2943 if select else 3000)
+    assert np.array_equal(got["density"].view(np.uint64), ref.density.view(np.uint64))
+    for q in ref.result:
+        assert np.array_equal(got[q].view(np.uint64), np.asarray(ref.result[q]).view(np.uint64)), q
