@@ -11,7 +11,8 @@ the imports and the loading of the kernels from numba's cache, then warm):
   timed read is measured (fincore) and printed; --drop-cache drops the dump's pages first (posix_fadvise,
   this file only, no root);
 * the no-EOS pass: the same streamed pass with nothing computed: the EOS's columns read in the recompute's
-  chunks (at the records' offsets), as many float64 datasets appended chunk by chunk with h5py, timed cold
+  chunks (at the records' offsets), as many float64 datasets appended chunk by chunk with h5py as the
+  recompute writes them (no chunk cache, whole chunks direct, on a writer thread), timed cold
   then warm in its process as the recompute is (issue 24; the warm run is also divided by its warm pass);
 * `phantom-eos recompute DUMP --profile` with 1 and 2 threads: wall time, its split (read, density, EOS in
   thread-seconds; write), and peak memory: the child's max RSS minus the RSS of a process that imported
@@ -59,7 +60,8 @@ FLOOR = r"""
 import resource, json, time, numpy as np, h5py, sys
 from phantomeos_cli.io.native import scan, particle_columns, read_array
 from phantomeos_cli.planning import DEFAULT_CHUNK
-from phantomeos_cli.io.write_h5 import H5_CHUNK_ROWS
+from phantomeos_cli.io.write_h5 import H5_CHUNK_ROWS, put_rows
+from concurrent.futures import ThreadPoolExecutor
 import os
 secs = []
 for _ in range(2):  # cold, then warm in the same process: as RUN times the recompute it is the floor of
@@ -69,16 +71,24 @@ for _ in range(2):  # cold, then warm in the same process: as RUN times the reco
     t0 = time.perf_counter()
     lay = scan(sys.argv[1]); cols = particle_columns(lay)
     n = lay.n_particles
-    with h5py.File(sys.argv[2], "w") as f:
-        ds = [f.create_dataset(f"q{{q}}", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(max(1, min(n, H5_CHUNK_ROWS)),))
+    cr = max(1, min(n, H5_CHUNK_ROWS))
+    def put(a, b, out):  # as the recompute writes: no chunk cache, whole chunks direct, on a writer thread
+        for d in ds:
+            d.resize((b,))
+            put_rows(d, a, out, cr)
+    with h5py.File(sys.argv[2], "w", rdcc_nbytes=0) as f, ThreadPoolExecutor(1) as pool:
+        ds = [f.create_dataset(f"q{{q}}", shape=(0,), maxshape=(None,), dtype=np.float64, chunks=(cr,))
               for q in range({nout})]
+        pending = None
         for a in range(0, n, DEFAULT_CHUNK):  # the recompute's chunks (and HDF5 chunks): read once, append
             b = min(a + DEFAULT_CHUNK, n)
             arrs = {{name: read_array(lay, pieces[0][1], a, b) for name, pieces in cols.items()}}
             out = np.asarray(arrs["h"], dtype=np.float64)
-            for d in ds:
-                d.resize((b,))
-                d[a:b] = out
+            if pending is not None:
+                pending.result()
+            pending = pool.submit(put, a, b, out)
+        if pending is not None:
+            pending.result()
     secs.append(time.perf_counter() - t0)
 print(json.dumps({{"seconds": secs[0], "warm_seconds": secs[1],
                   "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}}))

@@ -78,7 +78,7 @@ JOBS: dict[str, Job] = {
     "bench_startup": Job("benchmarks/bench_startup.py", ("--markdown",), ("--repeats", "1", "--ieos", "2",
                                                                           "--markdown"), markdown=True),
     "bench_eos": Job("benchmarks/bench_eos.py", ("--n", "1000000"), ("--n", "200", "--repeat", "1")),
-    "bench_scale": Job("benchmarks/bench_scale.py", ("--n", "1000000", "10000000", "100000000", "--repeats", "2",
+    "bench_scale": Job("benchmarks/bench_scale.py", ("--n", "1000000", "10000000", "50000000", "100000000", "--repeats", "2",
                                                      "--markdown"),
                        ("--n", "20000", "--repeats", "1", "--dir", "{tmp}", "--markdown"), markdown=True),
     "bench_scale_threads": Job("benchmarks/bench_scale.py", ("--n", "100000000", "--ieos", "12", "20", "2",

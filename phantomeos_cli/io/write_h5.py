@@ -76,6 +76,29 @@ def check_same_input(out_path: str | os.PathLike, dump_path: str | os.PathLike) 
                           f"remove {path.name} first")
 
 
+def put_rows(ds, a: int, arr, chunk_rows: int) -> None:
+    """``ds[a:a + len(arr)] = arr`` for a 1-D dataset chunked by ``chunk_rows``: the whole chunks of it handed
+    to libhdf5 as they are (direct chunk writes, no selection or conversion: the datasets are unfiltered and
+    ``arr`` has their own dtype), the partial chunks at either end through the ordinary write.  The bytes in
+    the file are the same; the ordinary write of a chunk costs about half as much again as its own bytes."""
+    arr = np.asarray(arr)
+    cr = chunk_rows
+    first = -(-a // cr) * cr  # the first chunk boundary at or after a
+    m = arr.shape[0]
+    if arr.dtype != ds.dtype or arr.dtype.kind not in "fi" or not arr.dtype.isnative or first - a >= m:
+        ds[a:a + m] = arr
+        return
+    if first > a:
+        ds[a:first] = arr[:first - a]
+    arr = np.ascontiguousarray(arr)
+    i = first - a
+    while i + cr <= m:
+        ds.id.write_direct_chunk((a + i,), arr[i:i + cr])
+        i += cr
+    if i < m:
+        ds[a + i:a + m] = arr[i:]
+
+
 class H5Writer:
     """An HDF5 output written chunk by chunk: ``with H5Writer(path, dump, ...) as w: w.write(...)``.
 
@@ -169,26 +192,7 @@ class H5Writer:
         self._check()
 
     def _put(self, ds, a: int, arr) -> None:
-        """``ds[a:a + len(arr)] = arr``: the whole chunks of it handed to libhdf5 as they are (direct chunk
-        writes, no selection or conversion: the datasets are unfiltered and ``arr`` has their own dtype),
-        the partial chunks at either end through the ordinary write.  The bytes in the file are the same;
-        the ordinary write of a chunk costs about half as much again as the chunk's own bytes."""
-        arr = np.asarray(arr)
-        cr = self.chunk_rows
-        first = -(-a // cr) * cr  # the first chunk boundary at or after a
-        m = arr.shape[0]
-        if arr.dtype != ds.dtype or arr.dtype.kind not in "fi" or not arr.dtype.isnative or first - a >= m:
-            ds[a:] = arr
-            return
-        if first > a:
-            ds[a:first] = arr[:first - a]
-        arr = np.ascontiguousarray(arr)
-        i = first - a
-        while i + cr <= m:
-            ds.id.write_direct_chunk((a + i,), arr[i:i + cr])
-            i += cr
-        if i < m:
-            ds[a + i:a + m] = arr[i:]
+        put_rows(ds, a, arr, self.chunk_rows)
 
     def write(self, result: phantomeos_cli.api.EOSResult, density: ArrayLike, index: ArrayLike) -> None:
         """Append the rows of one chunk: an EOSResult, its densities and 1-based dump positions."""
