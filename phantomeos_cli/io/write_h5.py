@@ -44,6 +44,8 @@ from .swift_layout import swift_attrs, write_swift_groups
 from .text import safe_text
 
 if TYPE_CHECKING:
+    import h5py
+
     # DumpResult and EOSResult live in modules that import this one (phantomeos_cli.pipeline; .api through
     # .unitful): named in full from the package root, so that not even this type-checking-only import
     # closes a cycle (tests/test_layout.py)
@@ -76,7 +78,7 @@ def check_same_input(out_path: str | os.PathLike, dump_path: str | os.PathLike) 
                           f"remove {path.name} first")
 
 
-def put_rows(ds, a: int, arr, chunk_rows: int) -> None:
+def put_rows(ds: h5py.Dataset, a: int, arr: ArrayLike, chunk_rows: int) -> None:
     """``ds[a:a + len(arr)] = arr`` for a 1-D dataset chunked by ``chunk_rows``: the whole chunks of it handed
     to libhdf5 as they are (direct chunk writes, no selection or conversion: the datasets are unfiltered and
     ``arr`` has their own dtype), the partial chunks at either end through the ordinary write.  The bytes in
