@@ -205,7 +205,8 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
                       summary_attrs: Callable[[DumpSummary], Mapping] | None = None,
                       plan_: Plan | None = None, select: str | Selection | None = None) -> DumpSummary:
     """Recompute ``dump`` and stream the result into ``out`` (default: DUMP.eos.h5 / DUMP.eos beside it),
-    chunk by chunk: memory is bounded by ``chunk`` x (threads + 1) rows whatever the dump's size.
+    chunk by chunk: memory is bounded by ``chunk`` x (threads + 2) rows whatever the dump's size (the chunks
+    computed, and the one being written meanwhile).
 
     ``fmt``: 'h5', 'splash' (DUMP.cols beside the native dump, :mod:`~phantomeos_cli.io.write_splash`) or
     'phantom' (a copy of the native dump with the columns added); ``stats``: quantities

@@ -163,7 +163,8 @@ def run_options(func: _F) -> _F:
                              "remain).")(func)
     func = click.option("--chunk", type=click.IntRange(min=1), default=None, metavar="ROWS",
                         help="Rows read and evaluated at a time (default 262144): memory is bounded by "
-                             "chunk x (threads + 1) x ~100 bytes per worker.")(func)
+                             "chunk x (threads + 2) x ~100 bytes per worker (the chunks being read, evaluated and "
+                             "written).")(func)
     func = click.option("--threads", type=click.IntRange(min=1), default=None, metavar="N",
                         help="Threads per process for the EOS kernels (default: $PHANTOM_EOS_THREADS, else the "
                              "cores available; results are identical for any N).")(func)
