@@ -146,8 +146,9 @@ def fresh_target(*paths: Path) -> None:
     writes a new file into a page cache with nothing dirty, and no other output's writeback just before
     it.  Writing after the previous 4 GB output had been written back (replaced with ``--force``, or
     synced) made the next writer twice as slow: a 1e8 recompute took 7.7-8.0 s after a sync of the
-    previous output against 3.3-3.6 s after its removal, and dd 6.6 s against 3.5 s, so the table
-    depended on what ran before each cell."""
+    previous output against 3.3-3.6 s after its removal (in-process, alternating), and dd took 6.557 s
+    after a recompute's output was synced against 4.173 and 2.386 s in two later runs that removed it first,
+    so the table depended on what ran before each cell."""
     for path in paths:
         path.unlink(missing_ok=True)
     os.sync()
