@@ -156,7 +156,8 @@ class _WriteBehind:
             self.writer.write(cr.result, cr.index)
         self.seconds += time.perf_counter() - t0
 
-    def _collect(self) -> None:
+    def drain(self) -> None:
+        """Wait for the write in flight (raising its error), then run what waited for it."""
         if self._pending is not None:
             fut, after = self._pending
             self._pending = None
@@ -168,7 +169,7 @@ class _WriteBehind:
         if self._pool is None:
             self._write(cr)
             return
-        self._collect()  # the previous chunk is written first: one write in flight, in order
+        self.drain()  # the previous chunk is written first: one write in flight, in order
         self._pending = (self._pool.submit(self._write, cr), [])
 
     def on_written(self, func: Callable, arg) -> None:
@@ -177,9 +178,6 @@ class _WriteBehind:
             func(arg)
         else:
             self._pending[1].append((func, arg))
-
-    def drain(self) -> None:
-        self._collect()
 
     def __exit__(self, *exc) -> None:
         if self._pool is None:
@@ -246,7 +244,7 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
     warns = list(pl.warnings) + list(getattr(writer, "warnings", ()))
     secs = {"read": 0.0, "density": 0.0, "eos": 0.0, "write": 0.0}
     n = 0
-    with writer as w, _WriteBehind(w, fmt, overlap=len(pl.ranges(chunk)) > 1) as wb:
+    with writer as w, _WriteBehind(w, fmt, overlap=d.n_rows > max(int(chunk), 1)) as wb:
         for cr in pl.results(chunk, threads):
             for k in ("read", "density", "eos"):
                 secs[k] += cr.seconds[k]

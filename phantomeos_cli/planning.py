@@ -240,7 +240,9 @@ class Plan:
         c = chunk.columns
         h = c["h"]
         itype = c.get("itype")
-        gas = gas_rows(itype, h) if keep is None else gas_rows(itype, h) & keep
+        gas = gas_rows(itype, h)
+        if keep is not None:
+            gas &= keep
         n = int(np.count_nonzero(gas))
         every = n == h.shape[0]  # every row kept (gas only, no selection): the columns as read, views, no gather
         rows = np.arange(n) if every else np.flatnonzero(gas)

@@ -23,7 +23,7 @@ def star(tmp_path):
 
 
 def _tmps(folder):
-    return [p.name for p in folder.iterdir() if p.name.endswith(".tmp") or ".tmp" in p.name]
+    return [p.name for p in folder.iterdir() if ".tmp" in p.name]
 
 
 def _read(path):
@@ -160,18 +160,18 @@ def test_whole_hdf5_chunks_are_written_directly_and_the_file_holds_the_same_valu
             direct.append((offsets, len(data)))
             return real(self._id, offsets, data, *a, **k)
 
-    real_put = write_h5.H5Writer._put
+    real_put = write_h5.put_rows
 
-    def put(self, ds, a, arr):
+    def put(ds, a, arr, chunk_rows):
         class D:  # the dataset, its low-level id spied
             id = Spy(ds.id)
             dtype = ds.dtype
 
             def __setitem__(self, key, value):
                 ds[key] = value
-        return real_put(self, D(), a, arr)
+        return real_put(D(), a, arr, chunk_rows)
 
-    monkeypatch.setattr(write_h5.H5Writer, "_put", put)
+    monkeypatch.setattr(write_h5, "put_rows", put)
     recompute_to_file(star, tmp_path / "out.eos.h5", chunk=chunk, threads=1, select=select)
     ref = recompute_dump(star, select=select)
     got = _read(tmp_path / "out.eos.h5")

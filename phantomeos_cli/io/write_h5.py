@@ -190,11 +190,8 @@ class H5Writer:
         a = ds.shape[0]
         ds.resize((a + arr.shape[0],))
         if arr.shape[0]:
-            self._put(ds, a, arr)
+            put_rows(ds, a, arr, self.chunk_rows)
         self._check()
-
-    def _put(self, ds, a: int, arr) -> None:
-        put_rows(ds, a, arr, self.chunk_rows)
 
     def write(self, result: phantomeos_cli.api.EOSResult, density: ArrayLike, index: ArrayLike) -> None:
         """Append the rows of one chunk: an EOSResult, its densities and 1-based dump positions."""
