@@ -11,12 +11,13 @@ disc's sample for the locally isothermal ones) is recomputed:
   are compiled and written to it;
 * "later processes": the median and min of ``--repeats`` more runs with that cache (each loads the
   kernels, compiles nothing): what every run after the first pays;
-* "imports only": a process that imports phantomeos_cli's command line and numba (as the package imports
-  it) and exits;
+* "imports only": a process that imports the program's module (``phantomeos_cli.__main__``: the command
+  line, with one BLAS thread, see ``phantomeos_cli/blas.py``) and numba (as the package imports it) and exits;
 * load-independent columns: the CPU time (user + system) of the later processes, and the modules a
   recompute imports (all, and the EOS modules: only the dump's family is loaded);
 * where that CPU time goes (median of ``--repeats`` more processes, each timing its own stages with
-  ``time.process_time``), in the order a recompute imports them: ``import numpy``, the command line's modules,
+  ``time.process_time``, the CPU of every thread), in the order a recompute imports them: ``import numpy``
+  (with the program's one BLAS thread), the command line's modules,
   numba (as ``phantomeos_cli.eos.backend`` imports it, without scipy and PyYAML), and the command itself, run
   as the program runs it (reading, the EOS family's module, the kernels and numba's runtime from the cache,
   writing); and whether ``scipy.linalg`` was imported (it is when numba's context
@@ -53,7 +54,7 @@ CPU: list = []  # user + system seconds of each timed child (load-independent, u
 
 COUNT = r"""
 import sys
-from phantomeos_cli.cli.main import main
+from phantomeos_cli.__main__ import main  # the console script's module
 try:
     main(sys.argv[1:])
 except SystemExit as e:
@@ -64,7 +65,9 @@ print(len(sys.modules), sum(m.startswith("phantomeos_cli.eos.") for m in sys.mod
 
 STAGES = r"""
 import sys, time
-T = time.process_time
+from phantomeos_cli.blas import single_threaded_blas
+single_threaded_blas()  # as the program's module (phantomeos_cli.__main__) does before numpy loads
+T = time.process_time  # the whole process's CPU: BLAS's threads count too
 t = [T()]
 import numpy
 t.append(T())
@@ -109,7 +112,7 @@ def main() -> None:
         # differ (another source path is another numba cache entry: a compilation, and scipy.linalg)
         env.update(NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"), PYTHONPYCACHEPREFIX=str(Path(tmp) / "pyc"),
                    PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), env.get("PYTHONPATH")))))
-        imports = [_timed([sys.executable, "-c", "import phantomeos_cli.cli, phantomeos_cli.eos.backend"], env)
+        imports = [_timed([sys.executable, "-c", "import phantomeos_cli.__main__, phantomeos_cli.eos.backend"], env)
                    for _ in range(a.repeats)]
         for ieos in a.ieos:
             dump, extra = CASES[ieos]

@@ -16,7 +16,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from ._version import __version__
-from .api import EOSResult, compute
 from .errors import PhantomEOSError
 
 if TYPE_CHECKING:  # for the annotations only: the package namespace stays as it is, these load when used
@@ -26,6 +25,7 @@ if TYPE_CHECKING:  # for the annotations only: the package namespace stays as it
 
     import pandas as pd
 
+    from .api import EOSResult, compute
     from .batch import RunReport
     from .io.dump import Dump
     from .pipeline import DumpResult, LazyDumpResult
@@ -189,3 +189,18 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
 
 __all__ = ["compute", "read_dump", "recompute", "add_columns", "recompute_run", "EOSResult", "PhantomEOSError",
            "__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    """``compute`` and ``EOSResult`` load :mod:`phantomeos_cli.api` (and numpy) when first used, so that
+    importing the package imports no numpy: the ``phantom-eos`` program sets its BLAS threads before
+    numpy loads (:mod:`phantomeos_cli.blas`)."""
+    if name in ("compute", "EOSResult"):
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | {"compute", "EOSResult"})

@@ -1,7 +1,16 @@
-"""``python -m phantomeos_cli ARGS``: the same as the ``phantom-eos`` command."""
+"""The ``phantom-eos`` program: the console script's module (``phantomeos_cli.__main__:main``), and
+``python -m phantomeos_cli ARGS``.  Before the command line (and numpy) is imported, the process is set up as
+phantom-eos's own: one BLAS thread (:mod:`phantomeos_cli.blas` says why); then
+:func:`phantomeos_cli.cli.main.main` runs."""
 import sys
 
-from .cli.main import main
+from .blas import single_threaded_blas
+
+single_threaded_blas()
+
+from .cli.main import main  # noqa: E402 - after the BLAS setting, which must precede numpy's import
+
+__all__ = ["main"]
 
 if __name__ == "__main__":
     sys.exit(main())
