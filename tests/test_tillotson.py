@@ -280,3 +280,28 @@ def test_numba_kernel_matches_phantom_reference():
         worst = max(worst, relative_error(b["ponrho"] * rows["rho"][sel], rows["pressure"][sel]).max(),
                     relative_error(b["sound_speed"], rows["spsound"][sel]).max())
     assert worst <= get_model(23).tolerance, worst
+
+
+@pytest.mark.parametrize("which", ["alpha", "beta"])
+def test_exp_underflow_band_is_libms_bit_for_bit(which):
+    """The kernel passes exp an argument below till.EXP_ZERO as -inf (libm's fast exit, +0 as libm gives such
+    an argument through its slow underflow path): where exp's result is subnormal or just rounds to 0
+    (arguments -760 .. -700), P follows exp alone (a = b = 0, the other exp = 1) and equals the oracle's,
+    computed with libm's exp on the true argument, bit for bit; a threshold above -745.13 would zero a
+    subnormal, and the test sees it."""
+    x = np.concatenate([np.linspace(-760.0, -700.0, 4001), -745.1332191019412 + np.arange(-40, 41) * 1e-4,
+                        [till.EXP_ZERO, np.nextafter(till.EXP_ZERO, 0.0), np.nextafter(till.EXP_ZERO, -np.inf)]])
+    rate = 5.0
+    nu = np.sqrt(-x / rate) if which == "alpha" else -x / rate  # -alpha nu^2 or -beta nu = x
+    rho_cgs = 2.7 / (1.0 + nu)
+    u_cgs = np.full_like(x, 1e13)  # > u_cv: the expanded-hot form
+    params = dict(aparam=0.0, bparam=0.0, alpha_t=rate if which == "alpha" else 0.0,
+                  beta_t=rate if which == "beta" else 0.0)
+    p = resolve(get_model(23), overrides=params)
+    rho, u = rho_cgs / IMPACT.unit_density, u_cgs / IMPACT.unit_ergg
+    st = EOSState(rho=rho, u=u, units=IMPACT, quantities=frozenset())
+    want = oracle.tillotson(st, p)["ponrho"] * rho  # libm's exp (the oracle's default)
+    got = till.tillotson(st.read_only(), p)["pressure"]
+    sub = (want != 0.0) & (np.abs(want) < 1e-290)
+    assert sub.sum() > 100 and (want == 0.0).sum() > 100, (sub.sum(), (want == 0.0).sum())  # both sides of 0
+    np.testing.assert_array_equal(got.view(np.uint64), want.view(np.uint64))

@@ -28,14 +28,16 @@ defaults, all with ``min=0`` in read_options).  u_iv and u_cv are hard-coded bas
 and *cannot* be set at run time there; we accept them through ``--set`` only (never from a .in file,
 where Phantom would not read them), so other materials (granite, ice, iron) can be evaluated.
 
-Implementation: one compiled pass (:func:`_tillotson`) does everything per particle: rho from h when the
-state carries h (``from_h``), the cgs conversion, the branch, P and c^2 of the form(s) it needs, the floor,
-the conversion back (P/rho = P_cgs/(unit_pressure rho), then P = P/rho*rho), cs and a status code (its
-speed, and Phantom's loop timed in the same run: docs/performance.md, docs/benchmarks.md).  exp is the C
-library's, as gfortran's code calls it; numpy's vectorised exp, which the masked numpy version used before this kernel
-(run below a size threshold) differs from libm in the last bit for a few percent of arguments on AVX-512
-machines.  That numpy version is now the test oracle ``tests/oracles/closed_forms.py``, with libm's exp the
-tests hold the two bit for bit equal; the kernel reproduces Phantom's reference table to its tolerance.
+Implementation: one compiled pass (:func:`_tillotson`) does everything per particle: rho from h when the state
+carries h (``from_h``), the cgs conversion, the branch, P and c^2 of the form(s) it needs, the floor, the
+conversion back (P/rho = P_cgs/(unit_pressure rho), then P = P/rho*rho), cs and a status code (its speed, and
+Phantom's loop timed in the same run: docs/performance.md, docs/benchmarks.md). exp is the C library's, as
+gfortran's code calls it (an argument that underflows goes in as -inf, which libm answers with the same +0
+without its slow underflow path: :func:`_exp`); numpy's vectorised exp, which the masked numpy version used
+before this kernel (run below a size threshold) differs from libm in the last bit for a few percent of
+arguments on AVX-512 machines. That numpy version is now the test oracle ``tests/oracles/closed_forms.py``,
+with libm's exp the tests hold the two bit for bit equal; the kernel reproduces Phantom's reference table to
+its tolerance.
 Near P = 0 (cold expanded states, A mu cancelling (a + b/omega) rho u) relative errors against any
 reference are large by nature; Phantom's float64 formula has the same.
 """
@@ -86,6 +88,21 @@ FLAG_RHO_ZERO = "rho = 0 (Phantom gives P/rho = NaN: eta = 0, nu = inf)"
 ST_RHO_ZERO = 1
 
 
+#: exp(x) is +0 in float64 for every x below this: the exact value is under half the smallest subnormal
+#: below -1075 ln 2 = -745.133...
+EXP_ZERO = -746.0
+
+
+@kernel(inline=True)
+def _exp(x):
+    """libm's exp(x), bit for bit, with arguments below EXP_ZERO passed as -inf: libm returns +0 for both, but
+    for a finite argument through its underflow path (about 13 ns a call here, 5 ns for an ordinary one;
+    -inf exits at once).  A select, not a branch: a branch around the call is turned into a select with the
+    call made anyway.  NaN (x < EXP_ZERO is False) goes to exp as it is.  Strongly expanded states (eta below
+    ~0.08 gives -alpha nu^2 below -746 with Phantom's basalt alpha) take this path in every particle."""
+    return np.exp(-np.inf if x < EXP_ZERO else x)
+
+
 @kernel(inline=True)
 def _point(r, uu, udens, uergg, upres, uvel, rho_0, a, b, A, B, alpha, beta, u_0, u_iv, u_cv, cs2_min, denom):
     """(P, cs, status) in code units of one particle: equationofstate_tillotson in cgs, Phantom's order."""
@@ -109,8 +126,8 @@ def _point(r, uu, udens, uergg, upres, uvel, rho_0, a, b, A, B, alpha, beta, u_0
                + b * (omega - 1.0) / (omega * omega) * (2.0 * u - pr_rho)
                + 1.0 / rho * (A + B * (eta * eta - 1.0)))
     if not compressed:  # expanded-hot form (P_e, c_e^2)
-        exp_alpha = np.exp(-alpha * (nu * nu))
-        exp_beta = np.exp(-beta * nu)
+        exp_alpha = _exp(-alpha * (nu * nu))
+        exp_beta = _exp(-beta * nu)
         pe = a * rho * u + (b * rho * u / omega + A * mu * exp_beta) * exp_alpha
         pr_rho = pe / rho
         eta2 = eta * eta
