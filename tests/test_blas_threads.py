@@ -12,7 +12,8 @@ LINUX = sys.platform.startswith("linux") and Path("/proc/self/task").is_dir()
 
 
 def run(code: str, *args: str, **env: str) -> list[str]:
-    e = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    # OpenBLAS also reads GOTO_NUM_THREADS and OMP_NUM_THREADS (a full-suite worker had one of them set)
+    e = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")}
     e.update(env)
     res = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=300, env=e)
     assert res.returncode == 0, res.stderr[-2000:]
