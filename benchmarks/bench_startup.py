@@ -1,6 +1,6 @@
 """Start-up: `phantom-eos recompute` of a small sample dump in fresh processes, per ieos; prints a table.
 
-    python benchmarks/bench_startup.py [--repeats 5] [--ieos 2 12 20 3] [--markdown]
+    python benchmarks/bench_startup.py [--repeats 9] [--ieos 2 12 20 3] [--markdown]
 
 A small dump costs almost nothing to compute, so the wall time of a fresh process is its start-up:
 the interpreter, the imports (numba's among them) and the loading of the EOS's compiled kernels from
@@ -10,7 +10,8 @@ disc's sample for the locally isothermal ones) is recomputed:
 * "first process": with an empty numba cache (NUMBA_CACHE_DIR set to a new folder), so the kernels
   are compiled and written to it;
 * "later processes": the median and min of ``--repeats`` more runs with that cache (each loads the
-  kernels, compiles nothing): what every run after the first pays;
+  kernels, compiles nothing): what every run after the first pays.  They run in rounds, every ieos once per
+  round (and the imports-only process), so that a busy spell of the machine is shared by every row;
 * "imports only": a process that imports the program's module (``phantomeos_cli.__main__``: the command
   line, with one BLAS thread, see ``phantomeos_cli/blas.py``) and numba (as the package imports it) and exits;
 * load-independent columns: the CPU time (user + system) of the later processes, and the modules a
@@ -97,7 +98,7 @@ def _timed(cmd: list[str], env: dict) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=9)
     ap.add_argument("--ieos", type=int, nargs="+", default=[2, 12, 20, 3, 14], choices=sorted(CASES))
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args()
@@ -112,25 +113,36 @@ def main() -> None:
         # differ (another source path is another numba cache entry: a compilation, and scipy.linalg)
         env.update(NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache"), PYTHONPYCACHEPREFIX=str(Path(tmp) / "pyc"),
                    PYTHONPATH=os.pathsep.join(filter(None, (str(ROOT), env.get("PYTHONPATH")))))
-        imports = [_timed([sys.executable, "-c", "import phantomeos_cli.__main__, phantomeos_cli.eos.backend"], env)
-                   for _ in range(a.repeats)]
+        cmds, envs, first, later, cpus = {}, {}, {}, {}, {}
         for ieos in a.ieos:
             dump, extra = CASES[ieos]
-            env_i = dict(env, NUMBA_CACHE_DIR=str(Path(tmp) / f"numba-cache-{ieos}"))
-            cmd = [str(Path(sys.executable).parent / "phantom-eos"), "recompute", str(SAMPLES / dump), "-o",
-                   str(Path(tmp) / f"out{ieos}.h5"), "--force", "--quiet", "--no-history", "-j", "1", *extra]
-            first = _timed(cmd, env_i)
-            CPU.clear()
-            later = [_timed(cmd, env_i) for _ in range(a.repeats)]
-            cpu = statistics.median(CPU)
+            envs[ieos] = dict(env, NUMBA_CACHE_DIR=str(Path(tmp) / f"numba-cache-{ieos}"))
+            cmds[ieos] = [str(Path(sys.executable).parent / "phantom-eos"), "recompute", str(SAMPLES / dump), "-o",
+                          str(Path(tmp) / f"out{ieos}.h5"), "--force", "--quiet", "--no-history", "-j", "1", *extra]
+            first[ieos] = _timed(cmds[ieos], envs[ieos])
+            later[ieos], cpus[ieos] = [], []
+        # the later processes in rounds (each round: the imports-only process, then every ieos once), so that a
+        # busy minute of the machine falls on every column alike rather than on one ieos's block of runs
+        imports = []
+        for _ in range(a.repeats):
+            imports.append(_timed([sys.executable, "-c", "import phantomeos_cli.__main__, phantomeos_cli.eos.backend"],
+                                  env))
+            for ieos in a.ieos:
+                CPU.clear()
+                later[ieos].append(_timed(cmds[ieos], envs[ieos]))
+                cpus[ieos].append(CPU[-1])
+        for ieos in a.ieos:
+            dump, extra = CASES[ieos]
+            cmd, env_i = cmds[ieos], envs[ieos]
             stages = [subprocess.run([sys.executable, "-c", STAGES, *cmd[1:]], env=env_i, check=True,
                                      capture_output=True, text=True).stdout.split() for _ in range(a.repeats)]
             split = [statistics.median(float(x[k]) for x in stages) for k in range(4)]
             linalg = "yes" if any(x[4] == "1" for x in stages) else "no"
             counted = subprocess.run([sys.executable, "-c", COUNT, *cmd[1:]], env=env_i, check=True,
                                      capture_output=True, text=True).stdout.split()
-            rows.append((ieos, dump + (" " + " ".join(extra) if extra else ""), first, statistics.median(later),
-                         min(later), cpu, counted[-2], counted[-1], split, linalg))
+            rows.append((ieos, dump + (" " + " ".join(extra) if extra else ""), first[ieos],
+                         statistics.median(later[ieos]), min(later[ieos]), statistics.median(cpus[ieos]), counted[-2],
+                         counted[-1], split, linalg))
     load1 = os.getloadavg()[0]
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load {load0:.2f} -> "
             f"{load1:.2f}; imports only (numba + the command line): median {statistics.median(imports):.2f} s, "
