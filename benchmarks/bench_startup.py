@@ -128,7 +128,6 @@ def main() -> None:
             imports.append(_timed([sys.executable, "-c", "import phantomeos_cli.__main__, phantomeos_cli.eos.backend"],
                                   env))
             for ieos in a.ieos:
-                CPU.clear()
                 later[ieos].append(_timed(cmds[ieos], envs[ieos]))
                 cpus[ieos].append(CPU[-1])
         for ieos in a.ieos:

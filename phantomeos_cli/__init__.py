@@ -190,12 +190,15 @@ def recompute_run(paths: str | os.PathLike | Iterable[str | os.PathLike], output
 __all__ = ["compute", "read_dump", "recompute", "add_columns", "recompute_run", "EOSResult", "PhantomEOSError",
            "__version__"]
 
+#: the names of phantomeos_cli.api that the package's namespace loads on first use (see __getattr__)
+_LAZY = ("compute", "EOSResult")
+
 
 def __getattr__(name: str) -> Any:
     """``compute`` and ``EOSResult`` load :mod:`phantomeos_cli.api` (and numpy) when first used, so that
     importing the package imports no numpy: the ``phantom-eos`` program sets its BLAS threads before
     numpy loads (:mod:`phantomeos_cli.blas`)."""
-    if name in ("compute", "EOSResult"):
+    if name in _LAZY:
         from . import api
 
         return getattr(api, name)
@@ -203,4 +206,4 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | {"compute", "EOSResult"})
+    return sorted(set(globals()) | set(_LAZY))

@@ -2,8 +2,8 @@
 
 numpy's wheels link OpenBLAS, which starts one thread per core as numpy is imported, whether or not anything
 calls BLAS.  phantom-eos calls BLAS only on 3 x 3 matrices (``check``'s disc geometry), so those threads do
-nothing useful; starting them costs about 0.1 s of CPU in every process (``benchmarks/bench_startup.py``
-counts it in its numpy column), which a loaded machine pays in wall time too.  :func:`single_threaded_blas`
+nothing useful; they cost CPU time in every process (``benchmarks/bench_startup.py`` counts the whole
+process's CPU in its stages), which a loaded machine pays in wall time too.  :func:`single_threaded_blas`
 sets ``OPENBLAS_NUM_THREADS=1`` before numpy is imported; the user's own value, if set, is kept.
 
 Who calls it: the ``phantom-eos`` program only (:mod:`phantomeos_cli.__main__`, the console script's and

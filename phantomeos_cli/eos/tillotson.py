@@ -96,10 +96,11 @@ EXP_ZERO = -746.0
 @kernel(inline=True)
 def _exp(x):
     """libm's exp(x), bit for bit, with arguments below EXP_ZERO passed as -inf: libm returns +0 for both, but
-    for a finite argument through its underflow path (about 13 ns a call here, 5 ns for an ordinary one;
-    -inf exits at once).  A select, not a branch: a branch around the call is turned into a select with the
-    call made anyway.  NaN (x < EXP_ZERO is False) goes to exp as it is.  Strongly expanded states (eta below
-    ~0.08 gives -alpha nu^2 below -746 with Phantom's basalt alpha) take this path in every particle."""
+    for a finite argument through its underflow path, slower than an ordinary call, while -inf exits at once
+    (``benchmarks/bench_libm_exp.py`` times the three). A select, not a branch: a branch around the call is
+    vectorised into calls on every lane and a mask, the call made anyway. NaN (x < EXP_ZERO is False) goes to
+    exp as it is. Strongly expanded states (eta below ~0.08 gives -alpha nu^2 below -746 with Phantom's basalt
+    alpha) take this path in every particle."""
     return np.exp(-np.inf if x < EXP_ZERO else x)
 
 
