@@ -90,6 +90,7 @@ class DumpOutcome:
     split: dict = field(default_factory=dict)  # seconds: read, density, eos (thread-seconds), write, total
     stored: dict = field(default_factory=dict)  # stored-vs-recomputed report
     tags: dict = field(default_factory=dict)  # --format phantom: {quantity: array tag written}
+    widths: dict = field(default_factory=dict)  # {compute threads: chunks evaluated on that many}
 
     @property
     def name(self) -> str:
@@ -161,6 +162,7 @@ def process_dump(task: Mapping) -> DumpOutcome:
         res.ieos, res.eos_name, res.n_rows, res.selection = s.ieos, s.eos_name, s.n_rows, s.selection
         res.temperature_range = (t.min, t.max) if t is not None and t.n_finite else None
         res.split, res.stored, res.tags, res.out = dict(s.seconds), s.stored, s.tags, str(s.out)
+        res.widths = dict(s.widths)
     except PhantomEOSError as exc:
         res.error = one_line(str(exc) if str(exc) else f"{dump}: {type(exc).__name__}")
     except MemoryError:
@@ -213,10 +215,10 @@ def summary_line(s: DumpOutcome | DumpSummary) -> str:
 
 def profile_line(r: DumpOutcome) -> str:
     """One line of where a dump's time went (``--profile``)."""
-    s = r.split
-    return (f"{r.name}: read {s['read']:.3f} s, density {s['density']:.3f} s, EOS {s['eos']:.3f} s "
-            f"(thread-seconds), write {s['write']:.3f} s, total {s['total']:.3f} s wall; "
-            f"{r.particles_per_second:.3g} particles/s")
+    from .pipeline import split_text
+
+    return split_text(r.name, r.split, r.n, r.widths)
+
 
 
 # ----------------------------------------------------------------------------------- the run

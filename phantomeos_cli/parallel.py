@@ -7,10 +7,18 @@ results are identical for any thread count (tested).
 How many threads: ``threads=`` / ``--threads N`` if given, else ``$PHANTOM_EOS_THREADS``, else every
 core this process may run on (``os.sched_getaffinity``, which honours taskset and batch-system CPU
 sets; ``os.cpu_count()`` where that does not exist).
+
+A streamed recompute to a file also has a writer thread.  There the count is a ceiling:
+:class:`WidthControl` measures what each chunk costs in the compute threads, in the caller and in the
+writer, and evaluates the next chunks on as many threads as :func:`best_width` predicts to pay.  When
+the write is the slower half (a cheap EOS such as ieos 2), that is one thread.  More threads cannot
+shorten the write, and on two cores the second compute thread takes CPU from the writer.
 """
 from __future__ import annotations
 
 import os
+import statistics
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
@@ -93,24 +101,107 @@ def map_ordered(func: Callable, items: Sequence, threads: int) -> list:
     return [f.result() for f in futures]
 
 
-def imap_ordered(func: Callable, items: Iterable, threads: int, ahead: int | None = None) -> Iterator:
+def imap_ordered(func: Callable, items: Iterable, threads: int, ahead: int | None = None,
+                 width: Callable[[], int] | None = None) -> Iterator:
     """func(item) for each item, in order, computed on up to ``threads`` threads with at most
-    ``ahead`` (default ``threads + 1``) items in flight: memory stays bounded by that many items."""
+    ``ahead`` (default ``threads + 1``) items in flight: memory stays bounded by that many items.
+
+    ``width``: called before each item is submitted, the number of threads to use now (1 to ``threads``;
+    :class:`WidthControl`).  At 1 the item runs in the caller's thread, as with ``threads=1``, once the
+    items in flight are done; the order of the results never changes."""
     if threads <= 1:
         for x in items:
             yield func(x)
         return
-    ahead = max(ahead or threads + 1, 1)
     pool = _pool(threads)
-    pending: list = []
+    pending: deque = deque()
     it = iter(items)
     try:
         for x in it:
+            k = threads if width is None else min(max(int(width()), 1), threads)
+            if k == 1:
+                while pending:
+                    yield pending.popleft().result()
+                yield func(x)
+                continue
             pending.append(pool.submit(func, x))
-            if len(pending) >= ahead:
-                yield pending.pop(0).result()
+            while len(pending) >= max(ahead or k + 1, 1):
+                yield pending.popleft().result()
         while pending:
-            yield pending.pop(0).result()
+            yield pending.popleft().result()
     finally:
         for f in pending:
             f.cancel()
+
+
+#: the fewest threads whose predicted wall time is within this fraction of the fastest prediction
+GAIN = 0.10
+
+
+def predicted_seconds(k: int, compute: float, caller: float, write: float, cores: int) -> float:
+    """Wall seconds per chunk of a streamed recompute with ``k`` compute threads, given the seconds a
+    chunk spends in the compute threads (read, density, EOS), in the caller (statistics, flags) and in
+    the writer thread.  With one thread the caller computes; with more, the caller and the writer run
+    beside them.  The slowest stage bounds it, and so does the CPU: every thread's seconds over the
+    cores they share."""
+    if k <= 1:
+        return max(compute + caller, write, (compute + caller + write) / max(min(cores, 2), 1))
+    return max(compute / k, caller, write, (compute + caller + write) / max(min(cores, k + 2), 1))
+
+
+def best_width(compute: float, caller: float, write: float, max_width: int, cores: int) -> int:
+    """The fewest compute threads (1 to ``max_width``) whose :func:`predicted_seconds` is within
+    :data:`GAIN` of the fastest prediction.  A recompute whose write is the slower half gets one thread:
+    more cannot shorten the write, and on a machine with as many cores as threads they take CPU from the
+    writer (benchmarks/bench_scale.py, ``--ieos 2``)."""
+    widths = range(1, max(max_width, 1) + 1)
+    t = {k: predicted_seconds(k, compute, caller, write, cores) for k in widths}
+    fastest = min(t.values())
+    return next(k for k in widths if t[k] <= (1.0 + GAIN) * fastest)
+
+
+class WidthControl:
+    """How many threads a streamed recompute evaluates chunks on, decided from what its chunks cost.
+
+    Starts at ``start``; after each chunk the caller reports the chunk's compute seconds
+    (:meth:`computed`) and its own (:meth:`handled`), and the writer each write's seconds
+    (:meth:`written`, from its thread).  Once :data:`WINDOW_MIN` of each are known (the first chunk,
+    which pays the kernels' loading, is left out), :meth:`width` is :func:`best_width` of the medians of
+    the last :data:`WINDOW` chunks.  ``chunks``: {width: chunks submitted at it}, for ``--profile``."""
+
+    WINDOW = 8
+    WINDOW_MIN = 2
+
+    def __init__(self, max_width: int, start: int, cores: int | None = None):
+        self.max_width = max(int(max_width), 1)
+        self.cores = cores if cores is not None else available_cores()
+        self.current = min(max(int(start), 1), self.max_width)
+        self._seen = 0
+        self._writes = 0
+        self._compute: deque = deque(maxlen=self.WINDOW)
+        self._caller: deque = deque(maxlen=self.WINDOW)
+        self._write: deque = deque(maxlen=self.WINDOW)
+        self.chunks: dict = {}
+
+    def computed(self, seconds: float) -> None:
+        self._seen += 1
+        if self._seen > 1:
+            self._compute.append(seconds)
+
+    def handled(self, seconds: float) -> None:
+        if self._seen > 1:
+            self._caller.append(seconds)
+
+    def written(self, seconds: float) -> None:
+        """Called from the writer's thread (deque.append is atomic); the first write, which also lays out
+        the file, is left out."""
+        self._writes += 1
+        if self._writes > 1:
+            self._write.append(seconds)
+
+    def width(self) -> int:
+        if min(len(self._compute), len(self._caller), len(self._write)) >= max(self.WINDOW_MIN, 1):
+            med = [statistics.median(list(q)) for q in (self._compute, self._caller, self._write)]
+            self.current = best_width(*med, self.max_width, self.cores)
+        self.chunks[self.current] = self.chunks.get(self.current, 0) + 1
+        return self.current

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from . import parallel
 from .density import density_from_h, gas_mask, rho_from_h
 from .errors import ParameterError
 from .io.dump import Dump
@@ -110,6 +111,7 @@ class DumpSummary:
     units: object = None  # the dump's Units
     tags: dict = field(default_factory=dict)  # --format phantom: {quantity: array tag written}
     selection: str | None = None  # the --select/--box expression, if one was given
+    widths: dict = field(default_factory=dict)  # {compute threads: chunks evaluated on that many}
 
     @property
     def particles_per_second(self) -> float:
@@ -117,10 +119,22 @@ class DumpSummary:
         return self.n / t if t > 0 else float("nan")
 
     def profile_line(self) -> str:
-        s = self.seconds
-        return (f"{self.dump.name}: read {s['read']:.3f} s, density {s['density']:.3f} s, EOS {s['eos']:.3f} s "
-                f"(thread-seconds), write {s['write']:.3f} s (overlapping), total {s['total']:.3f} s wall; "
-                f"{self.particles_per_second:.3g} particles/s")
+        """``--profile``'s line for this dump."""
+        return split_text(self.dump.name, self.seconds, self.n, self.widths)
+
+
+def split_text(name: str, s: Mapping, n: int, widths: Mapping | None = None) -> str:
+    """``--profile``'s words for a dump's seconds ``s`` (read, density, eos, write, total), ``n`` particles
+    evaluated and ``widths`` ({compute threads: chunks}, see :class:`~phantomeos_cli.parallel.WidthControl`)."""
+    t = s.get("total", 0.0)
+    rate = n / t if t > 0 else float("nan")
+    text = (f"{name}: read {s['read']:.3f} s, density {s['density']:.3f} s, EOS {s['eos']:.3f} s "
+            f"(thread-seconds), write {s['write']:.3f} s (overlapping), total {t:.3f} s wall; "
+            f"{rate:.3g} particles/s")
+    if widths:
+        text += "; chunks " + ", ".join(f"{c} on {k} thread{'s' if k > 1 else ''}"
+                                        for k, c in sorted(widths.items()))
+    return text
 
 
 class _WriteBehind:
@@ -135,8 +149,8 @@ class _WriteBehind:
     the writer is closed or abandoned.  ``overlap=False`` (a dump of one chunk): written in the
     caller's thread, no thread started."""
 
-    def __init__(self, writer, fmt: str, overlap: bool = True):
-        self.writer, self.fmt, self.overlap = writer, fmt, overlap
+    def __init__(self, writer, fmt: str, overlap: bool = True, on_seconds: Callable[[float], None] | None = None):
+        self.writer, self.fmt, self.overlap, self.on_seconds = writer, fmt, overlap, on_seconds
         self.seconds = 0.0  # time spent writing (on the writer's thread: overlaps the EOS)
         self._pool = None
         self._pending = None  # (future, [callbacks])
@@ -154,7 +168,10 @@ class _WriteBehind:
             self.writer.write(cr.result, cr.density, cr.index)
         else:
             self.writer.write(cr.result, cr.index)
-        self.seconds += time.perf_counter() - t0
+        dt = time.perf_counter() - t0
+        self.seconds += dt
+        if self.on_seconds is not None:
+            self.on_seconds(dt)
 
     def drain(self) -> None:
         """Wait for the write in flight (raising its error), then run what waited for it."""
@@ -165,12 +182,16 @@ class _WriteBehind:
             for func, arg in after:
                 func(arg)
 
-    def submit(self, cr: ChunkResult) -> None:
+    def submit(self, cr: ChunkResult) -> float:
+        """Write ``cr`` (on the writer's thread); returns the seconds spent waiting for the previous write."""
         if self._pool is None:
             self._write(cr)
-            return
+            return 0.0
+        t0 = time.perf_counter()
         self.drain()  # the previous chunk is written first: one write in flight, in order
+        waited = time.perf_counter() - t0
         self._pending = (self._pool.submit(self._write, cr), [])
+        return waited
 
     def on_written(self, func: Callable, arg) -> None:
         """``func(arg)`` once the chunk submitted last is written (now, without the thread)."""
@@ -244,11 +265,18 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
     warns = list(pl.warnings) + list(getattr(writer, "warnings", ()))
     secs = {"read": 0.0, "density": 0.0, "eos": 0.0, "write": 0.0}
     n = 0
-    with writer as w, _WriteBehind(w, fmt, overlap=d.n_rows > max(int(chunk), 1)) as wb:
-        for cr in pl.results(chunk, threads):
+    overlap = d.n_rows > max(int(chunk), 1)
+    nthreads = parallel.thread_count(threads)
+    # the writer's thread is a thread too: as many compute threads as pay, measured chunk by chunk
+    ctl = (parallel.WidthControl(nthreads, start=nthreads if pl.model.thread_split else 1)
+           if overlap and nthreads > 1 else None)
+    with writer as w, _WriteBehind(w, fmt, overlap=overlap, on_seconds=ctl and ctl.written) as wb:
+        for cr in pl.results(chunk, nthreads, width=ctl):
+            t_got = time.perf_counter()
+            c = cr.seconds["read"] + cr.seconds["density"] + cr.seconds["eos"]
             for k in ("read", "density", "eos"):
                 secs[k] += cr.seconds[k]
-            wb.submit(cr)  # written on the writer's thread while this thread goes on to the next chunk
+            waited = wb.submit(cr)  # written on the writer's thread while this thread goes on to the next chunk
             n += cr.n
             res = cr.result
             for reason, mask in res.flag_masks.items():
@@ -266,6 +294,9 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
                 stored.update(cr.stored, res, cr.index)
             if progress is not None:
                 wb.on_written(progress, cr.stop)
+            if ctl is not None:
+                ctl.computed(c)
+                ctl.handled(time.perf_counter() - t_got - waited)
         wb.drain()
         secs["write"] = wb.seconds
         rep = stored.report()
@@ -278,7 +309,8 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
                               flags=flags, flag_ranges=ranges, warnings=warns, stored=rep, stats=acc, seconds=secs,
                               time=float(d.header.get("time", np.nan)), params=pl.params, units=d.units,
                               tags=getattr(writer, "tags", {}),
-                              selection=pl.selection.text if pl.selection is not None else None)
+                              selection=pl.selection.text if pl.selection is not None else None,
+                              widths=dict(ctl.chunks) if ctl is not None else {})
         attrs = dict(extra_attrs or {})
         if pl.selection is not None:
             attrs["selection"] = pl.selection.text

@@ -357,15 +357,15 @@ class Plan:
                            seconds={"read": 0.0, "density": 0.0, "eos": 0.0})
 
     def ranges(self, chunk: int = DEFAULT_CHUNK) -> list[tuple[int, int]]:
-        chunk = max(int(chunk), 1)
-        n = self.dump.n_rows
+        chunk, n = max(int(chunk), 1), self.dump.n_rows
         return [(a, min(a + chunk, n)) for a in range(0, n, chunk)]
 
-    def results(self, chunk: int = DEFAULT_CHUNK, threads: int | None = None) -> Iterator[ChunkResult]:
-        """Every chunk's result, in file order, computed on ``threads`` threads (at most threads + 1
-        chunks in memory).  The chunks' arrays are reused by the allocator from chunk to chunk where the
-        process set :func:`phantomeos_cli.memory.keep_block_memory` (the command line and its workers do)."""
-        return parallel.imap_ordered(self.evaluate_range, self.ranges(chunk), parallel.thread_count(threads))
+    def results(self, chunk: int = DEFAULT_CHUNK, threads: int | None = None,
+                width: parallel.WidthControl | None = None) -> Iterator[ChunkResult]:
+        """Every chunk's result, in file order, on ``threads`` threads (at most threads + 1 chunks in memory),
+        as many as ``width`` says chunk by chunk; arrays reused where ``memory.keep_block_memory`` is set."""
+        return parallel.imap_ordered(self.evaluate_range, self.ranges(chunk), parallel.thread_count(threads),
+                                     width=width and width.width)
 
 
 def _reflag(res: EOSResult, reason: str, mask: np.ndarray) -> None:

@@ -167,7 +167,9 @@ def run_options(func: _F) -> _F:
                              "written).")(func)
     func = click.option("--threads", type=click.IntRange(min=1), default=None, metavar="N",
                         help="Threads per process for the EOS kernels (default: $PHANTOM_EOS_THREADS, else the "
-                             "cores available; results are identical for any N).")(func)
+                             "cores available; results are identical for any N). A recompute to a file uses as "
+                             "many of them as pay, from its chunks' times: one while writing the output is the "
+                             "slower half (--profile counts the chunks on each).")(func)
     func = click.option("--scheduler", default=None, metavar="ADDRESS",
                         help="Send the dumps to a dask.distributed scheduler (tcp://HOST:PORT), or 'local' for a "
                              "cluster on this machine (pip install 'phantom-eos[dask]'). Workers read the dumps "
