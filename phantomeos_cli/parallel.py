@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import os
 import statistics
+import threading
+import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -136,13 +138,15 @@ def imap_ordered(func: Callable, items: Iterable, threads: int, ahead: int | Non
 
 #: the fewest threads whose predicted wall time is within this fraction of the fastest prediction
 GAIN = 0.10
+#: a run adds threads only where the prediction is at least this fraction faster than its current count
+GAIN_UP = 0.25
 
 
 def predicted_seconds(k: int, compute: float, caller: float, write: float, cores: int) -> float:
-    """Wall seconds per chunk of a streamed recompute with ``k`` compute threads, given the seconds a
-    chunk spends in the compute threads (read, density, EOS), in the caller (statistics, flags) and in
-    the writer thread.  With one thread the caller computes; with more, the caller and the writer run
-    beside them.  The slowest stage bounds it, and so does the CPU: every thread's seconds over the
+    """Wall seconds per chunk of a streamed recompute with ``k`` compute threads, given a chunk's CPU
+    seconds in the compute threads (read, density, EOS) and in the caller (statistics, flags), and the
+    writer's wall seconds.  With one thread the caller computes; with more, the caller and the writer
+    run beside them.  The slowest stage bounds it, and so does the CPU: every thread's seconds over the
     cores they share."""
     if k <= 1:
         return max(compute + caller, write, (compute + caller + write) / max(min(cores, 2), 1))
@@ -163,11 +167,15 @@ def best_width(compute: float, caller: float, write: float, max_width: int, core
 class WidthControl:
     """How many threads a streamed recompute evaluates chunks on, decided from what its chunks cost.
 
-    Starts at ``start``; after each chunk the caller reports the chunk's compute seconds
-    (:meth:`computed`) and its own (:meth:`handled`), and the writer each write's seconds
-    (:meth:`written`, from its thread).  Once :data:`WINDOW_MIN` of each are known (the first chunk,
-    which pays the kernels' loading, is left out), :meth:`width` is :func:`best_width` of the medians of
-    the last :data:`WINDOW` chunks.  ``chunks``: {width: chunks submitted at it}, for ``--profile``."""
+    Starts at ``start``.  Each chunk's CPU seconds in its compute thread are taken by the function
+    :meth:`timed` wraps, the caller's own CPU seconds per chunk are reported by :meth:`handled`, and each
+    write's wall seconds by :meth:`written` (from the writer's thread).  CPU time, not wall time, for the
+    first two: a thread that waits for a core would otherwise look like work, and more threads would
+    look needed the more they crowd the cores.  Once :data:`WINDOW_MIN` of each are known (the first of
+    each left out: the first chunk loads the kernels, the first write lays out the file), :meth:`width`
+    is :func:`best_width` of the medians of the last :data:`WINDOW`; a count above the current one is
+    taken only where it is predicted :data:`GAIN_UP` faster (no flapping on a near tie, and fewer
+    threads when in doubt).  ``chunks``: {width: chunks submitted at it}, for ``--profile``."""
 
     WINDOW = 8
     WINDOW_MIN = 2
@@ -176,32 +184,43 @@ class WidthControl:
         self.max_width = max(int(max_width), 1)
         self.cores = cores if cores is not None else available_cores()
         self.current = min(max(int(start), 1), self.max_width)
-        self._seen = 0
-        self._writes = 0
-        self._compute: deque = deque(maxlen=self.WINDOW)
-        self._caller: deque = deque(maxlen=self.WINDOW)
-        self._write: deque = deque(maxlen=self.WINDOW)
+        self._lock = threading.Lock()
+        self._counts = {"compute": 0, "caller": 0, "write": 0}
+        self._window = {k: deque(maxlen=self.WINDOW) for k in self._counts}
         self.chunks: dict = {}
 
-    def computed(self, seconds: float) -> None:
-        self._seen += 1
-        if self._seen > 1:
-            self._compute.append(seconds)
+    def _add(self, stage: str, seconds: float) -> None:
+        with self._lock:  # the compute threads and the writer report from their own threads
+            self._counts[stage] += 1
+            if self._counts[stage] > 1:
+                self._window[stage].append(seconds)
 
-    def handled(self, seconds: float) -> None:
-        if self._seen > 1:
-            self._caller.append(seconds)
+    def timed(self, func: Callable) -> Callable:
+        """``func``, reporting the CPU seconds of each call (in the thread that makes it) as a chunk's
+        compute."""
+        def run(x):
+            t0 = time.thread_time()
+            try:
+                return func(x)
+            finally:
+                self._add("compute", time.thread_time() - t0)
+        return run
+
+    def handled(self, cpu_seconds: float) -> None:
+        self._add("caller", cpu_seconds)
 
     def written(self, seconds: float) -> None:
-        """Called from the writer's thread (deque.append is atomic); the first write, which also lays out
-        the file, is left out."""
-        self._writes += 1
-        if self._writes > 1:
-            self._write.append(seconds)
+        self._add("write", seconds)
 
     def width(self) -> int:
-        if min(len(self._compute), len(self._caller), len(self._write)) >= max(self.WINDOW_MIN, 1):
-            med = [statistics.median(list(q)) for q in (self._compute, self._caller, self._write)]
-            self.current = best_width(*med, self.max_width, self.cores)
+        with self._lock:
+            window = [list(self._window[k]) for k in ("compute", "caller", "write")]
+        if min(len(w) for w in window) >= max(self.WINDOW_MIN, 1):
+            med = [statistics.median(w) for w in window]
+            want = best_width(*med, self.max_width, self.cores)
+            if want < self.current or (
+                    want > self.current and predicted_seconds(want, *med, self.cores)
+                    <= (1.0 - GAIN_UP) * predicted_seconds(self.current, *med, self.cores)):
+                self.current = want
         self.chunks[self.current] = self.chunks.get(self.current, 0) + 1
         return self.current

@@ -182,16 +182,12 @@ class _WriteBehind:
             for func, arg in after:
                 func(arg)
 
-    def submit(self, cr: ChunkResult) -> float:
-        """Write ``cr`` (on the writer's thread); returns the seconds spent waiting for the previous write."""
+    def submit(self, cr: ChunkResult) -> None:
         if self._pool is None:
             self._write(cr)
-            return 0.0
-        t0 = time.perf_counter()
+            return
         self.drain()  # the previous chunk is written first: one write in flight, in order
-        waited = time.perf_counter() - t0
         self._pending = (self._pool.submit(self._write, cr), [])
-        return waited
 
     def on_written(self, func: Callable, arg) -> None:
         """``func(arg)`` once the chunk submitted last is written (now, without the thread)."""
@@ -272,11 +268,10 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
            if overlap and nthreads > 1 else None)
     with writer as w, _WriteBehind(w, fmt, overlap=overlap, on_seconds=ctl and ctl.written) as wb:
         for cr in pl.results(chunk, nthreads, width=ctl):
-            t_got = time.perf_counter()
-            c = cr.seconds["read"] + cr.seconds["density"] + cr.seconds["eos"]
+            cpu0 = time.thread_time()
             for k in ("read", "density", "eos"):
                 secs[k] += cr.seconds[k]
-            waited = wb.submit(cr)  # written on the writer's thread while this thread goes on to the next chunk
+            wb.submit(cr)  # written on the writer's thread while this thread goes on to the next chunk
             n += cr.n
             res = cr.result
             for reason, mask in res.flag_masks.items():
@@ -295,8 +290,7 @@ def recompute_to_file(dump: Dump | str | os.PathLike | pd.DataFrame | Sequence[p
             if progress is not None:
                 wb.on_written(progress, cr.stop)
             if ctl is not None:
-                ctl.computed(c)
-                ctl.handled(time.perf_counter() - t_got - waited)
+                ctl.handled(time.thread_time() - cpu0)  # CPU time: the wait for the previous write is not counted
         wb.drain()
         secs["write"] = wb.seconds
         rep = stored.report()

@@ -364,8 +364,8 @@ class Plan:
                 width: parallel.WidthControl | None = None) -> Iterator[ChunkResult]:
         """Every chunk's result, in file order, on ``threads`` threads (at most threads + 1 chunks in memory),
         as many as ``width`` says chunk by chunk; arrays reused where ``memory.keep_block_memory`` is set."""
-        return parallel.imap_ordered(self.evaluate_range, self.ranges(chunk), parallel.thread_count(threads),
-                                     width=width and width.width)
+        func, w = (self.evaluate_range, None) if width is None else (width.timed(self.evaluate_range), width.width)
+        return parallel.imap_ordered(func, self.ranges(chunk), parallel.thread_count(threads), width=w)
 
 
 def _reflag(res: EOSResult, reason: str, mask: np.ndarray) -> None:

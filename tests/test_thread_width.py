@@ -61,41 +61,38 @@ def test_the_prediction_is_bounded_by_the_cpu_the_threads_share():
 
 
 # ------------------------------------------------------------------ the controller
+def _chunk(ctl, compute, caller, write):
+    ctl._add("compute", compute)  # as timed() reports it from a compute thread
+    ctl.handled(caller)
+    ctl.written(write)
+
+
 def test_the_controller_waits_for_measurements_and_leaves_out_the_first_chunk():
     ctl = parallel.WidthControl(2, start=2, cores=2)
     assert ctl.width() == 2  # nothing measured yet: the start
-    # the first chunk pays the kernels' loading: as compute-bound as can be, and left out
-    ctl.computed(100.0)
-    ctl.handled(0.0)
-    ctl.written(50.0)  # the first write lays out the file: left out too
+    # the first chunk pays the kernels' loading and the first write lays out the file: left out
+    _chunk(ctl, 100.0, 0.0, 50.0)
     for _ in range(2):
-        ctl.computed(0.5)
-        ctl.handled(0.01)
-        ctl.written(1.0)
+        _chunk(ctl, 0.5, 0.01, 1.0)
     assert ctl.width() == 1  # write-bound on what was measured after the first chunk
     for _ in range(8):  # the window moves: compute-bound now
-        ctl.computed(5.0)
-        ctl.handled(0.01)
-        ctl.written(1.0)
+        _chunk(ctl, 5.0, 0.01, 1.0)
     assert ctl.width() == 2
     assert ctl.chunks == {2: 2, 1: 1}
 
 
 def test_the_first_chunk_does_not_count_towards_the_window():
     ctl = parallel.WidthControl(2, start=1, cores=2)
-    ctl.computed(100.0)  # counted, the medians of two chunks would be compute-bound: two threads
-    ctl.handled(0.0)
-    ctl.computed(0.5)
-    ctl.handled(0.01)
-    for _ in range(3):
-        ctl.written(1.0)
+    _chunk(ctl, 100.0, 0.0, 1.0)  # counted, the medians of two chunks would be compute-bound: two threads
+    _chunk(ctl, 0.5, 0.01, 1.0)
+    ctl.written(1.0)
     assert ctl.width() == 1  # one chunk measured: the start stands
 
 
 def test_the_first_write_does_not_count_towards_the_window():
     ctl = parallel.WidthControl(2, start=2, cores=2)
     for _ in range(4):
-        ctl.computed(5.0)
+        ctl._add("compute", 5.0)
         ctl.handled(0.01)
     ctl.written(50.0)  # counted, the medians would be write-bound: one thread
     ctl.written(1.0)
@@ -105,13 +102,50 @@ def test_the_first_write_does_not_count_towards_the_window():
 def test_the_controller_keeps_its_start_until_every_stage_is_measured():
     ctl = parallel.WidthControl(2, start=1, cores=2)
     for _ in range(5):
-        ctl.computed(10.0)
+        ctl._add("compute", 10.0)
         ctl.handled(0.0)
     assert ctl.width() == 1  # no write measured: the start stands
-    ctl.written(1.0)
-    ctl.written(1.0)
-    ctl.written(1.0)
+    for _ in range(3):
+        ctl.written(1.0)
     assert ctl.width() == 2
+
+
+def test_more_threads_only_for_a_clear_gain_fewer_at_a_near_tie():
+    # compute 1.6, write 1.0 on two cores: two threads are predicted 0.8 of one (1.3 against 1.6)
+    one = parallel.predicted_seconds(1, 1.6, 0.0, 1.0, cores=2)
+    two = parallel.predicted_seconds(2, 1.6, 0.0, 1.0, cores=2)
+    assert two < (1 - parallel.GAIN) * one and two > (1 - parallel.GAIN_UP) * one
+    assert parallel.best_width(1.6, 0.0, 1.0, max_width=2, cores=2) == 2
+    up = parallel.WidthControl(2, start=1, cores=2)
+    down = parallel.WidthControl(2, start=2, cores=2)
+    for ctl in (up, down):
+        for _ in range(4):
+            _chunk(ctl, 1.6, 0.0, 1.0)
+    assert up.width() == 1  # not worth the move up
+    assert down.width() == 2  # and not a reason to move down
+
+
+def test_compute_is_measured_in_cpu_time_of_the_thread_that_ran_it():
+    import time
+
+    ctl = parallel.WidthControl(2, start=1, cores=2)
+
+    def sleepy(x):
+        time.sleep(0.05)  # a wait is not work
+        return x
+
+    def busy(x):
+        t = time.thread_time()
+        while time.thread_time() - t < 0.05:
+            pass
+        return x
+
+    run_sleepy, run_busy = ctl.timed(sleepy), ctl.timed(busy)
+    assert run_sleepy(1) == 1  # the first: left out
+    assert run_sleepy(2) == 2 and run_busy(3) == 3
+    got = list(ctl._window["compute"])
+    assert len(got) == 2
+    assert got[0] < 0.02 and got[1] >= 0.05
 
 
 # ------------------------------------------------------------------ the ordered map
@@ -155,6 +189,7 @@ def test_a_recompute_that_changes_width_writes_the_file_of_one_thread(tmp_path, 
     recompute_to_file(dump, ref, chunk=256, threads=1)  # 12 chunks
     pattern = iter([1, 2, 2, 1, 2, 1, 1, 2, 2, 2, 1, 2] * 4)
     monkeypatch.setattr(parallel, "best_width", lambda *a, **k: next(pattern))
+    monkeypatch.setattr(parallel, "GAIN_UP", -1e9)  # every move up taken
     monkeypatch.setattr(parallel.WidthControl, "WINDOW_MIN", 1)  # decide as soon as each stage is measured
     threads = set()
     real = parallel.imap_ordered
