@@ -14,6 +14,13 @@ disc's sample for the locally isothermal ones) is recomputed:
   round (and the imports-only process), so that a busy spell of the machine is shared by every row;
 * "imports only": a process that imports the program's module (``phantomeos_cli.__main__``: the command
   line, with one BLAS thread, see ``phantomeos_cli/blas.py``) and numba (as the package imports it) and exits;
+* the machine's floors, in the same rounds: ``python -c pass`` (the interpreter), ``import numpy`` (one BLAS
+  thread, as the program starts it) and a numba program's floor: numpy, numba (imported as the package
+  imports it, without scipy and PyYAML) and one trivial ``cache=True`` kernel loaded by numba's own cache
+  loading (its context refresh included, see ``phantomeos_cli/eos/backend.py``) and called.  Each ieos's
+  row gives its median over the imports-only process and over ``import numpy``: the machine's speed
+  changes from hour to hour (the same recompute took 0.45 s and 0.9 s on one day here), and these columns
+  change much less with it;
 * load-independent columns: the CPU time (user + system) of the later processes, and the modules a
   recompute imports (all, and the EOS modules: only the dump's family is loaded);
 * where that CPU time goes (median of ``--repeats`` more processes, each timing its own stages with
@@ -86,6 +93,29 @@ print(*(f"{b - a:.4f}" for a, b in zip(t, t[1:])), int("scipy.linalg" in sys.mod
 """
 
 
+FLOOR_KERNEL = """
+import numba
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def twice(x):
+    return 2.0 * x
+"""
+
+FLOOR = r"""
+import sys
+sys.path.insert(0, sys.argv[1])
+import numpy
+blocked = [m for m in ("scipy", "yaml") if m not in sys.modules]
+for m in blocked:
+    sys.modules[m] = None  # as phantomeos_cli.eos.backend imports numba
+import numba
+for m in blocked:
+    del sys.modules[m]
+import floor_kernel
+assert floor_kernel.twice(1.5) == 3.0
+"""
+
+
 def _timed(cmd: list[str], env: dict) -> float:
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
@@ -123,8 +153,15 @@ def main() -> None:
             later[ieos], cpus[ieos] = [], []
         # the later processes in rounds (each round: the imports-only process, then every ieos once), so that a
         # busy minute of the machine falls on every column alike rather than on one ieos's block of runs
-        imports = []
+        (Path(tmp) / "floor_kernel.py").write_text(FLOOR_KERNEL)
+        env_floor = dict(env, OPENBLAS_NUM_THREADS="1", NUMBA_CACHE_DIR=str(Path(tmp) / "numba-cache-floor"))
+        floor_cmd = [sys.executable, "-c", FLOOR, tmp]
+        _timed(floor_cmd, env_floor)  # compiles the floor's kernel into its cache
+        imports, bare, with_numpy, floor = [], [], [], []
         for _ in range(a.repeats):
+            bare.append(_timed([sys.executable, "-c", "pass"], env))
+            with_numpy.append(_timed([sys.executable, "-c", "import numpy"], env_floor))
+            floor.append(_timed(floor_cmd, env_floor))
             imports.append(_timed([sys.executable, "-c", "import phantomeos_cli.__main__, phantomeos_cli.eos.backend"],
                                   env))
             for ieos in a.ieos:
@@ -143,14 +180,19 @@ def main() -> None:
                          statistics.median(later[ieos]), min(later[ieos]), statistics.median(cpus[ieos]), counted[-2],
                          counted[-1], split, linalg))
     load1 = os.getloadavg()[0]
+    med = statistics.median
+    fl, npy, imp = med(floor), med(with_numpy), med(imports)
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load {load0:.2f} -> "
-            f"{load1:.2f}; imports only (numba + the command line): median {statistics.median(imports):.2f} s, "
-            f"min {min(imports):.2f} s over {a.repeats} processes")
+            f"{load1:.2f}; medians over {a.repeats} processes each, in the same rounds: python -c pass "
+            f"{med(bare):.3f} s, import numpy {npy:.3f} s, a numba program's floor (numpy, numba and one cached kernel, "
+            f"numba's own loading) {fl:.3f} s, imports only (numba + the command line) {imp:.3f} s "
+            f"(min {min(imports):.3f} s)")
     cols = ["ieos", "dump", "first process s (compiles)", "later processes s, median", "min",
+            "over imports only s", "/ import numpy",
             "later CPU s (user + sys), median", "CPU s: numpy / CLI / numba / command (in-process)",
             "scipy.linalg imported", "modules imported", "of them phantomeos_cli.eos.*"]
-    lines = [[str(i), d, f"{f:.2f}", f"{m:.2f}", f"{mn:.2f}", f"{c:.2f}", " / ".join(f"{x:.2f}" for x in sp), li,
-              nm, ne] for i, d, f, m, mn, c, nm, ne, sp, li in rows]
+    lines = [[str(i), d, f"{f:.2f}", f"{m:.2f}", f"{mn:.2f}", f"{m - imp:.3f}", f"{m / npy:.2f}", f"{c:.2f}",
+              " / ".join(f"{x:.2f}" for x in sp), li, nm, ne] for i, d, f, m, mn, c, nm, ne, sp, li in rows]
     print_table(head, cols, lines, a.markdown)
 
 
