@@ -94,28 +94,72 @@ def _pool(threads: int) -> ThreadPoolExecutor:
     return _POOL
 
 
+class _Gate:
+    """At most ``limit`` of one call's items running at once, whatever the size of the shared pool (an
+    earlier call may have made it larger); once closed, items not yet started are skipped."""
+
+    def __init__(self, limit: int):
+        self.limit, self.running, self.closed = max(int(limit), 1), 0, False
+        self._cond = threading.Condition()
+
+    def set_limit(self, limit: int) -> None:
+        with self._cond:
+            self.limit = max(int(limit), 1)
+            self._cond.notify_all()
+
+    def close(self) -> None:
+        with self._cond:
+            self.closed = True
+            self._cond.notify_all()
+
+    def wrap(self, func: Callable) -> Callable:
+        def run(x):
+            with self._cond:
+                while not self.closed and self.running >= self.limit:
+                    self._cond.wait()
+                if self.closed:
+                    return None  # the caller stopped: nobody will read this item
+                self.running += 1
+            try:
+                return func(x)
+            finally:
+                with self._cond:
+                    self.running -= 1
+                    self._cond.notify_all()
+        return run
+
+
 def map_ordered(func: Callable, items: Sequence, threads: int) -> list:
     """[func(item) for item in items], the items on up to ``threads`` threads; results in order.
     An exception in any item is raised here (the first in order)."""
     if threads <= 1 or len(items) <= 1:
         return [func(x) for x in items]
-    futures = [_pool(threads).submit(func, x) for x in items]
-    return [f.result() for f in futures]
+    gate = _Gate(threads)
+    run = gate.wrap(func)
+    futures = [_pool(threads).submit(run, x) for x in items]
+    try:
+        return [f.result() for f in futures]
+    finally:
+        gate.close()
 
 
 def imap_ordered(func: Callable, items: Iterable, threads: int, ahead: int | None = None,
                  width: Callable[[], int] | None = None) -> Iterator:
     """func(item) for each item, in order, computed on up to ``threads`` threads with at most
-    ``ahead`` (default ``threads + 1``) items in flight: memory stays bounded by that many items.
+    ``ahead`` (default ``threads + 1``) items in flight: memory stays bounded by that many items, and
+    at most ``threads`` of them run at once (the one more is queued, ready for the next free thread).
 
     ``width``: called before each item is submitted, the number of threads to use now (1 to ``threads``;
-    :class:`WidthControl`).  At 1 the item runs in the caller's thread, as with ``threads=1``, once the
-    items in flight are done; the order of the results never changes."""
+    :class:`WidthControl`): at most that many items run at once.  At 1 the item runs in the caller's
+    thread, as with ``threads=1``, once the items in flight are done; the order of the results never
+    changes.  When the caller stops early, items not yet started are skipped."""
     if threads <= 1:
         for x in items:
             yield func(x)
         return
     pool = _pool(threads)
+    gate = _Gate(threads)
+    run = gate.wrap(func)
     pending: deque = deque()
     it = iter(items)
     try:
@@ -126,12 +170,14 @@ def imap_ordered(func: Callable, items: Iterable, threads: int, ahead: int | Non
                     yield pending.popleft().result()
                 yield func(x)
                 continue
-            pending.append(pool.submit(func, x))
+            gate.set_limit(k)
+            pending.append(pool.submit(run, x))
             while len(pending) >= max(ahead or k + 1, 1):
                 yield pending.popleft().result()
         while pending:
             yield pending.popleft().result()
     finally:
+        gate.close()
         for f in pending:
             f.cancel()
 
@@ -161,6 +207,8 @@ def best_width(compute: float, caller: float, write: float, max_width: int, core
     widths = range(1, max(max_width, 1) + 1)
     t = {k: predicted_seconds(k, compute, caller, write, cores) for k in widths}
     fastest = min(t.values())
+    if not fastest == fastest:  # NaN timings: no basis for more than one thread
+        return 1
     return next(k for k in widths if t[k] <= (1.0 + GAIN) * fastest)
 
 

@@ -3,6 +3,7 @@ the model that decides it, the ordered map that follows it chunk by chunk, and a
 its width mid-run and still writes the file of one thread, bit for bit."""
 import sys
 import threading
+import time
 from pathlib import Path
 
 import h5py
@@ -179,6 +180,69 @@ def test_the_map_at_width_one_finishes_the_items_in_flight_first():
     threading.Timer(0.2, release.set).start()
     assert list(gen) == [0, 1]
     assert order == [0, 1]
+
+
+def _peak_concurrency(threads, width, n=16, ahead=None):
+    lock, state = threading.Lock(), {"now": 0, "peak": 0}
+
+    def func(x):
+        with lock:
+            state["now"] += 1
+            state["peak"] = max(state["peak"], state["now"])
+        time.sleep(0.02)
+        with lock:
+            state["now"] -= 1
+        return x
+
+    out = list(parallel.imap_ordered(func, range(n), threads, ahead=ahead, width=lambda: width))
+    assert out == list(range(n))
+    return state["peak"]
+
+
+def test_a_width_bounds_the_items_running_at_once_whatever_the_pool_size():
+    list(parallel.imap_ordered(lambda x: x, range(8), 6))  # the shared pool now has six threads
+    assert _peak_concurrency(4, 2) == 2  # an item queued ahead waits for a free slot, it does not run
+    assert _peak_concurrency(3, 3) == 3
+    assert _peak_concurrency(2, 2) == 2  # a pool larger than the call's threads runs no more than them
+    assert _peak_concurrency(2, 2, ahead=5) == 2
+
+
+def test_map_ordered_runs_no_more_than_its_threads_in_a_larger_pool():
+    list(parallel.imap_ordered(lambda x: x, range(8), 6))
+    lock, state = threading.Lock(), {"now": 0, "peak": 0}
+
+    def func(x):
+        with lock:
+            state["now"] += 1
+            state["peak"] = max(state["peak"], state["now"])
+        time.sleep(0.02)
+        with lock:
+            state["now"] -= 1
+        return -x
+
+    assert parallel.map_ordered(func, list(range(8)), 2) == [-x for x in range(8)]
+    assert state["peak"] == 2
+
+
+def test_items_not_started_when_the_caller_stops_are_skipped():
+    started = []
+
+    def func(x):
+        started.append(x)
+        time.sleep(0.01 if x == 0 else 0.3)  # 0 frees its slot at once, the others hold theirs
+        return x
+
+    gen = parallel.imap_ordered(func, range(10), 4, ahead=6, width=lambda: 2)
+    assert next(gen) == 0  # six submitted, two running, the others waiting for a slot
+    gen.close()
+    time.sleep(0.5)
+    assert len(started) <= 3, started  # 0, 1 and at most the one that took 0's slot before the close
+
+
+def test_nan_timings_give_one_thread():
+    nan = float("nan")
+    assert parallel.best_width(nan, 0.0, 1.0, max_width=2, cores=2) == 1
+    assert parallel.best_width(1.0, nan, nan, max_width=4, cores=4) == 1
 
 
 # ------------------------------------------------------------------ a recompute that changes width
