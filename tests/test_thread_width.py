@@ -62,10 +62,11 @@ def test_the_prediction_is_bounded_by_the_cpu_the_threads_share():
 
 
 # ------------------------------------------------------------------ the controller
-def _chunk(ctl, compute, caller, write):
+def _chunk(ctl, compute, caller, write=None):
     ctl._add("compute", compute)  # as timed() reports it from a compute thread
     ctl.handled(caller)
-    ctl.written(write)
+    if write is not None:
+        ctl.written(write)
 
 
 def test_the_controller_waits_for_measurements_and_leaves_out_the_first_chunk():
@@ -93,8 +94,7 @@ def test_the_first_chunk_does_not_count_towards_the_window():
 def test_the_first_write_does_not_count_towards_the_window():
     ctl = parallel.WidthControl(2, start=2, cores=2)
     for _ in range(4):
-        ctl._add("compute", 5.0)
-        ctl.handled(0.01)
+        _chunk(ctl, 5.0, 0.01)
     ctl.written(50.0)  # counted, the medians would be write-bound: one thread
     ctl.written(1.0)
     assert ctl.width() == 2  # one write measured: the start stands
@@ -103,8 +103,7 @@ def test_the_first_write_does_not_count_towards_the_window():
 def test_the_controller_keeps_its_start_until_every_stage_is_measured():
     ctl = parallel.WidthControl(2, start=1, cores=2)
     for _ in range(5):
-        ctl._add("compute", 10.0)
-        ctl.handled(0.0)
+        _chunk(ctl, 10.0, 0.0)
     assert ctl.width() == 1  # no write measured: the start stands
     for _ in range(3):
         ctl.written(1.0)
@@ -182,7 +181,8 @@ def test_the_map_at_width_one_finishes_the_items_in_flight_first():
     assert order == [0, 1]
 
 
-def _peak_concurrency(threads, width, n=16, ahead=None):
+def _counting(result):
+    """A 20 ms task returning result(x), and the record of how many such tasks ran at once at most."""
     lock, state = threading.Lock(), {"now": 0, "peak": 0}
 
     def func(x):
@@ -192,8 +192,13 @@ def _peak_concurrency(threads, width, n=16, ahead=None):
         time.sleep(0.02)
         with lock:
             state["now"] -= 1
-        return x
+        return result(x)
 
+    return func, state
+
+
+def _peak_concurrency(threads, width, n=16, ahead=None):
+    func, state = _counting(lambda x: x)
     out = list(parallel.imap_ordered(func, range(n), threads, ahead=ahead, width=lambda: width))
     assert out == list(range(n))
     return state["peak"]
@@ -209,17 +214,7 @@ def test_a_width_bounds_the_items_running_at_once_whatever_the_pool_size():
 
 def test_map_ordered_runs_no_more_than_its_threads_in_a_larger_pool():
     list(parallel.imap_ordered(lambda x: x, range(8), 6))
-    lock, state = threading.Lock(), {"now": 0, "peak": 0}
-
-    def func(x):
-        with lock:
-            state["now"] += 1
-            state["peak"] = max(state["peak"], state["now"])
-        time.sleep(0.02)
-        with lock:
-            state["now"] -= 1
-        return -x
-
+    func, state = _counting(lambda x: -x)
     assert parallel.map_ordered(func, list(range(8)), 2) == [-x for x in range(8)]
     assert state["peak"] == 2
 
