@@ -173,7 +173,12 @@ def main() -> None:
     ap.add_argument("--n", type=int, nargs="+", default=[1_000_000, 10_000_000])
     ap.add_argument("--ieos", type=int, nargs="+", default=[2])
     ap.add_argument("--dir", type=Path, default=Path("/tmp/phantom-eos-bigdumps"))
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=3, help="fresh processes per cell (each arm), interleaved")
+    ap.add_argument("--repeats-small", type=int, default=None, metavar="K",
+                    help="fresh processes per cell for N <= 1e7 (default: --repeats); a whole recompute of 1e7 "
+                         "particles takes about 0.2 s, and the same call varies by about 15%% from one process to "
+                         "the next (memory placement, which vCPU), so the small sizes need more processes for a "
+                         "median that a 1.5x target can be read from, and cost seconds")
     ap.add_argument("--drop-cache", action="store_true",
                     help="drop the dump's pages from the page cache before every timed read (cat and recompute)")
     ap.add_argument("--markdown", action="store_true")
@@ -199,7 +204,8 @@ def main() -> None:
             nout = 4  # density, pressure, sound_speed, temperature
             floor, nopass, nopass_warm, runs, warm, cached = [], [], [], {1: [], 2: []}, {1: [], 2: []}, []
             split = {}
-            for _ in range(a.repeats):
+            reps = a.repeats if a.repeats_small is None or n > 10_000_000 else a.repeats_small
+            for _ in range(reps):
                 for th in (1, 2):
                     if a.drop_cache:
                         drop_cache(dump)
@@ -230,22 +236,22 @@ def main() -> None:
             peak = max(kb for th in runs for _, kb in runs[th]) - base[ieos]["maxrss_kb"]
             rows.append((ieos, n, dump.stat().st_size, nbytes, rd, wr, fl,
                          (statistics.median(nopass), statistics.median(nopass_warm)), t1, t2, w1, w2,
-                         peak / 1024, split.get(1), sorted(set(cached))))
+                         peak / 1024, split.get(1), sorted(set(cached)), reps))
     load1 = os.getloadavg()[0]
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load {load0:.2f} -> "
-            f"{load1:.2f}; medians of {a.repeats} fresh processes per cell; page cache: "
+            f"{load1:.2f}; medians of fresh processes per cell (column 'processes'); page cache: "
             f"{'the dump dropped (posix_fadvise) before every timed read' if a.drop_cache else 'as left by the previous read (not dropped)'}"
             f"; the I/O floor is `cat DUMP > /dev/null` plus `dd` of the output's bytes, the same minute; interpreter "
             f"baseline {max(b['maxrss_kb'] for b in base.values()) / 1024:.0f} MB")
     cols = ["ieos", "N", "dump MB", "output MB", "floor s (cat + dd)", "no-EOS pass s (cold/warm)", "cold 1 thr s", "cold 2 thr s",
             "warm 1 thr s", "warm 2 thr s", "cold/floor 1 thr", "warm/floor 1 thr", "warm/floor 2 thr",
             "warm 1 thr / no-EOS warm", "warm 1 thr / 2 thr", "peak MB above interpreter", "split 1 thr warm (read/density/EOS/write s)",
-            "dump cached before reads"]
+            "dump cached before reads", "processes"]
     fmt_split = lambda s: "/".join(f"{x:.3f}" for x in s) if s else "-"  # noqa: E731
     lines = [[str(ieos), f"{n:.0e}", f"{db / 1e6:.0f}", f"{ob / 1e6:.0f}", f"{fl:.3f} ({rd:.3f} + {wr:.3f})",
               f"{npass[0]:.3f}/{npass[1]:.3f}", f"{t1:.3f}", f"{t2:.3f}", f"{w1:.3f}", f"{w2:.3f}", f"{t1 / fl:.2f}", f"{w1 / fl:.2f}",
-              f"{w2 / fl:.2f}", f"{w1 / npass[1]:.2f}", f"{w1 / w2:.2f}", f"{pk:.0f}", fmt_split(s1[4:] if s1 else None), ", ".join(c)]
-             for ieos, n, db, ob, rd, wr, fl, npass, t1, t2, w1, w2, pk, s1, c in rows]
+              f"{w2 / fl:.2f}", f"{w1 / npass[1]:.2f}", f"{w1 / w2:.2f}", f"{pk:.0f}", fmt_split(s1[4:] if s1 else None), ", ".join(c), str(k)]
+             for ieos, n, db, ob, rd, wr, fl, npass, t1, t2, w1, w2, pk, s1, c, k in rows]
     print_table(head, cols, lines, a.markdown)
 
 

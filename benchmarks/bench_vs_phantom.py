@@ -190,9 +190,16 @@ def main() -> None:
     ap.add_argument("--n", type=int, nargs="+", default=[1_000_000])
     ap.add_argument("--sets", type=int, default=3, help="interleaved sets (each: Phantom, ours x2, floor)")
     ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--sets-for", nargs="*", default=[], metavar="IEOS=K",
+                    help="interleaved sets for these ieos instead of --sets (e.g. 20=1: Phantom's ieos 20 loop takes "
+                         "about 40 s per pass at 1e7); the table's 'sets x repeats' column says what each row had")
     ap.add_argument("--ieos", type=int, nargs="*")
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args()
+    try:
+        sets_for = {int(k): int(v) for k, v in (item.split("=") for item in a.sets_for)}
+    except ValueError:
+        ap.error(f"--sets-for takes IEOS=K pairs (e.g. 20=1), not {' '.join(a.sets_for)}")
     memory.keep_block_memory()  # glibc keeps the blocks' memory, as in the command line (the library leaves it)
     if not a.driver or not Path(a.driver).is_file():  # exit 1: nothing to compare is not a table
         sys.exit("bench_vs_phantom: no Phantom driver given (--driver or $PHANTOM_EOS_DRIVER): build "
@@ -217,7 +224,8 @@ def main() -> None:
                     _namelist(nml, case, infile, outfile, a.reps)
                     ph, o1, o2, ob, fl = [], [], [], [], []
                     res = None
-                    for _ in range(a.sets):
+                    nsets = sets_for.get(case["ieos"], a.sets)
+                    for _ in range(nsets):
                         ph += _phantom(a.driver, nml)
                         t1, res = _ours(case, tin, 1, a.reps)
                         o1 += t1
@@ -232,12 +240,14 @@ def main() -> None:
                     n_used = rho.size
                     ns = lambda ts: (1e9 * min(ts) / n_used, 1e9 * statistics.median(ts) / n_used)  # noqa: E731
                     label = case["label"] + (f" ({case['dropped']} Phantom-fatal dropped)" if case.get("dropped") else "")
-                    rows.append((case["ieos"], label, variant, n_used, ns(ph), ns(o1), ns(o2), ns(ob), ns(fl), err))
+                    rows.append((case["ieos"], label, variant, n_used, ns(ph), ns(o1), ns(o2), ns(ob), ns(fl), err,
+                                 f"{nsets} x {a.reps}"))
     load1 = os.getloadavg()[0]
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, "
-            f"load {load0:.2f} -> {load1:.2f}; {a.sets} interleaved sets x {a.reps} repeats; ns/particle min/median")
+            f"load {load0:.2f} -> {load1:.2f}; interleaved sets x repeats per row in its last column (each set: Phantom's "
+            f"repeats, then ours with 1 thread, 2 threads, out=, the numpy floor); ns/particle min/median")
     cols = ["ieos", "case", "", "N", "Phantom", "ours 1 thr", "ours 2 thr", "ours 1 thr out=", "numpy floor",
-            "Phantom/ours(1)", "Phantom/ours(1, out=)", "worst rel diff"]
+            "Phantom/ours(1)", "Phantom/ours(1, out=)", "worst rel diff", "sets x repeats"]
     if a.markdown:
         print(head + "\n")
         print("| " + " | ".join(cols) + " |")
@@ -245,10 +255,10 @@ def main() -> None:
     else:
         print("# " + head)
         print("  ".join(f"{c:>12}" for c in cols))
-    for ieos, label, variant, n, ph, o1, o2, ob, fl, err in rows:
+    for ieos, label, variant, n, ph, o1, o2, ob, fl, err, sr in rows:
         cells = [str(ieos), label, variant, f"{n:.0e}", f"{ph[0]:.1f}/{ph[1]:.1f}", f"{o1[0]:.1f}/{o1[1]:.1f}",
                  f"{o2[0]:.1f}/{o2[1]:.1f}", f"{ob[0]:.1f}/{ob[1]:.1f}", f"{fl[0]:.2f}/{fl[1]:.2f}",
-                 f"{ph[1] / o1[1]:.2f}x", f"{ph[1] / ob[1]:.2f}x", f"{err:.2g}"]
+                 f"{ph[1] / o1[1]:.2f}x", f"{ph[1] / ob[1]:.2f}x", f"{err:.2g}", sr]
         print(("| " + " | ".join(cells) + " |") if a.markdown else "  ".join(f"{c:>12}" for c in cells))
 
 
