@@ -168,6 +168,14 @@ def io_floor(dump: Path, nbytes: int, scratch: Path, *others: Path) -> tuple[flo
     return t1 - t0, t2 - t1
 
 
+def processes_per_cell(n: int, repeats: int, repeats_small: int | None) -> int:
+    """Fresh processes per cell: ``repeats_small`` up to 1e7 particles when given, else ``repeats``."""
+    k = repeats if repeats_small is None or n > 10_000_000 else repeats_small
+    if k < 1:
+        raise ValueError(f"--repeats and --repeats-small are numbers of processes, at least 1 (got {k})")
+    return k
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, nargs="+", default=[1_000_000, 10_000_000])
@@ -176,13 +184,18 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3, help="fresh processes per cell (each arm), interleaved")
     ap.add_argument("--repeats-small", type=int, default=None, metavar="K",
                     help="fresh processes per cell for N <= 1e7 (default: --repeats); a whole recompute of 1e7 "
-                         "particles takes about 0.2 s, and the same call varies by about 15%% from one process to "
-                         "the next (memory placement, which vCPU), so the small sizes need more processes for a "
+                         "particles takes about 0.2 s, and the same call varies by 15-20%% from one process to "
+                         "the next, so the small sizes need more processes for a "
                          "median that a 1.5x target can be read from, and cost seconds")
     ap.add_argument("--drop-cache", action="store_true",
                     help="drop the dump's pages from the page cache before every timed read (cat and recompute)")
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args()
+    try:  # before any dump is made
+        for n in a.n:
+            processes_per_cell(n, a.repeats, a.repeats_small)
+    except ValueError as exc:
+        ap.error(str(exc))
     load0 = os.getloadavg()[0]
     rows = []
     base = {}
@@ -204,7 +217,7 @@ def main() -> None:
             nout = 4  # density, pressure, sound_speed, temperature
             floor, nopass, nopass_warm, runs, warm, cached = [], [], [], {1: [], 2: []}, {1: [], 2: []}, []
             split = {}
-            reps = a.repeats if a.repeats_small is None or n > 10_000_000 else a.repeats_small
+            reps = processes_per_cell(n, a.repeats, a.repeats_small)
             for _ in range(reps):
                 for th in (1, 2):
                     if a.drop_cache:

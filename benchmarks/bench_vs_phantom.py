@@ -184,22 +184,36 @@ def _worst(ours, ref) -> float:
     return float(np.max(np.abs(ours[ok] / ref[ok] - 1))) if ok.any() else float("nan")
 
 
+def parse_sets_for(items) -> dict[int, int]:
+    """``--sets-for`` ['20=1', ...] as {ieos: sets}; ValueError naming the item that is not IEOS=K, K >= 1."""
+    out = {}
+    for item in items:
+        try:
+            k, v = (int(x) for x in item.split("="))
+        except ValueError:
+            raise ValueError(f"--sets-for takes IEOS=K pairs (e.g. 20=1), not {item!r}") from None
+        if v < 1:
+            raise ValueError(f"--sets-for {item}: K is a number of sets, at least 1")
+        out[k] = v
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--driver", default=os.environ.get("PHANTOM_EOS_DRIVER"))
     ap.add_argument("--n", type=int, nargs="+", default=[1_000_000])
-    ap.add_argument("--sets", type=int, default=3, help="interleaved sets (each: Phantom, ours x2, floor)")
+    ap.add_argument("--sets", type=int, default=3, help="interleaved sets (each: Phantom, ours with 1 and 2 threads and out=, the numpy floor)")
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--sets-for", nargs="*", default=[], metavar="IEOS=K",
                     help="interleaved sets for these ieos instead of --sets (e.g. 20=1: Phantom's ieos 20 loop takes "
-                         "about 40 s per pass at 1e7); the table's 'sets x repeats' column says what each row had")
+                         "most of a minute per pass at 1e7); the table's 'sets x repeats' column says what each row had")
     ap.add_argument("--ieos", type=int, nargs="*")
     ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args()
     try:
-        sets_for = {int(k): int(v) for k, v in (item.split("=") for item in a.sets_for)}
-    except ValueError:
-        ap.error(f"--sets-for takes IEOS=K pairs (e.g. 20=1), not {' '.join(a.sets_for)}")
+        sets_for = parse_sets_for(a.sets_for)
+    except ValueError as exc:
+        ap.error(str(exc))
     memory.keep_block_memory()  # glibc keeps the blocks' memory, as in the command line (the library leaves it)
     if not a.driver or not Path(a.driver).is_file():  # exit 1: nothing to compare is not a table
         sys.exit("bench_vs_phantom: no Phantom driver given (--driver or $PHANTOM_EOS_DRIVER): build "
