@@ -13,7 +13,7 @@ disc's sample for the locally isothermal ones) is recomputed:
   kernels, compiles nothing): what every run after the first pays.  They run in rounds, every ieos once per
   round (and the imports-only process), so that a busy spell of the machine is shared by every row;
 * "imports only": a process that imports the program's module (``phantomeos_cli.__main__``: the command
-  line, with one BLAS thread, see ``phantomeos_cli/blas.py``) and numba (as the package imports it) and exits;
+  line, with one BLAS thread, see ``phantomeos_cli/blas.py``) and numba (as the program imports it) and exits;
 * the machine's floors, in the same rounds: ``python -c pass`` (the interpreter), ``import numpy`` (one BLAS
   thread, as the program starts it) and a numba program's floor: numpy, numba (imported as the package
   imports it, without scipy and PyYAML) and one trivial ``cache=True`` kernel loaded by numba's own cache
@@ -26,7 +26,8 @@ disc's sample for the locally isothermal ones) is recomputed:
 * where that CPU time goes (median of ``--repeats`` more processes, each timing its own stages with
   ``time.process_time``, the CPU of every thread), in the order a recompute imports them: ``import numpy``
   (with the program's one BLAS thread), the command line's modules,
-  numba (as ``phantomeos_cli.eos.backend`` imports it, without scipy and PyYAML), and the command itself, run
+  numba (as ``phantomeos_cli.eos.backend`` imports it in the program: without scipy and PyYAML, with
+  importlib.metadata and numba.experimental lazy), and the command itself, run
   as the program runs it (reading, the EOS family's module, the kernels and numba's runtime from the cache,
   writing); and whether ``scipy.linalg`` was imported (it is when numba's context
   refresh runs, i.e. when something was compiled: see ``phantomeos_cli/eos/backend.py``).
@@ -74,7 +75,9 @@ print(len(sys.modules), sum(m.startswith("phantomeos_cli.eos.") for m in sys.mod
 STAGES = r"""
 import sys, time
 from phantomeos_cli.blas import single_threaded_blas
-single_threaded_blas()  # as the program's module (phantomeos_cli.__main__) does before numpy loads
+from phantomeos_cli.own_process import claim
+claim()  # as the program's module (phantomeos_cli.__main__) does: numba imported with two modules lazy
+single_threaded_blas()  # as the program's module does before numpy loads
 T = time.process_time  # the whole process's CPU: BLAS's threads count too
 t = [T()]
 import numpy

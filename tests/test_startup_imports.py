@@ -309,3 +309,44 @@ def test_kernels_get_their_scratch_from_the_caller():
                     found.add((f.relative_to(root).as_posix(), node.name))
     assert kernels > 50  # the scan sees the kernels
     assert found == ALLOCATING_KERNELS, sorted(found ^ ALLOCATING_KERNELS)
+
+
+def test_the_programs_numba_import_defers_importlib_metadata_and_numba_experimental_a_callers_does_not(tmp_path):
+    """In the program's own process (main() with argv None) numba is imported with importlib.metadata and
+    numba.experimental lazy (eos/backend._LazyFinder): after a recompute their code has not run (no email
+    package, no jitclass); at their first use they load, and a compilation (which installs jitclass's
+    registries) works.  A library user's process (main([...]), or importing the package) gets both as numba
+    imports them."""
+    code = r"""
+import sys
+from phantomeos_cli.cli import main
+argv = ["recompute", sys.argv[1], "-o", sys.argv[2], "--quiet", "-j", "1", "--no-history"]
+if sys.argv[3] == "program":
+    sys.argv = ["phantom-eos", *argv]
+    argv = None
+try:
+    main(argv)
+except SystemExit as e:
+    assert not e.code, e.code
+import numba
+print(int("email" in sys.modules), int("numba.experimental.jitclass" in sys.modules),
+      int("importlib.metadata" in sys.modules))
+f = numba.njit(lambda x: 2.0 * x + 1.0)  # a compilation: numba's context refresh
+assert f(3.0) == 7.0
+print(int("numba.experimental.jitclass" in sys.modules))
+import importlib.metadata as md
+from numba.experimental import jitclass
+import numpy
+assert md.version("numpy") == numpy.__version__, md.version("numpy")
+print("ok", jitclass.__name__, int("email" in sys.modules))
+"""
+    child_modules(tmp_path, "star_00000", "warm.h5")  # compiles whatever is not cached yet
+    seen = {}
+    for how in ("program", "called"):
+        res = subprocess.run([sys.executable, "-c", code, str(SAMPLES / "star_00000"), str(tmp_path / f"{how}.h5"),
+                              how], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+        assert res.returncode == 0, res.stderr[-2000:]
+        assert (tmp_path / f"{how}.h5").is_file()
+        seen[how] = res.stdout.strip().splitlines()[-3:]
+    assert seen["program"] == ["0 0 1", "1", "ok jitclass 1"], seen  # in sys.modules, run only when used
+    assert seen["called"] == ["1 1 1", "1", "ok jitclass 1"], seen  # as numba imports them

@@ -60,6 +60,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     keep_block_memory()  # the process is ours: glibc keeps the blocks' memory for reuse (memory.py says why here)
     if argv is None:  # the program's own process: no numba extension can change our kernels
+        from ..own_process import claim
+
+        claim()  # before numba's import: eos/backend.py defers two modules numba imports, in this process only
         from ..eos.backend import skip_numba_extensions
 
         skip_numba_extensions()

@@ -33,15 +33,54 @@ from typing import Any
 
 #: modules numba imports at its own import only to look at them, blocked while it imports (see _import_numba)
 _SKIPPED_AT_NUMBA_IMPORT = ("scipy", "yaml")
+#: modules numba imports at its own import for work a cached kernel's load never does, made lazy while it
+#: imports: importlib.metadata (and the email package under it), for the entry points of numba extensions
+#: read before a compilation, and numba.experimental (jitclass, a C extension among it), for numba's own
+#: API and the registries a compilation installs
+_LAZY_AT_NUMBA_IMPORT = ("importlib.metadata", "numba.experimental")
+
+
+class _LazyFinder:
+    """A meta path finder, in place only while numba imports, for :data:`_LAZY_AT_NUMBA_IMPORT`: each is found
+    as usual, and its loader wrapped in the standard library's ``importlib.util.LazyLoader``, so the module
+    object exists at once and its code runs at the first use of one of its attributes (by anyone, later,
+    the same module and the same result).  A name is handled once; one not found this way is left to the
+    usual finders."""
+
+    def __init__(self, names):
+        self.names = set(names)
+
+    def find_spec(self, name, path, target=None):
+        if name not in self.names:
+            return None
+        self.names.discard(name)
+        import importlib.machinery
+        import importlib.util
+
+        spec = importlib.machinery.PathFinder.find_spec(name, path)
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return None
+        spec.loader = importlib.util.LazyLoader(spec.loader)
+        return spec
 
 
 def _import_numba():
-    """``import numba``, less two imports it makes only to look: scipy (its version is checked; numba imports
-    scipy.linalg itself when a kernel needs BLAS) and PyYAML (to read a ``.numba_config.yaml`` in the current
-    folder, so it is not blocked when one is there): 35 ms of every fresh process by ``python -X importtime``
-    here (benchmarks/bench_startup.py times the whole start-up).  Only while this process has one thread
-    (another thread's import of scipy must not fail), and each is unblocked at once, so a later
-    ``import scipy`` works as usual."""
+    """``import numba``, less two imports it makes only to look, and two it makes for later work deferred:
+
+    - blocked: scipy (its version is checked; numba imports scipy.linalg itself when a kernel needs BLAS) and
+      PyYAML (to read a ``.numba_config.yaml`` in the current folder, so it is not blocked when one is
+      there): 35 ms of every fresh process by ``python -X importtime`` here. Each is unblocked at once, so a
+      later ``import scipy`` works as usual;
+    - lazy (:class:`_LazyFinder`): importlib.metadata and numba.experimental, 50-60 ms by
+      ``python -X importtime``: the modules are in ``sys.modules`` and load when first used (a compilation
+      uses both).
+
+    Only while this process has one thread (another thread's import of scipy must not fail), and the lazy
+    modules only in the program's own process (:mod:`phantomeos_cli.own_process`): before Python 3.12 the
+    first use of a lazy module is not safe from two threads at once, and there the only first use is a
+    compilation's, under numba's compiler lock (numba's scan of extension packages, the other user of
+    importlib.metadata, is skipped there: :func:`skip_numba_extensions`).  A library user's process imports
+    both as numba does.  ``benchmarks/bench_startup.py`` times the whole start-up."""
     if "numba" in sys.modules or threading.active_count() > 1:
         import numba
 
@@ -51,9 +90,17 @@ def _import_numba():
         blocked = [m for m in blocked if m != "yaml"]
     for m in blocked:
         sys.modules[m] = None  # 'import m' raises ImportError, which numba's import expects and passes
+    from ..own_process import is_own
+
+    lazy = _LazyFinder(m for m in _LAZY_AT_NUMBA_IMPORT if m not in sys.modules and is_own())
+    sys.meta_path.insert(0, lazy)
     try:
         import numba
     finally:
+        try:
+            sys.meta_path.remove(lazy)
+        except ValueError:
+            pass
         for m in blocked:
             if m in sys.modules and sys.modules[m] is None:
                 del sys.modules[m]
