@@ -64,8 +64,9 @@ CPU: list = []  # user + system seconds of each timed child (load-independent, u
 COUNT = r"""
 import sys
 from phantomeos_cli.__main__ import main  # the console script's module
+sys.argv = ["phantom-eos", *sys.argv[1:]]
 try:
-    main(sys.argv[1:])
+    main()  # as the program runs it (argv None: numba's scan for extension packages skipped)
 except SystemExit as e:
     assert not e.code, e.code
 print(len(sys.modules), sum(m.startswith("phantomeos_cli.eos.") for m in sys.modules))
