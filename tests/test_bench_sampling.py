@@ -1,28 +1,15 @@
 """The sample counts of the benchmarks that judge issue 23's targets: bench_vs_phantom's per-ieos sets
 (--sets-for) and bench_scale's processes per cell (--repeats-small), and their one-line refusals."""
-import importlib.util
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
-
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
-
-
-def _module(name):
-    sys.path.insert(0, str(BENCH))
-    try:
-        spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-        return mod
-    finally:
-        sys.path.remove(str(BENCH))
+from benchmark_modules import BENCH
+from benchmark_modules import load as load_bench
 
 
 def test_sets_for_pairs_and_refusals():
-    parse = _module("bench_vs_phantom").parse_sets_for
+    parse = load_bench("bench_vs_phantom").parse_sets_for
     assert parse([]) == {}
     assert parse(["20=1", "12=5"]) == {20: 1, 12: 5}
     for bad in ("20", "20x", "20=1=2", "a=1"):
@@ -40,7 +27,7 @@ def test_sets_for_refused_on_the_command_line_before_the_driver_is_looked_for():
 
 
 def test_processes_per_cell_small_sizes_up_to_1e7():
-    per_cell = _module("bench_scale").processes_per_cell
+    per_cell = load_bench("bench_scale").processes_per_cell
     assert per_cell(10_000_000, 2, 7) == 7
     assert per_cell(1_000_000, 2, 7) == 7
     assert per_cell(10_000_001, 2, 7) == 2

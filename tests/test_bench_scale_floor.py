@@ -1,35 +1,21 @@
 """benchmarks/bench_scale.py's floor is the recompute's streamed pass without the EOS, cold then warm in
 one process (issue 24 item 6: a whole-dump floor in a fresh process was 'beaten' 0.47x by a warm run)."""
-import importlib.util
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import h5py
 import numpy as np
+from benchmark_modules import load as load_bench
 
 from phantomeos_cli.io.read import read_dump
 from phantomeos_cli.planning import DEFAULT_CHUNK
 
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
-
-
-def _module(name):
-    sys.path.insert(0, str(BENCH))
-    try:
-        spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-        return mod
-    finally:
-        sys.path.remove(str(BENCH))
-
 
 def test_floor_streams_the_recomputes_chunks_cold_then_warm(tmp_path):
-    bench = _module("bench_scale")
+    bench = load_bench("bench_scale")
     n = DEFAULT_CHUNK + 1234  # two chunks
-    dump = _module("make_big_dump").make(tmp_path, n, 2)
+    dump = load_bench("make_big_dump").make(tmp_path, n, 2)
     out = tmp_path / "floor.h5"
     res = subprocess.run([sys.executable, "-c", bench.FLOOR.format(nout=5), str(dump), str(out)], capture_output=True,
                          text=True, timeout=300, check=True)

@@ -243,15 +243,9 @@ print("ok", scipy.linalg.__name__, yaml.__name__)
     assert first.split()[1] == "1" and opt2 == "1" and opt != "1", (first, opt, opt2)
 
 
-EXTENSIONS = r"""
-import sys
-import importlib.metadata as md
-calls = []
-real = md.entry_points
-def spy(*a, **k):
-    calls.append(1)
-    return real(*a, **k)
-md.entry_points = spy
+#: a child's recompute of argv[1] into argv[2], as the program (argv[3] "program": main() with argv None) or
+#: called by another program (main([...]))
+RUN_AS = r"""
 from phantomeos_cli.cli import main
 argv = ["recompute", sys.argv[1], "-o", sys.argv[2], "--quiet", "-j", "1", "--no-history"]
 if sys.argv[3] == "program":
@@ -261,7 +255,18 @@ try:
     main(argv)
 except SystemExit as e:
     assert not e.code, e.code
-print(len(calls))
+"""
+
+EXTENSIONS = r"""
+import sys
+import importlib.metadata as md
+calls = []
+real = md.entry_points
+def spy(*a, **k):
+    calls.append(1)
+    return real(*a, **k)
+md.entry_points = spy
+""" + RUN_AS + r"""print(len(calls))
 """
 
 
@@ -319,16 +324,7 @@ def test_the_programs_numba_import_defers_importlib_metadata_and_numba_experimen
     imports them."""
     code = r"""
 import sys
-from phantomeos_cli.cli import main
-argv = ["recompute", sys.argv[1], "-o", sys.argv[2], "--quiet", "-j", "1", "--no-history"]
-if sys.argv[3] == "program":
-    sys.argv = ["phantom-eos", *argv]
-    argv = None
-try:
-    main(argv)
-except SystemExit as e:
-    assert not e.code, e.code
-import numba
+""" + RUN_AS + r"""import numba
 print(int("email" in sys.modules), int("numba.experimental.jitclass" in sys.modules),
       int("importlib.metadata" in sys.modules))
 f = numba.njit(lambda x: 2.0 * x + 1.0)  # a compilation: numba's context refresh
