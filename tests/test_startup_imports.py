@@ -346,3 +346,38 @@ print("ok", jitclass.__name__, int("email" in sys.modules))
         seen[how] = res.stdout.strip().splitlines()[-3:]
     assert seen["program"] == ["0 0 1", "1", "ok jitclass 1"], seen  # in sys.modules, run only when used
     assert seen["called"] == ["1 1 1", "1", "ok jitclass 1"], seen  # as numba imports them
+
+
+GC_AT_NUMBA_IMPORT = r"""
+import gc, sys
+from phantomeos_cli import own_process
+if sys.argv[1] == "program":
+    own_process.claim()
+if sys.argv[2] == "off":
+    gc.disable()
+seen = []
+gc.callbacks.append(lambda phase, info: seen.append(phase) if phase == "start" and "numba" in sys.modules
+                    and "numba.core.dispatcher" not in sys.modules else None)
+before = gc.get_freeze_count()
+from phantomeos_cli.eos import backend  # where the package imports numba
+print(int(gc.isenabled()), int(before), int(gc.get_freeze_count() > before), len(seen))
+"""
+
+
+def test_the_programs_numba_import_runs_no_collection_and_freezes_what_it_built_a_callers_does_not():
+    """In the program's own process numba is imported with the garbage collector off, and what exists after
+    the import is frozen (gc.freeze), the collector then on again; a library user's process gets no freeze
+    (it would keep the caller's own garbage cycles) and collections as usual; a collector the caller turned
+    off stays off, and nothing is frozen then."""
+    out = {}
+    for how in ("program", "called"):
+        for state in ("on", "off"):
+            res = subprocess.run([sys.executable, "-c", GC_AT_NUMBA_IMPORT, how, state], capture_output=True,
+                                 text=True, timeout=300)
+            assert res.returncode == 0, res.stderr[-2000:]
+            out[how, state] = tuple(map(int, res.stdout.split()[-4:]))
+    enabled, before, frozen, collections = out["program", "on"]
+    assert (enabled, before, frozen, collections) == (1, 0, 1, 0), out
+    enabled, before, frozen, collections = out["called", "on"]
+    assert (enabled, frozen) == (1, 0) and collections > 0, out  # the caller's import collects (the test sees it)
+    assert out["program", "off"][:3] == (0, 0, 0) and out["called", "off"][:3] == (0, 0, 0), out

@@ -25,6 +25,7 @@ them as oracles; they are not on the run-time path.
 """
 from __future__ import annotations
 
+import gc
 import os
 import sys
 import threading
@@ -75,6 +76,13 @@ def _import_numba():
       ``python -X importtime``: the modules are in ``sys.modules`` and load when first used (a compilation
       uses both).
 
+    In the program's own process the garbage collector is also off during the import, and what the import
+    built is then frozen (:func:`gc.freeze`): numba's import creates the most objects of a start-up, and
+    its cyclic collections (one of them a full one) were 20-25 ms of a 0.5 s recompute of a small dump by
+    ``gc.callbacks`` here.  Numba's modules, types and registries live as long as the process, so nothing
+    collectable is kept; collection is on again right after.  Not in a library user's process:
+    :func:`gc.freeze` would keep the caller's own garbage cycles of the moment too.
+
     Only while this process has one thread (another thread's import of scipy must not fail), and the lazy
     modules only in the program's own process (:mod:`phantomeos_cli.own_process`): before Python 3.12 the
     first use of a lazy module is not safe from two threads at once, and there the only first use is a
@@ -92,11 +100,18 @@ def _import_numba():
         sys.modules[m] = None  # 'import m' raises ImportError, which numba's import expects and passes
     from ..own_process import is_own
 
-    lazy = _LazyFinder(m for m in _LAZY_AT_NUMBA_IMPORT if m not in sys.modules and is_own())
+    own = is_own()
+    lazy = _LazyFinder(m for m in _LAZY_AT_NUMBA_IMPORT if m not in sys.modules and own)
+    collecting = own and gc.isenabled()
+    if collecting:
+        gc.disable()  # no cyclic collection in the middle of numba's import (below)
     sys.meta_path.insert(0, lazy)
     try:
         import numba
     finally:
+        if collecting:
+            gc.freeze()  # what exists now lives as long as the process: later collections skip it
+            gc.enable()
         try:
             sys.meta_path.remove(lazy)
         except ValueError:
