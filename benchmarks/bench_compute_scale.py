@@ -1,9 +1,11 @@
 """compute() per particle against N (issue 23 target 1): does the cost per particle grow with N?
 
     python benchmarks/bench_compute_scale.py [--n 1000000 10000000 100000000] [--ieos 2 3 12 20] [--reps 5]
+                                             [--seconds 20 --max-reps 15]
 
 For each ieos and N, in this one process: untimed calls (kernels loaded, the heap and the buffers touched), then --reps
-calls each way, interleaved: with fresh output arrays (compute() allocates them) and with ``out=`` (buffers
+calls each way (more for a cheap cell with --seconds: as many as fit in that many seconds per mode by the untimed
+``out=`` call's time, up to --max-reps; column 'calls'), interleaved: with fresh output arrays (compute() allocates them) and with ``out=`` (buffers
 made once by ``api.output_buffers`` and reused).  Per call: wall time, and the load-independent counts
 ``resource.getrusage(RUSAGE_SELF)`` gives: minor page faults (first touches of fresh memory; with
 transparent huge pages one fault may stand for 2 MB, so the count is also given with huge pages off for
@@ -62,11 +64,21 @@ def one_call(ieos: int, rho, kw: dict) -> tuple[float, int, float, float]:
     return t, b.ru_minflt - a.ru_minflt, b.ru_stime - a.ru_stime, b.ru_utime - a.ru_utime
 
 
+def calls_text(a) -> str:
+    if a.seconds <= 0:
+        return f"{a.reps} calls"
+    return f"{a.reps} to {max(a.reps, a.max_reps)} calls (as many as fit in {a.seconds:g} s by the untimed call)"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=float, nargs="+", default=[1e6, 1e7, 1e8])
     ap.add_argument("--ieos", type=int, nargs="+", default=[2, 3, 12, 20])
-    ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--reps", type=int, default=5, help="calls per mode and cell, at least")
+    ap.add_argument("--seconds", type=float, default=0.0,
+                    help="more calls for cheap cells: as many as fit in this many seconds per mode (by the untimed "
+                         "out= call), up to --max-reps; 0: exactly --reps")
+    ap.add_argument("--max-reps", type=int, default=15)
     ap.add_argument("--no-huge", action="store_true",
                     help="numpy's arrays without transparent huge pages (fault counts then count 4 kB pages)")
     ap.add_argument("--default-malloc", action="store_true",
@@ -87,16 +99,19 @@ def main() -> None:
             first = pe.compute(ieos, rho, threads=1, **kw)
             out = api.output_buffers(list(first), n, diagnostics=first.iterations is not None)
             del first
+            t = time.perf_counter()
             pe.compute(ieos, rho, threads=1, **kw, out=out)  # the buffers' own first touch, untimed
+            t = time.perf_counter() - t
+            reps = max(a.reps, min(a.max_reps, int(a.seconds / t))) if a.seconds > 0 else a.reps
             runs: dict = {"fresh": [], "out=": []}
-            for _ in range(a.reps):
+            for _ in range(reps):
                 runs["fresh"].append(one_call(ieos, rho, kw))
                 runs["out="].append(one_call(ieos, rho, dict(kw, out=out)))
             for mode, rs in runs.items():
                 ns = [1e9 * t / n for t, *_ in rs]
                 med = statistics.median(ns)
                 base.setdefault(mode, med)
-                rows.append([str(ieos), f"{n:.0e}", mode, f"{min(ns):.2f}", f"{med:.2f}", f"{med / base[mode]:.2f}",
+                rows.append([str(ieos), f"{n:.0e}", mode, str(reps), f"{min(ns):.2f}", f"{med:.2f}", f"{med / base[mode]:.2f}",
                              f"{statistics.median(f for _, f, _, _ in rs) / n:.5f}",
                              f"{1e9 * statistics.median(s for _, _, s, _ in rs) / n:.2f}",
                              f"{1e9 * statistics.median(u for _, _, _, u in rs) / n:.2f}"])
@@ -106,10 +121,10 @@ def main() -> None:
     thp_text = thp.read_text().strip() if thp.is_file() else "unknown"
     head = (f"date {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()} {os.cpu_count()} cores, load "
             f"{load0[0]:.2f} -> {load1[0]:.2f} (1-min), {load1[1]:.2f} (5-min); threads=1; "
-            f"malloc {'glibc default' if a.default_malloc else 'keep_block_memory()'}; {a.reps} calls per mode, "
-            f"interleaved; block {api.BLOCK} particles; transparent huge pages: {thp_text}"
+            f"malloc {'glibc default' if a.default_malloc else 'keep_block_memory()'}; "
+            f"{calls_text(a)} per mode, interleaved; block {api.BLOCK} particles; transparent huge pages: {thp_text}"
             f"{', off for numpy (--no-huge)' if a.no_huge else ''}")
-    cols = ["ieos", "N", "outputs", "ns/particle min", "ns/particle median", "median / smallest N",
+    cols = ["ieos", "N", "outputs", "calls", "ns/particle min", "ns/particle median", "median / smallest N",
             "minor faults/particle", "sys ns/particle", "user ns/particle"]
     print_table(head, cols, rows, a.markdown)
 
