@@ -20,6 +20,7 @@ the imports and the loading of the kernels from numba's cache, then warm):
 Columns: ieos, N, sizes, floor s (read + write), the no-EOS pass, recompute s (cold and warm, 1 and 2
 threads), ratios to the floor, the 1-to-2-thread speedup (issue 23 target 4: >= 1.6 for ieos 12 and 20, >= 1
 for ieos 2), peak MB above the interpreter, the warm split, and how much of the dump was cached.  Quote with the date, machine and load printed in the header.
+Rounds alternate which thread setting runs first; --seconds gives a cell whose rounds are short more of them.
 Before every timed write (dd, the no-EOS pass, the recompute cold and warm) the previous output is removed
 and the page cache synced, untimed (fresh_target): each writes a new file with nothing dirty.  The split's
 write is the writer thread's time, which overlaps the next chunk's EOS (pipeline._WriteBehind).
@@ -141,7 +142,8 @@ def drop_cache(path: Path) -> None:
 
 
 def fresh_target(*paths: Path) -> None:
-    """Before every timed write (dd, the no-EOS pass, each recompute, cold and warm): every previous output
+    """Rounds alternate which thread setting runs first; --seconds gives a cell whose rounds are short more of them.
+Before every timed write (dd, the no-EOS pass, each recompute, cold and warm): every previous output
     removed (its dirty pages dropped, never written back) and ``sync``, untimed.  Every contender then
     writes a new file into a page cache with nothing dirty, and no other output's writeback just before
     it.  Writing after the previous 4 GB output had been written back (replaced with ``--force``, or
@@ -176,6 +178,14 @@ def processes_per_cell(n: int, repeats: int, repeats_small: int | None) -> int:
     return k
 
 
+def more_processes(reps: int, first: float, seconds: float, most: int) -> int:
+    """Processes for a cell whose first round (both settings, the floor, the no-EOS pass) took ``first`` s: as
+    many rounds as fit in ``seconds`` (--seconds), at least ``reps``, at most ``most`` (--max-repeats)."""
+    if seconds <= 0 or first <= 0:
+        return reps
+    return max(reps, min(most, int(seconds / first)))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, nargs="+", default=[1_000_000, 10_000_000])
@@ -187,6 +197,11 @@ def main() -> None:
                          "particles takes about 0.2 s, and the same call varies by 15-20%% from one process to "
                          "the next, so the small sizes need more processes for a "
                          "median that a 1.5x target can be read from, and cost seconds")
+    ap.add_argument("--seconds", type=float, default=0.0,
+                    help="more processes for a cell whose rounds are short: as many rounds as fit in this many "
+                         "seconds by the first round's time, up to --max-repeats (0: exactly --repeats); the "
+                         "cheap EOS at 5e7 and 1e8 then has a median of several processes, not of two")
+    ap.add_argument("--max-repeats", type=int, default=6)
     ap.add_argument("--drop-cache", action="store_true",
                     help="drop the dump's pages from the page cache before every timed read (cat and recompute)")
     ap.add_argument("--markdown", action="store_true")
@@ -218,8 +233,10 @@ def main() -> None:
             floor, nopass, nopass_warm, runs, warm, cached = [], [], [], {1: [], 2: []}, {1: [], 2: []}, []
             split = {}
             reps = processes_per_cell(n, a.repeats, a.repeats_small)
-            for _ in range(reps):
-                for th in (1, 2):
+            i = 0
+            while i < reps:
+                started = time.perf_counter()
+                for th in ((1, 2) if i % 2 == 0 else (2, 1)):  # neither setting always runs first
                     if a.drop_cache:
                         drop_cache(dump)
                     cached.append(resident(dump))
@@ -240,6 +257,9 @@ def main() -> None:
                 f, _ = _child(FLOOR.format(nout=nout + 1), dump, out)
                 nopass.append(f["seconds"])
                 nopass_warm.append(f["warm_seconds"])
+                if i == 0:
+                    reps = more_processes(reps, time.perf_counter() - started, a.seconds, a.max_repeats)
+                i += 1
             out.unlink(missing_ok=True)
             rd, wr = statistics.median(x for x, _ in floor), statistics.median(y for _, y in floor)
             fl = statistics.median(x + y for x, y in floor)

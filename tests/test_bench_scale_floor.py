@@ -26,3 +26,14 @@ def test_floor_streams_the_recomputes_chunks_cold_then_warm(tmp_path):
         assert sorted(f) == [f"q{i}" for i in range(5)]
         for name in f:
             np.testing.assert_array_equal(f[name][:], h)  # every row, in order, through the chunk loop
+
+
+def test_short_rounds_get_more_processes_within_the_bounds():
+    """--seconds: as many rounds as fit by the first round's time, never fewer than --repeats, never more
+    than --max-repeats; 0 keeps exactly --repeats."""
+    more = load_bench("bench_scale").more_processes
+    assert more(2, 28.0, 150, 6) == 5      # ieos 2 at 1e8: a round of ~28 s
+    assert more(2, 260.0, 150, 6) == 2     # ieos 20 at 1e8: one round is longer than the budget
+    assert more(2, 1.0, 150, 6) == 6       # capped
+    assert more(7, 1.0, 150, 6) == 7       # --repeats-small's 7 stays
+    assert more(2, 1.0, 0, 6) == 2
