@@ -32,7 +32,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from report import print_table  # noqa: E402
+from report import print_table, repeats_within  # noqa: E402
 
 import phantomeos_cli as pe  # noqa: E402
 from phantomeos_cli import api, memory  # noqa: E402
@@ -102,7 +102,7 @@ def main() -> None:
             t = time.perf_counter()
             pe.compute(ieos, rho, threads=1, **kw, out=out)  # the buffers' own first touch, untimed
             t = time.perf_counter() - t
-            reps = max(a.reps, min(a.max_reps, int(a.seconds / t))) if a.seconds > 0 else a.reps
+            reps = repeats_within(a.reps, t, a.seconds, a.max_reps)
             runs: dict = {"fresh": [], "out=": []}
             for _ in range(reps):
                 runs["fresh"].append(one_call(ieos, rho, kw))

@@ -43,7 +43,7 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 from make_big_dump import make  # noqa: E402
-from report import print_table  # noqa: E402
+from report import print_table, repeats_within  # noqa: E402
 
 PY = sys.executable
 
@@ -142,8 +142,7 @@ def drop_cache(path: Path) -> None:
 
 
 def fresh_target(*paths: Path) -> None:
-    """Rounds alternate which thread setting runs first; --seconds gives a cell whose rounds are short more of them.
-Before every timed write (dd, the no-EOS pass, each recompute, cold and warm): every previous output
+    """Before every timed write (dd, the no-EOS pass, each recompute, cold and warm): every previous output
     removed (its dirty pages dropped, never written back) and ``sync``, untimed.  Every contender then
     writes a new file into a page cache with nothing dirty, and no other output's writeback just before
     it.  Writing after the previous 4 GB output had been written back (replaced with ``--force``, or
@@ -176,14 +175,6 @@ def processes_per_cell(n: int, repeats: int, repeats_small: int | None) -> int:
     if k < 1:
         raise ValueError(f"--repeats and --repeats-small are numbers of processes, at least 1 (got {k})")
     return k
-
-
-def more_processes(reps: int, first: float, seconds: float, most: int) -> int:
-    """Processes for a cell whose first round (both settings, the floor, the no-EOS pass) took ``first`` s: as
-    many rounds as fit in ``seconds`` (--seconds), at least ``reps``, at most ``most`` (--max-repeats)."""
-    if seconds <= 0 or first <= 0:
-        return reps
-    return max(reps, min(most, int(seconds / first)))
 
 
 def main() -> None:
@@ -258,7 +249,7 @@ def main() -> None:
                 nopass.append(f["seconds"])
                 nopass_warm.append(f["warm_seconds"])
                 if i == 0:
-                    reps = more_processes(reps, time.perf_counter() - started, a.seconds, a.max_repeats)
+                    reps = repeats_within(reps, time.perf_counter() - started, a.seconds, a.max_repeats)
                 i += 1
             out.unlink(missing_ok=True)
             rd, wr = statistics.median(x for x, _ in floor), statistics.median(y for _, y in floor)

@@ -31,7 +31,7 @@ def test_floor_streams_the_recomputes_chunks_cold_then_warm(tmp_path):
 def test_short_rounds_get_more_processes_within_the_bounds():
     """--seconds: as many rounds as fit by the first round's time, never fewer than --repeats, never more
     than --max-repeats; 0 keeps exactly --repeats."""
-    more = load_bench("bench_scale").more_processes
+    more = load_bench("report").repeats_within  # bench_scale's and bench_compute_scale's rule
     assert more(2, 28.0, 150, 6) == 5      # ieos 2 at 1e8: a round of ~28 s
     assert more(2, 260.0, 150, 6) == 2     # ieos 20 at 1e8: one round is longer than the budget
     assert more(2, 1.0, 150, 6) == 6       # capped
